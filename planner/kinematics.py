@@ -538,9 +538,10 @@ def steady_curvatures(vehicle: Vehicle, gamma0: float) -> np.ndarray:
         lb, lf = vehicle.hitch_offsets[i], vehicle.tongues[i]
         g = out[i]
         radicand = 1.0 + g * g * (lb * lb - lf * lf)
-        if not radicand > 0:
+        if radicand <= -1e-12 or math.isnan(radicand):
             break
-        out[i + 1] = g / math.sqrt(radicand)
+        # at the equilibrium limit (6) itself the axle turns on the spot
+        out[i + 1] = g / math.sqrt(radicand) if radicand > 1e-12 else math.copysign(math.inf, g)
     return out
 
 

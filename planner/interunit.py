@@ -1,0 +1,203 @@
+"""What "clearance between units" means, and the geometry behind it.
+
+Adjacent units share a hitch, and many couplings overlap in plan view by
+design (a semitrailer's front overhang rides above the tractor's frame, a
+drawbar eye sits under the towing unit's coupling). So for adjacent units
+i-1 and i we ignore a *hitch region*: a disc around hitch i. Its radius is
+the trailer's ``hitch_region_radius`` when given, else the smallest disc that
+holds the overlap of the two bodies when the chain is straight (0 when they
+do not overlap then). The part of the trailer's body inside the disc
+may overlap the towing unit (it rides over or under the coupling); the rest
+of it must not. Adjacent clearance is the distance between the towing unit's
+whole body and the trailer's body with the disc removed (plain
+rectangle-to-rectangle distance when the radius is 0). Non-adjacent units are plain rectangles: any overlap is a
+collision.
+
+The relative pose of adjacent units depends on one joint angle only, and by
+mirror symmetry only on its magnitude, so each joint gets a *contact angle*
+(the smallest |theta_i| at which the bodies touch) and a clearance table over
+|theta_i|, computed once per vehicle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import shapely
+
+from .geometry import box_corners, rect_rect_distance
+from .vehicle import Body, Vehicle
+
+__all__ = ["JointContact", "joint_contacts", "unit_corners", "hitch_region_radius"]
+
+_TABLE_DEG = 0.25  # clearance table resolution
+_REGION_MARGIN = 1e-3  # m added to a computed hitch-region radius, so the straight chain is clear
+_CONTACT_TOL = 1e-6  # rad, bisection tolerance of a contact angle
+
+
+def _body_corners(body: Body, axle_xy, yaw):
+    t = np.array([math.cos(yaw), math.sin(yaw)])
+    centre = np.asarray(axle_xy, float) + body.center_offset * t
+    return box_corners(centre, yaw, body.half_length, body.half_width)
+
+
+def _relative_corners(vehicle: Vehicle, joint: int, theta):
+    """Corners of units i-1 (at the origin, heading 0) and i at angles ``theta``.
+
+    ``joint`` is 1-based. Returns (front (4, 2), rear (K, 4, 2), hitch (2,)).
+    """
+    lb = vehicle.hitch_offsets[joint - 1]
+    lf = vehicle.tongues[joint - 1]
+    front_body = vehicle.bodies[joint - 1]
+    rear_body = vehicle.bodies[joint]
+    hitch = np.array([-lb, 0.0])
+    theta = np.atleast_1d(np.asarray(theta, float))
+    t = np.stack([np.cos(theta), np.sin(theta)], -1)
+    axle = hitch - lf * t
+    centres = axle + rear_body.center_offset * t
+    rear = box_corners(centres, theta, rear_body.half_length, rear_body.half_width)
+    front = _body_corners(front_body, (0.0, 0.0), 0.0)
+    return front, rear, hitch
+
+
+def hitch_region_radius(vehicle: Vehicle, joint: int) -> float:
+    """Radius (m) of the hitch region of ``joint`` (1-based); see the module docstring."""
+    given = vehicle.trailers[joint - 1].hitch_region_radius
+    if given is not None:
+        return float(given)
+    front, rear, hitch = _relative_corners(vehicle, joint, 0.0)
+    overlap = shapely.Polygon(front).intersection(shapely.Polygon(rear[0]))
+    if overlap.is_empty or overlap.area <= 1e-12:
+        return 0.0
+    pts = np.asarray(overlap.exterior.coords)
+    return float(np.max(np.linalg.norm(pts - hitch, axis=1))) + _REGION_MARGIN
+
+
+def _clearance_shapely(front, rear, hitch, radius):
+    # circumscribe the disc: a polygon inscribed in it would leave slivers of the
+    # coupling inside the disc that overlap the towing unit at every angle
+    quad_segs = 32
+    disc = shapely.Point(hitch).buffer(radius / math.cos(math.pi / (4 * quad_segs)), quad_segs=quad_segs)
+    trailer_outside = shapely.difference(shapely.polygons(rear), disc)
+    return shapely.distance(shapely.Polygon(front), trailer_outside)
+
+
+@dataclass(frozen=True)
+class JointContact:
+    """Body contact between adjacent units across one joint.
+
+    Attributes
+    ----------
+    joint : int
+        1-based joint index i (between units i-1 and i).
+    hitch_region_radius : float
+        Radius (m) of the ignored disc around the hitch.
+    contact_angle : float
+        Smallest |theta_i| (rad) at which the bodies touch outside the hitch
+        region; ``pi`` when they never do.
+    table_angles, table_clearance : ndarray
+        Clearance (m) against |theta_i| (rad) on a 0.25 degree grid.
+    """
+
+    joint: int
+    hitch_region_radius: float
+    contact_angle: float
+    table_angles: np.ndarray
+    table_clearance: np.ndarray
+
+    def clearance(self, theta) -> np.ndarray:
+        """Clearance (m) between the two bodies at joint angles ``theta`` (rad), interpolated."""
+        return np.interp(np.abs(theta), self.table_angles, self.table_clearance)
+
+
+def _clearance_exact(vehicle, joint, theta, radius):
+    front, rear, hitch = _relative_corners(vehicle, joint, theta)
+    if radius <= 0:
+        return rect_rect_distance(front[None], rear)
+    return _clearance_shapely(front, rear, hitch, radius)
+
+
+@lru_cache(maxsize=256)
+def joint_contacts(vehicle: Vehicle) -> tuple[JointContact, ...]:
+    """Contact angle and clearance table of every joint (cached per vehicle)."""
+    out = []
+    angles = np.radians(np.arange(0.0, 180.0 + 1e-9, _TABLE_DEG))
+    for joint in range(1, vehicle.n_trailers + 1):
+        radius = hitch_region_radius(vehicle, joint)
+        clearance = np.asarray(_clearance_exact(vehicle, joint, angles, radius), float)
+        touching = np.flatnonzero(clearance <= 0.0)
+        if touching.size == 0:
+            contact = math.pi
+        else:
+            k = int(touching[0])
+            lo, hi = (angles[k - 1], angles[k]) if k > 0 else (0.0, 0.0)
+            while hi - lo > _CONTACT_TOL:
+                mid = 0.5 * (lo + hi)
+                if float(_clearance_exact(vehicle, joint, [mid], radius)[0]) <= 0.0:
+                    hi = mid
+                else:
+                    lo = mid
+            contact = hi
+        out.append(JointContact(joint, radius, float(contact), angles, clearance))
+    return tuple(out)
+
+
+def unit_corners(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
+    """Body corners of every unit at axle poses ``(..., n+1, 3)``; returns ``(..., n+1, 4, 2)``."""
+    poses = np.asarray(poses, float)
+    offsets = np.array([b.center_offset for b in vehicle.bodies])
+    hl = np.array([b.half_length for b in vehicle.bodies])
+    hw = np.array([b.half_width for b in vehicle.bodies])
+    yaw = poses[..., 2]
+    centres = poses[..., :2] + offsets[:, None] * 0 + np.stack(
+        [offsets * np.cos(yaw), offsets * np.sin(yaw)], -1
+    )
+    return box_corners(centres, yaw, hl, hw)
+
+
+def _circumradii(vehicle: Vehicle) -> np.ndarray:
+    return np.array([math.hypot(b.half_length, b.half_width) for b in vehicle.bodies])
+
+
+def nonadjacent_clearance(vehicle: Vehicle, poses: np.ndarray, *, exact: bool = True):
+    """Smallest distance (m) between non-adjacent unit bodies over a trajectory.
+
+    A circle bound (centre distance minus circumradii) screens out the poses
+    that cannot be the closest; the exact rectangle distance is computed only
+    for the rest. With ``exact=False`` only poses whose bound is not positive
+    are checked exactly, and a positive answer is a lower bound (enough to
+    decide overlap). Returns ``(clearance, node index, (unit a, unit b))``;
+    clearance is ``inf`` with fewer than three units.
+    """
+    poses = np.asarray(poses, float)
+    best = (math.inf, -1, (-1, -1))
+    if vehicle.n_units < 3:
+        return best
+    offsets = np.array([b.center_offset for b in vehicle.bodies])
+    yaw = poses[..., 2]
+    centres = poses[..., :2] + np.stack([offsets * np.cos(yaw), offsets * np.sin(yaw)], -1)
+    radii = _circumradii(vehicle)
+    # the segment between the centres leaves each body no sooner than its inradius
+    inradii = np.array([min(b.half_length, b.half_width) for b in vehicle.bodies])
+    for a in range(vehicle.n_units):
+        for b in range(a + 2, vehicle.n_units):
+            gap = np.linalg.norm(centres[:, a] - centres[:, b], axis=-1)
+            lower = gap - radii[a] - radii[b]
+            upper = float(gap.min()) - inradii[a] - inradii[b] if exact else 0.0
+            k_low = int(np.argmin(lower))
+            if not exact and lower[k_low] > 0.0:
+                if lower[k_low] < best[0]:
+                    best = (float(lower[k_low]), k_low, (a, b))
+                continue
+            if lower.min() >= min(best[0], upper):
+                continue
+            idx = np.flatnonzero(lower < min(best[0], upper))
+            corners = unit_corners(vehicle, poses[idx])
+            d = rect_rect_distance(corners[:, a], corners[:, b])
+            k = int(np.argmin(d))
+            if d[k] < best[0]:
+                best = (float(d[k]), int(idx[k]), (a, b))
+    return best

@@ -1,0 +1,408 @@
+"""The tractor's steering limit gamma_0m (Martínez et al., IEEE TCST 16(4), 2008).
+
+Algorithm 1 of the deck, with the corrections of ``shared/reference/kinematics.md``:
+
+1. Steady analysis, for i = n down to 1, limits on the curvature of unit i-1:
+   the equilibrium limit (6), the mechanical limit (7) and the limit
+   back-propagated from unit i (8); eq. (9) takes the smallest. The tractor's
+   steering lock caps the result.
+2. Dynamic analysis, when some hitch 1..n-1 is off-axle: the chain starts in
+   the forward-stable equilibrium for -gamma, the tractor steps to +gamma, and
+   the chain is simulated until it settles. gamma is feasible when every
+   |theta_i(s)| stays within its limit and no two unit bodies overlap. The
+   largest feasible gamma is found by bisection to a stated tolerance (the
+   deck's fixed-decrement loop always lands at least one decrement low).
+
+The mechanical limit of a joint is the smaller of its stop ``joint_limit`` and
+the angle at which the adjacent bodies touch (:mod:`planner.interunit`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from .errors import ConfigError
+from .interunit import joint_contacts, nonadjacent_clearance
+from .kinematics import (
+    Pose,
+    Segment,
+    TractorPath,
+    simulate,
+    steady_curvatures,
+    steady_joint_angles,
+)
+from .vehicle import Vehicle
+
+__all__ = [
+    "JointBounds",
+    "StepResponse",
+    "SteeringLimit",
+    "equilibrium_limit",
+    "mechanical_limit",
+    "back_propagated_limit",
+    "steering_limit",
+    "step_response",
+]
+
+DEFAULT_TOLERANCE = 1e-4  # 1/m
+
+
+def equilibrium_limit(lb: float, lf: float) -> float:
+    """Eq. (6): largest gamma_(i-1) with a steady state, 1/sqrt(L_f^2 - L_b^2) if |L_b| < L_f, else inf."""
+    return 1.0 / math.sqrt(lf * lf - lb * lb) if abs(lb) < lf else math.inf
+
+
+def mechanical_limit(lb: float, lf: float, theta_m: float) -> float:
+    """Eq. (7): gamma_(i-1) whose steady joint angle is theta_m, sin(theta_m) / (L_f + L_b cos(theta_m)).
+
+    Steady angles only reach up to the angle where (7) peaks (cos = -L_b/L_f);
+    beyond it, and where the denominator is not positive, the stop is never
+    reached in steady state: no limit (inf).
+    """
+    denominator = lf + lb * math.cos(theta_m)
+    if denominator <= 0:
+        return math.inf
+    if lf > abs(lb) and math.cos(theta_m) <= -lb / lf:
+        return math.inf
+    return math.sin(theta_m) / denominator
+
+
+def back_propagated_limit(lb: float, lf: float, gamma_i_max: float) -> float:
+    """Eq. (8): gamma_im / sqrt(1 + gamma_im^2 (L_f^2 - L_b^2)), the inverse of eq. (5).
+
+    With gamma_im = inf it tends to eq. (6); a non-positive radicand means unit
+    i can never reach gamma_im: no limit (inf).
+    """
+    if math.isinf(gamma_i_max):
+        return equilibrium_limit(lb, lf)
+    radicand = 1.0 + gamma_i_max * gamma_i_max * (lf * lf - lb * lb)
+    if radicand <= 0:
+        return math.inf
+    return gamma_i_max / math.sqrt(radicand)
+
+
+@dataclass(frozen=True)
+class JointBounds:
+    """Steady-analysis limits on the curvature of unit i-1 from joint i (1/m).
+
+    ``back_propagated`` is ``inf`` for the last joint (no unit follows).
+    ``effective_joint_limit`` is min(stop, body-contact angle) in rad, and
+    ``joint_limit_source`` says which ("stop" or "body contact").
+    """
+
+    joint: int
+    equilibrium: float
+    mechanical: float
+    back_propagated: float
+    limit: float
+    binding: str
+    effective_joint_limit: float
+    joint_limit_source: str
+
+
+@dataclass(frozen=True)
+class StepResponse:
+    """Chain response to a tractor curvature step from -gamma to +gamma.
+
+    ``joint_angles`` is ``(N, n)`` in rad along ``s`` (m); ``peaks`` are the
+    largest |theta_i|; ``nonadjacent_clearance`` a lower bound on the distance
+    (m) between non-adjacent bodies, 0 when they overlap (``inf`` with fewer
+    than 3 units).
+    """
+
+    gamma: float
+    s: np.ndarray = field(repr=False)
+    joint_angles: np.ndarray = field(repr=False)
+    peaks: np.ndarray
+    nonadjacent_clearance: float
+    feasible: bool
+    reason: str
+
+
+@dataclass(frozen=True)
+class SteeringLimit:
+    """Result of :func:`steering_limit`. All curvatures in 1/m, angles in rad, lengths in m.
+
+    Attributes
+    ----------
+    gamma_max : float
+        gamma_0m, the tractor's largest usable curvature.
+    min_turning_radius : float
+        1 / gamma_max (m).
+    steady_gamma_max : float
+        The limit after the steady analysis and the steering lock.
+    steady_binding, binding : str
+        What bounds the steady value and the final value, e.g.
+        ``"joint 2 back-propagated (8)"``, ``"steering lock"``, ``"dynamic analysis"``.
+    joints : tuple of JointBounds
+        Per joint, i = 1..n.
+    dynamic_analysis : bool
+        Whether the step-response analysis was needed (an off-axle hitch 1..n-1).
+    dynamic_reduction : float
+        steady_gamma_max - gamma_max (>= 0).
+    tolerance : float
+        Bisection tolerance of the dynamic analysis.
+    step : StepResponse or None
+        The step response at gamma_max (when the dynamic analysis ran).
+    steady_joint_angles : ndarray (n,)
+        theta_is^(1) at +gamma_max (negative: a left turn).
+    steady_radii : ndarray (n+1,)
+        Turning radius of every axle at gamma_max.
+    off_tracking : ndarray (n,)
+        Steady off-tracking of every trailer axle, R_0 - R_i (positive inwards).
+    """
+
+    vehicle: str
+    gamma_max: float
+    min_turning_radius: float
+    steady_gamma_max: float
+    steady_binding: str
+    binding: str
+    steering_lock: float
+    joints: tuple[JointBounds, ...]
+    dynamic_analysis: bool
+    dynamic_reduction: float
+    tolerance: float
+    step: StepResponse | None
+    steady_joint_angles: np.ndarray
+    steady_radii: np.ndarray
+    off_tracking: np.ndarray
+
+    def to_dict(self) -> dict:
+        """A JSON-ready mapping (degrees in fields whose names say so)."""
+
+        def num(x):
+            x = float(x)
+            return x if math.isfinite(x) else None
+
+        return {
+            "vehicle": self.vehicle,
+            "gamma_max": num(self.gamma_max),
+            "min_turning_radius": num(self.min_turning_radius),
+            "steady_gamma_max": num(self.steady_gamma_max),
+            "steady_binding": self.steady_binding,
+            "binding": self.binding,
+            "steering_lock": num(self.steering_lock),
+            "dynamic_analysis": self.dynamic_analysis,
+            "dynamic_reduction": num(self.dynamic_reduction),
+            "tolerance": self.tolerance,
+            "joints": [
+                {
+                    "joint": j.joint,
+                    "equilibrium": num(j.equilibrium),
+                    "mechanical": num(j.mechanical),
+                    "back_propagated": num(j.back_propagated),
+                    "limit": num(j.limit),
+                    "binding": j.binding,
+                    "effective_joint_limit_deg": math.degrees(j.effective_joint_limit),
+                    "joint_limit_source": j.joint_limit_source,
+                }
+                for j in self.joints
+            ],
+            "step_peaks_deg": None if self.step is None else np.degrees(self.step.peaks).tolist(),
+            "steady_joint_angles_deg": np.degrees(self.steady_joint_angles).tolist(),
+            "steady_radii": [num(r) for r in self.steady_radii],
+            "off_tracking": [num(r) for r in self.off_tracking],
+        }
+
+
+def _steady_bounds(vehicle: Vehicle) -> tuple[JointBounds, ...]:
+    contacts = joint_contacts(vehicle)
+    bounds: list[JointBounds] = []
+    gamma_next = math.inf  # gamma_im of the unit behind the joint being processed
+    for i in range(vehicle.n_trailers, 0, -1):
+        lb = float(vehicle.hitch_offsets[i - 1])
+        lf = float(vehicle.tongues[i - 1])
+        stop = float(vehicle.joint_limits[i - 1])
+        contact = contacts[i - 1].contact_angle
+        theta_m, source = (stop, "stop") if stop <= contact else (contact, "body contact")
+        m1 = equilibrium_limit(lb, lf)
+        m2 = mechanical_limit(lb, lf, theta_m)
+        m3 = back_propagated_limit(lb, lf, gamma_next) if i < vehicle.n_trailers else math.inf
+        limit = min(m1, m2, m3)
+        names = [("mechanical (7)", m2), ("back-propagated (8)", m3), ("equilibrium (6)", m1)]
+        binding = next((name for name, value in names if value == limit), "none")
+        if math.isinf(limit):
+            binding = "none"
+        bounds.append(JointBounds(i, m1, m2, m3, limit, binding, theta_m, source))
+        gamma_next = limit
+    return tuple(reversed(bounds))
+
+
+def _settle_length(vehicle: Vehicle) -> float:
+    # transients decay like exp(-s / L_f) per unit and pass down the chain
+    return 15.0 * float(np.sum(vehicle.tongues + np.abs(vehicle.hitch_offsets)))
+
+
+_SETTLED = 1e-7  # rad: the chain has settled when its last angles are this close to equilibrium
+
+
+def step_response(vehicle: Vehicle, gamma: float, *, step: float | None = None) -> StepResponse:
+    """Simulate the step from the -gamma equilibrium to +gamma and judge it.
+
+    Feasible when every |theta_i| stays within its effective joint limit
+    (:class:`JointBounds`) and non-adjacent bodies never overlap (adjacent
+    body contact is part of the effective limit). The run is extended until
+    the chain has settled to the +gamma equilibrium.
+    """
+    n = vehicle.n_trailers
+    theta_start = steady_joint_angles(vehicle, -gamma)
+    theta_end = steady_joint_angles(vehicle, gamma)
+    if not (np.all(np.isfinite(theta_start)) and np.all(np.isfinite(theta_end))):
+        return StepResponse(gamma, np.zeros(1), np.zeros((1, n)), np.full(n, np.nan), math.inf, False,
+                            "no equilibrium at this curvature")
+    if step is None:
+        step = float(min(0.02, np.min(vehicle.tongues) / 25.0))
+    length = _settle_length(vehicle)
+    path = TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),))
+    traj = simulate(vehicle, path, step=step, initial_joint_angles=theta_start)
+    for _ in range(6):
+        if np.max(np.abs(traj.joint_angles[-1] - theta_end)) < _SETTLED:
+            break
+        length *= 2.0
+        path = TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),))
+        traj = simulate(vehicle, path, step=step, initial_joint_angles=theta_start)
+    peaks = np.max(np.abs(traj.joint_angles), axis=0)
+    limits = _effective_limits(vehicle)
+    every = max(1, int(round(0.05 / step)))  # bodies are checked every 5 cm of tractor travel
+    nonadjacent = nonadjacent_clearance(vehicle, traj.poses[::every], exact=False)[0]
+    margin = peaks - limits
+    if np.any(margin > 0):
+        i = int(np.argmax(margin))
+        reason = (f"joint {i + 1} reaches {math.degrees(peaks[i]):.2f} deg, "
+                  f"limit {math.degrees(limits[i]):.2f} deg")
+        feasible = False
+    elif nonadjacent <= 0.0:
+        reason, feasible = "non-adjacent unit bodies overlap", False
+    else:
+        reason, feasible = "within every joint limit", True
+    return StepResponse(gamma, traj.s, traj.joint_angles, peaks, nonadjacent, feasible, reason)
+
+
+def _effective_limits(vehicle: Vehicle) -> np.ndarray:
+    return np.array([b.effective_joint_limit for b in _steady_bounds_cached(vehicle)])
+
+
+@lru_cache(maxsize=256)
+def _steady_bounds_cached(vehicle: Vehicle) -> tuple[JointBounds, ...]:
+    return _steady_bounds(vehicle)
+
+
+def _dynamic_threshold(vehicle: Vehicle, first_failure: StepResponse, tolerance: float):
+    """Largest feasible gamma in [0, hi] to within ``tolerance``, knowing ``hi`` fails.
+
+    Illinois (modified regula falsi) on the joint-angle margin, which is smooth
+    in gamma, keeps a bracket [feasible, infeasible]; plain bisection steps in
+    whenever the margin is not informative (e.g. body overlap decided).
+    Returns (gamma, its StepResponse, the failing StepResponse at the bracket top).
+    """
+    limits = _effective_limits(vehicle)
+
+    def margin(r: StepResponse) -> float:
+        if not np.all(np.isfinite(r.peaks)):
+            return math.nan
+        m = float(np.max(r.peaks - limits))
+        if r.feasible:
+            return min(m, -1e-15)
+        return max(m, 1e-15)
+
+    lo, r_lo = 0.0, None
+    hi = first_failure.gamma
+    f_lo = -float(np.max(limits))  # at gamma = 0 the chain stays straight
+    r_hi = first_failure
+    f_hi = margin(r_hi)
+    side = 0
+    while hi - lo > tolerance:
+        if math.isfinite(f_hi) and f_hi > 0 and f_lo < 0:
+            guess = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            # keep the guess inside the bracket and shrink it by at least a little
+            guess = min(max(guess, lo + 0.25 * tolerance), hi - 0.25 * tolerance)
+        else:
+            guess = 0.5 * (lo + hi)
+        r = step_response(vehicle, guess)
+        f = margin(r)
+        if r.feasible:
+            lo, r_lo, f_lo = guess, r, f
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, r_hi = guess, r
+            f_hi = f if math.isfinite(f) else math.nan
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+        # once the root is located closely, close the bracket around it directly
+        if hi - lo > tolerance and r.feasible and guess + tolerance < hi:
+            probe = step_response(vehicle, guess + tolerance)
+            if not probe.feasible:
+                hi, r_hi = guess + tolerance, probe
+    if r_lo is None:
+        r_lo = step_response(vehicle, lo)
+    return lo, r_lo, r_hi
+
+
+@lru_cache(maxsize=256)
+def steering_limit(vehicle: Vehicle, tolerance: float = DEFAULT_TOLERANCE) -> SteeringLimit:
+    """Compute gamma_0m for a vehicle (cached per vehicle and tolerance).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    tolerance : float
+        Bisection tolerance of the dynamic analysis (1/m). The returned value
+        is feasible and lies within ``tolerance`` below the feasibility threshold.
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> lim = steering_limit(load_vehicle("auriga-alpha-like"))
+    >>> round(lim.gamma_max, 2), round(lim.steady_gamma_max, 3)
+    (0.41, 0.512)
+    """
+    if not (tolerance > 0 and math.isfinite(tolerance)):
+        raise ConfigError("tolerance", tolerance, "must be a positive number (1/m)")
+    bounds = _steady_bounds_cached(vehicle)
+    lock = vehicle.tractor.max_curvature
+    chain = bounds[0].limit if bounds else math.inf
+    if lock <= chain:
+        steady, steady_binding = lock, "steering lock"
+    else:
+        steady, steady_binding = chain, f"joint 1 {bounds[0].binding}"
+        # name the joint the bound came from: follow the back-propagation chain
+        for b in bounds:
+            if not b.binding.startswith("back-propagated"):
+                steady_binding = f"joint {b.joint} {b.binding}"
+                if b.joint > 1:
+                    steady_binding += ", back-propagated to the tractor (8)"
+                break
+    gamma, binding, response = steady, steady_binding, None
+    dynamic = vehicle.has_off_axle_inner_hitch and math.isfinite(steady)
+    if dynamic:
+        response = step_response(vehicle, steady)
+        if not response.feasible:
+            gamma, response, failing = _dynamic_threshold(vehicle, response, tolerance)
+            binding = f"dynamic analysis ({failing.reason} at {failing.gamma:.4f} 1/m)"
+    radii = 1.0 / steady_curvatures(vehicle, gamma) if gamma > 0 else np.full(vehicle.n_units, math.inf)
+    off_tracking = radii[0] - radii[1:]
+    return SteeringLimit(
+        vehicle=vehicle.name,
+        gamma_max=gamma,
+        min_turning_radius=1.0 / gamma if gamma > 0 else math.inf,
+        steady_gamma_max=steady,
+        steady_binding=steady_binding,
+        binding=binding,
+        steering_lock=lock,
+        joints=bounds,
+        dynamic_analysis=dynamic,
+        dynamic_reduction=steady - gamma if math.isfinite(steady) else 0.0,
+        tolerance=tolerance,
+        step=response,
+        steady_joint_angles=steady_joint_angles(vehicle, gamma),
+        steady_radii=radii,
+        off_tracking=off_tracking,
+    )

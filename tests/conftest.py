@@ -1,0 +1,49 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import strategies as st
+
+from planner.vehicle import Body, Tractor, Trailer, Vehicle
+
+
+@st.composite
+def random_vehicles(draw, max_trailers=10, off_axle=None, min_trailers=0):
+    """Random but physically sensible chains: on- and off-axle, negative offsets."""
+    n = draw(st.integers(min_trailers, max_trailers))
+    lengths = st.floats(0.5, 3.0)
+
+    def offset():
+        kind = draw(st.sampled_from(["zero", "pos", "neg"] if off_axle is None else
+                                    (["pos", "neg"] if off_axle else ["zero"])))
+        if kind == "zero":
+            return 0.0
+        if kind == "pos":
+            return draw(st.floats(0.05, 1.2))
+        return -draw(st.floats(0.05, 0.4))
+
+    tractor = Tractor(
+        body=Body(draw(st.floats(0.3, 2.0)), draw(st.floats(0.1, 0.6)), draw(st.floats(0.4, 1.5))),
+        hitch_offset=offset(),
+        max_curvature=draw(st.sampled_from([math.inf, 1.0, 2.0])),
+    )
+    trailers = []
+    for k in range(n):
+        lf = draw(lengths)
+        body = Body(0.3 * lf, draw(st.floats(0.1, 0.4)), draw(st.floats(0.3, 1.0)))
+        trailers.append(
+            Trailer(
+                tongue=lf,
+                joint_limit=math.radians(draw(st.floats(25.0, 100.0))),
+                body=body,
+                hitch_offset=offset() if k < n - 1 else 0.0,
+            )
+        )
+    return Vehicle(name=f"random-{n}", tractor=tractor, trailers=tuple(trailers))
+
+
+@pytest.fixture
+def auriga():
+    from planner.vehicle import load_vehicle
+
+    return load_vehicle("auriga-alpha-like")

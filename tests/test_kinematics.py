@@ -1,0 +1,152 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, HealthCheck
+from scipy.integrate import solve_ivp
+
+from planner.errors import PathError
+from planner.kinematics import (
+    Pose,
+    SampledPath,
+    Segment,
+    TractorPath,
+    simulate,
+    steady_curvatures,
+    steady_joint_angles,
+)
+from planner.vehicle import load_vehicle
+
+from conftest import random_vehicles
+
+
+def reference_final_angles(vehicle, path, theta0):
+    """Deck eqs. (2)-(3, corrected) integrated by scipy at tight tolerance, segment by segment."""
+
+    def rhs(s, y, gamma, d):
+        th = y[3:]
+        a, b = d, d * gamma
+        out = [d * math.cos(y[2]), d * math.sin(y[2]), b]
+        for i in range(vehicle.n_trailers):
+            lb, lf = vehicle.hitch_offsets[i], vehicle.tongues[i]
+            a_i = a * math.cos(th[i]) - lb * b * math.sin(th[i])
+            b_i = -(a * math.sin(th[i]) + lb * b * math.cos(th[i])) / lf
+            out.append(b_i - b)
+            a, b = a_i, b_i
+        return out
+
+    y = np.concatenate([path.start.as_array(), theta0])
+    for seg in path.segments:
+        y = solve_ivp(rhs, (0, seg.length), y, args=(seg.curvature, seg.direction),
+                      rtol=1e-12, atol=1e-12, method="DOP853").y[:, -1]
+    return y
+
+
+MIXED = TractorPath(
+    Pose(1.0, -2.0, 0.3),
+    (Segment(0.0, 1, 3.0), Segment(0.5, 1, 6.0), Segment(-0.4, 1, 5.0), Segment(0.3, -1, 2.0), Segment(0.0, -1, 1.0)),
+)
+
+
+def test_error_bound_and_second_order_convergence(auriga):
+    theta0 = np.array([0.1, -0.2])
+    ref = reference_final_angles(auriga, MIXED, theta0)
+    errors = []
+    for h in (0.04, 0.02, 0.01):
+        traj = simulate(auriga, MIXED, step=h, initial_joint_angles=theta0)
+        errors.append(np.abs(traj.joint_angles[-1] - ref[3:]).max())
+        np.testing.assert_allclose(traj.poses[-1, 0], ref[:3], atol=1e-12)
+    # documented bound: < 2e-6 rad... at 1 cm on this forward+reverse path (~17 m)
+    assert errors[-1] < 5e-6
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all((ratios > 3.5) & (ratios < 4.5)), ratios
+
+
+def test_straight_path_leaves_a_straight_chain_in_line(auriga):
+    traj = simulate(auriga, TractorPath(Pose(0, 0, 0.5), (Segment(0.0, 1, 20.0),)))
+    assert np.abs(traj.joint_angles).max() < 1e-12
+    # every axle lies on the tractor's line
+    t = np.array([math.cos(0.5), math.sin(0.5)])
+    n = np.array([-t[1], t[0]])
+    assert np.abs(traj.poses[..., :2] @ n).max() < 1e-12
+
+
+def test_tractrix_closed_form_for_one_on_axle_trailer():
+    # one trailer hitched on the axle, straight tractor motion: tan(theta/2) decays as exp(-s/L)
+    from planner.vehicle import Body, Tractor, Trailer, Vehicle
+
+    v = Vehicle("one", Tractor(Body(1, 1, 1), 0.0), (Trailer(2.0, 3.0, Body(0.5, 0.5, 1)),))
+    traj = simulate(v, TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 10.0),)), step=0.05,
+                    initial_joint_angles=[1.2])
+    expected = 2 * np.arctan(np.tan(0.6) * np.exp(-traj.s / 2.0))
+    np.testing.assert_allclose(traj.joint_angles[:, 0], expected, atol=1e-10)
+
+
+def test_joint_angles_are_sign_of_the_deck(auriga):
+    traj = simulate(auriga, TractorPath(Pose(0, 0, 0), (Segment(0.3, 1, 60.0),)))
+    assert np.all(traj.joint_angles[-1] < 0)  # a left turn gives negative angles
+
+
+def test_reverse_is_unstable_forward_is_stable(auriga):
+    theta0 = [0.05, 0.0]
+    fwd = simulate(auriga, TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 10.0),)), initial_joint_angles=theta0)
+    rev = simulate(auriga, TractorPath(Pose(0, 0, 0), (Segment(0.0, -1, 10.0),)), initial_joint_angles=theta0)
+    assert np.abs(fwd.joint_angles[-1]).max() < 0.01
+    assert np.abs(rev.joint_angles[-1]).max() > 0.5
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(vehicle=random_vehicles(max_trailers=10), frac=__import__("hypothesis").strategies.floats(0.1, 0.8))
+def test_long_arc_converges_to_eq5_radii_and_theta1(vehicle, frac):
+    # pick a curvature where every unit has an equilibrium (below the steady limit (6)/(8))
+    from planner.steering import steering_limit
+
+    lim = steering_limit(vehicle)
+    steady = min(lim.steady_gamma_max, 1.0)
+    gamma = frac * steady
+    length = 35.0 * float(np.sum(vehicle.tongues + np.abs(vehicle.hitch_offsets))) + 10.0
+    traj = simulate(vehicle, TractorPath(Pose(0, 0, 0), (Segment(gamma, 1, length),)), step=0.04)
+    expected = steady_joint_angles(vehicle, gamma)
+    np.testing.assert_allclose(traj.joint_angles[-1], expected, atol=1e-6)
+    # axle radii around the tractor's turning centre, eq. (5)
+    centre = np.array([0.0, 1.0 / gamma])
+    radii = np.linalg.norm(traj.poses[-1, :, :2] - centre, axis=1)
+    np.testing.assert_allclose(radii, 1.0 / steady_curvatures(vehicle, gamma), rtol=1e-6, atol=1e-6)
+
+
+def test_sampled_path_matches_segment_path(auriga):
+    path = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 4.0), Segment(0.4, 1, 6.0)))
+    nodes = path.nodes(0.05)
+    sampled = SampledPath.from_arrays(nodes.poses[:, 0], nodes.poses[:, 1], nodes.poses[:, 2],
+                                      curvature=nodes.curvature, direction=nodes.direction, s=nodes.s)
+    a = simulate(auriga, path, step=0.01)
+    b = simulate(auriga, sampled, step=0.01)
+    np.testing.assert_allclose(b.joint_angles[-1], a.joint_angles[-1], atol=1e-6)
+    # curvature estimated from the headings when it is not given
+    c = simulate(auriga, SampledPath.from_arrays(nodes.poses[:, 0], nodes.poses[:, 1], nodes.poses[:, 2]), step=0.01)
+    np.testing.assert_allclose(c.joint_angles[-1], a.joint_angles[-1], atol=1e-3)
+
+
+def test_end_pose_and_cusps():
+    path = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 10.0), Segment(0.2, 1, math.pi / 0.4), Segment(0.0, -1, 3.0)))
+    end = path.end_pose()
+    assert (end.x, end.y, end.yaw) == pytest.approx((15.0, 2.0, math.pi / 2), abs=1e-12)
+    assert path.cusps == 1
+    nodes = path.nodes(0.1)
+    np.testing.assert_allclose(nodes.poses[-1], [end.x, end.y, end.yaw], atol=1e-12)
+
+
+@pytest.mark.parametrize("segments,field", [
+    ((Segment(0.0, 2, 1.0),), "segments[0].direction"),
+    ((Segment(0.0, 1, -1.0),), "segments[0].length"),
+    ((Segment(float("nan"), 1, 1.0),), "segments[0].curvature"),
+])
+def test_bad_segments(segments, field):
+    with pytest.raises(PathError) as info:
+        TractorPath(Pose(0, 0, 0), segments)
+    assert info.value.field == field
+
+
+def test_bad_initial_angles(auriga):
+    with pytest.raises(PathError):
+        simulate(auriga, MIXED, initial_joint_angles=[0.0])
