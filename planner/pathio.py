@@ -1,0 +1,199 @@
+"""The JSON path format other tools can write, and CSV of sampled paths.
+
+A path file is a JSON object::
+
+    {
+      "format": "trailer-planner/path", "version": 1,          # optional on input
+      "start": {"x": m, "y": m, "yaw": rad},
+      "segments": [{"curvature": 1/m, "direction": 1 or -1, "length": m}, ...]
+    }
+
+or, for a path that exists only as sampled poses (a user's own generator)::
+
+    {"samples": [{"s": m, "x": m, "y": m, "yaw": rad, "curvature": 1/m, "direction": 1}, ...]}
+
+(``s``, ``curvature`` and ``direction`` of a sample are optional: ``s`` defaults to the
+distance between samples, ``direction`` to 1, ``curvature`` to the heading change
+per metre). When both are present ``segments`` is the path and ``samples`` is
+informative. Outputs add ``chain`` (sampled poses of every unit and joint angles),
+``trajectory`` (speed profile, when planned), ``vehicle``, ``map``, ``report`` and
+``provenance``; those keys are accepted and ignored on input. Any other key is an error.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import PathError
+from .kinematics import ChainTrajectory, Pose, SampledPath, Segment, TractorPath
+from .report import to_jsonable, write_atomic
+
+__all__ = ["load_path", "path_from_dict", "path_to_dict", "chain_to_dict", "samples_csv", "FORMAT"]
+
+FORMAT = "trailer-planner/path"
+_INPUT_KEYS = {"format", "version", "start", "segments", "samples"}
+_OUTPUT_KEYS = {"chain", "trajectory", "vehicle", "map", "report", "provenance", "status", "statistics",
+                "steering_limit", "goal", "joint_angles_at_goal_deg"}
+_SAMPLE_KEYS = {"s", "x", "y", "yaw", "curvature", "direction", "speed", "t"}
+
+
+def _num(value: Any, name: str, source) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise PathError(name, value, "must be a finite number", source)
+    return float(value)
+
+
+def path_from_dict(data: Any, source: str | None = None) -> TractorPath | SampledPath:
+    """Read a path mapping (see the module docstring); raises :class:`PathError`."""
+    if not isinstance(data, dict):
+        raise PathError("path", type(data).__name__, "must be a JSON object", source)
+    unknown = sorted(set(data) - _INPUT_KEYS - _OUTPUT_KEYS)
+    if unknown:
+        raise PathError(unknown[0], data[unknown[0]], "unknown key", source)
+    if "format" in data and data["format"] != FORMAT:
+        raise PathError("format", data["format"], f"must be {FORMAT!r}", source)
+    if "segments" in data:
+        start = data.get("start")
+        if not isinstance(start, dict):
+            raise PathError("start", start, "must be an object {x, y, yaw}", source)
+        bad = sorted(set(start) - {"x", "y", "yaw"})
+        if bad:
+            raise PathError(f"start.{bad[0]}", start[bad[0]], "unknown key", source)
+        for key in ("x", "y", "yaw"):
+            if key not in start:
+                raise PathError(f"start.{key}", None, "is required", source)
+        pose = Pose(*(_num(start[k], f"start.{k}", source) for k in ("x", "y", "yaw")))
+        if not isinstance(data["segments"], list) or not data["segments"]:
+            raise PathError("segments", data["segments"], "must be a non-empty list", source)
+        segments = []
+        for k, seg in enumerate(data["segments"]):
+            where = f"segments[{k}]"
+            if not isinstance(seg, dict):
+                raise PathError(where, seg, "must be an object", source)
+            bad = sorted(set(seg) - {"curvature", "direction", "length", "type"})
+            if bad:
+                raise PathError(f"{where}.{bad[0]}", seg[bad[0]], "unknown key", source)
+            for key in ("curvature", "direction", "length"):
+                if key not in seg:
+                    raise PathError(f"{where}.{key}", None, "is required", source)
+            direction = seg["direction"]
+            if direction not in (1, -1) or isinstance(direction, bool):
+                raise PathError(f"{where}.direction", direction, "must be 1 or -1", source)
+            length = _num(seg["length"], f"{where}.length", source)
+            if length < 0:
+                raise PathError(f"{where}.length", length, "must be >= 0 (m)", source)
+            segments.append(Segment(_num(seg["curvature"], f"{where}.curvature", source), int(direction), length))
+        return TractorPath(pose, tuple(segments))
+    if "samples" in data:
+        samples = data["samples"]
+        if not isinstance(samples, list) or len(samples) < 2:
+            raise PathError("samples", samples if not isinstance(samples, list) else len(samples),
+                            "must be a list of at least 2 samples", source)
+        cols: dict[str, list] = {k: [] for k in _SAMPLE_KEYS}
+        for k, sample in enumerate(samples):
+            if not isinstance(sample, dict):
+                raise PathError(f"samples[{k}]", sample, "must be an object", source)
+            bad = sorted(set(sample) - _SAMPLE_KEYS)
+            if bad:
+                raise PathError(f"samples[{k}].{bad[0]}", sample[bad[0]], "unknown key", source)
+            for key in ("x", "y", "yaw"):
+                if key not in sample:
+                    raise PathError(f"samples[{k}].{key}", None, "is required", source)
+            for key in _SAMPLE_KEYS:
+                if key in sample:
+                    cols[key].append(_num(sample[key], f"samples[{k}].{key}", source))
+        n = len(samples)
+
+        def column(key):
+            if not cols[key]:
+                return None
+            if len(cols[key]) != n:
+                raise PathError(f"samples[].{key}", len(cols[key]), f"must be given for all {n} samples or none", source)
+            return cols[key]
+
+        return SampledPath.from_arrays(cols["x"], cols["y"], cols["yaw"], column("curvature"),
+                                       column("direction"), column("s"))
+    raise PathError("segments", None, "a path needs 'segments' (with 'start') or 'samples'", source)
+
+
+def load_path(path: str | Path) -> TractorPath | SampledPath:
+    """Load a JSON path file; raises :class:`PathError` naming the field and value."""
+    text_path = str(path)
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise PathError("path", text_path, f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise PathError(f"line {exc.lineno}", text_path, f"is not valid JSON ({exc.msg})") from None
+    return path_from_dict(data, source=text_path)
+
+
+def path_to_dict(path: TractorPath | SampledPath) -> dict:
+    """The JSON mapping of a path."""
+    if isinstance(path, TractorPath):
+        return {
+            "format": FORMAT,
+            "version": 1,
+            "start": {"x": path.start.x, "y": path.start.y, "yaw": path.start.yaw},
+            "segments": [{"curvature": s.curvature, "direction": s.direction, "length": s.length}
+                         for s in path.segments],
+        }
+    return {
+        "format": FORMAT,
+        "version": 1,
+        "samples": [
+            {"s": float(s), "x": float(p[0]), "y": float(p[1]), "yaw": float(p[2]),
+             "curvature": float(k), "direction": int(d)}
+            for s, p, k, d in zip(path.s, path.poses, path.curvature, path.direction)
+        ],
+    }
+
+
+def chain_to_dict(traj: ChainTrajectory, every: int = 1) -> dict:
+    """Sampled poses of every unit and joint angles (rad), column-wise."""
+    idx = np.unique(np.concatenate([np.arange(0, len(traj.s), every), [len(traj.s) - 1]]))
+    return to_jsonable({
+        "s": traj.s[idx],
+        "curvature": traj.curvature[idx],
+        "direction": traj.direction[idx],
+        "unit_poses": traj.poses[idx],
+        "joint_angles": traj.joint_angles[idx],
+        "hitches": traj.hitches[idx],
+        "units": ["tractor"] + [f"trailer {i}" for i in range(1, traj.n_trailers + 1)],
+        "pose_fields": ["x", "y", "yaw"],
+    })
+
+
+def samples_csv(traj: ChainTrajectory, speed: np.ndarray | None = None, time: np.ndarray | None = None,
+                every: int = 1) -> str:
+    """CSV of the sampled path: s, tractor pose, curvature, direction, [t, speed], units, joint angles (deg)."""
+    idx = np.unique(np.concatenate([np.arange(0, len(traj.s), every), [len(traj.s) - 1]]))
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    head = ["s", "x", "y", "yaw", "curvature", "direction"]
+    if time is not None:
+        head += ["t", "speed"]
+    for i in range(1, traj.n_trailers + 1):
+        head += [f"trailer{i}_x", f"trailer{i}_y", f"trailer{i}_yaw", f"theta{i}_deg"]
+    w.writerow(head)
+    for k in idx:
+        row = [traj.s[k], *traj.poses[k, 0], traj.curvature[k], int(traj.direction[k])]
+        if time is not None:
+            row += [time[k], speed[k]]
+        for i in range(traj.n_trailers):
+            row += [*traj.poses[k, i + 1], math.degrees(traj.joint_angles[k, i])]
+        w.writerow([f"{v:.6f}" if isinstance(v, float) else v for v in row])
+    return out.getvalue()
+
+
+def write_path_json(path: str | Path, payload: dict) -> Path:
+    return write_atomic(path, json.dumps(to_jsonable(payload), indent=1, allow_nan=False) + "\n")
