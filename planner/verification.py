@@ -1,0 +1,561 @@
+"""Whole-chain verification of a tractor path on a map.
+
+:func:`verify` simulates the chain along the path at a step tied to the map's
+cell size and checks, for every unit and every node: the joint limits, the
+unit's clearance to obstacles (outside the map counts as an obstacle), and
+the clearance between units (see :mod:`planner.interunit` for what that means
+for adjacent units). It returns a frozen :class:`VerificationReport`: pass or
+fail, every violation with where and by how much, and the figures a reviewer
+asks for (clearances, peak joint angles, off-tracking, swept envelopes).
+
+Obstacle clearance is decided in two stages, like Nav2's footprint checks: a
+cheap conservative bound from the distance field and covering circles screens
+every node; the exact fcl distance is computed only where that bound cannot
+prove the required clearance, and for the nodes that can hold a unit's minimum.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .collision import ObstacleWorld, box_distance, clearance_lower_bound
+from .errors import ConfigError
+from .interunit import joint_contacts, nonadjacent_clearance, unit_corners
+from .kinematics import ChainTrajectory, PathNodes, SampledPath, TractorPath, simulate
+from .maps import OccupancyGrid
+from .steering import steering_limit
+from .vehicle import Vehicle
+
+__all__ = [
+    "ViolationKind",
+    "Violation",
+    "UnitClearance",
+    "VerifyOptions",
+    "VerificationReport",
+    "verify",
+]
+
+
+class ViolationKind(str, enum.Enum):
+    JOINT_LIMIT = "joint_limit"
+    UNIT_OBSTACLE = "unit_obstacle"
+    UNIT_UNIT = "unit_unit"
+    OUTSIDE_MAP = "outside_map"
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One contiguous stretch of path over which one check fails.
+
+    ``s_start``/``s_end`` bound the stretch (m of tractor arc length); ``s``,
+    ``x``, ``y`` locate its worst node; ``value`` is the worst measured value
+    and ``limit`` what was required: rad for joint limits, m for clearances
+    (value < limit). ``side`` is ``"left"``/``"right"`` of the tractor's
+    heading for obstacle contacts.
+    """
+
+    kind: ViolationKind
+    unit: int
+    other: int | None
+    s_start: float
+    s_end: float
+    s: float
+    x: float
+    y: float
+    value: float
+    limit: float
+    side: str | None = None
+
+    def describe(self, unit_names) -> str:
+        name = unit_names[self.unit]
+        where = f"s = {self.s:.2f} m ({self.x:.2f}, {self.y:.2f})"
+        span = f"from s = {self.s_start:.2f} to {self.s_end:.2f} m"
+        if self.kind is ViolationKind.JOINT_LIMIT:
+            return (f"{name}: joint angle {math.degrees(self.value):.1f} deg exceeds its limit "
+                    f"{math.degrees(self.limit):.1f} deg at {where}, {span}")
+        if self.kind is ViolationKind.UNIT_UNIT:
+            return (f"{name} and {unit_names[self.other]}: clearance {self.value:.3f} m < {self.limit:.3f} m "
+                    f"at {where}, {span}")
+        if self.kind is ViolationKind.OUTSIDE_MAP:
+            return f"{name}: leaves the map by {-self.value:.3f} m at {where}, {span}"
+        return (f"{name}: obstacle on its {self.side}, clearance {self.value:.3f} m < {self.limit:.3f} m "
+                f"at {where}, {span}")
+
+
+@dataclass(frozen=True)
+class UnitClearance:
+    """A unit's smallest obstacle clearance (m) along the path, and where (tractor s, position)."""
+
+    unit: int
+    clearance: float
+    s: float
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
+class VerifyOptions:
+    """Parameters of :func:`verify` (lengths in m).
+
+    Attributes
+    ----------
+    step : float or None
+        Node spacing along the tractor path; default half the cell size,
+        within [0.005, 0.05].
+    obstacle_clearance : float
+        Clearance every unit must keep to obstacles (0: no contact).
+    unit_clearance : float
+        Clearance required between units (outside hitch regions).
+    check_joint_limits : bool
+        Check |theta_i| against each joint's effective limit (stop or body contact).
+    initial_joint_angles : tuple of float or None
+        Joint angles at the start (rad); default a straight chain.
+    """
+
+    step: float | None = None
+    obstacle_clearance: float = 0.0
+    unit_clearance: float = 0.0
+    check_joint_limits: bool = True
+    initial_joint_angles: tuple[float, ...] | None = None
+
+    def __post_init__(self):
+        if self.step is not None and not (self.step > 0 and math.isfinite(self.step)):
+            raise ConfigError("step", self.step, "must be a positive number of metres")
+        for name in ("obstacle_clearance", "unit_clearance"):
+            value = getattr(self, name)
+            if not (value >= 0 and math.isfinite(value)):
+                raise ConfigError(name, value, "must be a number of metres >= 0")
+
+    def resolved_step(self, grid: OccupancyGrid) -> float:
+        if self.step is not None:
+            return float(self.step)
+        return float(min(0.05, max(0.005, 0.5 * grid.resolution)))
+
+
+@dataclass(frozen=True)
+class VerificationReport:
+    """The result of :func:`verify`. Lengths in m, angles in rad."""
+
+    passed: bool
+    violations: tuple[Violation, ...]
+    obstacle_clearance: tuple[UnitClearance, ...]
+    interunit_clearance: float
+    interunit_pair: tuple[int, int] | None
+    interunit_s: float
+    peak_joint_angles: np.ndarray
+    joint_limits: np.ndarray
+    max_off_tracking: np.ndarray
+    max_off_tracking_s: np.ndarray
+    off_tracking: np.ndarray = field(repr=False)
+    options: VerifyOptions
+    step: float
+    unit_names: tuple[str, ...]
+    vehicle: Vehicle = field(repr=False)
+    trajectory: ChainTrajectory = field(repr=False)
+
+    @property
+    def min_obstacle_clearance(self) -> float:
+        return min((c.clearance for c in self.obstacle_clearance), default=math.inf)
+
+    def first_violation(self) -> Violation | None:
+        return min(self.violations, key=lambda v: v.s_start, default=None)
+
+    @cached_property
+    def envelopes(self):
+        """Each unit's swept envelope as a shapely polygon (world frame)."""
+        import shapely
+
+        traj = self.trajectory
+        every = max(1, int(round(0.05 / self.step)))
+        idx = np.unique(np.concatenate([np.arange(0, len(traj.s), every), [len(traj.s) - 1]]))
+        corners = unit_corners(self.vehicle, traj.poses[idx])  # (K, units, 4, 2)
+        out = []
+        for u in range(self.vehicle.n_units):
+            c = corners[:, u]
+            # hull of consecutive footprints covers the sweep between the sampled nodes
+            pairs = np.concatenate([c[:-1], c[1:]], axis=1) if len(c) > 1 else c
+            hulls = shapely.convex_hull(shapely.multipoints(pairs))
+            out.append(shapely.union_all(hulls))
+        return tuple(out)
+
+    def to_geojson(self) -> dict:
+        """Envelopes as a GeoJSON FeatureCollection (world metres, one feature per unit)."""
+        import shapely
+
+        features = []
+        for u, env in enumerate(self.envelopes):
+            features.append({
+                "type": "Feature",
+                "properties": {
+                    "unit": u,
+                    "name": self.unit_names[u],
+                    "min_obstacle_clearance": _finite(self.obstacle_clearance[u].clearance),
+                    "violations": sum(1 for v in self.violations if v.unit == u),
+                },
+                "geometry": shapely.geometry.mapping(env),
+            })
+        for v in self.violations:
+            features.append({
+                "type": "Feature",
+                "properties": {"violation": v.kind.value, "unit": v.unit, "name": self.unit_names[v.unit],
+                               "s": v.s, "value": _finite(v.value), "limit": _finite(v.limit), "side": v.side},
+                "geometry": {"type": "Point", "coordinates": [v.x, v.y]},
+            })
+        return {"type": "FeatureCollection", "features": _jsonable(features)}
+
+    def to_dict(self) -> dict:
+        return _jsonable({
+            "passed": self.passed,
+            "step": self.step,
+            "violations": [
+                {"kind": v.kind.value, "unit": v.unit, "unit_name": self.unit_names[v.unit], "other": v.other,
+                 "s_start": v.s_start, "s_end": v.s_end, "s": v.s, "x": v.x, "y": v.y, "value": v.value,
+                 "limit": v.limit, "side": v.side,
+                 "message": v.describe(self.unit_names)}
+                for v in self.violations
+            ],
+            "obstacle_clearance": [
+                {"unit": c.unit, "unit_name": self.unit_names[c.unit], "clearance": c.clearance,
+                 "s": c.s, "x": c.x, "y": c.y}
+                for c in self.obstacle_clearance
+            ],
+            "interunit_clearance": self.interunit_clearance,
+            "interunit_pair": self.interunit_pair,
+            "interunit_s": self.interunit_s,
+            "peak_joint_angles_deg": np.degrees(self.peak_joint_angles),
+            "joint_limits_deg": np.degrees(self.joint_limits),
+            "max_off_tracking": self.max_off_tracking,
+            "max_off_tracking_s": self.max_off_tracking_s,
+            "options": {
+                "step": self.options.step,
+                "obstacle_clearance": self.options.obstacle_clearance,
+                "unit_clearance": self.options.unit_clearance,
+                "check_joint_limits": self.options.check_joint_limits,
+                "initial_joint_angles": self.options.initial_joint_angles,
+            },
+        })
+
+    def summary(self) -> str:
+        lines = [f"verification: {'PASS' if self.passed else 'FAIL'}  "
+                 f"({len(self.trajectory.s)} nodes, step {self.step:.3f} m, "
+                 f"path {self.trajectory.s[-1]:.2f} m)"]
+        for v in sorted(self.violations, key=lambda v: v.s_start):
+            lines.append("  violation  " + v.describe(self.unit_names))
+        lines.append("unit                 min obstacle clearance     at s      peak |theta|  limit    max off-tracking")
+        for u, c in enumerate(self.obstacle_clearance):
+            if u == 0:
+                joint, offt = "", ""
+            else:
+                joint = (f"{math.degrees(self.peak_joint_angles[u - 1]):8.1f} deg"
+                         f" {math.degrees(self.joint_limits[u - 1]):5.1f} deg")
+                offt = f"{self.max_off_tracking[u - 1]:8.3f} m"
+            lines.append(f"{self.unit_names[u]:<20} {c.clearance:12.3f} m {c.s:12.2f} m  {joint:<24}  {offt}")
+        if self.interunit_pair is not None:
+            a, b = self.interunit_pair
+            lines.append(f"closest units: {self.unit_names[a]} / {self.unit_names[b]}, "
+                         f"{self.interunit_clearance:.3f} m at s = {self.interunit_s:.2f} m")
+        return "\n".join(lines)
+
+
+def _finite(x):
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _jsonable(x):
+    from .report import to_jsonable
+
+    return to_jsonable(x)
+
+
+def _runs(mask: np.ndarray):
+    """Start and end (inclusive) indices of the True runs of a boolean array."""
+    if not mask.any():
+        return []
+    padded = np.concatenate([[False], mask, [False]])
+    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
+    return list(zip(edges[0::2], edges[1::2] - 1))
+
+
+def _unit_boxes(vehicle: Vehicle, traj: ChainTrajectory, unit: int):
+    body = vehicle.bodies[unit]
+    pose = traj.poses[:, unit]
+    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    centres = pose[:, :2] + body.center_offset * np.stack([c, s], -1)
+    return centres, pose[:, 2], body.half_length, body.half_width
+
+
+def _side(traj: ChainTrajectory, k: int, point: np.ndarray) -> str:
+    tractor = traj.poses[k, 0]
+    heading = np.array([math.cos(tractor[2]), math.sin(tractor[2])])
+    rel = point - traj.poses[k, 0, :2]
+    cross = heading[0] * rel[1] - heading[1] * rel[0]
+    return "left" if cross > 0 else "right"
+
+
+def _distance_to_arcs(pts, starts, curvature, direction, lengths):
+    """Distance from points to the tractor's arcs (one arc per point), exact for constant curvature."""
+    heading = starts[:, 2]
+    t = np.stack([np.cos(heading), np.sin(heading)], -1)
+    n = np.stack([-t[:, 1], t[:, 0]], -1)
+    rel = pts - starts[:, :2]
+    # a frame that follows the direction of travel: reversing flips both axes
+    along = np.einsum("ij,ij->i", rel, t) * direction
+    across = np.einsum("ij,ij->i", rel, n) * direction
+    out = np.empty(len(pts))
+    straight = np.abs(curvature) < 1e-12
+    # straight pieces: distance to the segment
+    u = np.clip(along, 0.0, lengths)
+    out[straight] = np.hypot(along - u, across)[straight]
+    curved = ~straight
+    if curved.any():
+        k = (curvature * direction)[curved]  # curvature relative to the direction of travel
+        radius = 1.0 / np.abs(k)
+        side = np.sign(k)
+        cx = np.zeros(k.shape)
+        cy = side * radius
+        px, py = along[curved], across[curved]
+        dx, dy = px - cx, py - cy
+        # angle swept from the start point around the centre, in the direction of travel
+        start_angle = np.arctan2(-cy, 0.0 - cx)
+        ang = np.arctan2(dy, dx)
+        swept = (side * (ang - start_angle)) % (2 * np.pi)
+        arc_angle = lengths[curved] / radius
+        on_arc = swept <= arc_angle
+        d_circle = np.abs(np.hypot(dx, dy) - radius)
+        end_x = cx + radius * np.cos(start_angle + side * arc_angle)
+        end_y = cy + radius * np.sin(start_angle + side * arc_angle)
+        d_ends = np.minimum(np.hypot(px, py), np.hypot(px - end_x, py - end_y))
+        out[curved] = np.where(on_arc, d_circle, d_ends)
+    return out
+
+
+def _off_tracking(traj: ChainTrajectory):
+    """Distance (m) of every trailer axle from the tractor's path: the largest, its s, and per node.
+
+    The nearest node of the tractor path is found with a k-d tree; the exact
+    distance is then taken to the constant-curvature arcs on either side of
+    it, so no chord error enters (a polyline would read a sagitta h^2 / 8R short).
+    Behind the start the tractor's path is taken to continue straight back (the
+    chain starts there), so trailers waiting behind the start are not off-tracking.
+    """
+    from scipy.spatial import cKDTree
+
+    path = traj.poses[:, 0, :2]
+    n = traj.n_trailers
+    worst = np.zeros(n)
+    worst_s = np.zeros(n)
+    series = np.zeros((len(path), n))
+    if n == 0 or len(path) < 2:
+        return worst, worst_s, series
+    tree = cKDTree(path)
+    lengths = np.diff(traj.s)
+    starts = traj.poses[:-1, 0]
+    first = traj.poses[0, 0]
+    behind = float(np.sum(np.abs(traj.poses[0, 1:, :2] - first[:2]).sum(axis=-1))) + 1.0
+    lead_in = np.array([first[0] - behind * np.cos(first[2]), first[1] - behind * np.sin(first[2]), first[2]])
+    for i in range(n):
+        pts = traj.poses[:, i + 1, :2]
+        # a few nearest nodes, since a path that passes a place twice (or ends where it
+        # began) has its closest arc next to any of them
+        _, nearest = tree.query(pts, k=min(3, len(path)))
+        nearest = nearest.reshape(len(pts), -1)
+        best = np.full(len(pts), np.inf)
+        for j in range(nearest.shape[1]):
+            for seg in (np.clip(nearest[:, j] - 1, 0, len(lengths) - 1), np.clip(nearest[:, j], 0, len(lengths) - 1)):
+                d = _distance_to_arcs(pts, starts[seg], traj.curvature[seg], traj.direction[seg], lengths[seg])
+                best = np.minimum(best, d)
+        ones = np.ones(len(pts))
+        best = np.minimum(best, _distance_to_arcs(pts, np.broadcast_to(lead_in, (len(pts), 3)), 0.0 * ones,
+                                                  ones, behind * ones))
+        k = int(np.argmax(best))
+        worst[i], worst_s[i] = best[k], traj.s[k]
+        series[:, i] = best
+    return worst, worst_s, series
+
+
+def _obstacle_clearance(world: ObstacleWorld, grid: OccupancyGrid, vehicle, traj, unit, required):
+    """Exact minimum clearance of one unit, and the nodes where it is below ``required``."""
+    centres, yaws, hl, hw = _unit_boxes(vehicle, traj, unit)
+    lower = clearance_lower_bound(grid, centres, yaws, hl, hw)
+    exact = np.full(len(lower), np.nan)
+    # every node the bound cannot clear is checked exactly
+    doubtful = np.flatnonzero(lower <= required)
+    if doubtful.size:
+        exact[doubtful] = world.distance(centres[doubtful], yaws[doubtful], hl, hw, signed=True).distance
+    # then the minimum: visit nodes by increasing bound until the bound exceeds the best exact value
+    best = np.nanmin(exact) if doubtful.size else math.inf
+    order = np.argsort(lower)
+    batch = 64
+    for start in range(0, len(order), batch):
+        chunk = order[start:start + batch]
+        chunk = chunk[np.isnan(exact[chunk])]
+        if lower[order[start]] >= best:
+            break
+        if chunk.size:
+            exact[chunk] = world.distance(centres[chunk], yaws[chunk], hl, hw, signed=True).distance
+            best = min(best, float(np.nanmin(exact[chunk])))
+    k = int(np.nanargmin(exact)) if np.any(np.isfinite(exact)) else int(np.argmin(lower))
+    value = float(exact[k]) if np.isfinite(exact[k]) else float(lower[k])
+    failing = np.zeros(len(lower), bool)
+    failing[doubtful] = exact[doubtful] < required if required > 0 else exact[doubtful] <= 0.0
+    return value, k, failing, exact, centres, yaws, hl, hw
+
+
+def verify(
+    vehicle: Vehicle,
+    grid: OccupancyGrid,
+    path: TractorPath | SampledPath | PathNodes,
+    options: VerifyOptions | None = None,
+    *,
+    world: ObstacleWorld | None = None,
+) -> VerificationReport:
+    """Check that the whole chain can drive ``path`` on ``grid``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    grid : OccupancyGrid
+    path : TractorPath, SampledPath or PathNodes
+    options : VerifyOptions, optional
+    world : ObstacleWorld, optional
+        Reuse a collision world already built for ``grid`` (it is built otherwise).
+
+    Returns
+    -------
+    VerificationReport
+        ``passed`` is True only when no check fails anywhere.
+    """
+    options = options or VerifyOptions()
+    step = options.resolved_step(grid)
+    world = world or ObstacleWorld(grid)
+    traj = simulate(vehicle, path, step=step, initial_joint_angles=options.initial_joint_angles)
+    names = ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1))
+    violations: list[Violation] = []
+    s = traj.s
+
+    # joint limits (effective: the stop or the adjacent bodies' contact angle)
+    limits = np.array([b.effective_joint_limit for b in steering_limit(vehicle).joints])
+    abs_theta = np.abs(traj.joint_angles)
+    peaks = abs_theta.max(axis=0) if len(s) else np.zeros(vehicle.n_trailers)
+    if options.check_joint_limits:
+        for i in range(vehicle.n_trailers):
+            for a, b in _runs(abs_theta[:, i] > limits[i]):
+                k = a + int(np.argmax(abs_theta[a:b + 1, i]))
+                hx, hy = traj.hitches[k, i]
+                violations.append(Violation(ViolationKind.JOINT_LIMIT, i + 1, i, float(s[a]), float(s[b]),
+                                            float(s[k]), float(hx), float(hy), float(abs_theta[k, i]),
+                                            float(limits[i])))
+
+    # leaving the map: any body corner outside the map rectangle
+    corners = unit_corners(vehicle, traj.poses)  # (N, units, 4, 2)
+    inside = grid.contains(corners.reshape(-1, 2)).reshape(corners.shape[:-1])
+    for u in range(vehicle.n_units):
+        out = ~inside[:, u].all(axis=1)
+        for a, b in _runs(out):
+            k = a + int(np.argmax((~inside[a:b + 1, u]).sum(axis=1)))
+            corner = corners[k, u][~inside[k, u]][0]
+            depth = -_outside_depth(grid, corner)
+            violations.append(Violation(ViolationKind.OUTSIDE_MAP, u, None, float(s[a]), float(s[b]),
+                                        float(s[k]), float(corner[0]), float(corner[1]), depth, 0.0))
+
+    # obstacles, per unit
+    clearances = []
+    for u in range(vehicle.n_units):
+        value, k, failing, exact, centres, yaws, hl, hw = _obstacle_clearance(
+            world, grid, vehicle, traj, u, options.obstacle_clearance)
+        pose = traj.poses[k, u]
+        clearances.append(UnitClearance(u, value, float(s[k]), float(pose[0]), float(pose[1])))
+        for a, b in _runs(failing):
+            seg = exact[a:b + 1]
+            kk = a + int(np.nanargmin(seg))
+            res = world.distance(centres[kk:kk + 1], yaws[kk:kk + 1], hl, hw, signed=True)
+            contact = res.point_on_body[0]
+            violations.append(Violation(ViolationKind.UNIT_OBSTACLE, u, None, float(s[a]), float(s[b]),
+                                        float(s[kk]), float(contact[0]), float(contact[1]),
+                                        float(exact[kk]), options.obstacle_clearance,
+                                        _side(traj, kk, res.point_on_obstacle[0])))
+
+    # between units: adjacent pairs from the contact tables, the rest exactly
+    best_pair, best_value, best_s = None, math.inf, float("nan")
+    for contact in joint_contacts(vehicle):
+        i = contact.joint
+        clearance = contact.clearance(traj.joint_angles[:, i - 1])
+        k = int(np.argmin(clearance))
+        if clearance[k] < best_value:
+            best_pair, best_value, best_s = (i - 1, i), float(clearance[k]), float(s[k])
+        bad = clearance < options.unit_clearance if options.unit_clearance > 0 else clearance <= 0.0
+        for a, b in _runs(bad):
+            kk = a + int(np.argmin(clearance[a:b + 1]))
+            hx, hy = traj.hitches[kk, i - 1]
+            violations.append(Violation(ViolationKind.UNIT_UNIT, i - 1, i, float(s[a]), float(s[b]),
+                                        float(s[kk]), float(hx), float(hy), float(clearance[kk]),
+                                        options.unit_clearance))
+    if vehicle.n_units >= 3:
+        value, k, pair = nonadjacent_clearance(vehicle, traj.poses)
+        if value < best_value:
+            best_pair, best_value, best_s = pair, value, float(s[k])
+        violations.extend(_nonadjacent_violations(vehicle, traj, options.unit_clearance))
+
+    off, off_s, off_series = _off_tracking(traj)
+    return VerificationReport(
+        passed=not violations,
+        violations=tuple(sorted(violations, key=lambda v: (v.s_start, v.unit))),
+        obstacle_clearance=tuple(clearances),
+        interunit_clearance=best_value,
+        interunit_pair=best_pair,
+        interunit_s=best_s,
+        peak_joint_angles=peaks,
+        joint_limits=limits,
+        max_off_tracking=off,
+        max_off_tracking_s=off_s,
+        off_tracking=off_series,
+        options=options,
+        step=step,
+        unit_names=names,
+        vehicle=vehicle,
+        trajectory=traj,
+    )
+
+
+def _outside_depth(grid: OccupancyGrid, point: np.ndarray) -> float:
+    """How far (m) a point lies outside the map rectangle (in the map's own frame)."""
+    ox, oy, oyaw = grid.origin
+    c, s = math.cos(-oyaw), math.sin(-oyaw)
+    dx, dy = point[0] - ox, point[1] - oy
+    u, v = c * dx - s * dy, s * dx + c * dy
+    w, h = grid.cols * grid.resolution, grid.rows * grid.resolution
+    return float(max(-u, u - w, -v, v - h, 0.0))
+
+
+def _nonadjacent_violations(vehicle: Vehicle, traj: ChainTrajectory, required: float):
+    """Violations between non-adjacent units, checked exactly with fcl where circles cannot clear them."""
+    out = []
+    poses = traj.poses
+    offsets = np.array([b.center_offset for b in vehicle.bodies])
+    radii = np.array([math.hypot(b.half_length, b.half_width) for b in vehicle.bodies])
+    yaw = poses[..., 2]
+    centres = poses[..., :2] + np.stack([offsets * np.cos(yaw), offsets * np.sin(yaw)], -1)
+    for a in range(vehicle.n_units):
+        for b in range(a + 2, vehicle.n_units):
+            gap = np.linalg.norm(centres[:, a] - centres[:, b], axis=1) - radii[a] - radii[b]
+            doubtful = np.flatnonzero(gap <= required)
+            if not doubtful.size:
+                continue
+            ba, bb = vehicle.bodies[a], vehicle.bodies[b]
+            res = box_distance(centres[doubtful, a], yaw[doubtful, a], ba.half_length, ba.half_width,
+                               centres[doubtful, b], yaw[doubtful, b], bb.half_length, bb.half_width)
+            d = np.full(len(gap), np.inf)
+            d[doubtful] = res.distance
+            bad = d < required if required > 0 else d <= 0.0
+            for s0, s1 in _runs(bad):
+                kk = s0 + int(np.argmin(d[s0:s1 + 1]))
+                mid = 0.5 * (centres[kk, a] + centres[kk, b])
+                out.append(Violation(ViolationKind.UNIT_UNIT, a, b, float(traj.s[s0]), float(traj.s[s1]),
+                                     float(traj.s[kk]), float(mid[0]), float(mid[1]), float(d[kk]), required))
+    return out
