@@ -55,6 +55,250 @@ def _cmd_limits(args) -> int:
     return 0
 
 
+def _load_map_arg(args):
+    from .maps import load_any
+
+    return load_any(args.map, resolution=getattr(args, "resolution", None),
+                    unknown_is_occupied=not getattr(args, "unknown_free", False))
+
+
+def _cmd_verify(args) -> int:
+    from .pathio import chain_to_dict, load_path, path_to_dict, samples_csv, write_path_json
+    from .report import provenance, to_jsonable, write_atomic, write_json
+    from .vehicle import load_vehicle, vehicle_to_dict
+    from .verification import VerifyOptions, verify
+
+    vehicle = load_vehicle(args.vehicle)
+    grid = _load_map_arg(args)
+    path = load_path(args.path)
+    options = VerifyOptions(step=args.step, obstacle_clearance=args.clearance, unit_clearance=args.unit_clearance)
+    report = verify(vehicle, grid, path, options)
+    prov = provenance(command="verify", map=args.map, vehicle=args.vehicle, path=args.path,
+                      step=args.step, clearance=args.clearance, unit_clearance=args.unit_clearance)
+    if args.geojson:
+        write_json(args.geojson, report.to_geojson())
+    if args.out:
+        payload = path_to_dict(path)
+        payload.update(chain=chain_to_dict(report.trajectory), report=report.to_dict(),
+                       vehicle=vehicle_to_dict(vehicle), map=str(args.map), provenance=prov)
+        write_path_json(args.out, payload)
+    if args.csv:
+        write_atomic(args.csv, samples_csv(report.trajectory))
+    if args.rrd:
+        from viz.recording import record_verification
+
+        record_verification(report, grid, args.rrd)
+    if args.png:
+        from viz.plots import plot_verification
+
+        plot_verification(report, grid, args.png)
+    if args.json:
+        out = report.to_dict()
+        out["provenance"] = prov
+        print(json.dumps(to_jsonable(out), indent=2))
+    else:
+        print(report.summary())
+    return 0 if report.passed else 1
+
+
+def _pose_arg(text: str, name: str):
+    from .kinematics import Pose
+
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise InputError(name, text, "must be X,Y,YAW_DEG (metres, metres, degrees)")
+    try:
+        x, y, yaw_deg = (float(p) for p in parts)
+    except ValueError:
+        raise InputError(name, text, "must be three numbers X,Y,YAW_DEG") from None
+    import math
+
+    if not all(math.isfinite(v) for v in (x, y, yaw_deg)):
+        raise InputError(name, text, "must be finite numbers")
+    return Pose(x, y, math.radians(yaw_deg))
+
+
+def _write_plan_outputs(result, grid, args, prov) -> list[str]:
+    from .pathio import chain_to_dict, path_to_dict, samples_csv, write_path_json
+    from .report import write_atomic, write_json
+    from .vehicle import vehicle_to_dict
+
+    written = []
+    if args.out:
+        write_path_json(args.out, plan_payload(result, prov, map_name=str(args.map)))
+        written.append(args.out)
+    if args.csv and result.report is not None and result.trajectory is not None:
+        t = result.trajectory
+        write_atomic(args.csv, samples_csv(result.report.trajectory, speed=t.speed, time=t.time))
+        written.append(args.csv)
+    if args.geojson and result.report is not None:
+        write_json(args.geojson, result.report.to_geojson())
+        written.append(args.geojson)
+    if args.rrd:
+        from viz.recording import record_plan
+
+        record_plan(result, grid, args.rrd)
+        written.append(args.rrd)
+    if args.png:
+        from viz.plots import plot_plan
+
+        plot_plan(result, grid, args.png)
+        written.append(args.png)
+    return written
+
+
+def plan_payload(result, prov: dict, map_name: str) -> dict:
+    """The JSON written by ``plan --out``: path, chain, trajectory, report, vehicle, map, provenance."""
+    import math
+
+    from .pathio import chain_to_dict, path_to_dict
+    from .vehicle import vehicle_to_dict
+
+    payload = path_to_dict(result.path) if result.path is not None else {}
+    payload["status"] = result.status.value
+    payload["reason"] = result.reason
+    goal = result.request.goal
+    payload["goal"] = {"x": goal.x, "y": goal.y, "yaw": goal.yaw}
+    s = result.statistics
+    payload["statistics"] = {
+        "time_to_first_solution": s.time_to_first_solution, "time_to_first_verified": s.time_to_first_verified,
+        "total_time": s.total_time, "attempts": s.attempts, "planner": s.planner, "seed": s.seed,
+        "turning_radius": result.turning_radius,
+        "attempt_log": [{"index": a.index, "tractor_status": a.tractor_status, "turning_radius": a.turning_radius,
+                         "tractor_clearance": a.tractor_clearance, "forbidden": a.forbidden,
+                         "passed": None if a.report is None else a.report.passed, "repair": a.repair,
+                         "length": None if a.path is None else a.path.length}
+                        for a in result.attempts],
+    }
+    payload["steering_limit"] = result.steering.to_dict()
+    if result.joint_angles_at_goal is not None and result.path is not None:
+        payload["joint_angles_at_goal_deg"] = [math.degrees(t) for t in result.joint_angles_at_goal]
+    if result.report is not None:
+        payload["report"] = result.report.to_dict()
+        if result.path is not None:
+            payload["chain"] = chain_to_dict(result.report.trajectory)
+    if result.trajectory is not None:
+        payload["trajectory"] = {"s": result.report.trajectory.s, "speed": result.trajectory.speed,
+                                 "time": result.trajectory.time,
+                                 "curvature": result.report.trajectory.curvature,
+                                 "direction": result.report.trajectory.direction}
+    payload["vehicle"] = vehicle_to_dict(result.vehicle)
+    payload["map"] = map_name
+    payload["provenance"] = prov
+    return payload
+
+
+def _format_plan(result) -> str:
+    import math
+
+    s = result.statistics
+    lines = [f"plan: {result.status.value.upper()}  {result.reason}"]
+    lines.append(f"  planner {s.planner}, seed {s.seed}, turning radius {result.turning_radius:.3f} m "
+                 f"(gamma_0m {result.steering.gamma_max:.4f} 1/m), {s.attempts} attempt(s), {s.total_time:.2f} s")
+    if s.time_to_first_solution is not None:
+        lines.append(f"  first tractor path after {s.time_to_first_solution:.3f} s"
+                     + (f", first verified after {s.time_to_first_verified:.3f} s" if s.time_to_first_verified else ""))
+    for a in result.attempts:
+        verdict = "no path" if a.report is None else ("pass" if a.report.passed else "fail")
+        lines.append(f"  attempt {a.index + 1}: {verdict}" + (f" -> {a.repair}" if a.repair else ""))
+    if result.path is not None:
+        lines.append(f"  path {result.path.length:.2f} m, {len(result.path.segments)} segments, "
+                     f"{result.path.cusps} cusp(s), {result.trajectory.duration:.1f} s at the speed profile")
+        lines.append("  joint angles at the goal: "
+                     + ", ".join(f"{math.degrees(t):.2f} deg" for t in result.joint_angles_at_goal))
+    if result.report is not None:
+        lines.append(result.report.summary())
+    return "\n".join(lines)
+
+
+def _request_from_args(args, start, goal):
+    from .pipeline import PlanRequest
+
+    if not args.time > 0:
+        raise InputError("--time", args.time, "must be a positive number of seconds")
+    if args.seed < 0:
+        raise InputError("--seed", args.seed, "must be an integer >= 0")
+    return PlanRequest(start=start, goal=goal, planner=args.planner, time_limit=args.time, seed=args.seed,
+                       allow_reverse=args.allow_reverse, align=args.align,
+                       tractor_clearance=args.tractor_clearance, obstacle_clearance=args.clearance,
+                       max_iterations=args.iterations)
+
+
+def _cmd_plan(args) -> int:
+    from .pipeline import plan
+    from .report import provenance
+    from .vehicle import load_vehicle
+
+    start = _pose_arg(args.start, "--start")
+    goal = _pose_arg(args.goal, "--goal")
+    vehicle = load_vehicle(args.vehicle)
+    grid = _load_map_arg(args)
+    request = _request_from_args(args, start, goal)
+    result = plan(grid, vehicle, request)
+    prov = provenance(command="plan", map=args.map, vehicle=args.vehicle, request=request.to_dict())
+    written = _write_plan_outputs(result, grid, args, prov)
+    print(_format_plan(result))
+    for w in written:
+        print(f"wrote {w}")
+    return 0 if result.ok else 1
+
+
+def _cmd_demo(args) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from .maps import load_map
+    from .pipeline import PlanRequest, plan
+    from .report import provenance
+    from .scenarios import DEMO, write_map
+    from .vehicle import load_vehicle
+
+    out = Path(args.out or tempfile.mkdtemp(prefix="trailer-planner-demo-"))
+    out.mkdir(parents=True, exist_ok=True)
+    map_yaml = write_map(DEMO["map"], out)
+    grid = load_map(map_yaml)
+    vehicle = load_vehicle(DEMO["vehicle"])
+    start, goal = DEMO["start"], DEMO["goal"]
+    request = PlanRequest(start=start, goal=goal, seed=args.seed, time_limit=args.time)
+    result = plan(grid, vehicle, request)
+    prov = provenance(command="demo", map=str(map_yaml), vehicle=DEMO["vehicle"], request=request.to_dict())
+    args.map = str(map_yaml)
+    args.out = str(out / "plan.json")
+    args.csv = str(out / "plan.csv")
+    args.geojson = str(out / "envelopes.geojson")
+    args.rrd = str(out / "plan.rrd") if _have("rerun") else None
+    args.png = str(out / "plan.png") if _have("matplotlib") else None
+    written = _write_plan_outputs(result, grid, args, prov)
+    print(f"demo: {DEMO['vehicle']} on the {DEMO['map']} map ({DEMO['what']})")
+    print(_format_plan(result))
+    for w in written:
+        print(f"wrote {w}")
+    if not _have("rerun"):
+        print("no recording written: pip install rerun-sdk (or '.[viz]') for plan.rrd")
+    print(f"outputs in {out}")
+    return 0 if result.ok else 1
+
+
+def _have(module: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec(module) is not None
+
+
+def _add_plan_outputs(p):
+    p.add_argument("--out", metavar="PATH.json", help="write the path, chain, trajectory and report as JSON")
+    p.add_argument("--csv", metavar="FILE", help="write the trajectory samples as CSV")
+    p.add_argument("--geojson", metavar="FILE", help="write the swept envelopes as GeoJSON")
+    p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
+    p.add_argument("--png", metavar="FILE", help="write a swept-path picture")
+
+
+def _add_map_args(p):
+    p.add_argument("--map", required=True, help="map_server YAML, or an image with --resolution")
+    p.add_argument("--resolution", type=float, help="m/pixel when --map is a plain image")
+    p.add_argument("--unknown-free", action="store_true", help="treat unknown cells as free (default: occupied)")
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="trailer-planner",
@@ -71,6 +315,43 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tolerance", type=float, default=1e-4, help="bisection tolerance in 1/m (default 1e-4)")
     p.add_argument("--rrd", metavar="FILE", help="write a rerun recording of the step response")
     p.set_defaults(func=_cmd_limits)
+
+    p = sub.add_parser("verify", help="verify a tractor path for the whole chain (exit 1 if it fails)")
+    _add_map_args(p)
+    p.add_argument("--vehicle", required=True, help="a preset name or a vehicle YAML file")
+    p.add_argument("path", help="path JSON (segments from a start pose, or samples)")
+    p.add_argument("--step", type=float, help="simulation step in m (default: half a cell, 0.5-5 cm)")
+    p.add_argument("--clearance", type=float, default=0.0, help="required obstacle clearance in m")
+    p.add_argument("--unit-clearance", type=float, default=0.0, help="required clearance between units in m")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--geojson", metavar="OUT", help="write the swept envelopes as GeoJSON")
+    p.add_argument("--out", metavar="PATH.json", help="write the path with the chain's poses and the report")
+    p.add_argument("--csv", metavar="FILE", help="write the sampled path and chain as CSV")
+    p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
+    p.add_argument("--png", metavar="FILE", help="write a swept-path picture")
+    p.set_defaults(func=_cmd_verify)
+
+    p = sub.add_parser("plan", help="plan a path the whole chain can drive (exit 1 if none)")
+    _add_map_args(p)
+    p.add_argument("--vehicle", required=True, help="a preset name or a vehicle YAML file")
+    p.add_argument("--start", required=True, metavar="X,Y,YAW_DEG", help="tractor start pose (m, m, deg)")
+    p.add_argument("--goal", required=True, metavar="X,Y,YAW_DEG", help="tractor goal pose (m, m, deg)")
+    p.add_argument("--planner", default="bitstar", help="bitstar (default), rrtconnect, rrtstar, informedrrtstar")
+    p.add_argument("--time", type=float, default=5.0, help="time budget in s, repairs included (default 5)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--iterations", type=int, help="stop each OMPL run after this many iterations (bit-exact runs)")
+    p.add_argument("--allow-reverse", action="store_true", help="Reeds-Shepp: allow reversing")
+    p.add_argument("--align", action="store_true", help="arrive with every joint straight (a run-in)")
+    p.add_argument("--clearance", type=float, default=0.0, help="obstacle clearance every unit must keep (m)")
+    p.add_argument("--tractor-clearance", type=float, default=0.1, help="planning margin of the tractor (m)")
+    _add_plan_outputs(p)
+    p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser("demo", help="plan the bundled default scenario and write every output")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: a new temporary folder)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--time", type=float, default=10.0, help="time budget in s (default 10)")
+    p.set_defaults(func=_cmd_demo)
 
     for register in _EXTRA_COMMANDS:
         register(sub)

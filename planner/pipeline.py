@@ -1,0 +1,430 @@
+"""Plan a path the whole chain can drive: OMPL for the tractor, verification, repair.
+
+:func:`plan` is the library's main entry point::
+
+    from planner import load_map, load_vehicle, plan, Pose, PlanRequest
+    result = plan(load_map("maps/warehouse.yaml"), load_vehicle("tugger-train"),
+                  PlanRequest(start=Pose(5, 5, 0), goal=Pose(40, 30, 1.57)))
+    if result.ok:
+        result.path, result.report, result.trajectory
+
+The tractor is planned by OMPL on a Dubins (forward) or Reeds-Shepp space of
+radius ``radius_margin / gamma_0m``. Each candidate is verified for the whole
+chain; on failure the loop repairs and tries again within the time budget:
+places where a trailer hit something become forbidden discs for the tractor
+(pushing it wider round a corner), the tractor's clearance grows, and on joint
+or inter-unit violations the turning radius grows. A path that has not passed
+verification is never returned as a success.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .errors import ConfigError
+from .kinematics import Pose, Segment, TractorPath
+from .maps import OccupancyGrid
+from .steering import SteeringLimit, steering_limit
+from .trajectory import SpeedLimits, Trajectory, speed_profile
+from .vehicle import Vehicle
+from .verification import VerificationReport, VerifyOptions, ViolationKind, verify
+
+__all__ = ["PlanStatus", "PlanRequest", "Attempt", "PlanStatistics", "PlanResult", "plan"]
+
+
+class PlanStatus(str, enum.Enum):
+    SUCCESS = "success"
+    NO_PATH = "no_path"  # no tractor path found within the budget
+    INVALID_START = "invalid_start"
+    INVALID_GOAL = "invalid_goal"
+    START_OUTSIDE_MAP = "start_outside_map"
+    GOAL_OUTSIDE_MAP = "goal_outside_map"
+    VERIFICATION_FAILED = "verification_failed"  # candidates found, none passed after repair
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """What to plan, and how (lengths in m, angles in rad, times in s).
+
+    Attributes
+    ----------
+    start, goal : Pose
+        Tractor axle poses. The chain starts straight behind the start pose
+        unless ``initial_joint_angles`` says otherwise.
+    planner : str
+        ``bitstar`` (default), ``rrtconnect``, ``rrtstar`` or ``informedrrtstar``.
+    time_limit : float
+        Budget for the whole plan, repairs included.
+    seed : int
+        Makes a plan reproducible (with ``max_iterations`` bit-exactly).
+    allow_reverse : bool
+        Reeds-Shepp instead of forward-only Dubins; reverse stretches are
+        verified by simulating the chain backwards.
+    align : bool
+        Require every |theta_i| <= ``align_tolerance`` at the goal, by planning
+        to a pre-goal and adding a straight run-in long enough to settle.
+    radius_margin : float
+        Turning radius used = radius_margin / gamma_0m (>= 1).
+    tractor_clearance : float
+        Margin the tractor's body keeps to obstacles while planning.
+    obstacle_clearance, unit_clearance : float
+        Required by verification for every unit.
+    max_attempts : int
+        Planning attempts, the first included.
+    max_iterations : int or None
+        Stop each OMPL run on an iteration count instead of time (bit-exact
+        reproducibility across machines).
+    speed : SpeedLimits
+        For the trajectory handed to a path tracker.
+    """
+
+    start: Pose
+    goal: Pose
+    planner: str = "bitstar"
+    time_limit: float = 5.0
+    seed: int = 0
+    allow_reverse: bool = False
+    align: bool = False
+    align_tolerance: float = math.radians(2.0)
+    radius_margin: float = 1.05
+    tractor_clearance: float = 0.1
+    obstacle_clearance: float = 0.0
+    unit_clearance: float = 0.0
+    max_attempts: int = 8
+    max_iterations: int | None = None
+    initial_joint_angles: tuple[float, ...] | None = None
+    verify_step: float | None = None
+    speed: SpeedLimits = field(default_factory=SpeedLimits)
+
+    def __post_init__(self):
+        if not (isinstance(self.time_limit, (int, float)) and self.time_limit > 0 and math.isfinite(self.time_limit)):
+            raise ConfigError("time_limit", self.time_limit, "must be a positive number of seconds")
+        if not (self.radius_margin >= 1.0 and math.isfinite(self.radius_margin)):
+            raise ConfigError("radius_margin", self.radius_margin, "must be >= 1")
+        for name in ("tractor_clearance", "obstacle_clearance", "unit_clearance"):
+            value = getattr(self, name)
+            if not (value >= 0 and math.isfinite(value)):
+                raise ConfigError(name, value, "must be a number of metres >= 0")
+        if not (isinstance(self.max_attempts, int) and self.max_attempts >= 1):
+            raise ConfigError("max_attempts", self.max_attempts, "must be an integer >= 1")
+        if self.max_iterations is not None and not (isinstance(self.max_iterations, int) and self.max_iterations > 0):
+            raise ConfigError("max_iterations", self.max_iterations, "must be a positive integer")
+        if not (0 < self.align_tolerance < math.pi):
+            raise ConfigError("align_tolerance", self.align_tolerance, "must be in (0, pi) rad")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise ConfigError("seed", self.seed, "must be an integer >= 0")
+        for name in ("start", "goal"):
+            pose = getattr(self, name)
+            if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
+                raise ConfigError(name, (pose.x, pose.y, pose.yaw), "must be finite numbers")
+
+    def to_dict(self) -> dict:
+        return {
+            "start": {"x": self.start.x, "y": self.start.y, "yaw": self.start.yaw},
+            "goal": {"x": self.goal.x, "y": self.goal.y, "yaw": self.goal.yaw},
+            "planner": self.planner, "time_limit": self.time_limit, "seed": self.seed,
+            "allow_reverse": self.allow_reverse, "align": self.align,
+            "align_tolerance_deg": math.degrees(self.align_tolerance),
+            "radius_margin": self.radius_margin, "tractor_clearance": self.tractor_clearance,
+            "obstacle_clearance": self.obstacle_clearance, "unit_clearance": self.unit_clearance,
+            "max_attempts": self.max_attempts, "max_iterations": self.max_iterations,
+            "initial_joint_angles": self.initial_joint_angles, "verify_step": self.verify_step,
+            "speed": {"max_speed": self.speed.max_speed, "max_acceleration": self.speed.max_acceleration,
+                      "max_lateral_acceleration": self.speed.max_lateral_acceleration},
+        }
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One planning attempt of the repair loop.
+
+    ``tractor_status`` is the OMPL-level outcome; ``report`` is ``None`` when no
+    tractor path came out; ``forbidden`` are the discs (x, y, radius) the
+    tractor had to avoid; ``repair`` says what the next attempt changed.
+    """
+
+    index: int
+    tractor_status: str
+    path: TractorPath | None
+    report: VerificationReport | None
+    turning_radius: float
+    tractor_clearance: float
+    forbidden: tuple[tuple[float, float, float], ...]
+    seed: int
+    planning_time: float
+    repair: str = ""
+
+
+@dataclass(frozen=True)
+class PlanStatistics:
+    """Times in s from the start of :func:`plan`."""
+
+    time_to_first_solution: float | None
+    time_to_first_verified: float | None
+    total_time: float
+    attempts: int
+    planner: str
+    seed: int
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """The outcome of :func:`plan`: a status, the reason, and everything behind it."""
+
+    status: PlanStatus
+    reason: str
+    path: TractorPath | None
+    report: VerificationReport | None
+    trajectory: Trajectory | None
+    attempts: tuple[Attempt, ...]
+    statistics: PlanStatistics
+    request: PlanRequest
+    steering: SteeringLimit
+    turning_radius: float
+    vehicle: Vehicle = field(repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.status is PlanStatus.SUCCESS
+
+    @property
+    def joint_angles_at_goal(self) -> np.ndarray | None:
+        """theta_i at the end of the returned (or last candidate) path (rad)."""
+        report = self.report
+        if report is None:
+            return None
+        return report.trajectory.joint_angles[-1].copy()
+
+
+def _outside(grid: OccupancyGrid, pose: Pose) -> bool:
+    return not bool(grid.contains(np.array([[pose.x, pose.y]]))[0])
+
+
+def run_in_length(vehicle: Vehicle, tolerance: float) -> float:
+    """Straight run-in (m) after which every |theta_i| <= ``tolerance`` from any angles within the limits.
+
+    Simulates the chain straight ahead from every joint at its effective
+    limit (the worst start the forward-stable chain can be in) and returns the
+    arc length where the last joint settles, plus 10 %.
+    """
+    from .kinematics import simulate
+
+    if vehicle.n_trailers == 0:
+        return 0.0
+    limits = np.array([j.effective_joint_limit for j in steering_limit(vehicle).joints])
+    worst = 0.0
+    for signs in (np.ones(vehicle.n_trailers), (-1.0) ** np.arange(vehicle.n_trailers)):
+        length = 10.0 * float(np.sum(vehicle.tongues + np.abs(vehicle.hitch_offsets)))
+        for _ in range(6):
+            traj = simulate(vehicle, TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, length),)), step=0.02,
+                            initial_joint_angles=signs * limits)
+            settled = np.all(np.abs(traj.joint_angles) <= tolerance, axis=1)
+            # the first node after which the chain stays settled
+            if settled[-1]:
+                k = len(settled) - int(np.argmin(settled[::-1])) if not settled.all() else 0
+                worst = max(worst, float(traj.s[min(k, len(traj.s) - 1)]))
+                break
+            length *= 2.0
+        else:
+            raise ConfigError("align_tolerance", tolerance, "the chain does not settle that closely")
+    return 1.1 * worst
+
+
+def _pre_goal(goal: Pose, length: float) -> Pose:
+    return Pose(goal.x - length * math.cos(goal.yaw), goal.y - length * math.sin(goal.yaw), goal.yaw)
+
+
+def _repair(attempt_report: VerificationReport, vehicle: Vehicle, radius: float, clearance: float,
+            forbidden: list, request: PlanRequest, reverse: bool):
+    """Decide what the next attempt changes from a failed verification.
+
+    Returns (radius, clearance, forbidden, reverse, description).
+    """
+    kinds = {v.kind for v in attempt_report.violations}
+    notes = []
+    traj = attempt_report.trajectory
+    switched = False
+    if reverse:
+        # a passive chain is unstable in reverse: when it folds up while reversing,
+        # a wider turn will not save it, so the next attempt drives forward only
+        for v in attempt_report.violations:
+            if v.kind in (ViolationKind.JOINT_LIMIT, ViolationKind.UNIT_UNIT):
+                k = int(np.searchsorted(traj.s, v.s_start))
+                if np.any(traj.direction[max(0, k - 1):k + 1] < 0):
+                    reverse, switched = False, True
+                    notes.append("the chain jack-knifed while reversing: forward only")
+                    break
+    trailer_contacts = [v for v in attempt_report.violations
+                        if v.kind in (ViolationKind.UNIT_OBSTACLE, ViolationKind.OUTSIDE_MAP) and v.unit > 0]
+    tractor_contacts = [v for v in attempt_report.violations
+                        if v.kind in (ViolationKind.UNIT_OBSTACLE, ViolationKind.OUTSIDE_MAP) and v.unit == 0]
+    new_discs = []
+    for v in trailer_contacts:
+        # the trailer cut inside the tractor's track by up to its off-tracking; keep the
+        # tractor that far (plus the trailer's half width and the shortfall) from the contact
+        i = v.unit
+        body = vehicle.bodies[i]
+        shortfall = max(0.0, request.obstacle_clearance - v.value)
+        r = float(attempt_report.max_off_tracking[i - 1]) + body.half_width + shortfall + 0.25
+        new_discs.append((v.x, v.y, r))
+    if new_discs:
+        forbidden = forbidden + new_discs
+        notes.append(f"forbid {len(new_discs)} disc(s) where trailers touched")
+    if tractor_contacts:
+        clearance = clearance + max(0.1, max(request.obstacle_clearance - v.value for v in tractor_contacts))
+        notes.append(f"tractor clearance -> {clearance:.2f} m")
+    if (ViolationKind.JOINT_LIMIT in kinds or ViolationKind.UNIT_UNIT in kinds) and not switched:
+        radius *= 1.25
+        notes.append(f"turning radius -> {radius:.2f} m")
+    if not notes:
+        radius *= 1.1
+        notes.append(f"turning radius -> {radius:.2f} m")
+    return radius, clearance, forbidden, reverse, "; ".join(notes)
+
+
+def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanResult:
+    """Plan a tractor path that the whole chain can drive, or say why there is none.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The map; unknown cells are occupied unless the grid says otherwise,
+        and outside the map is a collision.
+    vehicle : Vehicle
+    request : PlanRequest
+
+    Returns
+    -------
+    PlanResult
+        ``status`` SUCCESS only with a path that passed :func:`verify`.
+        Wall time stays within ``request.time_limit`` plus one verification
+        and the final speed profile.
+    """
+    from .collision import ObstacleWorld
+    from .planning import PlannerName, TractorQuery, TractorStatus, plan_tractor
+
+    t0 = time.perf_counter()
+    try:
+        planner_name = PlannerName(request.planner)
+    except ValueError:
+        raise ConfigError("planner", request.planner,
+                          f"unknown planner (choose from {', '.join(p.value for p in PlannerName)})") from None
+    limit = steering_limit(vehicle)
+    if not (limit.gamma_max > 0 and math.isfinite(limit.gamma_max)):
+        raise ConfigError("tractor.max_curvature", None,
+                          "the vehicle has no curvature limit: give the tractor a steering lock")
+    radius = request.radius_margin / limit.gamma_max
+
+    def finish(status, reason, path=None, report=None, attempts=(), first=None, first_verified=None):
+        trajectory = speed_profile(report.trajectory, request.speed) if (report is not None and path is not None
+                                                                         and status is PlanStatus.SUCCESS) else None
+        stats = PlanStatistics(first, first_verified, time.perf_counter() - t0, len(attempts),
+                               planner_name.value, request.seed)
+        return PlanResult(status, reason, path if status is PlanStatus.SUCCESS else None,
+                          report, trajectory, tuple(attempts), stats, request, limit, radius, vehicle)
+
+    if _outside(grid, request.start):
+        return finish(PlanStatus.START_OUTSIDE_MAP,
+                      f"start ({request.start.x:.2f}, {request.start.y:.2f}) is outside the map {grid.bounds()}")
+    if _outside(grid, request.goal):
+        return finish(PlanStatus.GOAL_OUTSIDE_MAP,
+                      f"goal ({request.goal.x:.2f}, {request.goal.y:.2f}) is outside the map {grid.bounds()}")
+
+    world = ObstacleWorld(grid)
+    options = VerifyOptions(step=request.verify_step, obstacle_clearance=request.obstacle_clearance,
+                            unit_clearance=request.unit_clearance,
+                            initial_joint_angles=request.initial_joint_angles)
+
+    # the chain as it stands at the start must be clear before anything is planned
+    stand = TractorPath(request.start, (Segment(0.0, 1, 0.0),))
+    standing = verify(vehicle, grid, stand, options, world=world)
+    if not standing.passed:
+        v = standing.violations[0]
+        return finish(PlanStatus.INVALID_START, "at the start: " + v.describe(standing.unit_names),
+                      report=standing)
+
+    run_in = run_in_length(vehicle, request.align_tolerance) if request.align else 0.0
+    target = _pre_goal(request.goal, run_in) if run_in > 0 else request.goal
+    if run_in > 0 and _outside(grid, target):
+        return finish(PlanStatus.INVALID_GOAL,
+                      f"no room for the {run_in:.2f} m straight run-in that aligns the chain before the goal")
+
+    attempts: list[Attempt] = []
+    reverse = request.allow_reverse
+    clearance = request.tractor_clearance
+    forbidden: list[tuple[float, float, float]] = []
+    first_solution = first_verified = None
+    best_failed: VerificationReport | None = None
+    found_any = False
+    for k in range(request.max_attempts):
+        remaining = request.time_limit - (time.perf_counter() - t0)
+        if remaining <= 0.01:
+            break
+        # give each attempt a fair share, but the first one enough to find a path at all
+        share = remaining if k == request.max_attempts - 1 else max(remaining / 2.0, min(remaining, 0.5))
+        query = TractorQuery(
+            start=request.start, goal=target, turning_radius=radius, allow_reverse=reverse,
+            planner=planner_name, time_limit=share, seed=request.seed + k, footprint=vehicle.tractor.body,
+            clearance=clearance, max_iterations=request.max_iterations, forbidden=tuple(forbidden),
+        )
+        tractor = plan_tractor(grid, query)
+        status = tractor.status
+        if status is TractorStatus.INVALID_START:
+            return finish(PlanStatus.INVALID_START, tractor.reason, attempts=attempts)
+        if status is TractorStatus.INVALID_GOAL:
+            if run_in > 0:
+                return finish(PlanStatus.INVALID_GOAL, f"the pre-goal of the {run_in:.2f} m aligning run-in "
+                              f"is blocked: {tractor.reason}", attempts=attempts)
+            return finish(PlanStatus.INVALID_GOAL, tractor.reason, attempts=attempts)
+        if status is TractorStatus.START_OUTSIDE_MAP:
+            return finish(PlanStatus.START_OUTSIDE_MAP, tractor.reason, attempts=attempts)
+        if status is TractorStatus.GOAL_OUTSIDE_MAP:
+            return finish(PlanStatus.GOAL_OUTSIDE_MAP, tractor.reason, attempts=attempts)
+        if tractor.path is None:
+            attempts.append(Attempt(k, status.value, None, None, radius, clearance, tuple(forbidden),
+                                    request.seed + k, tractor.planning_time,
+                                    "no tractor path" if not forbidden else "no tractor path with the repairs"))
+            if forbidden:
+                # the repairs closed the way: drop the oldest disc and widen the turn instead
+                forbidden = forbidden[1:]
+                radius *= 1.1
+            continue
+        found_any = True
+        if first_solution is None:
+            attempt_began = (time.perf_counter() - t0) - tractor.planning_time
+            first_solution = attempt_began + (tractor.time_to_first_solution or tractor.planning_time)
+        path = tractor.path
+        if run_in > 0:
+            path = path.then(Segment(0.0, 1, run_in))
+        report = verify(vehicle, grid, path, options, world=world)
+        if report.passed and request.align:
+            final = np.abs(report.trajectory.joint_angles[-1])
+            if np.any(final > request.align_tolerance):
+                # cannot happen with the worst-case run-in, but never claim what is not true
+                report = replace(report, passed=False)
+        if report.passed:
+            attempts.append(Attempt(k, status.value, path, report, radius, clearance, tuple(forbidden),
+                                    request.seed + k, tractor.planning_time, ""))
+            first_verified = time.perf_counter() - t0
+            return finish(PlanStatus.SUCCESS, f"verified on attempt {k + 1}", path, report, attempts,
+                          first_solution, first_verified)
+        best_failed = report
+        radius, clearance, forbidden, reverse, note = _repair(report, vehicle, radius, clearance, forbidden,
+                                                             request, reverse)
+        attempts.append(Attempt(k, status.value, path, report, query.turning_radius, query.clearance,
+                                query.forbidden, request.seed + k, tractor.planning_time, note))
+
+    if not found_any:
+        return finish(PlanStatus.NO_PATH,
+                      f"no tractor path found in {request.time_limit:.2f} s ({len(attempts)} attempt(s))",
+                      attempts=attempts)
+    v = best_failed.first_violation() if best_failed is not None else None
+    why = v.describe(best_failed.unit_names) if v is not None else "no verified path"
+    return finish(PlanStatus.VERIFICATION_FAILED,
+                  f"{len(attempts)} attempt(s), none passed verification; last: {why}",
+                  report=best_failed, attempts=attempts, first=first_solution)

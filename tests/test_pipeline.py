@@ -1,0 +1,148 @@
+import json
+import math
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from planner.cli import main
+from planner.errors import ConfigError
+from planner.kinematics import Pose
+from planner.maps import OccupancyGrid, save_map
+from planner.pipeline import PlanRequest, PlanStatus, plan
+from planner.verification import VerifyOptions, verify
+from planner.vehicle import load_vehicle
+
+
+def yard(walled_goal=False):
+    """40 m x 30 m at 0.1 m with one wall; optionally a walled-in pocket around (35, 25)."""
+    values = np.zeros((300, 400), np.int8)
+    values[100:300, 180:200] = 100
+    if walled_goal:
+        values[200:300, 300:310] = 100
+        values[200:210, 300:400] = 100
+    return OccupancyGrid(values=values, resolution=0.1)
+
+
+START = Pose(12.0, 5.0, 0.0)
+GOAL = Pose(30.0, 22.0, math.pi / 2)
+
+
+def test_plan_returns_a_verified_path(auriga):
+    grid = yard()
+    result = plan(grid, auriga, PlanRequest(start=START, goal=GOAL, time_limit=3.0, seed=3))
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.report.passed
+    # independent re-check at a finer step
+    again = verify(auriga, grid, result.path, VerifyOptions(step=0.01))
+    assert again.passed, again.summary()
+    end = result.path.end_pose()
+    assert (end.x, end.y) == pytest.approx((GOAL.x, GOAL.y), abs=1e-6)
+    assert all(abs(s.curvature) <= 1 / result.turning_radius + 1e-9 for s in result.path.segments)
+    assert all(s.direction == 1 for s in result.path.segments)
+    assert result.trajectory.speed[0] == 0 and result.trajectory.speed[-1] == 0
+    assert result.joint_angles_at_goal.shape == (2,)
+
+
+@pytest.mark.parametrize("start,goal,status", [
+    (Pose(18.5, 15.0, 0.0), GOAL, PlanStatus.INVALID_START),      # in the wall
+    (START, Pose(18.5, 15.0, 0.0), PlanStatus.INVALID_GOAL),
+    (Pose(-5.0, 5.0, 0.0), GOAL, PlanStatus.START_OUTSIDE_MAP),
+    (START, Pose(50.0, 5.0, 0.0), PlanStatus.GOAL_OUTSIDE_MAP),
+    (Pose(2.0, 5.0, 0.0), GOAL, PlanStatus.INVALID_START),        # the trailers stick out of the map
+])
+def test_bad_start_and_goal_statuses(auriga, start, goal, status):
+    result = plan(yard(), auriga, PlanRequest(start=start, goal=goal, time_limit=1.0))
+    assert result.status is status, result.reason
+    assert result.path is None and not result.ok
+    assert result.reason
+
+
+def test_unreachable_goal_gives_no_path_within_budget(auriga):
+    grid = yard(walled_goal=True)
+    t = time.perf_counter()
+    result = plan(grid, auriga, PlanRequest(start=START, goal=Pose(36.0, 26.0, 0.0), time_limit=1.0))
+    elapsed = time.perf_counter() - t
+    assert result.status is PlanStatus.NO_PATH, result.reason
+    assert result.path is None
+    assert elapsed < 1.0 + 3.0  # a sanity bound against hangs, not a timing assertion
+
+
+@pytest.mark.parametrize("kwargs,field", [
+    ({"time_limit": 0.0}, "time_limit"),
+    ({"time_limit": -1.0}, "time_limit"),
+    ({"radius_margin": 0.5}, "radius_margin"),
+    ({"seed": -1}, "seed"),
+    ({"max_attempts": 0}, "max_attempts"),
+])
+def test_bad_requests_raise_config_errors(kwargs, field):
+    with pytest.raises(ConfigError) as info:
+        PlanRequest(start=START, goal=GOAL, **kwargs)
+    assert info.value.field == field
+
+
+def test_unknown_planner(auriga):
+    with pytest.raises(ConfigError) as info:
+        plan(yard(), auriga, PlanRequest(start=START, goal=GOAL, planner="prm"))
+    assert info.value.field == "planner"
+
+
+def test_align_arrives_straight(auriga):
+    grid = yard()
+    request = PlanRequest(start=START, goal=GOAL, time_limit=3.0, seed=2, align=True)
+    result = plan(grid, auriga, request)
+    assert result.ok, result.reason
+    assert np.all(np.abs(result.joint_angles_at_goal) <= request.align_tolerance)
+    assert result.path.segments[-1].curvature == 0.0
+
+
+_SCRIPT = """
+import json, math, numpy as np
+from planner.maps import OccupancyGrid
+from planner.pipeline import PlanRequest, plan
+from planner.kinematics import Pose
+from planner.vehicle import load_vehicle
+values = np.zeros((300, 400), np.int8); values[100:300, 180:200] = 100
+grid = OccupancyGrid(values=values, resolution=0.1)
+r = plan(grid, load_vehicle("tugger-train"), PlanRequest(start=Pose(12, 5, 0), goal=Pose(30, 22, math.pi / 2),
+         seed=7, time_limit=30.0, max_iterations=3000))
+print(json.dumps([[s.curvature, s.direction, s.length] for s in r.path.segments]))
+"""
+
+
+def test_same_seed_same_path_in_two_processes():
+    outs = [subprocess.run([sys.executable, "-c", _SCRIPT], capture_output=True, text=True, check=True).stdout
+            for _ in range(2)]
+    assert outs[0] == outs[1]
+    assert json.loads(outs[0])
+
+
+def test_cli_plan_exit_codes_and_outputs(tmp_path, capsys):
+    yaml_path = save_map(yard(), tmp_path / "yard.yaml")
+    out = tmp_path / "plan.json"
+    code = main(["plan", "--map", str(yaml_path), "--vehicle", "auriga-alpha-like", "--start", "12,5,0",
+                 "--goal", "30,22,90", "--time", "3", "--out", str(out), "--csv", str(tmp_path / "p.csv"),
+                 "--geojson", str(tmp_path / "e.geojson")])
+    assert code == 0, capsys.readouterr()
+    data = json.loads(out.read_text())
+    assert data["status"] == "success" and data["segments"] and data["report"]["passed"]
+    assert data["provenance"]["config"]["request"]["seed"] == 0
+    assert len(data["chain"]["unit_poses"][0]) == 3
+    # the written path verifies again through the CLI
+    assert main(["verify", "--map", str(yaml_path), "--vehicle", "auriga-alpha-like", str(out)]) == 0
+    capsys.readouterr()
+    # a goal in the wall: no path, exit 1; malformed pose: exit 2, one line
+    assert main(["plan", "--map", str(yaml_path), "--vehicle", "auriga-alpha-like", "--start", "12,5,0",
+                 "--goal", "18.5,15,0", "--time", "1"]) == 1
+    capsys.readouterr()
+    assert main(["plan", "--map", str(yaml_path), "--vehicle", "auriga-alpha-like", "--start", "12,5",
+                 "--goal", "30,22,90"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--start" in err
+    for bad in (["--time", "0"], ["--planner", "prm"], ["--seed", "-3"]):
+        assert main(["plan", "--map", str(yaml_path), "--vehicle", "auriga-alpha-like", "--start", "12,5,0",
+                     "--goal", "30,22,90", *bad]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1
