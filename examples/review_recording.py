@@ -1,0 +1,118 @@
+"""Plan a bundled scenario and write what a reviewer looks at: a rerun recording and PNG pictures.
+
+Usage::
+
+    python examples/review_recording.py [OUTDIR] [--map warehouse] [--query 0]
+                                        [--vehicle tugger-train] [--time-limit 5] [--verify-only]
+
+OUTDIR defaults to a new temporary folder. Written there:
+
+* ``plan.rrd``      the plan (or verification) with its map, open with ``rerun plan.rrd``
+* ``limits.rrd``    the vehicle's steering limit: step response of every joint against its limit
+* ``swept_path.png``  the swept path on the map
+* ``profiles.png``  joint angles and obstacle clearance over s
+
+The map is ``maps/NAME.yaml`` when the repository has it, else built by
+:mod:`planner.scenarios`. With ``--verify-only`` (or when planning is not
+available) a hand-made path, straight from the query's start, is verified instead.
+Runs headless (no display needed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def load_scenario_map(name: str):
+    """The map ``name``: the bundled YAML when present, else built in memory."""
+    from planner import scenarios
+    from planner.maps import load_map
+
+    yaml_path = REPO / "maps" / f"{name}.yaml"
+    if yaml_path.exists():
+        return load_map(yaml_path)
+    return scenarios.build(name)
+
+
+def hand_made_path(start, length: float):
+    """A straight tractor path of ``length`` m from ``start`` (x, y, yaw)."""
+    from planner.kinematics import Pose, Segment, TractorPath
+
+    return TractorPath(Pose(*start), (Segment(0.0, 1, length),))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("outdir", nargs="?", help="output folder (default: a new temporary folder)")
+    parser.add_argument("--map", default="warehouse", help="scenario name (planner.scenarios.MAP_NAMES)")
+    parser.add_argument("--query", type=int, default=0, help="index into the scenario's queries")
+    parser.add_argument("--vehicle", default="tugger-train", help="vehicle preset or YAML file")
+    parser.add_argument("--time-limit", type=float, default=5.0, help="planning budget in seconds")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--verify-only", action="store_true", help="verify a hand-made path, do not plan")
+    args = parser.parse_args(argv)
+
+    from planner import scenarios
+    from planner.kinematics import Pose
+    from planner.steering import steering_limit
+    from planner.trajectory import speed_profile
+    from planner.vehicle import load_vehicle
+    from planner.verification import verify
+    from viz.plots import plot_plan, plot_profiles
+    from viz.recording import record_limits, record_plan, record_verification
+
+    out = Path(args.outdir) if args.outdir else Path(tempfile.mkdtemp(prefix="trailer-planner-review-"))
+    out.mkdir(parents=True, exist_ok=True)
+    grid = load_scenario_map(args.map)
+    vehicle = load_vehicle(args.vehicle)
+    start, goal = scenarios.QUERIES[args.map][args.query]
+
+    result = report = None
+    if not args.verify_only:
+        try:
+            from planner.pipeline import PlanRequest, plan
+        except ImportError:
+            plan = None
+        if plan is not None:
+            t = time.perf_counter()
+            try:
+                result = plan(grid, vehicle, PlanRequest(start=Pose(*start), goal=Pose(*goal),
+                                                         time_limit=args.time_limit, seed=args.seed))
+            except NotImplementedError:
+                result = None
+            if result is not None:
+                print(f"plan: {result.status.value} in {time.perf_counter() - t:.1f} s "
+                      f"({len(result.attempts)} attempt(s)): {result.reason}")
+    if result is None:
+        # straight ahead as far as the goal lies along the start heading (at least 5 m)
+        along = (goal[0] - start[0]) * math.cos(start[2]) + (goal[1] - start[1]) * math.sin(start[2])
+        report = verify(vehicle, grid, hand_made_path(start, max(5.0, along)))
+        print(f"verified a hand-made path: {'PASS' if report.passed else 'FAIL'}")
+
+    written = []
+    if result is not None:
+        summary = record_plan(result, grid, out / "plan.rrd")
+        report = result.report
+        written.append(plot_plan(result, grid, out / "swept_path.png"))
+    else:
+        summary = record_verification(report, grid, out / "plan.rrd", speed_trajectory=speed_profile(report.trajectory))
+        written.append(plot_plan(report, grid, out / "swept_path.png"))
+    written.insert(0, summary.path)
+    print(f"recording: {summary.steps} steps logged in {summary.log_seconds:.3f} s")
+    if report is not None:
+        written.append(plot_profiles(report, out / "profiles.png", grid=grid))
+    written.append(record_limits(steering_limit(vehicle), vehicle, out / "limits.rrd").path)
+    for path in written:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

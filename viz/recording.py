@@ -1,0 +1,850 @@
+"""Rerun recordings of steering limits, verifications and plans, for review.
+
+Each ``record_*`` function builds its own explicit :class:`rerun.RecordingStream`
+(no global rerun state is touched), logs everything a reviewer needs, and writes
+one ``.rrd`` file atomically, with a default blueprint: the map seen from above
+next to time-series plots. The entity paths are listed in ``viz/ENTITIES.md``.
+
+Choices that a reader of the files should know:
+
+* **Top-down 3-D view, not a 2-D view.** Rerun's 2-D views draw +y downwards
+  and ignore view coordinates (rerun issue #1387), which would mirror the map
+  and swap left and right turns. Everything spatial is therefore logged as 3-D
+  primitives in the z = 0 plane of a z-up world and shown by a 3-D view whose
+  eye looks straight down. Body outlines are closed line strips (rerun's boxes
+  cannot rotate in 2-D).
+* **The arc-length timeline is ``s_mm``**, a sequence in millimetres of tractor
+  arc length: rerun timelines are integers or times, and a duration timeline
+  would print metres as seconds (and 200 m as "3m 20s"). When a speed profile
+  is known, ``time`` (a duration, seconds) indexes the same rows.
+* **Reproducible content.** No wall-clock timeline, no recording start time,
+  and a recording id derived from the inputs; ``rerun rrd compare`` reports two
+  recordings of the same inputs as equal (chunk ids still differ byte-wise).
+* Per-step data (body outlines, hitches, joint angles, clearances) is sampled
+  every ~5 cm of tractor travel and logged column-wise with ``send_columns``.
+
+rerun is imported inside the functions: ``planner`` and ``viz`` import without it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import tempfile
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from planner.errors import OptionalDependencyError
+
+__all__ = [
+    "APPLICATION_ID",
+    "S_TIMELINE",
+    "TIME_TIMELINE",
+    "SAMPLE_SPACING",
+    "UNIT_COLOURS",
+    "RecordingSummary",
+    "record_limits",
+    "record_verification",
+    "record_plan",
+    "sample_indices",
+    "clearance_series",
+    "unit_colour",
+    "unit_slug",
+    "write_file_atomic",
+]
+
+APPLICATION_ID = "trailer-planner"
+S_TIMELINE = "s_mm"  # sequence: tractor arc length in millimetres
+TIME_TIMELINE = "time"  # duration: seconds along the speed profile
+SAMPLE_SPACING = 0.05  # m of tractor travel between logged steps
+
+# One colour per unit, shared with viz.plots so a unit looks the same everywhere
+# (tab10 without its grey, which the occupancy map already uses).
+UNIT_COLOURS = (
+    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+    (140, 86, 75), (227, 119, 194), (188, 189, 34), (23, 190, 207),
+)
+PATH_FORWARD = (20, 60, 220)
+PATH_REVERSE = (200, 0, 160)
+VIOLATION_COLOURS = {
+    "joint_limit": (230, 120, 0),
+    "unit_obstacle": (220, 0, 0),
+    "unit_unit": (160, 0, 200),
+    "outside_map": (120, 0, 0),
+}
+ATTEMPT_COLOUR = (110, 110, 110)
+FORBIDDEN_COLOUR = (230, 60, 60)
+
+# Layers: with every primitive in one plane, small z offsets decide what is
+# drawn over what in the top-down view.
+_Z_MAP = -0.02
+_Z_ENVELOPE = 0.0
+_Z_PATH = 0.01
+_Z_BODY = 0.02
+_Z_MARK = 0.03
+
+
+def unit_colour(unit: int) -> tuple[int, int, int]:
+    """RGB (0-255) of unit ``unit`` (0: tractor), shared by recordings and plots."""
+    return UNIT_COLOURS[unit % len(UNIT_COLOURS)]
+
+
+def unit_slug(name: str) -> str:
+    """An entity-path part for a unit name (``"trailer 1"`` -> ``"trailer_1"``)."""
+    return "".join(c if c.isalnum() else "_" for c in name.strip().lower()) or "unit"
+
+
+@dataclass(frozen=True)
+class RecordingSummary:
+    """What a ``record_*`` call wrote.
+
+    Attributes
+    ----------
+    path : Path
+        The ``.rrd`` file.
+    recording_id : str
+        Derived from the inputs: the same inputs give the same id.
+    entities : tuple of str
+        Every entity path logged.
+    steps : int
+        Rows on the ``s_mm`` timeline of every per-step entity.
+    log_seconds : float
+        Wall time (s) spent building and logging the data, up to the flushed file.
+    """
+
+    path: Path
+    recording_id: str
+    entities: tuple[str, ...]
+    steps: int
+    log_seconds: float
+
+
+# ---------------------------------------------------------------- sampling
+
+
+def sample_indices(s: np.ndarray, spacing: float = SAMPLE_SPACING) -> np.ndarray:
+    """Indices of the nodes to log: the first node at or past every ``spacing`` of ``s``, and the last.
+
+    Parameters
+    ----------
+    s : ndarray (N,)
+        Non-decreasing arc length (m).
+    spacing : float
+        Distance between logged nodes (m).
+
+    Returns
+    -------
+    ndarray of int
+        Increasing indices with distinct millimetre keys ``round(1000 s)``.
+    """
+    s = np.asarray(s, float)
+    if len(s) == 0:
+        return np.zeros(0, int)
+    marks = np.arange(s[0], s[-1], spacing)
+    # a node within 1 µm below a mark counts as reaching it (s is a float sum)
+    idx = np.unique(np.concatenate([np.searchsorted(s, marks - 1e-6, side="left"), [len(s) - 1]]))
+    # two nodes closer than 1 mm would share a timeline key: keep the later one
+    keys = _mm(s[idx])
+    keep = np.concatenate([keys[1:] != keys[:-1], [True]])
+    return idx[keep]
+
+
+def _mm(s) -> np.ndarray:
+    return np.round(np.asarray(s, float) * 1000.0).astype(np.int64)
+
+
+def clearance_series(report, grid, idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Cheap obstacle clearance of every unit along the path: a lower bound, not the exact value.
+
+    Looks the distance field up at each unit's covering circles, minus their
+    radius (:func:`planner.footprint.clearance_lower_bound`); the exact minimum
+    of each unit is in ``report.obstacle_clearance``.
+
+    Parameters
+    ----------
+    report : VerificationReport
+    grid : OccupancyGrid
+    idx : ndarray of int, optional
+        Nodes of ``report.trajectory`` to evaluate; default :func:`sample_indices`.
+
+    Returns
+    -------
+    s : ndarray (K,)
+        Tractor arc length (m) of the evaluated nodes.
+    clearance : ndarray (K, n+1)
+        Lower bound (m) of every unit's clearance; negative inside obstacles.
+    """
+    from planner.footprint import clearance_lower_bound
+
+    traj = report.trajectory
+    if idx is None:
+        idx = sample_indices(traj.s)
+    poses = traj.poses[idx]
+    out = np.empty((len(idx), traj.poses.shape[1]))
+    for u, body in enumerate(report.vehicle.bodies):
+        yaw = poses[:, u, 2]
+        centres = poses[:, u, :2] + body.center_offset * np.stack([np.cos(yaw), np.sin(yaw)], -1)
+        out[:, u] = clearance_lower_bound(grid, centres, yaw, body.half_length, body.half_width)
+    return traj.s[idx], out
+
+
+# ---------------------------------------------------------------- plumbing
+
+
+def _temporary_beside(path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    return Path(tmp)
+
+
+def _publish(tmp: Path, path: Path) -> Path:
+    """Give ``tmp`` the mode a new file would have (mkstemp makes it 0600), then rename it to ``path``."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
+    return path
+
+
+def write_file_atomic(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
+
+    A reader never sees a half-written file; an existing file is replaced only
+    once the new one is complete. The file gets the usual mode (umask honoured).
+    """
+    path = Path(path)
+    tmp = _temporary_beside(path)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        return _publish(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _import_rerun():
+    try:
+        import rerun as rr
+        import rerun.blueprint as rrb
+    except ImportError as exc:
+        raise OptionalDependencyError("rerun-sdk", "--rrd recordings") from exc
+    return rr, rrb
+
+
+def _digest(*items: Any) -> str:
+    """A recording id (UUID text) from the inputs, so the same inputs give the same id."""
+    h = hashlib.sha256()
+
+    def feed(x):
+        if isinstance(x, np.ndarray):
+            a = np.ascontiguousarray(x)
+            h.update(f"{a.dtype.str}{a.shape}".encode())
+            h.update(a.tobytes())
+        elif isinstance(x, (list, tuple)):
+            h.update(b"(")
+            for item in x:
+                feed(item)
+            h.update(b")")
+        else:
+            h.update(repr(x).encode())
+        h.update(b"|")
+
+    for item in items:
+        feed(item)
+    return str(uuid.UUID(bytes=h.digest()[:16], version=5))
+
+
+def _grid_key(grid) -> tuple:
+    if grid is None:
+        return ("no map",)
+    return (np.asarray(grid.values), float(grid.resolution), tuple(map(float, grid.origin)))
+
+
+def _trajectory_key(traj) -> tuple:
+    return (traj.s, traj.poses, traj.joint_angles)
+
+
+class _Rrd:
+    """An explicit recording stream saved to a temporary file, renamed into place on success."""
+
+    def __init__(self, rr, path, recording_id: str, name: str, blueprint):
+        self.rr = rr
+        self.path = Path(path)
+        self.tmp = _temporary_beside(self.path)
+        self.entities: set[str] = set()
+        self.recording_id = recording_id
+        try:
+            # properties carry a wall-clock start time: send only the name
+            self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
+            self.rec.set_log_time_enabled(False)
+            self.rec.save(str(self.tmp), default_blueprint=blueprint)
+            self.rec.send_recording_name(name)
+        except BaseException:
+            self.tmp.unlink(missing_ok=True)
+            raise
+
+    def log(self, entity: str, *archetypes, static: bool = True):
+        self.entities.add(entity)
+        self.rec.log(entity, *archetypes, static=static)
+
+    def columns(self, entity: str, indexes, columns):
+        self.entities.add(entity)
+        self.rec.send_columns(entity, indexes=indexes, columns=columns)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            self.rec.flush()
+        finally:
+            self.rec.disconnect()
+        if exc_type is not None:
+            self.tmp.unlink(missing_ok=True)
+            return False
+        _publish(self.tmp, self.path)
+        return False
+
+
+class _Index:
+    """The timeline columns of the logged steps (``s_mm``, and ``time`` when known)."""
+
+    def __init__(self, rr, s: np.ndarray, t: np.ndarray | None):
+        self.rr = rr
+        self.s = np.asarray(s, float)
+        self.t = None if t is None else np.asarray(t, float)
+
+    def __len__(self):
+        return len(self.s)
+
+    def columns(self, rows: np.ndarray | None = None):
+        s = self.s if rows is None else self.s[rows]
+        cols = [self.rr.TimeColumn(S_TIMELINE, sequence=_mm(s))]
+        if self.t is not None:
+            t = self.t if rows is None else self.t[rows]
+            cols.append(self.rr.TimeColumn(TIME_TIMELINE, duration=np.asarray(t, float)))
+        return cols
+
+    def at(self, s_values: Sequence[float]):
+        """Timeline columns for arbitrary arc lengths (time interpolated along the profile)."""
+        s_values = np.asarray(s_values, float)
+        cols = [self.rr.TimeColumn(S_TIMELINE, sequence=_mm(s_values))]
+        if self.t is not None:
+            cols.append(self.rr.TimeColumn(TIME_TIMELINE, duration=np.interp(s_values, self.s, self.t)))
+        return cols
+
+
+def _xyz(points_2d: np.ndarray, z: float) -> np.ndarray:
+    p = np.asarray(points_2d, np.float32)
+    return np.concatenate([p, np.full(p.shape[:-1] + (1,), z, np.float32)], axis=-1)
+
+
+def _ui(rr, points: float):
+    # radii in UI points stay readable at any zoom, unlike metres
+    return rr.components.Radius.ui_points(points)
+
+
+def _circle(x: float, y: float, r: float, n: int = 48) -> np.ndarray:
+    a = np.linspace(0.0, 2.0 * math.pi, n + 1)
+    return np.stack([x + r * np.cos(a), y + r * np.sin(a)], -1)
+
+
+def _rings(geometry) -> list[np.ndarray]:
+    """Exterior and interior rings (closed, (K, 2)) of a shapely polygon or multipolygon."""
+    if geometry is None or geometry.is_empty:
+        return []
+    polys = getattr(geometry, "geoms", [geometry])
+    rings = []
+    for poly in polys:
+        if not hasattr(poly, "exterior"):
+            continue
+        rings.append(np.asarray(poly.exterior.coords))
+        rings.extend(np.asarray(r.coords) for r in poly.interiors)
+    return rings
+
+
+def _map_corners(grid) -> np.ndarray:
+    ox, oy, yaw = map(float, grid.origin)
+    w, h = grid.values.shape[1] * grid.resolution, grid.values.shape[0] * grid.resolution
+    local = np.array([[0, 0], [w, 0], [w, h], [0, h]], float)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return local @ np.array([[c, s], [-s, c]]) + [ox, oy]
+
+
+def _eye(rrb, points: np.ndarray):
+    """A camera straight above the centre of ``points`` that sees all of them (60 deg field of view)."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    cx, cy = 0.5 * (lo + hi)
+    extent = float(max(hi[0] - lo[0], hi[1] - lo[1], 1.0))
+    height = 1.0 * extent
+    # a hair of tilt keeps an orbit camera off its pole, where "up" is undefined
+    return rrb.EyeControls3D(
+        position=[cx, cy - 1e-3 * extent, height], look_target=[cx, cy, 0.0], eye_up=[0.0, 1.0, 0.0]
+    )
+
+
+def _map_view(rrb, name: str, focus: np.ndarray, contents=None):
+    kwargs = {} if contents is None else {"contents": contents}
+    return rrb.Spatial3DView(origin="world", name=name, eye_controls=_eye(rrb, focus),
+                             line_grid=False, **kwargs)
+
+
+def _blueprint(rrb, map_views, plots: Sequence[tuple[str, str]], text: str | None):
+    side = [rrb.TimeSeriesView(origin=origin, name=name) for origin, name in plots]
+    if text:
+        side.append(rrb.TextDocumentView(origin=text, name="report"))
+    left = map_views[0] if len(map_views) == 1 else rrb.Tabs(*map_views)
+    return rrb.Blueprint(
+        rrb.Horizontal(left, rrb.Vertical(*side), column_shares=[3, 2]),
+        rrb.TimePanel(timeline=S_TIMELINE),
+        collapse_panels=False,
+    )
+
+
+# ---------------------------------------------------------------- content
+
+
+def _log_map(out: _Rrd, grid):
+    rr = out.rr
+    values = np.asarray(grid.values)
+    rows, cols = values.shape
+    # GridMap draws the buffer's first row at the far (+y) edge; our row 0 is at the origin
+    image = np.ascontiguousarray(np.flipud(values).astype(np.int8)).view(np.uint8)
+    ox, oy, yaw = map(float, grid.origin)
+    out.log("world/map", rr.GridMap(
+        data=image.tobytes(),
+        format=rr.components.ImageFormat(width=cols, height=rows, color_model="L", channel_datatype="U8"),
+        cell_size=float(grid.resolution),
+        translation=[ox, oy, _Z_MAP],
+        rotation_axis_angle=rr.RotationAxisAngle(axis=[0.0, 0.0, 1.0], radians=yaw),
+        colormap=rr.components.Colormap.RvizMap,
+    ))
+
+
+def _log_polyline_by_direction(out: _Rrd, entity: str, xy: np.ndarray, direction: np.ndarray, z: float,
+                               colours=(PATH_FORWARD, PATH_REVERSE), width: float = 2.0):
+    """A path as line strips, one per stretch of constant direction (reverse in its own colour)."""
+    rr = out.rr
+    direction = np.asarray(direction)
+    cuts = np.flatnonzero(np.diff(direction) != 0) + 1
+    strips, colors, labels = [], [], []
+    for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(xy)]])):
+        seg = xy[max(a - 1, 0):b]  # share the cusp node so the drawing is continuous
+        if len(seg) < 2:
+            continue
+        forward = direction[a] >= 0
+        strips.append(_xyz(seg, z))
+        colors.append(colours[0] if forward else colours[1])
+        labels.append("forward" if forward else "reverse")
+    if strips:
+        out.log(entity, rr.LineStrips3D(strips, colors=colors, radii=_ui(rr, width), labels=labels,
+                                        show_labels=False))
+
+
+def _log_pose_arrow(out: _Rrd, entity: str, pose, label: str, colour, length: float):
+    rr = out.rr
+    x, y, yaw = (float(v) for v in pose)
+    out.log(entity, rr.Arrows3D(
+        origins=[[x, y, _Z_MARK]], vectors=[[length * math.cos(yaw), length * math.sin(yaw), 0.0]],
+        colors=[colour], labels=[label], radii=_ui(rr, 3.0),
+    ))
+
+
+def _log_chain(out: _Rrd, vehicle, traj, idx: np.ndarray, index: _Index, names: Sequence[str]):
+    """Body outline of every unit, hitch and axle points, at every logged step (column-wise)."""
+    from planner.interunit import unit_corners
+
+    rr = out.rr
+    k = len(idx)
+    poses = traj.poses[idx]
+    corners = unit_corners(vehicle, poses)  # (K, units, 4, 2)
+    times = index.columns()
+    for u, name in enumerate(names):
+        entity = f"world/chain/{unit_slug(name)}/body"
+        closed = np.concatenate([corners[:, u], corners[:, u, :1]], axis=1)  # (K, 5, 2)
+        out.log(entity, rr.LineStrips3D.from_fields(colors=[unit_colour(u)], radii=[_ui(rr, 1.5)],
+                                                    labels=[name], show_labels=False))
+        out.columns(entity, times, rr.LineStrips3D.columns(strips=_xyz(closed, _Z_BODY)))
+    n_units = poses.shape[1]
+    out.log("world/chain/axles", rr.Points3D.from_fields(
+        colors=[unit_colour(u) for u in range(n_units)], radii=[_ui(rr, 3.0)], labels=list(names),
+        show_labels=False))
+    out.columns("world/chain/axles", times,
+                rr.Points3D.columns(positions=_xyz(poses[:, :, :2], _Z_MARK).reshape(-1, 3))
+                .partition(np.full(k, n_units)))
+    n = traj.hitches.shape[1]
+    if n:
+        out.log("world/chain/hitches", rr.Points3D.from_fields(
+            colors=[(30, 30, 30)], radii=[_ui(rr, 2.5)],
+            labels=[f"hitch {i}" for i in range(1, n + 1)], show_labels=False))
+        out.columns("world/chain/hitches", times,
+                    rr.Points3D.columns(positions=_xyz(traj.hitches[idx], _Z_MARK).reshape(-1, 3))
+                    .partition(np.full(k, n)))
+
+
+def _log_series(out: _Rrd, entity: str, index: _Index, values: np.ndarray, name: str, colour,
+                width: float = 1.5):
+    rr = out.rr
+    out.log(entity, rr.SeriesLines(names=[name], colors=[colour], widths=[width]))
+    out.columns(entity, index.columns(), rr.Scalars.columns(scalars=np.asarray(values, float)))
+
+
+def _log_constant(out: _Rrd, entity: str, index: _Index, value: float, name: str, colour):
+    """A horizontal line over the whole path: two points, at its first and last step."""
+    rr = out.rr
+    ends = np.array([0, len(index) - 1]) if len(index) > 1 else np.array([0])
+    out.log(entity, rr.SeriesLines(names=[name], colors=[colour], widths=[1.0]))
+    out.columns(entity, index.columns(ends), rr.Scalars.columns(scalars=np.full(len(ends), float(value))))
+
+
+def _log_joint_series(out: _Rrd, index: _Index, joint_angles: np.ndarray, limits: np.ndarray,
+                      root: str = "plots/joint_angles"):
+    """theta_i (deg) and +-its effective limit, per joint."""
+    for i in range(joint_angles.shape[1]):
+        colour = unit_colour(i + 1)  # joint i turns unit i: use that unit's colour
+        base = f"{root}/joint_{i + 1}"
+        _log_series(out, f"{base}/angle", index, np.degrees(joint_angles[:, i]), f"θ{i + 1} (deg)", colour)
+        lim = math.degrees(float(limits[i]))
+        pale = tuple(int(0.5 * c + 0.5 * 255) for c in colour)
+        _log_constant(out, f"{base}/limit_upper", index, lim, f"θ{i + 1} limit +{lim:.1f} deg", pale)
+        _log_constant(out, f"{base}/limit_lower", index, -lim, f"θ{i + 1} limit -{lim:.1f} deg", pale)
+
+
+def _short_violation(v, names) -> str:
+    kind = v.kind.value
+    who = names[v.unit] if v.other is None or kind != "unit_unit" else f"{names[v.unit]}/{names[v.other]}"
+    if kind == "joint_limit":
+        what = f"joint {math.degrees(v.value):.1f}° > {math.degrees(v.limit):.1f}°"
+    elif kind == "outside_map":
+        what = f"outside map by {-v.value:.2f} m"
+    elif kind == "unit_unit" and v.limit <= 0:
+        what = "bodies touch"
+    else:
+        what = f"{kind.replace('_', '-')} clearance {v.value:.2f} m < {v.limit:.2f} m"
+    return f"{who}: {what} @ s={v.s:.1f} m"
+
+
+def _log_violations(out: _Rrd, entity: str, violations, names):
+    rr = out.rr
+    if not violations:
+        return
+    out.log(entity, rr.Points3D(
+        [[v.x, v.y, _Z_MARK] for v in violations],
+        colors=[VIOLATION_COLOURS.get(v.kind.value, (255, 0, 0)) for v in violations],
+        radii=_ui(rr, 6.0),
+        labels=[_short_violation(v, names) for v in violations],
+        show_labels=True,
+    ))
+
+
+def _log_verification_content(out: _Rrd, report, grid, speed_trajectory, *, start=None, goal=None,
+                               text: str | None = None):
+    """Everything a verification report shows; returns the number of logged steps."""
+    rr = out.rr
+    traj = report.trajectory
+    names = tuple(report.unit_names)
+    idx = sample_indices(traj.s)
+    times = None
+    if speed_trajectory is not None:
+        times = np.asarray(speed_trajectory.time, float)
+        if len(times) != len(traj.s):
+            raise ValueError("speed_trajectory must have one time per node of report.trajectory")
+        times = times[idx]
+    index = _Index(rr, traj.s[idx], times)
+
+    if grid is not None:
+        _log_map(out, grid)
+    tractor = traj.poses[:, 0]
+    _log_polyline_by_direction(out, "world/path/tractor", tractor[:, :2], traj.direction, _Z_PATH)
+    arrow = max(0.5, 0.5 * float(report.vehicle.tractor.body.length))
+    _log_pose_arrow(out, "world/path/start", start if start is not None else tractor[0], "start",
+                    (0, 150, 0), arrow)
+    _log_pose_arrow(out, "world/path/goal", goal if goal is not None else tractor[-1], "goal",
+                    (200, 0, 0), arrow)
+    for u, env in enumerate(report.envelopes):
+        rings = _rings(env)
+        if rings:
+            colour = unit_colour(u) + (200,)
+            out.log(f"world/envelopes/{unit_slug(names[u])}", rr.LineStrips3D(
+                [_xyz(r, _Z_ENVELOPE) for r in rings], colors=[colour] * len(rings), radii=_ui(rr, 1.0),
+                labels=[f"{names[u]} envelope"] * len(rings), show_labels=False))
+    _log_violations(out, "world/violations", report.violations, names)
+
+    _log_chain(out, report.vehicle, traj, idx, index, names)
+    _log_joint_series(out, index, traj.joint_angles[idx], report.joint_limits)
+    if grid is not None:
+        _, lower = clearance_series(report, grid, idx)
+        for u, name in enumerate(names):
+            _log_series(out, f"plots/clearance/{unit_slug(name)}/lower_bound", index, lower[:, u],
+                        f"{name} clearance (lower bound) m", unit_colour(u))
+        _log_constant(out, "plots/clearance/required", index, report.options.obstacle_clearance,
+                      "required clearance m", (200, 0, 0))
+    for u, c in enumerate(report.obstacle_clearance):
+        if math.isfinite(c.clearance):
+            entity = f"plots/clearance/{unit_slug(names[u])}/exact_min"
+            out.log(entity, rr.SeriesPoints(names=[f"{names[u]} exact minimum m"], colors=[unit_colour(u)],
+                                            markers=["diamond"], marker_sizes=[6.0]))
+            out.columns(entity, index.at([c.s]), rr.Scalars.columns(scalars=[c.clearance]))
+    if speed_trajectory is not None:
+        _log_series(out, "plots/speed/tractor", index, np.asarray(speed_trajectory.speed, float)[idx],
+                    "tractor speed m/s", (60, 60, 60))
+    out.log("report/summary", rr.TextDocument(text or report.summary(), media_type="text/plain"))
+    return len(idx)
+
+
+def _plot_views(has_clearance: bool, has_speed: bool):
+    plots = [("plots/joint_angles", "joint angles (deg) and limits")]
+    if has_clearance:
+        plots.append(("plots/clearance", "obstacle clearance (lower bound, m)"))
+    if has_speed:
+        plots.append(("plots/speed", "speed (m/s)"))
+    return plots
+
+
+def _focus_points(report, grid) -> np.ndarray:
+    pts = [report.trajectory.poses[:, :, :2].reshape(-1, 2)]
+    if grid is not None:
+        pts.append(_map_corners(grid))
+    return np.concatenate(pts)
+
+
+# ---------------------------------------------------------------- public API
+
+
+def record_verification(report, grid, path: str | os.PathLike, *, speed_trajectory=None) -> RecordingSummary:
+    """Write a recording of a verification report.
+
+    Parameters
+    ----------
+    report : planner.verification.VerificationReport
+    grid : planner.maps.OccupancyGrid or None
+        The map the report was made on (``None``: no map, no clearance series).
+    path : str or PathLike
+        The ``.rrd`` file to write (replaced atomically).
+    speed_trajectory : planner.trajectory.Trajectory, optional
+        Speed profile along ``report.trajectory``; adds the ``time`` timeline (s)
+        and a speed plot (m/s).
+
+    Returns
+    -------
+    RecordingSummary
+
+    Raises
+    ------
+    OptionalDependencyError
+        When rerun-sdk is not installed.
+    """
+    rr, rrb = _import_rerun()
+    started = time.perf_counter()
+    rid = _digest("verification", _trajectory_key(report.trajectory), _grid_key(grid), report.vehicle.name,
+                  speed_trajectory.time if speed_trajectory is not None else None)
+    bp = _blueprint(rrb, [_map_view(rrb, "map", _focus_points(report, grid))],
+                    _plot_views(grid is not None, speed_trajectory is not None), "report")
+    with _Rrd(rr, path, rid, f"verification {report.vehicle.name}", bp) as out:
+        steps = _log_verification_content(out, report, grid, speed_trajectory)
+        out.rec.flush()
+        elapsed = time.perf_counter() - started
+    return RecordingSummary(Path(path), rid, tuple(sorted(out.entities)), steps, elapsed)
+
+
+def _attempt_nodes(attempt, step: float):
+    path = attempt.path
+    if path is None:
+        return None
+    try:
+        return path.nodes(step)
+    except Exception:  # a degenerate candidate must not stop the recording of the others
+        return None
+
+
+def _log_attempts(out: _Rrd, attempts, names, step: float) -> list[np.ndarray]:
+    """Each attempt's tractor path, forbidden discs and violations under ``world/attempts/<k>``."""
+    rr = out.rr
+    focus = []
+    for attempt in attempts:
+        base = f"world/attempts/{attempt.index}"
+        nodes = _attempt_nodes(attempt, step)
+        if nodes is not None and len(nodes.s) > 1:
+            xy = nodes.poses[:, :2]
+            focus.append(xy)
+            shade = (ATTEMPT_COLOUR, tuple(int(0.6 * c + 0.4 * 255) for c in PATH_REVERSE))
+            _log_polyline_by_direction(out, f"{base}/tractor_path", xy, nodes.direction, _Z_PATH, shade, 1.5)
+        if attempt.forbidden:
+            out.log(f"{base}/forbidden", rr.LineStrips3D(
+                [_xyz(_circle(x, y, r), _Z_PATH) for x, y, r in attempt.forbidden],
+                colors=[FORBIDDEN_COLOUR] * len(attempt.forbidden), radii=_ui(rr, 1.5),
+                labels=[f"attempt {attempt.index}: forbidden r={r:.2f} m" for _, _, r in attempt.forbidden],
+                show_labels=False))
+        if attempt.report is not None:
+            _log_violations(out, f"{base}/violations", attempt.report.violations, names)
+        note = f"attempt {attempt.index}: {attempt.tractor_status}"
+        if attempt.report is not None:
+            note += ", verification " + ("passed" if attempt.report.passed else
+                                         f"failed ({len(attempt.report.violations)} violations)")
+        if attempt.repair:
+            note += f"; next: {attempt.repair}"
+        out.log(f"{base}/note", rr.TextDocument(note, media_type="text/plain"))
+    return focus
+
+
+def _plan_text(result) -> str:
+    st = result.statistics
+    lines = [f"status: {result.status.value}", f"reason: {result.reason}",
+             f"turning radius used: {result.turning_radius:.3f} m",
+             f"attempts: {st.attempts}, planner {st.planner}, seed {st.seed}, total {st.total_time:.2f} s"]
+    for a in result.attempts:
+        lines.append(f"  attempt {a.index}: {a.tractor_status}"
+                     + ("" if a.report is None else (", PASS" if a.report.passed else ", FAIL"))
+                     + (f"; repair: {a.repair}" if a.repair else ""))
+    if result.report is not None:
+        lines += ["", result.report.summary()]
+    return "\n".join(lines)
+
+
+def record_plan(result, grid, path: str | os.PathLike) -> RecordingSummary:
+    """Write a recording of a planning result: the verified path, its speed profile and the attempts.
+
+    The returned path (or, on failure, the last verified candidate) is shown as
+    in :func:`record_verification`, with the ``time`` timeline when a speed
+    profile exists. When the repair loop ran (more than one attempt), every
+    attempt's tractor path, forbidden discs and violations are logged under
+    ``world/attempts/<k>`` and shown in their own tab.
+
+    Parameters
+    ----------
+    result : planner.pipeline.PlanResult
+    grid : planner.maps.OccupancyGrid
+    path : str or PathLike
+        The ``.rrd`` file to write (replaced atomically).
+
+    Returns
+    -------
+    RecordingSummary
+
+    Raises
+    ------
+    OptionalDependencyError
+        When rerun-sdk is not installed.
+    """
+    rr, rrb = _import_rerun()
+    started = time.perf_counter()
+    report = result.report
+    speed = result.trajectory if report is not None else None
+    if speed is not None and len(speed.time) != len(report.trajectory.s):
+        speed = None  # a profile of another sampling cannot index these rows
+    repaired = len(result.attempts) > 1
+    request = result.request
+    start = (request.start.x, request.start.y, request.start.yaw)
+    goal = (request.goal.x, request.goal.y, request.goal.yaw)
+    rid = _digest("plan", result.status.value, _trajectory_key(report.trajectory) if report else None,
+                  _grid_key(grid), result.vehicle.name, start, goal,
+                  [(a.index, a.tractor_status, a.forbidden) for a in result.attempts])
+    focus = [np.array([start[:2], goal[:2]])]
+    if grid is not None:
+        focus.append(_map_corners(grid))
+    if report is not None:
+        focus.append(report.trajectory.poses[:, :, :2].reshape(-1, 2))
+    focus = np.concatenate(focus)
+    views = [_map_view(rrb, "map", focus, contents=["+ world/**", "- world/attempts/**"])]
+    if repaired:
+        views.append(_map_view(rrb, "attempts", focus))
+    bp = _blueprint(rrb, views, _plot_views(grid is not None and report is not None, speed is not None),
+                    "report")
+    names = tuple(report.unit_names) if report is not None else (
+        ("tractor",) + tuple(f"trailer {i}" for i in range(1, result.vehicle.n_trailers + 1)))
+    with _Rrd(rr, path, rid, f"plan {result.vehicle.name} ({result.status.value})", bp) as out:
+        steps = 0
+        if report is not None:
+            steps = _log_verification_content(out, report, grid, speed, start=start, goal=goal,
+                                              text=_plan_text(result))
+        else:
+            if grid is not None:
+                _log_map(out, grid)
+            arrow = max(0.5, 0.5 * float(result.vehicle.tractor.body.length))
+            _log_pose_arrow(out, "world/path/start", start, "start", (0, 150, 0), arrow)
+            _log_pose_arrow(out, "world/path/goal", goal, "goal", (200, 0, 0), arrow)
+            out.log("report/summary", rr.TextDocument(_plan_text(result), media_type="text/plain"))
+        if repaired:
+            step = report.step if report is not None else 0.05
+            _log_attempts(out, result.attempts, names, step)
+        out.rec.flush()
+        elapsed = time.perf_counter() - started
+    return RecordingSummary(Path(path), rid, tuple(sorted(out.entities)), steps, elapsed)
+
+
+def record_limits(limit, vehicle, path: str | os.PathLike) -> RecordingSummary:
+    """Write a recording of a steering limit: the step response of every joint against its limit.
+
+    The chain starts in the steady turn at -gamma_0m and the tractor steps to
+    +gamma_0m (the worst case behind the dynamic analysis). Logged: the joint
+    angles (deg) and their effective limits over ``s_mm``, the chain driving
+    the manoeuvre (body outlines, hitches), and the limits table as text.
+
+    Parameters
+    ----------
+    limit : planner.steering.SteeringLimit
+    vehicle : planner.vehicle.Vehicle
+        The vehicle ``limit`` was computed for.
+    path : str or PathLike
+        The ``.rrd`` file to write (replaced atomically).
+
+    Returns
+    -------
+    RecordingSummary
+
+    Raises
+    ------
+    OptionalDependencyError
+        When rerun-sdk is not installed.
+    """
+    rr, rrb = _import_rerun()
+    from planner.kinematics import Pose, Segment, TractorPath, simulate, steady_joint_angles
+    from planner.report import format_limits
+    from planner.steering import step_response
+
+    started = time.perf_counter()
+    gamma = float(limit.gamma_max)
+    step = limit.step
+    if vehicle.n_trailers and (step is None or len(step.s) < 2) and math.isfinite(gamma):
+        step = step_response(vehicle, gamma)  # no dynamic analysis ran: show the step all the same
+    limits = np.array([j.effective_joint_limit for j in limit.joints])
+    traj = None
+    if step is not None and len(step.s) > 1 and math.isfinite(gamma):
+        theta0 = steady_joint_angles(vehicle, -gamma)
+        length = float(step.s[-1] - step.s[0])
+        # the same manoeuvre as the step response, simulated again for the poses it does not keep
+        ds = float(np.median(np.diff(step.s))) if len(step.s) > 2 else 0.02
+        traj = simulate(vehicle, TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),)),
+                        step=max(ds, 1e-3), initial_joint_angles=theta0)
+    rid = _digest("limits", vehicle.name, gamma, limits, step.joint_angles if step is not None else None)
+    names = ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1))
+    focus = traj.poses[:, :, :2].reshape(-1, 2) if traj is not None else np.zeros((1, 2))
+    bp = _blueprint(rrb, [_map_view(rrb, "step manoeuvre", focus)],
+                    [("plots/joint_angles", "step response: joint angles (deg) and limits")], "report")
+    with _Rrd(rr, path, rid, f"steering limit {vehicle.name}", bp) as out:
+        steps = 0
+        if step is not None and len(step.s) > 1:
+            idx = sample_indices(step.s)
+            index = _Index(rr, step.s[idx], None)
+            _log_joint_series(out, index, step.joint_angles[idx], limits)
+            steps = len(idx)
+            if traj is not None:
+                _log_polyline_by_direction(out, "world/path/tractor", traj.poses[:, 0, :2], traj.direction,
+                                           _Z_PATH)
+                tidx = np.clip(np.searchsorted(traj.s, step.s[idx] - step.s[0]), 0, len(traj.s) - 1)
+                _log_chain(out, vehicle, traj, tidx, index, names)
+        out.log("report/limits", rr.TextDocument(format_limits(limit), media_type="text/plain"))
+        out.rec.flush()
+        elapsed = time.perf_counter() - started
+    return RecordingSummary(Path(path), rid, tuple(sorted(out.entities)), steps, elapsed)
+
