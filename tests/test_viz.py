@@ -109,7 +109,7 @@ def test_verification_recording_has_the_entities_and_one_row_per_5cm(tmp_path, r
     summary = record_verification(report, grid, out, speed_trajectory=speed)
     data = read_rrd(out)
     units = unit_entities(report.unit_names)
-    expected = {"/world/map", "/world/path/tractor", "/world/path/start", "/world/path/goal",
+    expected = {"/world", "/world/map", "/world/path/tractor", "/world/path/start", "/world/path/goal",
                 "/world/violations", "/world/chain/axles", "/world/chain/hitches", "/report/summary",
                 "/plots/clearance/required", "/plots/speed/tractor"}
     expected |= {f"/world/envelopes/{u}" for u in units}
@@ -367,6 +367,26 @@ def test_cli_says_which_package_is_missing(tmp_path):
     assert done.returncode == 2, done.stdout + done.stderr
     assert "--png pictures needs the 'matplotlib' package" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_viz_imports_without_its_packages_and_says_what_is_missing():
+    code = _BLOCK + textwrap.dedent("""
+        import viz.plots, viz.recording
+        from planner.errors import OptionalDependencyError
+        for call, package in ((lambda: viz.recording.record_limits(None, None, "x.rrd"), "rerun-sdk"),
+                              (lambda: viz.plots.plot_profiles(None, "x.png"), "matplotlib")):
+            try:
+                call()
+            except OptionalDependencyError as exc:
+                assert exc.package == package, exc
+                print(exc)
+    """)
+    done = _run(code)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == [
+        "--rrd recordings needs the 'rerun-sdk' package: pip install 'rerun-sdk'",
+        "--png pictures needs the 'matplotlib' package: pip install 'matplotlib'",
+    ]
 
 
 def test_review_example_writes_a_recording_and_pictures(tmp_path):

@@ -115,7 +115,9 @@ class RecordingSummary:
     steps : int
         Rows on the ``s_mm`` timeline of every per-step entity.
     log_seconds : float
-        Wall time (s) spent building and logging the data, up to the flushed file.
+        Wall time (s) from opening the stream to the flushed file: building and
+        logging the data (including the report's swept envelopes, when they were
+        not computed before), not importing rerun.
     """
 
     path: Path
@@ -289,6 +291,8 @@ class _Rrd:
             self.rec.set_log_time_enabled(False)
             self.rec.save(str(self.tmp), default_blueprint=blueprint)
             self.rec.send_recording_name(name)
+            # z up, so the orbit camera of the map view turns about the map's normal
+            self.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP)
         except BaseException:
             self.tmp.unlink(missing_ok=True)
             raise
