@@ -1,0 +1,793 @@
+"""Occupancy-grid maps in the ROS ``map_server`` format.
+
+A map is a YAML file naming an image plus its resolution and origin; it is
+read exactly as nav2_map_server's ``map_io`` reads it, so a map that works in
+Nav2 gives the same cells here.  Inside the library everything is SI: metres,
+radians, and grid row 0 at the *bottom* of the map (lowest y), which is the
+opposite of the image's row order.
+
+Cell values follow ``nav_msgs/OccupancyGrid``: 100 occupied, 0 free, -1
+unknown, and (``scale``/``raw`` modes) values in between.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+import os
+import re
+import secrets
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any, BinaryIO, Callable
+
+import numpy as np
+import yaml
+from PIL import Image, UnidentifiedImageError
+from scipy import ndimage
+
+from planner.errors import MapError
+
+__all__ = [
+    "FREE",
+    "OCCUPIED",
+    "UNKNOWN",
+    "MODES",
+    "IMAGE_FORMATS",
+    "OccupancyGrid",
+    "load_map",
+    "load_image_map",
+    "load_any",
+    "save_map",
+]
+
+FREE = 0
+OCCUPIED = 100
+UNKNOWN = -1
+MODES = ("trinary", "scale", "raw")
+IMAGE_FORMATS = ("pgm", "png", "bmp")
+
+_YAML_SUFFIXES = (".yaml", ".yml")
+_YAML_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode")
+_REQUIRED_YAML_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
+# Pillow's name for the writer of binary PGM files.
+_PIL_FORMAT = {"pgm": "PPM", "png": "PNG", "bmp": "BMP"}
+# YAML 1.1 (PyYAML) leaves "1e-3" as a string, while yaml-cpp (Nav2) reads it as a
+# number; accept plain decimal/exponent strings so such maps load as in Nav2.
+_NUMBER_TEXT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
+
+@dataclass(frozen=True, eq=False)
+class OccupancyGrid:
+    """An occupancy grid with its pose in the world.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        Cell values, integer, shape ``(rows, cols)``; row 0 is the bottom of the map
+        (lowest y).  100 occupied, 0 free, -1 unknown, 1..99 intermediate
+        (``scale``/``raw`` maps).  Stored as a read-only ``int8`` copy.
+    resolution : float
+        Cell side [m].
+    origin : tuple of float
+        ``(x [m], y [m], yaw [rad])`` of the lower-left corner of cell (0, 0), as in
+        map_server; the grid's column axis points along ``yaw``.
+    occupied_thresh, free_thresh : float
+        Thresholds in [0, 1] the map was (or will be) read/written with.
+    negate : bool
+        Whether dark pixels mean free in the image.
+    mode : {"trinary", "scale", "raw"}
+        map_server interpretation of the image.
+    unknown_is_occupied : bool
+        Whether cells that are not certainly free or occupied (-1 and 1..99) count
+        as obstacles in :attr:`occupied` and everything derived from it.
+    source : str, optional
+        File the grid was read from, used in error messages.
+
+    Notes
+    -----
+    ``eq=False``: grids compare by identity, since comparing large arrays
+    element-wise is never what ``==`` on a parameter struct should silently do.
+    Derived arrays (masks, the distance field) are computed once and cached.
+    """
+
+    values: np.ndarray
+    resolution: float
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    occupied_thresh: float = 0.65
+    free_thresh: float = 0.25
+    negate: bool = False
+    mode: str = "trinary"
+    unknown_is_occupied: bool = True
+    source: str | None = None
+
+    def __post_init__(self) -> None:
+        src = self.source
+        values = np.asarray(self.values)
+        if values.ndim != 2 or values.shape[0] < 1 or values.shape[1] < 1:
+            raise MapError("values", f"array of shape {values.shape}", "must be a non-empty 2-D array", src)
+        if not np.issubdtype(values.dtype, np.integer):
+            raise MapError("values", f"array of dtype {values.dtype}", "must hold integers", src)
+        low, high = int(values.min()), int(values.max())
+        if low < UNKNOWN or high > OCCUPIED:
+            bad = low if low < UNKNOWN else high
+            raise MapError("values", bad, "cell values must lie in [-1, 100]", src)
+        values = np.array(values, dtype=np.int8)
+        values.setflags(write=False)
+        object.__setattr__(self, "values", values)
+
+        params = _validated_params(
+            {
+                "resolution": self.resolution,
+                "origin": self.origin,
+                "occupied_thresh": self.occupied_thresh,
+                "free_thresh": self.free_thresh,
+                "negate": self.negate,
+                "mode": self.mode,
+            },
+            src,
+        )
+        for name, value in params.items():
+            object.__setattr__(self, name, value)
+        if not isinstance(self.unknown_is_occupied, (bool, np.bool_)):
+            raise MapError("unknown_is_occupied", self.unknown_is_occupied, "must be true or false", src)
+        object.__setattr__(self, "unknown_is_occupied", bool(self.unknown_is_occupied))
+
+    # ------------------------------------------------------------------ shape
+    @property
+    def rows(self) -> int:
+        """Number of cell rows (along the map's y axis)."""
+        return int(self.values.shape[0])
+
+    @property
+    def cols(self) -> int:
+        """Number of cell columns (along the map's x axis)."""
+        return int(self.values.shape[1])
+
+    @property
+    def width_m(self) -> float:
+        """Extent along the map's x axis [m]."""
+        return self.cols * self.resolution
+
+    @property
+    def height_m(self) -> float:
+        """Extent along the map's y axis [m]."""
+        return self.rows * self.resolution
+
+    # ------------------------------------------------------------------ masks
+    @cached_property
+    def occupied(self) -> np.ndarray:
+        """Obstacle mask, ``(rows, cols)`` bool, read-only.
+
+        Value 100 is an obstacle; -1 and the intermediate values 1..99 are too
+        when :attr:`unknown_is_occupied`, because neither is known to be free.
+        """
+        if self.unknown_is_occupied:
+            mask = self.values != FREE
+        else:
+            mask = self.values == OCCUPIED
+        mask.setflags(write=False)
+        return mask
+
+    # ------------------------------------------------------- frame conversion
+    @cached_property
+    def _frame(self) -> tuple[np.ndarray, np.ndarray]:
+        # One affine map world -> continuous (col, row) in cell units, shared by
+        # every lookup so that they all agree on which cell a point falls in.
+        ox, oy, yaw = self.origin
+        inv = 1.0 / self.resolution
+        c, s = math.cos(yaw) * inv, math.sin(yaw) * inv
+        matrix = np.array([[c, -s], [s, c]])
+        offset = -np.array([ox, oy]) @ matrix
+        return matrix, offset
+
+    def _cell_coords(self, xy: np.ndarray) -> np.ndarray:
+        """Continuous ``(col, row)`` in cell units of world points, shape ``(..., 2)``."""
+        matrix, offset = self._frame
+        q = xy @ matrix
+        q += offset
+        return q
+
+    def world_to_cell(self, xy: Any) -> np.ndarray:
+        """Cells containing world points.
+
+        Parameters
+        ----------
+        xy : array_like, shape (N, 2)
+            World points [m] (any leading shape).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``int64`` ``(row, col)`` per point, shape ``(N, 2)``.  Points outside the
+            map give indices outside ``[0, rows) x [0, cols)``; use :meth:`contains`.
+        """
+        q = np.floor(self._cell_coords(_points(xy)))
+        return q[..., ::-1].astype(np.int64)
+
+    def cell_to_world(self, rc: Any) -> np.ndarray:
+        """World coordinates [m] of cell centres.
+
+        Parameters
+        ----------
+        rc : array_like, shape (N, 2)
+            ``(row, col)`` indices (any leading shape; need not lie in the map).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N, 2)`` float ``(x, y)`` [m].
+        """
+        rc = np.asarray(rc, dtype=float)
+        if rc.shape[-1:] != (2,):
+            raise MapError("rc", f"array of shape {rc.shape}", "must have shape (N, 2)", self.source)
+        u = (rc[..., 1] + 0.5) * self.resolution
+        v = (rc[..., 0] + 0.5) * self.resolution
+        ox, oy, yaw = self.origin
+        c, s = math.cos(yaw), math.sin(yaw)
+        return np.stack([ox + c * u - s * v, oy + s * u + c * v], axis=-1)
+
+    def contains(self, xy: Any) -> np.ndarray:
+        """Whether world points lie in the map rectangle (half-open, like cells).
+
+        Parameters
+        ----------
+        xy : array_like, shape (N, 2)
+            World points [m].
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N,)`` bool.
+        """
+        q = self._cell_coords(_points(xy))
+        u, v = q[..., 0], q[..., 1]
+        return (u >= 0.0) & (u < self.cols) & (v >= 0.0) & (v < self.rows)
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        """World axis-aligned bounds ``(x_min, y_min, x_max, y_max)`` [m] of the map rectangle."""
+        ox, oy, yaw = self.origin
+        c, s = math.cos(yaw), math.sin(yaw)
+        u = np.array([0.0, self.width_m, self.width_m, 0.0])
+        v = np.array([0.0, 0.0, self.height_m, self.height_m])
+        x = ox + c * u - s * v
+        y = oy + s * u + c * v
+        return float(x.min()), float(y.min()), float(x.max()), float(y.max())
+
+    def free_at(self, xy: Any) -> np.ndarray:
+        """Whether world points fall in a cell that is not an obstacle (see :attr:`occupied`).
+
+        Parameters
+        ----------
+        xy : array_like, shape (N, 2)
+            World points [m]; points outside the map are not free.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N,)`` bool.
+        """
+        q = self._cell_coords(_points(xy))
+        u, v = q[..., 0], q[..., 1]
+        inside = (u >= 0.0) & (u < self.cols) & (v >= 0.0) & (v < self.rows)
+        col = np.where(inside, u, 0.0).astype(np.intp)
+        row = np.where(inside, v, 0.0).astype(np.intp)
+        return inside & ~self.occupied[row, col]
+
+    # --------------------------------------------------------- distance field
+    @cached_property
+    def _padded_distance(self) -> np.ndarray:
+        # The ring of occupied cells stands for the world outside the map, which
+        # is an obstacle; it also makes every out-of-map lookup land on a zero.
+        blocked = np.pad(self.occupied, 1, constant_values=True)
+        field = ndimage.distance_transform_edt(~blocked, sampling=self.resolution)
+        field.setflags(write=False)
+        return field
+
+    def distance_field(self) -> np.ndarray:
+        """Distance [m] from each cell centre to the nearest obstacle cell centre.
+
+        Obstacles are the :attr:`occupied` cells and the world outside the map (a
+        ring of cells just outside the border).  Computed once, cached.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(rows, cols)`` float64, read-only; 0 on obstacle cells.
+
+        Notes
+        -----
+        This is a centre-to-centre distance.  The distance from a point to the
+        obstacle *area* (union of cell squares) is at least the field value at the
+        point's cell minus one cell diagonal: half a diagonal because the point
+        may sit anywhere in its cell, half because the nearest obstacle cell's
+        square reaches that far beyond its centre.
+        """
+        return self._padded_distance[1:-1, 1:-1]
+
+    @cached_property
+    def _lookup(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        flat = self._padded_distance.ravel()
+        upper = np.array([self.cols + 1.0, self.rows + 1.0])
+        stride = np.array([1.0, self.cols + 2.0])
+        return flat, upper, stride
+
+    def distance_at(self, xy: Any) -> np.ndarray:
+        """Distance-field value [m] of the cell containing each point; 0 outside the map.
+
+        Parameters
+        ----------
+        xy : array_like, shape (N, 2)
+            World points [m] (any leading shape).  Must be finite.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N,)`` float64 [m].
+        """
+        flat, upper, stride = self._lookup
+        q = self._cell_coords(np.asarray(xy, dtype=float))
+        np.floor(q, out=q)
+        # Shift by one into the padded field and clamp onto its zero border, so
+        # points outside the map need no mask.
+        q += 1.0
+        np.maximum(q, 0.0, out=q)
+        np.minimum(q, upper, out=q)
+        return flat[(q @ stride).astype(np.intp)]
+
+    # -------------------------------------------------------------- inflation
+    def inflate(self, radius_m: float) -> OccupancyGrid:
+        """A new grid with every cell within ``radius_m`` of an obstacle marked occupied.
+
+        Parameters
+        ----------
+        radius_m : float
+            Inflation radius [m], measured between cell centres.
+
+        Returns
+        -------
+        OccupancyGrid
+            Same pose and parameters; cells whose centre is within ``radius_m`` of an
+            obstacle cell centre become 100, obstacle cells keep their value.
+
+        Notes
+        -----
+        The map border is not inflated: the world outside the map is already an
+        obstacle for every query, and an inflated map saved to disk should look
+        like its source with thicker obstacles.
+        """
+        if not _is_real(radius_m) or not math.isfinite(radius_m) or radius_m < 0:
+            raise MapError("radius_m", radius_m, "must be a finite number >= 0", self.source)
+        blocked = self.occupied
+        if radius_m == 0 or not blocked.any():
+            return dataclasses.replace(self)
+        field = ndimage.distance_transform_edt(~blocked, sampling=self.resolution)
+        # Tolerance so that a radius of exactly k cells includes the k-th cell
+        # despite rounding in k * resolution.
+        grow = (field <= radius_m * (1.0 + 1e-12) + 1e-12) & ~blocked
+        values = self.values.copy()
+        values[grow] = OCCUPIED
+        return dataclasses.replace(self, values=values)
+
+
+# ---------------------------------------------------------------------- loading
+def load_map(yaml_path: str | os.PathLike, *, unknown_is_occupied: bool = True) -> OccupancyGrid:
+    """Read a map_server YAML file and its image, exactly as Nav2's ``map_io`` does.
+
+    Parameters
+    ----------
+    yaml_path : path-like
+        The map's YAML file.  Its ``image`` is relative to the YAML file's folder
+        unless absolute.
+    unknown_is_occupied : bool, default True
+        Stored in the grid; see :attr:`OccupancyGrid.unknown_is_occupied`.
+
+    Returns
+    -------
+    OccupancyGrid
+
+    Raises
+    ------
+    MapError
+        Naming the field and value: unreadable or invalid YAML, a missing or
+        unknown key, an origin without exactly 3 numbers, a non-number, a
+        resolution <= 0, thresholds outside [0, 1] or ``free_thresh >=
+        occupied_thresh``, an unknown mode, and a missing, unreadable or non-image
+        image file.
+    """
+    path = Path(yaml_path)
+    src = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MapError("yaml", src, f"cannot read the map file ({_why(exc)})", src) from exc
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise MapError("yaml", src, f"not valid YAML ({_why(exc)})", src) from exc
+    if not isinstance(doc, dict):
+        raise MapError("yaml", src, "must be a mapping with keys " + ", ".join(_YAML_KEYS), src)
+    for key, value in doc.items():
+        if key not in _YAML_KEYS:
+            raise MapError(str(key), value, "unknown map key; expected " + ", ".join(_YAML_KEYS), src)
+    for key in _REQUIRED_YAML_KEYS:
+        if key not in doc:
+            raise MapError(key, None, "missing from the map file", src)
+    image = doc["image"]
+    if not isinstance(image, str) or not image.strip():
+        raise MapError("image", image, "must be a non-empty file name", src)
+    params = _validated_params({k: v for k, v in doc.items() if k != "image"}, src)
+    image_path = Path(image) if os.path.isabs(image) else path.parent / image
+    values = _read_cells(image_path, params, field="image", value=image, source=src)
+    return OccupancyGrid(values=values, unknown_is_occupied=unknown_is_occupied, source=src, **params)
+
+
+def load_image_map(
+    image_path: str | os.PathLike,
+    resolution: float,
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    *,
+    occupied_thresh: float = 0.65,
+    free_thresh: float = 0.25,
+    negate: bool = False,
+    mode: str = "trinary",
+    unknown_is_occupied: bool = True,
+) -> OccupancyGrid:
+    """Read a plain image as a map, with the parameters a YAML file would give.
+
+    Parameters
+    ----------
+    image_path : path-like
+        PGM, PNG, BMP or any image Pillow reads.
+    resolution : float
+        Cell side [m].
+    origin : tuple of float, default (0, 0, 0)
+        ``(x [m], y [m], yaw [rad])`` of the lower-left corner of the image.
+    occupied_thresh, free_thresh : float
+        map_server thresholds (defaults: map_saver's 0.65 and 0.25).
+    negate : bool, default False
+    mode : {"trinary", "scale", "raw"}, default "trinary"
+    unknown_is_occupied : bool, default True
+
+    Returns
+    -------
+    OccupancyGrid
+
+    Raises
+    ------
+    MapError
+        For an invalid parameter or a missing, unreadable or non-image file.
+    """
+    path = Path(image_path)
+    src = str(path)
+    params = _validated_params(
+        {
+            "resolution": resolution,
+            "origin": origin,
+            "negate": negate,
+            "occupied_thresh": occupied_thresh,
+            "free_thresh": free_thresh,
+            "mode": mode,
+        },
+        src,
+    )
+    values = _read_cells(path, params, field="image", value=src, source=src)
+    return OccupancyGrid(values=values, unknown_is_occupied=unknown_is_occupied, source=src, **params)
+
+
+def load_any(
+    path: str | os.PathLike,
+    *,
+    resolution: float | None = None,
+    unknown_is_occupied: bool = True,
+) -> OccupancyGrid:
+    """Read a map YAML file, or a plain image when a resolution is given.
+
+    Parameters
+    ----------
+    path : path-like
+        ``*.yaml``/``*.yml`` map file, or an image.
+    resolution : float, optional
+        Cell side [m]; required for an image, refused for a YAML file (which
+        carries its own).
+    unknown_is_occupied : bool, default True
+
+    Returns
+    -------
+    OccupancyGrid
+    """
+    p = Path(path)
+    if p.suffix.lower() in _YAML_SUFFIXES:
+        if resolution is not None:
+            raise MapError("resolution", resolution, f"{p.name} sets its own resolution; do not pass one", str(p))
+        return load_map(p, unknown_is_occupied=unknown_is_occupied)
+    if resolution is None:
+        raise MapError(
+            "resolution", None, f"a plain image ({p.name}) needs a resolution in metres per cell", str(p)
+        )
+    return load_image_map(p, resolution, unknown_is_occupied=unknown_is_occupied)
+
+
+# ----------------------------------------------------------------------- saving
+def save_map(grid: OccupancyGrid, yaml_path: str | os.PathLike, image_format: str = "pgm") -> Path:
+    """Write a grid as a map_server YAML file plus image, atomically.
+
+    The image is named after the YAML file (``NAME.yaml`` + ``NAME.pgm``) and
+    encoded in the grid's mode so that :func:`load_map` gives back the same
+    values.  Trinary maps use map_saver's grey levels (254 free, 0 occupied, 205
+    unknown) whenever the grid's thresholds read them back unchanged; where they
+    would not (205 reads as *free* with ``free_thresh`` 0.25), the nearest grey
+    level that does is used instead.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+    yaml_path : path-like
+        Destination YAML file; its folder must exist.
+    image_format : {"pgm", "png", "bmp"}, default "pgm"
+
+    Returns
+    -------
+    pathlib.Path
+        The YAML file written.
+
+    Raises
+    ------
+    MapError
+        For an unknown format, a missing folder, or values the mode cannot store
+        (e.g. 50 in a trinary map, unknown cells of a scale map in a format
+        without transparency).
+
+    Notes
+    -----
+    Each file is written to a temporary name in the destination folder and
+    moved into place with :func:`os.replace`, image first, so a reader never
+    sees a partial file nor a YAML file naming a missing image.
+    """
+    fmt = str(image_format).lower().lstrip(".")
+    if fmt not in IMAGE_FORMATS:
+        raise MapError("image_format", image_format, "must be one of " + ", ".join(IMAGE_FORMATS))
+    yaml_path = Path(yaml_path)
+    folder = yaml_path.parent
+    if not folder.is_dir():
+        raise MapError("yaml_path", str(yaml_path), "its folder does not exist")
+    grey, alpha = _encode(grid)
+    if alpha is not None and fmt != "png":
+        raise MapError(
+            "image_format", fmt, "unknown cells of a scale-mode map need transparency: use png", grid.source
+        )
+    pixels = np.flipud(grey)
+    image = (
+        Image.fromarray(pixels, mode="L")
+        if alpha is None
+        else Image.fromarray(np.stack([pixels, np.flipud(alpha)], axis=-1), mode="LA")
+    )
+    image_name = f"{yaml_path.stem}.{fmt}"
+    doc = {
+        "image": image_name,
+        "mode": grid.mode,
+        "resolution": float(grid.resolution),
+        "origin": [float(v) for v in grid.origin],
+        "negate": int(grid.negate),
+        "occupied_thresh": float(grid.occupied_thresh),
+        "free_thresh": float(grid.free_thresh),
+    }
+    text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+    _atomic_write(folder / image_name, lambda fh: image.save(fh, format=_PIL_FORMAT[fmt]))
+    _atomic_write(yaml_path, lambda fh: fh.write(text.encode("utf-8")))
+    return yaml_path
+
+
+# ---------------------------------------------------------------------- helpers
+def _points(xy: Any) -> np.ndarray:
+    pts = np.asarray(xy, dtype=float)
+    if pts.shape[-1:] != (2,):
+        raise MapError("xy", f"array of shape {pts.shape}", "must have shape (N, 2)")
+    return pts
+
+
+def _is_real(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _number(field: str, value: Any, source: str | None) -> float:
+    if isinstance(value, str) and _NUMBER_TEXT.fullmatch(value.strip()):
+        value = float(value)
+    if not _is_real(value):
+        raise MapError(field, value, "must be a number", source)
+    number = float(value)
+    if not math.isfinite(number):
+        raise MapError(field, value, "must be finite", source)
+    return number
+
+
+def _validated_params(raw: dict[str, Any], source: str | None) -> dict[str, Any]:
+    """Check and normalise the map_server parameters (everything but the image)."""
+    out: dict[str, Any] = {}
+    resolution = _number("resolution", raw["resolution"], source)
+    if resolution <= 0:
+        raise MapError("resolution", raw["resolution"], "must be > 0 (metres per cell)", source)
+    out["resolution"] = resolution
+
+    origin = raw["origin"]
+    if isinstance(origin, np.ndarray):
+        origin = origin.tolist()
+    if not isinstance(origin, (list, tuple)):
+        raise MapError("origin", origin, "must be a list [x, y, yaw]", source)
+    if len(origin) != 3:
+        raise MapError("origin", origin, f"must have exactly 3 elements [x, y, yaw], not {len(origin)}", source)
+    out["origin"] = tuple(_number(f"origin[{i}]", v, source) for i, v in enumerate(origin))
+
+    negate = raw.get("negate", False)
+    if isinstance(negate, (bool, np.bool_)) or (_is_real(negate) and negate in (0, 1)):
+        out["negate"] = bool(negate)
+    else:
+        raise MapError("negate", negate, "must be 0, 1, true or false", source)
+
+    for key in ("occupied_thresh", "free_thresh"):
+        value = _number(key, raw[key], source)
+        if not 0.0 <= value <= 1.0:
+            raise MapError(key, raw[key], "must lie in [0, 1]", source)
+        out[key] = value
+    if out["free_thresh"] >= out["occupied_thresh"]:
+        raise MapError(
+            "free_thresh",
+            raw["free_thresh"],
+            f"must be below occupied_thresh ({out['occupied_thresh']!r})",
+            source,
+        )
+
+    mode = raw.get("mode", "trinary")
+    if mode not in MODES:
+        raise MapError("mode", mode, "must be one of " + ", ".join(MODES), source)
+    out["mode"] = mode
+    return out
+
+
+def _why(exc: BaseException) -> str:
+    text = getattr(exc, "strerror", None) or " ".join(str(exc).split())
+    return (text[:200] or type(exc).__name__)
+
+
+def _read_cells(path: Path, params: dict[str, Any], *, field: str, value: Any, source: str) -> np.ndarray:
+    """Decode an image file into grid values (row 0 at the bottom)."""
+    try:
+        with Image.open(path) as image:
+            image.load()
+            colour_sum, alpha, maxval = _channels(image, field, value, source)
+    except FileNotFoundError as exc:
+        raise MapError(field, value, f"image file not found: {path}", source) from exc
+    except UnidentifiedImageError as exc:
+        raise MapError(field, value, f"not an image file Pillow can read: {path}", source) from exc
+    except Image.DecompressionBombError as exc:
+        raise MapError(field, value, f"image too large to read safely: {path}", source) from exc
+    except (OSError, SyntaxError, ValueError) as exc:
+        if isinstance(exc, MapError):
+            raise
+        raise MapError(field, value, f"cannot read the image {path} ({_why(exc)})", source) from exc
+    cells = _decode(colour_sum, alpha, maxval, params)
+    return np.flipud(cells)
+
+
+def _channels(image: Image.Image, field: str, value: Any, source: str) -> tuple[np.ndarray, np.ndarray | None, float]:
+    """Sum of the three colour channels, the alpha channel (None if absent), and the full-scale value.
+
+    Grey images count their level three times, as GraphicsMagick reports grey
+    pixels with equal red, green and blue: this matters when alpha is averaged in.
+    """
+    mode = image.mode
+    has_transparency = "transparency" in image.info
+    if mode == "1":
+        image, mode = image.convert("L"), "L"
+    elif mode in ("P", "PA") or (mode == "RGB" and has_transparency) or mode in ("RGBa", "RGBX"):
+        target = "RGBA" if (has_transparency or mode in ("PA", "RGBa")) else "RGB"
+        image, mode = image.convert(target), target
+    elif mode == "L" and has_transparency or mode == "La":
+        image, mode = image.convert("LA"), "LA"
+    elif mode in ("CMYK", "YCbCr", "LAB", "HSV"):
+        image, mode = image.convert("RGB"), "RGB"
+
+    if mode.startswith("I;16") or mode == "I":
+        grey = np.asarray(image).astype(np.float64)
+        return 3.0 * grey, None, 65535.0
+    if mode == "L":
+        return 3.0 * np.asarray(image, dtype=np.float64), None, 255.0
+    if mode == "LA":
+        arr = np.asarray(image, dtype=np.float64)
+        return 3.0 * arr[..., 0], arr[..., 1], 255.0
+    if mode in ("RGB", "RGBA"):
+        arr = np.asarray(image, dtype=np.float64)
+        alpha = arr[..., 3] if mode == "RGBA" else None
+        return arr[..., 0] + arr[..., 1] + arr[..., 2], alpha, 255.0
+    raise MapError(field, value, f"unsupported pixel format {mode!r}", source)
+
+
+def _decode(colour_sum: np.ndarray, alpha: np.ndarray | None, maxval: float, params: dict[str, Any]) -> np.ndarray:
+    """map_io's per-pixel rule, vectorised (same arithmetic order, strict thresholds)."""
+    mode = params["mode"]
+    occ_t = params["occupied_thresh"]
+    free_t = params["free_thresh"]
+    if mode == "trinary" and alpha is not None:
+        shade = (colour_sum + alpha) / 4.0 / maxval
+    else:
+        shade = colour_sum / 3.0 / maxval
+    occ = shade if params["negate"] else 1.0 - shade
+    out = np.full(shade.shape, UNKNOWN, dtype=np.int8)
+    if mode == "trinary":
+        out[occ < free_t] = FREE
+        out[occ_t < occ] = OCCUPIED
+    elif mode == "scale":
+        between = np.rint((occ - free_t) / (occ_t - free_t) * 100.0)
+        out = np.clip(between, 0, 100).astype(np.int8)
+        out[occ < free_t] = FREE
+        out[occ_t < occ] = OCCUPIED
+        if alpha is not None:
+            out[alpha != maxval] = UNKNOWN
+    else:
+        # std::round rounds halves away from zero; shade is never negative.
+        percent = np.floor(shade * 255.0 + 0.5)
+        keep = (percent >= FREE) & (percent <= OCCUPIED)
+        out[keep] = percent[keep].astype(np.int8)
+    return out
+
+
+def _encode(grid: OccupancyGrid) -> tuple[np.ndarray, np.ndarray | None]:
+    """Grey (and alpha) levels, grid row order, that decode back to ``grid.values``."""
+    params = {
+        "mode": grid.mode,
+        "negate": grid.negate,
+        "occupied_thresh": grid.occupied_thresh,
+        "free_thresh": grid.free_thresh,
+    }
+    levels = np.arange(256, dtype=np.float64)
+    decoded = _decode(3.0 * levels, None, 255.0, params)
+    present = np.unique(grid.values)
+    needs_alpha = grid.mode == "scale" and UNKNOWN in present
+    level_of = np.zeros(102, dtype=np.uint8)  # indexed by value + 1
+    for value in present.tolist():
+        if needs_alpha and value == UNKNOWN:
+            level_of[0] = 205
+            continue
+        ideal = _canonical_level(value, grid.mode, grid.negate)
+        candidates = np.flatnonzero(decoded == value)
+        if candidates.size == 0:
+            raise MapError(
+                "values",
+                value,
+                f"cannot be stored in an 8-bit {grid.mode} image with occupied_thresh="
+                f"{grid.occupied_thresh!r}, free_thresh={grid.free_thresh!r}",
+                grid.source,
+            )
+        level_of[value + 1] = candidates[np.argmin(np.abs(candidates - ideal))]
+    index = grid.values.astype(np.intp) + 1
+    grey = level_of[index]
+    alpha = np.where(grid.values == UNKNOWN, 0, 255).astype(np.uint8) if needs_alpha else None
+    return grey, alpha
+
+
+def _canonical_level(value: int, mode: str, negate: bool) -> float:
+    """The grey level map_saver writes for a value (before checking it reads back)."""
+    if mode == "raw":
+        return 255.0 if value == UNKNOWN else float(value)
+    if mode == "trinary":
+        level = {FREE: 254.0, OCCUPIED: 0.0}.get(value, 205.0)
+    else:
+        level = 255.0 * (100 - value) / 100.0
+    return 255.0 - level if negate else level
+
+
+def _atomic_write(path: Path, write: Callable[[BinaryIO], Any]) -> None:
+    # A named temporary opened with "x" (not mkstemp) so the final file gets
+    # the usual umask-derived permissions rather than 0600.
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        with open(tmp, "xb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
