@@ -79,6 +79,9 @@ class PlanRequest:
     max_iterations : int or None
         Stop each OMPL run on an iteration count instead of time (bit-exact
         reproducibility across machines).
+    improve_time : float or None
+        How long (s) each OMPL run keeps shortening its first solution before
+        the chain is verified; ``None`` uses the attempt's whole time share.
     speed : SpeedLimits
         For the trajectory handed to a path tracker.
     """
@@ -97,6 +100,7 @@ class PlanRequest:
     unit_clearance: float = 0.0
     max_attempts: int = 8
     max_iterations: int | None = None
+    improve_time: float | None = 0.25
     initial_joint_angles: tuple[float, ...] | None = None
     verify_step: float | None = None
     speed: SpeedLimits = field(default_factory=SpeedLimits)
@@ -114,6 +118,8 @@ class PlanRequest:
             raise ConfigError("max_attempts", self.max_attempts, "must be an integer >= 1")
         if self.max_iterations is not None and not (isinstance(self.max_iterations, int) and self.max_iterations > 0):
             raise ConfigError("max_iterations", self.max_iterations, "must be a positive integer")
+        if self.improve_time is not None and not (self.improve_time >= 0 and math.isfinite(self.improve_time)):
+            raise ConfigError("improve_time", self.improve_time, "must be a number of seconds >= 0")
         if not (0 < self.align_tolerance < math.pi):
             raise ConfigError("align_tolerance", self.align_tolerance, "must be in (0, pi) rad")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
@@ -133,6 +139,7 @@ class PlanRequest:
             "radius_margin": self.radius_margin, "tractor_clearance": self.tractor_clearance,
             "obstacle_clearance": self.obstacle_clearance, "unit_clearance": self.unit_clearance,
             "max_attempts": self.max_attempts, "max_iterations": self.max_iterations,
+            "improve_time": self.improve_time,
             "initial_joint_angles": self.initial_joint_angles, "verify_step": self.verify_step,
             "speed": {"max_speed": self.speed.max_speed, "max_acceleration": self.speed.max_acceleration,
                       "max_lateral_acceleration": self.speed.max_lateral_acceleration},
@@ -371,6 +378,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
             start=request.start, goal=target, turning_radius=radius, allow_reverse=reverse,
             planner=planner_name, time_limit=share, seed=request.seed + k, footprint=vehicle.tractor.body,
             clearance=clearance, max_iterations=request.max_iterations, forbidden=tuple(forbidden),
+            improve_time=request.improve_time,
         )
         tractor = plan_tractor(grid, query)
         status = tractor.status

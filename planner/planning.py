@@ -196,6 +196,9 @@ class TractorQuery:
         valid).
     forbidden : tuple of (x, y, radius)
         Discs (m) the axle reference point must not enter.
+    improve_time : float or None
+        Stop this long (s) after the first solution instead of using the whole
+        ``time_limit`` to optimise it (ignored with ``max_iterations``).
     """
 
     start: Pose
@@ -211,8 +214,11 @@ class TractorQuery:
     max_iterations: int | None = None
     simplify: bool = True
     forbidden: tuple[tuple[float, float, float], ...] = ()
+    improve_time: float | None = None
 
     def __post_init__(self):
+        if self.improve_time is not None and not (_finite(self.improve_time) and self.improve_time >= 0):
+            raise ConfigError("improve_time", self.improve_time, "must be a number of seconds >= 0")
         object.__setattr__(self, "planner", _planner_name(self.planner))
         for name in ("start", "goal"):
             pose = getattr(self, name)
@@ -742,12 +748,13 @@ class _Stop:
     condition).
     """
 
-    __slots__ = ("planner", "t0", "limit", "max_iterations", "count", "first")
+    __slots__ = ("planner", "t0", "limit", "max_iterations", "count", "first", "improve")
 
-    def __init__(self, planner, limit: float, max_iterations: int | None):
+    def __init__(self, planner, limit: float, max_iterations: int | None, improve: float | None = None):
         self.planner = planner if hasattr(planner, "bestCost") else None
         self.limit = limit
         self.max_iterations = max_iterations
+        self.improve = improve if max_iterations is None else None
         self.count = 0
         self.first = None
         self.t0 = time.perf_counter()
@@ -758,6 +765,8 @@ class _Stop:
         if self.first is None and self.planner is not None and math.isfinite(self.planner.bestCost().value()):
             self.first = now - self.t0
         if self.max_iterations is not None and self.count > self.max_iterations:
+            return True
+        if self.improve is not None and self.first is not None and now - self.t0 - self.first >= self.improve:
             return True
         return now - self.t0 >= self.limit
 
@@ -889,7 +898,7 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
         planner = _PLANNER_CLASSES[query.planner](si)
         ss.setPlanner(planner)
         ss.setup()
-        stop = _Stop(planner, float(query.time_limit), query.max_iterations)
+        stop = _Stop(planner, float(query.time_limit), query.max_iterations, query.improve_time)
         ptc = ob.PlannerTerminationCondition(stop)
         stop.t0 = time.perf_counter()
         solved = ss.solve(ptc)
