@@ -257,8 +257,11 @@ def _cmd_demo(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     map_yaml = write_map(DEMO["map"], out)
     grid = load_map(map_yaml)
+    from .kinematics import Pose
+    from .scenarios import QUERIES
+
     vehicle = load_vehicle(DEMO["vehicle"])
-    start, goal = DEMO["start"], DEMO["goal"]
+    start, goal = (Pose(*p) for p in QUERIES[DEMO["map"]][DEMO["query"]])
     request = PlanRequest(start=start, goal=goal, seed=args.seed, time_limit=args.time)
     result = plan(grid, vehicle, request)
     prov = provenance(command="demo", map=str(map_yaml), vehicle=DEMO["vehicle"], request=request.to_dict())

@@ -98,7 +98,7 @@ class PlanRequest:
     tractor_clearance: float = 0.1
     obstacle_clearance: float = 0.0
     unit_clearance: float = 0.0
-    max_attempts: int = 8
+    max_attempts: int = 16
     max_iterations: int | None = None
     improve_time: float | None = 0.25
     initial_joint_angles: tuple[float, ...] | None = None
@@ -246,8 +246,11 @@ def _pre_goal(goal: Pose, length: float) -> Pose:
     return Pose(goal.x - length * math.cos(goal.yaw), goal.y - length * math.sin(goal.yaw), goal.yaw)
 
 
+_PUSH = 0.3  # m: how much further each repair keeps the tractor from a place a trailer hit
+
+
 def _repair(attempt_report: VerificationReport, vehicle: Vehicle, radius: float, clearance: float,
-            forbidden: list, request: PlanRequest, reverse: bool):
+            forbidden: list, request: PlanRequest, reverse: bool, attempt_index: int):
     """Decide what the next attempt changes from a failed verification.
 
     Returns (radius, clearance, forbidden, reverse, description).
@@ -271,17 +274,29 @@ def _repair(attempt_report: VerificationReport, vehicle: Vehicle, radius: float,
     tractor_contacts = [v for v in attempt_report.violations
                         if v.kind in (ViolationKind.UNIT_OBSTACLE, ViolationKind.OUTSIDE_MAP) and v.unit == 0]
     new_discs = []
+    grown = 0
+    axle_path = attempt_report.trajectory.poses[:, 0, :2]
     for v in trailer_contacts:
-        # the trailer cut inside the tractor's track by up to its off-tracking; keep the
-        # tractor that far (plus the trailer's half width and the shortfall) from the contact
-        i = v.unit
-        body = vehicle.bodies[i]
+        # the trailer cut in by its penetration plus the clearance it lacked: keep the
+        # tractor's axle that much further from the obstacle point than it went this time
+        cx, cy = v.obstacle_xy if v.obstacle_xy is not None and np.all(np.isfinite(v.obstacle_xy)) else (v.x, v.y)
         shortfall = max(0.0, request.obstacle_clearance - v.value)
-        r = float(attempt_report.max_off_tracking[i - 1]) + body.half_width + shortfall + 0.25
-        new_discs.append((v.x, v.y, r))
+        passed_at = float(np.min(np.hypot(axle_path[:, 0] - cx, axle_path[:, 1] - cy)))
+        r = passed_at + shortfall + _PUSH
+        near = [k for k, (fx, fy, fr) in enumerate(forbidden) if math.hypot(fx - cx, fy - cy) < 1.0]
+        if near:
+            # hit again next to an earlier disc: push harder there
+            k = near[0]
+            fx, fy, fr = forbidden[k]
+            forbidden = forbidden[:k] + [(fx, fy, max(fr, r) + _PUSH)] + forbidden[k + 1:]
+            grown += 1
+        elif not any(math.hypot(dx - cx, dy - cy) < 0.5 for dx, dy, _ in new_discs):
+            new_discs.append((cx, cy, r))
     if new_discs:
         forbidden = forbidden + new_discs
         notes.append(f"forbid {len(new_discs)} disc(s) where trailers touched")
+    if grown:
+        notes.append(f"grow {grown} disc(s) hit again")
     if tractor_contacts:
         clearance = clearance + max(0.1, max(request.obstacle_clearance - v.value for v in tractor_contacts))
         notes.append(f"tractor clearance -> {clearance:.2f} m")
@@ -372,8 +387,9 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         remaining = request.time_limit - (time.perf_counter() - t0)
         if remaining <= 0.01:
             break
-        # give each attempt a fair share, but the first one enough to find a path at all
-        share = remaining if k == request.max_attempts - 1 else max(remaining / 2.0, min(remaining, 0.5))
+        # an attempt that finds a path stops soon after (improve_time); one that cannot
+        # would burn all it is given, so no attempt may take more than a quarter of the budget
+        share = remaining if k == request.max_attempts - 1 else min(remaining, max(0.5, request.time_limit / 4.0))
         query = TractorQuery(
             start=request.start, goal=target, turning_radius=radius, allow_reverse=reverse,
             planner=planner_name, time_limit=share, seed=request.seed + k, footprint=vehicle.tractor.body,
@@ -396,11 +412,10 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         if tractor.path is None:
             attempts.append(Attempt(k, status.value, None, None, radius, clearance, tuple(forbidden),
                                     request.seed + k, tractor.planning_time,
-                                    "no tractor path" if not forbidden else "no tractor path with the repairs"))
+                                    "no tractor path" if not forbidden else "no tractor path with the repairs: shrink the discs"))
             if forbidden:
-                # the repairs closed the way: drop the oldest disc and widen the turn instead
-                forbidden = forbidden[1:]
-                radius *= 1.1
+                # the repairs closed the way: give some of it back
+                forbidden = [(x, y, max(0.1, r - _PUSH)) for x, y, r in forbidden]
             continue
         found_any = True
         if first_solution is None:
@@ -423,7 +438,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
                           first_solution, first_verified)
         best_failed = report
         radius, clearance, forbidden, reverse, note = _repair(report, vehicle, radius, clearance, forbidden,
-                                                             request, reverse)
+                                                             request, reverse, k)
         attempts.append(Attempt(k, status.value, path, report, query.turning_radius, query.clearance,
                                 query.forbidden, request.seed + k, tractor.planning_time, note))
 

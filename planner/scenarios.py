@@ -106,26 +106,27 @@ def _arc(cx: float, cy: float, r: float, a0_deg: float, a1_deg: float, step: flo
 
 
 def _warehouse() -> OccupancyGrid:
-    # 60 x 40 m hall.  Bottom: a staging area.  Middle: seven 3.8 m aisles
-    # between 2.4 m racks, ending in a 3.8 m cross aisle; turning from an aisle
+    # 60 x 40 m hall.  Bottom: a staging area.  Middle: seven 4.4 m aisles
+    # between 2.4 m racks, ending in a 4.5 m cross aisle; turning from an aisle
     # into the cross aisle is the aisle-to-aisle 90 degree corner where the
-    # trailers of a tugger train cut the inside rack corner.  The cross aisle
-    # leads west into a bay that is reachable only that way.
+    # trailers of a tugger train cut the inside rack corner (4 carts off-track
+    # by ~2.4 m at the train's minimum radius).  The cross aisle leads west
+    # into a bay that is reachable only that way.
     c = _Canvas(60.0, 40.0, 0.05)
     c.border(0.3)
     c.rect(0.3, 10.3, 14.3, 11.3)  # wall between staging and the bay
+    pitch = 6.8  # rack 2.4 m + aisle 4.4 m
     for k in range(7):
-        x0 = 14.3 + 6.2 * k
+        x0 = 14.3 + pitch * k
         c.rect(x0, 10.3, x0 + 2.4, 26.0)  # rack k; aisle k is east of it
-    c.rect(57.7, 10.3, 59.7, 26.0)  # single rack on the east wall
     # Block storage north of the cross aisle, with 1.4 m pick gaps too narrow to drive.
     for j in range(4):
-        y0 = 29.8 + 2.5 * j
+        y0 = 30.5 + 2.5 * j
         c.rect(14.3, y0, 59.7, min(y0 + 1.1, 39.7))
-    c.rect(14.3, 29.8, 16.0, 39.7)
+    c.rect(14.3, 30.5, 16.0, 39.7)
     # Building columns in front of every other rack, pallets parked at the west end.
     for k in (1, 3, 5):
-        x = 15.5 + 6.2 * k
+        x = 15.5 + pitch * k
         c.rect(x - 0.25, 9.8, x + 0.25, 10.3)
     c.rect(0.3, 0.3, 2.5, 4.5)
     return c.grid()
@@ -219,7 +220,7 @@ MAP_NAMES: tuple[str, ...] = tuple(_BUILDERS)
 
 DESCRIPTIONS: dict[str, str] = {
     "warehouse": (
-        "60x40 m at 0.05 m: staging area, 3.8 m rack aisles meeting a 3.8 m cross aisle at 90 degrees; "
+        "60x40 m at 0.05 m: staging area, 4.4 m rack aisles meeting a 4.5 m cross aisle at 90 degrees; "
         "a tugger train that follows a tight tractor path cuts the inside rack corner with its trailers."
     ),
     "yard": (
@@ -246,6 +247,8 @@ QUERIES: dict[str, list[tuple[Pose, Pose]]] = {
     "warehouse": [
         # Up an aisle, west along the cross aisle (the corner-cutting turn), into the bay.
         (_pose(18.0, 5.3, 0.0), _pose(7.0, 30.0, 90.0)),
+        # Already in aisle 0: one left turn round the inside rack corner into the cross aisle.
+        (_pose(18.9, 16.0, 90.0), _pose(8.0, 28.25, 180.0)),
         # From the bay back to the staging area.
         (_pose(7.0, 26.0, 90.0), _pose(42.0, 5.3, 0.0)),
         # Along the staging area.
@@ -371,3 +374,21 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+
+def write_map(name: str, outdir: str | Path) -> Path:
+    """Write one example map (``NAME.yaml`` + ``NAME.pgm``) into ``outdir``; returns the YAML path."""
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    return save_map(build(name), out / f"{name}.yaml")
+
+
+#: The scenario ``trailer-planner demo`` plans: from the staging area up an aisle, round the
+#: inside rack corner into the cross aisle and into the bay, with the 4-cart tugger train.
+DEMO = {
+    "map": "warehouse",
+    "vehicle": "tugger-train",
+    "query": 0,
+    "what": "staging area -> bay, round a rack corner the trailers cut",
+}

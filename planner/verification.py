@@ -70,6 +70,7 @@ class Violation:
     value: float
     limit: float
     side: str | None = None
+    obstacle_xy: tuple[float, float] | None = None
 
     def describe(self, unit_names) -> str:
         name = unit_names[self.unit]
@@ -215,7 +216,7 @@ class VerificationReport:
             "violations": [
                 {"kind": v.kind.value, "unit": v.unit, "unit_name": self.unit_names[v.unit], "other": v.other,
                  "s_start": v.s_start, "s_end": v.s_end, "s": v.s, "x": v.x, "y": v.y, "value": v.value,
-                 "limit": v.limit, "side": v.side,
+                 "limit": v.limit, "side": v.side, "obstacle_xy": v.obstacle_xy,
                  "message": v.describe(self.unit_names)}
                 for v in self.violations
             ],
@@ -479,7 +480,8 @@ def verify(
             violations.append(Violation(ViolationKind.UNIT_OBSTACLE, u, None, float(s[a]), float(s[b]),
                                         float(s[kk]), float(contact[0]), float(contact[1]),
                                         float(exact[kk]), options.obstacle_clearance,
-                                        _side(traj, kk, res.point_on_obstacle[0])))
+                                        _side(traj, kk, res.point_on_obstacle[0]),
+                                        (float(res.point_on_obstacle[0][0]), float(res.point_on_obstacle[0][1]))))
 
     # between units: adjacent pairs from the contact tables, the rest exactly
     best_pair, best_value, best_s = None, math.inf, float("nan")
