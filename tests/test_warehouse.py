@@ -1,0 +1,75 @@
+"""The warehouse corner: the scenario that motivates whole-chain verification and repair."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from planner.kinematics import Pose, Segment, TractorPath
+from planner.pipeline import PlanRequest, PlanStatus, plan
+from planner.planning import tractor_path_valid
+from planner.scenarios import QUERIES, build
+from planner.verification import VerifyOptions, ViolationKind, verify
+from planner.vehicle import load_vehicle
+
+INNER_CORNER = (16.7, 26.0)  # top of the rack west of aisle 0
+
+
+@pytest.fixture(scope="module")
+def warehouse():
+    return build("warehouse")
+
+
+@pytest.fixture(scope="module")
+def tugger():
+    return load_vehicle("tugger-train")
+
+
+def tight_left_turn(radius=4.0):
+    """Up the middle of aisle 0, then the tightest left turn into the cross aisle."""
+    x = 18.4
+    y_turn = 28.0 - radius
+    return TractorPath(Pose(x, 14.0, math.pi / 2),
+                       (Segment(0.0, 1, y_turn - 14.0), Segment(1 / radius, 1, radius * math.pi / 2),
+                        Segment(0.0, 1, 4.0)))
+
+
+def test_tractor_alone_clears_the_corner_but_a_trailer_does_not(warehouse, tugger, tmp_path):
+    path = tight_left_turn()
+    assert tractor_path_valid(warehouse, path, tugger.tractor.body, 0.0, 0.025)
+    report = verify(tugger, warehouse, path)
+    assert not report.passed
+    hits = [v for v in report.violations if v.kind is ViolationKind.UNIT_OBSTACLE]
+    assert hits and all(v.unit >= 1 for v in hits)          # only trailers hit, never the tractor
+    v = hits[0]
+    assert v.side == "left"                                   # the inside of a left turn
+    assert math.dist(v.obstacle_xy, INNER_CORNER) < 0.3       # at the rack corner
+    assert 0.0 < v.s < path.length
+    text = v.describe(report.unit_names)
+    assert f"trailer {v.unit}" in text and "left" in text and f"s = {v.s:.2f}" in text
+    gj = report.to_geojson()
+    points = [f for f in gj["features"] if f["properties"].get("violation") == "unit_obstacle"]
+    assert points and points[0]["properties"]["name"] == f"trailer {v.unit}"
+    trailer_env = next(f for f in gj["features"] if f["properties"].get("name") == f"trailer {v.unit}"
+                       and "violation" not in f["properties"])
+    assert shapely.geometry.shape(trailer_env["geometry"]).contains(shapely.Point(INNER_CORNER).buffer(0.01))
+    # the tractor's envelope stays clear of the corner
+    assert not report.envelopes[0].contains(shapely.Point(INNER_CORNER))
+    (tmp_path / "envelopes.geojson").write_text(json.dumps(gj))
+
+
+def test_repair_loop_solves_the_corner(warehouse, tugger):
+    start, goal = (Pose(*p) for p in QUERIES["warehouse"][1])
+    # an iteration count makes this bit-reproducible: the first tractor path is the naive one
+    request = PlanRequest(start=start, goal=goal, seed=0, time_limit=60.0, max_iterations=1500)
+    result = plan(warehouse, tugger, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    first = result.attempts[0]
+    assert first.report is not None and not first.report.passed
+    assert any(v.kind is ViolationKind.UNIT_OBSTACLE and v.unit >= 1 for v in first.report.violations)
+    assert first.repair  # it said what it changed
+    assert len(result.attempts) >= 2 and result.attempts[-1].report.passed
+    again = verify(tugger, warehouse, result.path, VerifyOptions(step=0.01))
+    assert again.passed, again.summary()
