@@ -212,34 +212,32 @@ def _outside(grid: OccupancyGrid, pose: Pose) -> bool:
     return not bool(grid.contains(np.array([[pose.x, pose.y]]))[0])
 
 
-def run_in_length(vehicle: Vehicle, tolerance: float) -> float:
-    """Straight run-in (m) after which every |theta_i| <= ``tolerance`` from any angles within the limits.
+def run_in_length(vehicle: Vehicle, tolerance: float, joint_angles=None) -> float:
+    """Straight run-in (m) after which every |theta_i| <= ``tolerance``.
 
-    Simulates the chain straight ahead from every joint at its effective
-    limit (the worst start the forward-stable chain can be in) and returns the
-    arc length where the last joint settles, plus 10 %.
+    Simulates the chain straight ahead from ``joint_angles`` (rad; default the
+    steady state of a turn at half the curvature limit, a typical arrival) and
+    returns the arc length where it settles, plus 10 %.
     """
-    from .kinematics import simulate
+    from .kinematics import simulate, steady_joint_angles
 
     if vehicle.n_trailers == 0:
         return 0.0
-    limits = np.array([j.effective_joint_limit for j in steering_limit(vehicle).joints])
-    worst = 0.0
-    for signs in (np.ones(vehicle.n_trailers), (-1.0) ** np.arange(vehicle.n_trailers)):
-        length = 10.0 * float(np.sum(vehicle.tongues + np.abs(vehicle.hitch_offsets)))
-        for _ in range(6):
-            traj = simulate(vehicle, TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, length),)), step=0.02,
-                            initial_joint_angles=signs * limits)
-            settled = np.all(np.abs(traj.joint_angles) <= tolerance, axis=1)
+    if joint_angles is None:
+        joint_angles = steady_joint_angles(vehicle, 0.5 * steering_limit(vehicle).gamma_max)
+    start = np.asarray(joint_angles, float)
+    length = 10.0 * float(np.sum(vehicle.tongues + np.abs(vehicle.hitch_offsets)))
+    for _ in range(6):
+        traj = simulate(vehicle, TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, length),)), step=0.02,
+                        initial_joint_angles=start)
+        settled = np.all(np.abs(traj.joint_angles) <= tolerance, axis=1)
+        if settled[-1]:
             # the first node after which the chain stays settled
-            if settled[-1]:
-                k = len(settled) - int(np.argmin(settled[::-1])) if not settled.all() else 0
-                worst = max(worst, float(traj.s[min(k, len(traj.s) - 1)]))
-                break
-            length *= 2.0
-        else:
-            raise ConfigError("align_tolerance", tolerance, "the chain does not settle that closely")
-    return 1.1 * worst
+            unsettled = np.flatnonzero(~settled)
+            k = unsettled[-1] + 1 if unsettled.size else 0
+            return 1.1 * float(traj.s[k])
+        length *= 2.0
+    raise ConfigError("align_tolerance", tolerance, "the chain does not settle that closely")
 
 
 def _pre_goal(goal: Pose, length: float) -> Pose:
@@ -428,8 +426,19 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         if report.passed and request.align:
             final = np.abs(report.trajectory.joint_angles[-1])
             if np.any(final > request.align_tolerance):
-                # cannot happen with the worst-case run-in, but never claim what is not true
-                report = replace(report, passed=False)
+                # the chain arrived at the pre-goal more bent than assumed: lengthen the run-in
+                # to what this arrival needs, and plan to the pre-goal that gives
+                k_pre = int(np.searchsorted(report.trajectory.s, path.length - run_in))
+                needed = run_in_length(vehicle, request.align_tolerance, report.trajectory.joint_angles[k_pre])
+                run_in = max(needed, run_in * 1.2)
+                target = _pre_goal(request.goal, run_in)
+                note = f"not aligned at the goal ({np.degrees(final.max()):.1f} deg): run-in -> {run_in:.2f} m"
+                attempts.append(Attempt(k, status.value, path, replace(report, passed=False), radius, clearance,
+                                        tuple(forbidden), request.seed + k, tractor.planning_time, note))
+                if _outside(grid, target):
+                    return finish(PlanStatus.INVALID_GOAL, f"no room for the {run_in:.2f} m straight run-in that "
+                                  "aligns the chain before the goal", report=report, attempts=attempts)
+                continue
         if report.passed:
             attempts.append(Attempt(k, status.value, path, report, radius, clearance, tuple(forbidden),
                                     request.seed + k, tractor.planning_time, ""))

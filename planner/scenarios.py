@@ -158,19 +158,20 @@ def _yard() -> OccupancyGrid:
 
 def _farm() -> OccupancyGrid:
     # 100 x 80 m farm: farmyard with barn, sheds, silos and a house in the
-    # west; a 10 m lane along the field's west fence; the field is entered
+    # west; a 15 m lane along the field's west fence (a farm tractor at its
+    # ~7 m minimum radius needs ~13 m to turn into the gate); the field is entered
     # through a 4.5 m gate that the lane meets at right angles, narrower than a
     # train's swept width in a tight turn, so the train must straighten first.
     c = _Canvas(100.0, 80.0, 0.1)
     c.border(0.2)
     c.rect(5.0, 30.0, 25.0, 42.0)  # barn
-    c.rect(28.0, 55.0, 43.0, 65.0)  # machine shed
+    c.rect(24.0, 55.0, 37.0, 65.0)  # machine shed
     c.rect(5.0, 60.0, 15.0, 72.0)  # farmhouse
     c.rect(30.0, 18.0, 42.0, 24.0)  # workshop
     c.disk(36.0, 38.0, 3.0)  # silos
     c.disk(36.0, 46.0, 3.0)
     c.disk(20.0, 20.0, 2.5)  # manure pit
-    c.rect(44.8, 12.0, 45.2, 79.8)  # hedge on the lane's west side
+    c.rect(39.8, 28.0, 40.2, 79.8)  # hedge on the lane's west side
     gate_lo, gate_hi = 37.75, 42.25
     c.rect(54.9, 0.2, 55.1, gate_lo)  # field fence with the gate
     c.rect(54.9, gate_hi, 55.1, 79.8)
@@ -228,7 +229,7 @@ DESCRIPTIONS: dict[str, str] = {
         "containers and light poles; pre-dock goal poses."
     ),
     "farm": (
-        "100x80 m at 0.1 m: farmyard buildings and silos, a 10 m lane meeting a 4.5 m field gate at right "
+        "100x80 m at 0.1 m: farmyard buildings and silos, a 15 m lane meeting a 4.5 m field gate at right "
         "angles; the gate is narrower than the train's swept width in a tight turn."
     ),
     "sbend": "50x30 m at 0.05 m: two rooms joined by a 4 m wide S-bend corridor (6 m centre-line radius).",
@@ -272,7 +273,7 @@ QUERIES: dict[str, list[tuple[Pose, Pose]]] = {
     ],
     "sbend": [
         (_pose(15.5, 5.0, 0.0), _pose(47.0, 23.5, 0.0)),
-        (_pose(35.0, 13.5, 180.0), _pose(3.0, 6.0, 180.0)),
+        (_pose(35.0, 15.0, 180.0), _pose(3.0, 6.0, 180.0)),
     ],
     "open_field": [
         (_pose(20.0, 20.0, 45.0), _pose(180.0, 120.0, 90.0)),

@@ -105,7 +105,7 @@ def test_farm_gate_is_narrow_and_met_at_right_angles(grids):
     runs = _free_runs(fence[int(1.0 / res) : int(79.0 / res)], res)
     assert len(runs) == 1 and runs[0] == pytest.approx(4.5, abs=res)
     lane = _free_runs(~grid.occupied[int(40.0 / res), : int(55.0 / res)], res)
-    assert lane[-1] == pytest.approx(10.0, abs=2 * res)  # the lane runs along the fence, gate in its side
+    assert lane[-1] == pytest.approx(15.0, abs=2 * res)  # the lane runs along the fence, gate in its side
 
 
 def test_sbend_corridor_width(grids):

@@ -1,0 +1,50 @@
+"""Plan with the Python API in a few lines, the way a path generator would.
+
+    python examples/plan_api.py [OUTDIR]
+
+Loads a bundled map and vehicle, plans, reads the result, and writes the
+trajectory a path tracker would follow as CSV.
+"""
+
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import planner
+from planner.pathio import samples_csv
+from planner.scenarios import write_map
+
+
+def main(outdir: Path) -> int:
+    grid = planner.load_map(write_map("warehouse", outdir))
+    vehicle = planner.load_vehicle("tugger-train")
+    request = planner.PlanRequest(
+        start=planner.Pose(18.0, 5.3, 0.0),
+        goal=planner.Pose(8.0, 28.25, math.radians(180)),  # into the bay along the cross aisle
+        time_limit=10.0,
+        seed=1,
+        align=True,  # arrive with every cart straight, as docking at a station needs
+    )
+    result = planner.plan(grid, vehicle, request)
+    print(result.status.value, "-", result.reason)
+    if not result.ok:
+        return 1
+    print(f"turning radius {result.turning_radius:.2f} m, path {result.path.length:.1f} m, "
+          f"{len(result.path.segments)} segments, {result.trajectory.duration:.1f} s to drive")
+    for seg in result.path.segments:
+        print(f"  curvature {seg.curvature:+.4f} 1/m  direction {seg.direction:+d}  length {seg.length:6.2f} m")
+    print("joint angles at the goal (deg):", [round(math.degrees(t), 2) for t in result.joint_angles_at_goal])
+    print("smallest obstacle clearance per unit (m):",
+          [round(c.clearance, 3) for c in result.report.obstacle_clearance])
+    csv_path = outdir / "trajectory.csv"
+    csv_path.write_text(samples_csv(result.report.trajectory, result.trajectory.speed, result.trajectory.time,
+                                    every=8))
+    print("wrote", csv_path)
+    return 0
+
+
+if __name__ == "__main__":
+    out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="plan-api-"))
+    out.mkdir(parents=True, exist_ok=True)
+    sys.exit(main(out))
