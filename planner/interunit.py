@@ -162,12 +162,19 @@ def _circumradii(vehicle: Vehicle) -> np.ndarray:
     return np.array([math.hypot(b.half_length, b.half_width) for b in vehicle.bodies])
 
 
+def _closest(vehicle, poses, idx, a, b, best):
+    corners = unit_corners(vehicle, poses[idx])
+    d = rect_rect_distance(corners[:, a], corners[:, b])
+    k = int(np.argmin(d))
+    return (float(d[k]), int(idx[k]), (a, b)) if d[k] < best[0] else best
+
+
 def nonadjacent_clearance(vehicle: Vehicle, poses: np.ndarray, *, exact: bool = True):
     """Smallest distance (m) between non-adjacent unit bodies over a trajectory.
 
-    A circle bound (centre distance minus circumradii) screens out the poses
-    that cannot be the closest; the exact rectangle distance is computed only
-    for the rest. With ``exact=False`` only poses whose bound is not positive
+    A circle bound (centre distance minus circumradii) orders the poses; exact
+    rectangle distances are computed in that order until the bound cannot
+    beat the best distance found. With ``exact=False`` only poses whose bound is not positive
     are checked exactly, and a positive answer is a lower bound (enough to
     decide overlap). Returns ``(clearance, node index, (unit a, unit b))``;
     clearance is ``inf`` with fewer than three units.
@@ -180,24 +187,22 @@ def nonadjacent_clearance(vehicle: Vehicle, poses: np.ndarray, *, exact: bool = 
     yaw = poses[..., 2]
     centres = poses[..., :2] + np.stack([offsets * np.cos(yaw), offsets * np.sin(yaw)], -1)
     radii = _circumradii(vehicle)
-    # the segment between the centres leaves each body no sooner than its inradius
-    inradii = np.array([min(b.half_length, b.half_width) for b in vehicle.bodies])
     for a in range(vehicle.n_units):
         for b in range(a + 2, vehicle.n_units):
             gap = np.linalg.norm(centres[:, a] - centres[:, b], axis=-1)
             lower = gap - radii[a] - radii[b]
-            upper = float(gap.min()) - inradii[a] - inradii[b] if exact else 0.0
+            if exact:
+                # visit poses by increasing bound until the bound cannot beat the best found
+                order = np.argsort(lower)
+                for first in range(0, len(order), 64):
+                    if lower[order[first]] >= best[0]:
+                        break
+                    best = _closest(vehicle, poses, order[first:first + 64], a, b, best)
+                continue
             k_low = int(np.argmin(lower))
-            if not exact and lower[k_low] > 0.0:
+            if lower[k_low] > 0.0:
                 if lower[k_low] < best[0]:
                     best = (float(lower[k_low]), k_low, (a, b))
                 continue
-            if lower.min() >= min(best[0], upper):
-                continue
-            idx = np.flatnonzero(lower < min(best[0], upper))
-            corners = unit_corners(vehicle, poses[idx])
-            d = rect_rect_distance(corners[:, a], corners[:, b])
-            k = int(np.argmin(d))
-            if d[k] < best[0]:
-                best = (float(d[k]), int(idx[k]), (a, b))
+            best = _closest(vehicle, poses, np.flatnonzero(lower <= 0.0), a, b, best)
     return best

@@ -336,23 +336,27 @@ def _distance_to_arcs(pts, starts, curvature, direction, lengths):
     return out
 
 
-def _off_tracking(traj: ChainTrajectory):
+def _off_tracking(traj: ChainTrajectory, spacing: float = 0.1):
     """Distance (m) of every trailer axle from the tractor's path: the largest, its s, and per node.
 
-    The nearest node of the tractor path is found with a k-d tree; the exact
+    The nearest nodes of the tractor path are found with a k-d tree; the exact
     distance is then taken to the constant-curvature arcs on either side of
-    it, so no chord error enters (a polyline would read a sagitta h^2 / 8R short).
+    them, so no chord error enters (a polyline would read a sagitta h^2 / 8R short).
     Behind the start the tractor's path is taken to continue straight back (the
     chain starts there), so trailers waiting behind the start are not off-tracking.
+    Off-tracking changes over metres, so it is evaluated every ``spacing`` m of
+    tractor travel, interpolated between, and evaluated at every node around
+    each trailer's maximum.
     """
     from scipy.spatial import cKDTree
 
     path = traj.poses[:, 0, :2]
     n = traj.n_trailers
+    N = len(path)
     worst = np.zeros(n)
     worst_s = np.zeros(n)
-    series = np.zeros((len(path), n))
-    if n == 0 or len(path) < 2:
+    series = np.zeros((N, n))
+    if n == 0 or N < 2:
         return worst, worst_s, series
     tree = cKDTree(path)
     lengths = np.diff(traj.s)
@@ -360,11 +364,15 @@ def _off_tracking(traj: ChainTrajectory):
     first = traj.poses[0, 0]
     behind = float(np.sum(np.abs(traj.poses[0, 1:, :2] - first[:2]).sum(axis=-1))) + 1.0
     lead_in = np.array([first[0] - behind * np.cos(first[2]), first[1] - behind * np.sin(first[2]), first[2]])
-    for i in range(n):
-        pts = traj.poses[:, i + 1, :2]
+    step = max(float(np.max(lengths)), 1e-9)
+    every = max(1, int(spacing / step))
+    coarse = np.unique(np.concatenate([np.arange(0, N, every), [N - 1]]))
+
+    def distance(i, idx):
+        pts = traj.poses[idx, i + 1, :2]
         # a few nearest nodes, since a path that passes a place twice (or ends where it
         # began) has its closest arc next to any of them
-        _, nearest = tree.query(pts, k=min(3, len(path)))
+        _, nearest = tree.query(pts, k=min(3, N))
         nearest = nearest.reshape(len(pts), -1)
         best = np.full(len(pts), np.inf)
         for j in range(nearest.shape[1]):
@@ -372,35 +380,59 @@ def _off_tracking(traj: ChainTrajectory):
                 d = _distance_to_arcs(pts, starts[seg], traj.curvature[seg], traj.direction[seg], lengths[seg])
                 best = np.minimum(best, d)
         ones = np.ones(len(pts))
-        best = np.minimum(best, _distance_to_arcs(pts, np.broadcast_to(lead_in, (len(pts), 3)), 0.0 * ones,
-                                                  ones, behind * ones))
-        k = int(np.argmax(best))
-        worst[i], worst_s[i] = best[k], traj.s[k]
-        series[:, i] = best
+        lead = _distance_to_arcs(pts, np.broadcast_to(lead_in, (len(pts), 3)), 0.0 * ones, ones, behind * ones)
+        return np.minimum(best, lead)
+
+    for i in range(n):
+        coarse_d = distance(i, coarse)
+        series[:, i] = np.interp(np.arange(N), coarse, coarse_d)
+        k = int(np.argmax(coarse_d))
+        around = np.arange(max(0, coarse[k] - every), min(N, coarse[k] + every + 1))
+        fine = distance(i, around)
+        series[around, i] = fine
+        j = int(np.argmax(fine))
+        worst[i], worst_s[i] = fine[j], traj.s[around[j]]
     return worst, worst_s, series
 
 
+def _tight_circle_count(half_length: float, half_width: float, slack: float) -> int:
+    """Covering circles whose radius exceeds the half width by at most ``slack`` (m)."""
+    along = math.sqrt((half_width + slack) ** 2 - half_width ** 2)
+    return max(1, math.ceil(half_length / along))
+
+
+_EXACT_BATCH = 64  # fcl queries spent on a unit's minimum before falling back to a spread
+
+
 def _obstacle_clearance(world: ObstacleWorld, grid: OccupancyGrid, vehicle, traj, unit, required):
-    """Exact minimum clearance of one unit, and the nodes where it is below ``required``."""
+    """Minimum clearance of one unit and the nodes where it is below ``required``.
+
+    Every node whose distance-field bound cannot prove ``required`` is checked
+    exactly with fcl. For the minimum, a bound with enough covering circles to
+    be loose by at most ``slack`` = half a cell plus the field's cell diagonal
+    is used: the node that holds the true minimum has a bound within ``slack``
+    of the smallest bound, so the exact minimum over those candidates is the
+    exact minimum. When a long stretch runs parallel to a wall there can be
+    thousands of such candidates; then the smallest-bound ones and a spread
+    of the rest are checked, and the answer is within ``slack`` of the truth.
+    """
     centres, yaws, hl, hw = _unit_boxes(vehicle, traj, unit)
     lower = clearance_lower_bound(grid, centres, yaws, hl, hw)
     exact = np.full(len(lower), np.nan)
-    # every node the bound cannot clear is checked exactly
     doubtful = np.flatnonzero(lower <= required)
     if doubtful.size:
         exact[doubtful] = world.distance(centres[doubtful], yaws[doubtful], hl, hw, signed=True).distance
-    # then the minimum: visit nodes by increasing bound until the bound exceeds the best exact value
-    best = np.nanmin(exact) if doubtful.size else math.inf
-    order = np.argsort(lower)
-    batch = 64
-    for start in range(0, len(order), batch):
-        chunk = order[start:start + batch]
-        chunk = chunk[np.isnan(exact[chunk])]
-        if lower[order[start]] >= best:
-            break
-        if chunk.size:
-            exact[chunk] = world.distance(centres[chunk], yaws[chunk], hl, hw, signed=True).distance
-            best = min(best, float(np.nanmin(exact[chunk])))
+    slack = 0.5 * grid.resolution + grid.resolution * math.sqrt(2.0)
+    tight = clearance_lower_bound(grid, centres, yaws, hl, hw,
+                                  n=_tight_circle_count(hl, hw, 0.5 * grid.resolution))
+    candidates = np.flatnonzero(tight <= tight.min() + slack)
+    candidates = candidates[np.isnan(exact[candidates])]
+    if candidates.size > _EXACT_BATCH:
+        order = candidates[np.argsort(tight[candidates])]
+        spread = order[_EXACT_BATCH // 2:][:: max(1, (order.size - _EXACT_BATCH // 2) // (_EXACT_BATCH // 2))]
+        candidates = np.unique(np.concatenate([order[:_EXACT_BATCH // 2], spread]))
+    if candidates.size:
+        exact[candidates] = world.distance(centres[candidates], yaws[candidates], hl, hw, signed=True).distance
     k = int(np.nanargmin(exact)) if np.any(np.isfinite(exact)) else int(np.argmin(lower))
     value = float(exact[k]) if np.isfinite(exact[k]) else float(lower[k])
     failing = np.zeros(len(lower), bool)
@@ -499,7 +531,11 @@ def verify(
                                         float(s[kk]), float(hx), float(hy), float(clearance[kk]),
                                         options.unit_clearance))
     if vehicle.n_units >= 3:
-        value, k, pair = nonadjacent_clearance(vehicle, traj.poses)
+        # clearance between non-adjacent units changes over decimetres: every ~5 cm is plenty
+        # for the figure (overlaps are found at every node below, by _nonadjacent_violations)
+        every = max(1, int(round(0.05 / step)))
+        value, k, pair = nonadjacent_clearance(vehicle, traj.poses[::every])
+        k *= every
         if value < best_value:
             best_pair, best_value, best_s = pair, value, float(s[k])
         violations.extend(_nonadjacent_violations(vehicle, traj, options.unit_clearance))
