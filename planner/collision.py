@@ -28,6 +28,7 @@ import numpy as np
 
 from planner.errors import ConfigError, VehicleError
 from planner.footprint import clearance_lower_bound, covering_circles
+from planner.geometry import box_corners  # re-exported: one definition of a box's corners
 from planner.maps import OccupancyGrid
 
 __all__ = [
@@ -111,36 +112,6 @@ def merge_rectangles(mask: np.ndarray) -> np.ndarray:
     first = np.flatnonzero(~continues)
     last = np.append(first[1:], r.size) - 1
     return np.stack([r[first], c0[first], r[last] + 1, c1[first]], axis=1).astype(np.int64)
-
-
-def box_corners(centers: np.ndarray, yaws: np.ndarray, half_length, half_width) -> np.ndarray:
-    """Corners of oriented boxes, counter-clockwise from front-left.
-
-    Parameters
-    ----------
-    centers : array_like, shape (N, 2)
-        Box centres [m].
-    yaws : array_like, shape (N,)
-        Headings [rad].
-    half_length, half_width : float or array_like of shape (N,)
-        Half sizes [m].
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(N, 4, 2)`` [m].
-    """
-    centers = np.asarray(centers, dtype=float).reshape(-1, 2)
-    n = centers.shape[0]
-    yaws = np.broadcast_to(np.asarray(yaws, dtype=float), (n,))
-    hl = np.broadcast_to(np.asarray(half_length, dtype=float), (n,))
-    hw = np.broadcast_to(np.asarray(half_width, dtype=float), (n,))
-    sx = np.array([1.0, -1.0, -1.0, 1.0])
-    sy = np.array([1.0, 1.0, -1.0, -1.0])
-    lx = sx[None, :] * hl[:, None]
-    ly = sy[None, :] * hw[:, None]
-    c, s = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
-    return np.stack([centers[:, :1] + c * lx - s * ly, centers[:, 1:] + s * lx + c * ly], axis=-1)
 
 
 class ObstacleWorld:
