@@ -73,3 +73,18 @@ def test_repair_loop_solves_the_corner(warehouse, tugger):
     assert len(result.attempts) >= 2 and result.attempts[-1].report.passed
     again = verify(tugger, warehouse, result.path, VerifyOptions(step=0.01))
     assert again.passed, again.summary()
+
+
+def test_cli_verify_exit_1_names_the_trailer(tmp_path, capsys):
+    from planner.cli import main
+    from planner.pathio import path_to_dict
+
+    path_file = tmp_path / "tight.json"
+    path_file.write_text(json.dumps(path_to_dict(tight_left_turn())))
+    geojson = tmp_path / "env.geojson"
+    code = main(["verify", "--map", "maps/warehouse.yaml", "--vehicle", "tugger-train", str(path_file),
+                 "--geojson", str(geojson)])
+    out = capsys.readouterr().out
+    assert code == 1
+    assert "FAIL" in out and "trailer" in out and "obstacle on its left" in out
+    assert json.loads(geojson.read_text())["type"] == "FeatureCollection"
