@@ -1,0 +1,238 @@
+"""The benchmark runner: its JSON, its tables, and that no result is lost when a worker fails.
+
+These test the code, not the speed: nothing here asserts a time.
+"""
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+# benchmarks/ lives in the source tree, not in the installed package
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from benchmarks import runner  # noqa: E402
+from planner.errors import ConfigError  # noqa: E402
+from planner.maps import OccupancyGrid, save_map  # noqa: E402
+from planner.pipeline import PlanStatus  # noqa: E402
+
+ROW_FIELDS = {
+    "scenario", "planner", "time_limit", "runs", "errors", "successes", "success_rate", "statuses", "failed_checks",
+    "time_to_first_solution", "time_to_first_verified", "total_time_median", "length_ratio", "repairs",
+    "peak_theta_ratio", "min_clearance_per_unit", "min_clearance", "max_off_tracking", "cusps",
+}
+RUN_FIELDS = {
+    "kind", "scenario", "query", "planner", "seed", "time_limit", "status", "ok", "error", "reason",
+    "time_to_first_solution", "time_to_first_verified", "total_time", "attempts", "repairs", "turning_radius",
+    "violations", "baseline",
+}
+PATH_FIELDS = {"length", "cusps", "peak_theta_ratio", "peak_theta_deg", "joint_limits_deg", "min_clearance_per_unit",
+               "max_off_tracking"}
+BASELINE_FIELDS = {"status", "found", "turning_radius", "planning_time", "time_to_first_solution", "length",
+                   "chain_passed", "violations", "first_violation", "verify_time"}
+
+
+@pytest.fixture
+def tiny_scenario(tmp_path):
+    """A 30 m x 20 m room with one block, one query for the Auriga-alpha-like robot, 2 seeds, 1 planner."""
+    values = np.zeros((200, 300), np.int8)
+    values[:3] = values[-3:] = 100
+    values[:, :3] = values[:, -3:] = 100
+    values[60:140, 120:160] = 100
+    save_map(OccupancyGrid(values=values, resolution=0.1), tmp_path / "tiny.yaml")
+    path = tmp_path / "tiny-scenario.yaml"
+    path.write_text(
+        "name: tiny\n"
+        "map: tiny.yaml\n"
+        "vehicle: auriga-alpha-like\n"
+        "queries:\n"
+        "  - {start: {x: 8.0, y: 4.0, yaw_deg: 0}, goal: {x: 24.0, y: 15.0, yaw_deg: 90}, label: round the block}\n"
+        "quick: {planners: [rrtconnect], seeds: 2, time_limit: 1.0}\n",
+        encoding="utf-8",
+    )
+    return path
+
+
+def _check_document(doc, jobs):
+    assert doc["schema"] == runner.SCHEMA
+    assert doc["suite"] == "quick"
+    assert {"platform", "cpu_count", "python"} <= set(doc["machine"])
+    assert doc["versions"]["ompl"] and doc["versions"]["numpy"]
+    assert doc["config"]["jobs"] == jobs
+    [scenario] = doc["scenarios"]
+    assert scenario["seeds"] == [0, 1] and scenario["planners"] == ["rrtconnect"]
+    assert scenario["map"].endswith("tiny.yaml")
+
+    [row] = doc["rows"]
+    assert ROW_FIELDS <= set(row), ROW_FIELDS - set(row)
+    assert row["runs"] == 2 and row["errors"] == 0
+    for key in ("time_to_first_solution", "time_to_first_verified"):
+        assert set(row[key]) == {"median", "p95", "reached", "runs"}
+
+    assert len(doc["runs"]) == 2
+    assert sorted(r["seed"] for r in doc["runs"]) == [0, 1]
+    for run in doc["runs"]:
+        assert RUN_FIELDS <= set(run), RUN_FIELDS - set(run)
+        assert run["error"] is None
+        assert run["status"] in {s.value for s in PlanStatus}
+        if run["ok"]:
+            assert PATH_FIELDS <= set(run)
+            assert len(run["min_clearance_per_unit"]) == 3  # tractor and two carts
+        assert BASELINE_FIELDS <= set(run["baseline"])
+
+    [base] = doc["baseline"]
+    assert base["scenario"] == "tiny" and base["runs"] == 2
+    assert set(base["by_planner"]) == {"rrtconnect"}
+    assert doc["failures"] == [] and doc["scaling"] is None
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_runner_writes_complete_json(tiny_scenario, tmp_path, jobs, capsys):
+    out = tmp_path / "out" / "bench.json"
+    code = runner.main(["--scenario", str(tiny_scenario), "--jobs", str(jobs), "--out", str(out), "--no-progress"])
+    assert code == 0
+    _check_document(json.loads(out.read_text()), jobs)
+    # written through a temporary file: nothing else is left in the folder
+    assert os.listdir(out.parent) == ["bench.json"]
+    printed = capsys.readouterr().out
+    assert "tiny" in printed and "rrtconnect" in printed and "baseline" in printed
+
+
+def test_bench_command_glue(tiny_scenario, tmp_path):
+    from planner import bench_cli
+
+    parser = argparse.ArgumentParser(prog="trailer-planner")
+    bench_cli.register(parser.add_subparsers(dest="command"))
+    out = tmp_path / "cli.json"
+    args = parser.parse_args(["bench", "--scenario", str(tiny_scenario), "--jobs", "1", "--out", str(out),
+                              "--no-progress", "--no-baseline"])
+    assert args.func(args) == 0
+    doc = json.loads(out.read_text())
+    assert all(r["baseline"] is None for r in doc["runs"])
+    assert doc["config"]["baseline"] is False
+
+
+def test_bad_scenario_is_one_line_and_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("map: warehouse\nvehicle: tugger-train\nquick: {planners: [prm]}\n", encoding="utf-8")
+    assert runner.main(["--scenario", str(bad), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "planners" in err and "prm" in err
+
+
+@pytest.mark.parametrize("text,field", [
+    ("vehicle: tugger-train\nquick: {}\n", "map"),
+    ("map: nowhere.yaml\nvehicle: tugger-train\nquick: {}\n", "map"),
+    ("map: warehouse\nvehicle: tugger-train\nquick: {seeds: 0}\n", "quick.seeds"),
+    ("map: warehouse\nvehicle: tugger-train\nquick: {queries: [7]}\n", "quick.queries"),
+    ("map: warehouse\nvehicle: tugger-train\nrequest: {radius_margin: 0.5}\nquick: {}\n", "request.radius_margin"),
+    ("map: warehouse\nvehicle: tugger-train\nrequest: {start: 1}\nquick: {}\n", "request.start"),
+    ("map: warehouse\nvehicle: tugger-train\nspeed: 3\n", "speed"),
+])
+def test_scenario_errors_name_the_field(tmp_path, text, field):
+    path = tmp_path / "s.yaml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ConfigError) as info:
+        runner.load_scenario(path, "quick")
+    assert info.value.field == field
+
+
+def test_bundled_scenarios_load_for_both_suites():
+    files = runner.scenario_files()
+    assert files
+    for suite in runner.SUITES:
+        loaded = [runner.load_scenario(p, suite) for p in files]
+        assert any(loaded)
+        for sc in filter(None, loaded):
+            assert sc.queries and sc.planners and sc.seeds
+
+
+# ------------------------------------------------------------ failing workers
+# Module-level, so that worker processes can unpickle them by name.
+
+
+def _flaky_worker(task):
+    if task["mode"] == "raise":
+        raise RuntimeError(f"boom on seed {task['seed']}")
+    if task["mode"] == "die":
+        os._exit(3)  # the process vanishes, as on a crash in OMPL
+    return {"kind": "plan", "seed": task["seed"], "ok": True, "error": None}
+
+
+def _fails_on_seed_1(task):
+    if task["seed"] == 1:
+        raise RuntimeError("injected failure")
+    return runner.run_plan_task(task)
+
+
+def test_a_failing_or_dying_worker_is_recorded_not_lost():
+    modes = ["ok", "raise", "ok", "die", "ok", "ok"]
+    tasks = [{"kind": "plan", "scenario": "s", "query": 0, "planner": "bitstar", "seed": k, "time_limit": 1.0,
+              "mode": m} for k, m in enumerate(modes)]
+    results = runner.run_tasks(tasks, _flaky_worker, jobs=2)
+    assert [r["seed"] for r in results] == list(range(len(tasks)))
+    for r, mode in zip(results, modes):
+        if mode == "ok":
+            assert r["ok"] and r["error"] is None
+        else:
+            assert not r["ok"] and r["error"]
+    assert "boom on seed 1" in results[1]["error"]
+    assert "died" in results[3]["error"]
+
+
+def test_suite_keeps_the_other_runs_when_one_fails(tiny_scenario):
+    doc = runner.run_suite([tiny_scenario], jobs=2, progress=False, plan_worker=_fails_on_seed_1)
+    assert len(doc["runs"]) == 2
+    [failure] = doc["failures"]
+    assert failure["seed"] == 1 and "injected failure" in failure["error"]
+    [row] = doc["rows"]
+    assert row["runs"] == 2 and row["errors"] == 1
+    assert "tiny" in runner.format_table(doc["rows"], doc["baseline"])
+
+
+def test_run_plan_task_returns_the_error_instead_of_raising(tmp_path):
+    task = runner.plan_tasks([runner.Scenario(
+        name="gone", description="", map=str(tmp_path / "missing.yaml"), vehicle="tugger-train",
+        queries=(runner.QuerySpec((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),), query_indices=(0,), planners=("bitstar",),
+        seeds=(0,), time_limit=1.0)])[0]
+    record = runner.run_plan_task(task)
+    assert record["error"] and "missing.yaml" in record["error"]
+    assert record["ok"] is False and record["seed"] == 0
+
+
+# ---------------------------------------------------------------- aggregation
+
+
+def test_percentiles_count_runs_that_never_got_there_as_slowest():
+    stats = runner._time_stats([0.1, 0.2, None, None])
+    assert stats["reached"] == 2 and stats["runs"] == 4
+    assert stats["median"] == float("inf") and stats["p95"] == float("inf")
+    stats = runner._time_stats([0.1, 0.3, 0.2])
+    assert stats["median"] == pytest.approx(0.2)
+    assert runner._time_stats([])["median"] is None
+
+
+def test_synthetic_maps_leave_the_scaling_query_free():
+    grid = runner.synthetic_map(25.0)
+    assert grid.rows == grid.cols == 500
+    start, goal = runner._scaling_query(25.0, runner.tugger_chain(4).total_length)
+    assert grid.free_at([[start.x, start.y], [goal.x, goal.y]]).all()
+    assert grid.occupied.any()
+    assert [runner.tugger_chain(n).n_trailers for n in (0, 1, 3)] == [0, 1, 3]
+    assert runner.tugger_chain(3).trailers[-1].hitch_offset == 0.0
+
+
+def test_bench_command_without_the_source_tree_is_an_input_error(monkeypatch, tmp_path):
+    from planner import bench_cli
+    from planner.errors import InputError
+
+    monkeypatch.setitem(sys.modules, "benchmarks", None)  # as if not importable
+    monkeypatch.setattr(bench_cli, "__file__", str(tmp_path / "site-packages" / "planner" / "bench_cli.py"))
+    with pytest.raises(InputError, match="source tree"):
+        bench_cli._import_runner()
