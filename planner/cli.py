@@ -8,8 +8,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Callable, Sequence
+from typing import Sequence
 
+from .bench_cli import register as register_bench
 from .errors import InputError, OptionalDependencyError, TrailerPlannerError
 
 __all__ = ["main"]
@@ -356,12 +357,10 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time", type=float, default=10.0, help="time budget in s (default 10)")
     p.set_defaults(func=_cmd_demo)
 
-    for register in _EXTRA_COMMANDS:
-        register(sub)
+    register_bench(sub)  # the suite itself lives in benchmarks/ and is imported only when it runs
     return parser
 
 
-_EXTRA_COMMANDS: list[Callable] = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:
