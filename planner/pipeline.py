@@ -100,7 +100,7 @@ class PlanRequest:
     unit_clearance: float = 0.0
     max_attempts: int = 16
     max_iterations: int | None = None
-    improve_time: float | None = 0.25
+    improve_time: float | None = 0.1
     initial_joint_angles: tuple[float, ...] | None = None
     verify_step: float | None = None
     speed: SpeedLimits = field(default_factory=SpeedLimits)
