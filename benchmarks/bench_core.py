@@ -12,7 +12,6 @@ import time
 
 import numpy as np
 
-from planner.interunit import joint_contacts
 from planner.kinematics import Pose, Segment, TractorPath, simulate
 from planner.steering import steering_limit
 from planner.vehicle import Vehicle, load_vehicle

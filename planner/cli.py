@@ -120,9 +120,8 @@ def _pose_arg(text: str, name: str):
 
 
 def _write_plan_outputs(result, grid, args, prov) -> list[str]:
-    from .pathio import chain_to_dict, path_to_dict, samples_csv, write_path_json
+    from .pathio import samples_csv, write_path_json
     from .report import write_atomic, write_json
-    from .vehicle import vehicle_to_dict
 
     written = []
     if args.out:

@@ -102,7 +102,7 @@ def format_limits(limit) -> str:
         f"bound by           {limit.binding}",
         f"steady analysis    {_fmt(limit.steady_gamma_max)} 1/m   ({limit.steady_binding})",
         f"steering lock      {_fmt(limit.steering_lock)} 1/m",
-        f"dynamic analysis   "
+        "dynamic analysis   "
         + (f"lowered it by {_fmt(limit.dynamic_reduction)} 1/m (tolerance {limit.tolerance:g})"
            if limit.dynamic_analysis and limit.dynamic_reduction > 0
            else ("ran, no reduction" if limit.dynamic_analysis else "not needed (inner hitches on-axle)")),

@@ -16,7 +16,7 @@ counter-clockwise positive, the deck's sign. In a steady left turn (curvature
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import cached_property
 from importlib import resources
 from pathlib import Path

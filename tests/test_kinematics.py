@@ -15,7 +15,6 @@ from planner.kinematics import (
     steady_curvatures,
     steady_joint_angles,
 )
-from planner.vehicle import load_vehicle
 
 from conftest import random_vehicles
 

@@ -13,7 +13,6 @@ from planner.kinematics import Pose
 from planner.maps import OccupancyGrid, save_map
 from planner.pipeline import PlanRequest, PlanStatus, plan
 from planner.verification import VerifyOptions, verify
-from planner.vehicle import load_vehicle
 
 
 def yard(walled_goal=False):

@@ -1,4 +1,3 @@
-import json
 import math
 
 import numpy as np
@@ -6,7 +5,6 @@ import pytest
 import shapely
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from planner.cli import main
 from planner.interunit import unit_corners
 from planner.kinematics import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid
