@@ -9,7 +9,8 @@
         result.path, result.report, result.trajectory
 
 The tractor is planned by OMPL on a Dubins (forward) or Reeds-Shepp space of
-radius ``radius_margin / gamma_0m``. Each candidate is verified for the whole
+radius ``radius_margin / gamma_0m``, its footprint checked cheaply against the
+distance field and exactly (fcl) where the cheap bound cannot decide. Each candidate is verified for the whole
 chain; on failure the loop repairs and tries again within the time budget:
 places where a trailer hit something become forbidden discs for the tractor
 (pushing it wider round a corner), the tractor's clearance grows, and on joint
@@ -240,6 +241,26 @@ def run_in_length(vehicle: Vehicle, tolerance: float, joint_angles=None) -> floa
     raise ConfigError("align_tolerance", tolerance, "the chain does not settle that closely")
 
 
+def _exact_tractor_check(world, vehicle: Vehicle, clearance: float):
+    """The exact fcl footprint check OMPL's validity falls back on near obstacles.
+
+    The planner consults it only where the cheap circle bound fails by less
+    than its own looseness, so narrow passages are judged exactly. It captures
+    the collision world and plain numbers only (no OMPL objects, so no
+    reference cycles). A motion that grazes an obstacle between two checked
+    poses is still caught: the tractor is unit 0 of every verification.
+    """
+    body = vehicle.tractor.body
+    offset, hl, hw = body.center_offset, body.half_length, body.half_width
+    need = float(clearance)
+
+    def exact(x: float, y: float, yaw: float) -> bool:
+        centre = np.array([[x + offset * math.cos(yaw), y + offset * math.sin(yaw)]])
+        return bool(world.distance(centre, np.array([yaw]), hl, hw, signed=False).distance[0] > need)
+
+    return exact
+
+
 def _pre_goal(goal: Pose, length: float) -> Pose:
     return Pose(goal.x - length * math.cos(goal.yaw), goal.y - length * math.sin(goal.yaw), goal.yaw)
 
@@ -394,7 +415,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
             clearance=clearance, max_iterations=request.max_iterations, forbidden=tuple(forbidden),
             improve_time=request.improve_time,
         )
-        tractor = plan_tractor(grid, query)
+        tractor = plan_tractor(grid, query, exact_valid=_exact_tractor_check(world, vehicle, clearance))
         status = tractor.status
         if status is TractorStatus.INVALID_START:
             return finish(PlanStatus.INVALID_START, tractor.reason, attempts=attempts)
