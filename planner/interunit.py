@@ -31,7 +31,8 @@ import shapely
 from .geometry import box_corners, rect_rect_distance
 from .vehicle import Body, Vehicle
 
-__all__ = ["JointContact", "joint_contacts", "unit_corners", "hitch_region_radius"]
+__all__ = ["JointContact", "joint_contacts", "unit_centres", "unit_corners", "hitch_region_radius",
+           "nonadjacent_clearance"]
 
 _TABLE_DEG = 0.25  # clearance table resolution
 _REGION_MARGIN = 1e-3  # m added to a computed hitch-region radius, so the straight chain is clear
@@ -145,17 +146,20 @@ def joint_contacts(vehicle: Vehicle) -> tuple[JointContact, ...]:
     return tuple(out)
 
 
+def unit_centres(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
+    """Body-rectangle centres of every unit at axle poses ``(..., n+1, 3)``; returns ``(..., n+1, 2)`` (m)."""
+    poses = np.asarray(poses, float)
+    offsets = np.array([b.center_offset for b in vehicle.bodies])
+    yaw = poses[..., 2]
+    return poses[..., :2] + np.stack([offsets * np.cos(yaw), offsets * np.sin(yaw)], -1)
+
+
 def unit_corners(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
     """Body corners of every unit at axle poses ``(..., n+1, 3)``; returns ``(..., n+1, 4, 2)``."""
     poses = np.asarray(poses, float)
-    offsets = np.array([b.center_offset for b in vehicle.bodies])
     hl = np.array([b.half_length for b in vehicle.bodies])
     hw = np.array([b.half_width for b in vehicle.bodies])
-    yaw = poses[..., 2]
-    centres = poses[..., :2] + offsets[:, None] * 0 + np.stack(
-        [offsets * np.cos(yaw), offsets * np.sin(yaw)], -1
-    )
-    return box_corners(centres, yaw, hl, hw)
+    return box_corners(unit_centres(vehicle, poses), poses[..., 2], hl, hw)
 
 
 def _circumradii(vehicle: Vehicle) -> np.ndarray:
@@ -183,9 +187,7 @@ def nonadjacent_clearance(vehicle: Vehicle, poses: np.ndarray, *, exact: bool = 
     best = (math.inf, -1, (-1, -1))
     if vehicle.n_units < 3:
         return best
-    offsets = np.array([b.center_offset for b in vehicle.bodies])
-    yaw = poses[..., 2]
-    centres = poses[..., :2] + np.stack([offsets * np.cos(yaw), offsets * np.sin(yaw)], -1)
+    centres = unit_centres(vehicle, poses)
     radii = _circumradii(vehicle)
     for a in range(vehicle.n_units):
         for b in range(a + 2, vehicle.n_units):

@@ -25,7 +25,7 @@ import numpy as np
 
 from .collision import ObstacleWorld, box_distance, clearance_lower_bound
 from .errors import ConfigError
-from .interunit import joint_contacts, nonadjacent_clearance, unit_corners
+from .interunit import joint_contacts, nonadjacent_clearance, unit_centres, unit_corners
 from .kinematics import ChainTrajectory, PathNodes, SampledPath, TractorPath, simulate
 from .maps import OccupancyGrid
 from .steering import steering_limit
@@ -283,12 +283,9 @@ def _runs(mask: np.ndarray):
     return list(zip(edges[0::2], edges[1::2] - 1))
 
 
-def _unit_boxes(vehicle: Vehicle, traj: ChainTrajectory, unit: int):
+def _unit_boxes(vehicle: Vehicle, traj: ChainTrajectory, unit: int, centres: np.ndarray):
     body = vehicle.bodies[unit]
-    pose = traj.poses[:, unit]
-    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-    centres = pose[:, :2] + body.center_offset * np.stack([c, s], -1)
-    return centres, pose[:, 2], body.half_length, body.half_width
+    return centres[:, unit], traj.poses[:, unit, 2], body.half_length, body.half_width
 
 
 def _side(traj: ChainTrajectory, k: int, point: np.ndarray) -> str:
@@ -404,7 +401,7 @@ def _tight_circle_count(half_length: float, half_width: float, slack: float) -> 
 _EXACT_BATCH = 64  # fcl queries spent on a unit's minimum before falling back to a spread
 
 
-def _obstacle_clearance(world: ObstacleWorld, grid: OccupancyGrid, vehicle, traj, unit, required):
+def _obstacle_clearance(world: ObstacleWorld, grid: OccupancyGrid, vehicle, traj, unit, required, all_centres):
     """Minimum clearance of one unit and the nodes where it is below ``required``.
 
     Every node whose distance-field bound cannot prove ``required`` is checked
@@ -416,7 +413,7 @@ def _obstacle_clearance(world: ObstacleWorld, grid: OccupancyGrid, vehicle, traj
     thousands of such candidates; then the smallest-bound ones and a spread
     of the rest are checked, and the answer is within ``slack`` of the truth.
     """
-    centres, yaws, hl, hw = _unit_boxes(vehicle, traj, unit)
+    centres, yaws, hl, hw = _unit_boxes(vehicle, traj, unit, all_centres)
     lower = clearance_lower_bound(grid, centres, yaws, hl, hw)
     exact = np.full(len(lower), np.nan)
     doubtful = np.flatnonzero(lower <= required)
@@ -498,10 +495,11 @@ def verify(
                                         float(s[k]), float(corner[0]), float(corner[1]), depth, 0.0))
 
     # obstacles, per unit
+    body_centres = unit_centres(vehicle, traj.poses)  # (N, units, 2), shared by the checks below
     clearances = []
     for u in range(vehicle.n_units):
         value, k, failing, exact, centres, yaws, hl, hw = _obstacle_clearance(
-            world, grid, vehicle, traj, u, options.obstacle_clearance)
+            world, grid, vehicle, traj, u, options.obstacle_clearance, body_centres)
         pose = traj.poses[k, u]
         clearances.append(UnitClearance(u, value, float(s[k]), float(pose[0]), float(pose[1])))
         for a, b in _runs(failing):
@@ -538,7 +536,7 @@ def verify(
         k *= every
         if value < best_value:
             best_pair, best_value, best_s = pair, value, float(s[k])
-        violations.extend(_nonadjacent_violations(vehicle, traj, options.unit_clearance))
+        violations.extend(_nonadjacent_violations(vehicle, traj, body_centres, options.unit_clearance))
 
     off, off_s, off_series = _off_tracking(traj)
     return VerificationReport(
@@ -571,14 +569,11 @@ def _outside_depth(grid: OccupancyGrid, point: np.ndarray) -> float:
     return float(max(-u, u - w, -v, v - h, 0.0))
 
 
-def _nonadjacent_violations(vehicle: Vehicle, traj: ChainTrajectory, required: float):
+def _nonadjacent_violations(vehicle: Vehicle, traj: ChainTrajectory, centres: np.ndarray, required: float):
     """Violations between non-adjacent units, checked exactly with fcl where circles cannot clear them."""
     out = []
-    poses = traj.poses
-    offsets = np.array([b.center_offset for b in vehicle.bodies])
     radii = np.array([math.hypot(b.half_length, b.half_width) for b in vehicle.bodies])
-    yaw = poses[..., 2]
-    centres = poses[..., :2] + np.stack([offsets * np.cos(yaw), offsets * np.sin(yaw)], -1)
+    yaw = traj.poses[..., 2]
     for a in range(vehicle.n_units):
         for b in range(a + 2, vehicle.n_units):
             gap = np.linalg.norm(centres[:, a] - centres[:, b], axis=1) - radii[a] - radii[b]

@@ -41,6 +41,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from planner.errors import OptionalDependencyError
+from planner.report import write_atomic
 
 __all__ = [
     "APPLICATION_ID",
@@ -215,23 +216,8 @@ def _publish(tmp: Path, path: Path) -> Path:
     return path
 
 
-def write_file_atomic(path: str | os.PathLike, data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
-
-    A reader never sees a half-written file; an existing file is replaced only
-    once the new one is complete. The file gets the usual mode (umask honoured).
-    """
-    path = Path(path)
-    tmp = _temporary_beside(path)
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        return _publish(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+# Byte outputs (pictures) use the library's one atomic writer.
+write_file_atomic = write_atomic
 
 
 def _import_rerun():
