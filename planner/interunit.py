@@ -70,10 +70,12 @@ def hitch_region_radius(vehicle: Vehicle, joint: int) -> float:
     if given is not None:
         return float(given)
     front, rear, hitch = _relative_corners(vehicle, joint, 0.0)
+    # bodies that merely touch when straight overlap at the slightest articulation:
+    # the region must hold the touching edge too, not only an overlap of some area
     overlap = shapely.Polygon(front).intersection(shapely.Polygon(rear[0]))
-    if overlap.is_empty or overlap.area <= 1e-12:
+    if overlap.is_empty:
         return 0.0
-    pts = np.asarray(overlap.exterior.coords)
+    pts = shapely.get_coordinates(overlap)
     return float(np.max(np.linalg.norm(pts - hitch, axis=1))) + _REGION_MARGIN
 
 

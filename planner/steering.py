@@ -388,7 +388,7 @@ def steering_limit(vehicle: Vehicle, tolerance: float = DEFAULT_TOLERANCE) -> St
             gamma, response, failing = _dynamic_threshold(vehicle, response, tolerance)
             binding = f"dynamic analysis ({failing.reason} at {failing.gamma:.4f} 1/m)"
     radii = 1.0 / steady_curvatures(vehicle, gamma) if gamma > 0 else np.full(vehicle.n_units, math.inf)
-    off_tracking = radii[0] - radii[1:]
+    off_tracking = radii[0] - radii[1:] if gamma > 0 else np.zeros(vehicle.n_trailers)
     return SteeringLimit(
         vehicle=vehicle.name,
         gamma_max=gamma,

@@ -398,7 +398,7 @@ def _tight_circle_count(half_length: float, half_width: float, slack: float) -> 
     return max(1, math.ceil(half_length / along))
 
 
-_EXACT_BATCH = 64  # fcl queries spent on a unit's minimum before falling back to a spread
+_EXACT_BATCH = 64  # fcl queries per round of the search for a unit's minimum
 
 
 def _obstacle_clearance(world: ObstacleWorld, grid: OccupancyGrid, vehicle, traj, unit, required, all_centres):
@@ -406,12 +406,11 @@ def _obstacle_clearance(world: ObstacleWorld, grid: OccupancyGrid, vehicle, traj
 
     Every node whose distance-field bound cannot prove ``required`` is checked
     exactly with fcl. For the minimum, a bound with enough covering circles to
-    be loose by at most ``slack`` = half a cell plus the field's cell diagonal
-    is used: the node that holds the true minimum has a bound within ``slack``
-    of the smallest bound, so the exact minimum over those candidates is the
-    exact minimum. When a long stretch runs parallel to a wall there can be
-    thousands of such candidates; then the smallest-bound ones and a spread
-    of the rest are checked, and the answer is within ``slack`` of the truth.
+    be loose by at most half a cell plus the field's cell diagonal orders the
+    nodes; exact distances are taken in that order until the bound of the next
+    node is within half a cell of the best exact distance. Every node left
+    unchecked has a true clearance at least the best minus half a cell, so the
+    reported minimum is within half a cell of the exact one.
     """
     centres, yaws, hl, hw = _unit_boxes(vehicle, traj, unit, all_centres)
     lower = clearance_lower_bound(grid, centres, yaws, hl, hw)
@@ -419,17 +418,18 @@ def _obstacle_clearance(world: ObstacleWorld, grid: OccupancyGrid, vehicle, traj
     doubtful = np.flatnonzero(lower <= required)
     if doubtful.size:
         exact[doubtful] = world.distance(centres[doubtful], yaws[doubtful], hl, hw, signed=True).distance
-    slack = 0.5 * grid.resolution + grid.resolution * math.sqrt(2.0)
-    tight = clearance_lower_bound(grid, centres, yaws, hl, hw,
-                                  n=_tight_circle_count(hl, hw, 0.5 * grid.resolution))
-    candidates = np.flatnonzero(tight <= tight.min() + slack)
-    candidates = candidates[np.isnan(exact[candidates])]
-    if candidates.size > _EXACT_BATCH:
-        order = candidates[np.argsort(tight[candidates])]
-        spread = order[_EXACT_BATCH // 2:][:: max(1, (order.size - _EXACT_BATCH // 2) // (_EXACT_BATCH // 2))]
-        candidates = np.unique(np.concatenate([order[:_EXACT_BATCH // 2], spread]))
-    if candidates.size:
-        exact[candidates] = world.distance(centres[candidates], yaws[candidates], hl, hw, signed=True).distance
+    tolerance = 0.5 * grid.resolution
+    tight = clearance_lower_bound(grid, centres, yaws, hl, hw, n=_tight_circle_count(hl, hw, tolerance))
+    best = float(np.nanmin(exact)) if doubtful.size else math.inf
+    order = np.argsort(tight)
+    for first in range(0, len(order), _EXACT_BATCH):
+        if tight[order[first]] >= best - tolerance:
+            break
+        batch = order[first:first + _EXACT_BATCH]
+        batch = batch[np.isnan(exact[batch])]
+        if batch.size:
+            exact[batch] = world.distance(centres[batch], yaws[batch], hl, hw, signed=True).distance
+            best = min(best, float(np.nanmin(exact[batch])))
     k = int(np.nanargmin(exact)) if np.any(np.isfinite(exact)) else int(np.argmin(lower))
     value = float(exact[k]) if np.isfinite(exact[k]) else float(lower[k])
     failing = np.zeros(len(lower), bool)

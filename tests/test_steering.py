@@ -113,3 +113,17 @@ def test_cli_vehicles_lists_presets(capsys):
     out = capsys.readouterr().out
     for name in preset_names():
         assert name in out
+
+
+def test_bodies_touching_when_straight_get_a_hitch_region():
+    # trailer 2's front edge lies exactly on trailer 1's rear edge: a zero-area overlap
+    from planner.interunit import joint_contacts
+    from planner.vehicle import Body, Tractor, Trailer, Vehicle
+
+    v = Vehicle("touching", Tractor(Body(1.0, 0.5, 1.0), 0.0),
+                (Trailer(1.0, math.radians(25), Body(0.3, 0.3, 1.0), -0.05),
+                 Trailer(0.5, math.radians(25), Body(0.15, 0.25, 1.0), 0.0)))
+    contact = joint_contacts(v)[1]
+    assert contact.hitch_region_radius > 0.5
+    assert contact.contact_angle > math.radians(25)
+    assert steering_limit(v).gamma_max > 0

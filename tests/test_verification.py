@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, example, given, settings, strategies as st
 
 from planner.interunit import unit_corners
 from planner.kinematics import Pose, Segment, TractorPath
@@ -91,6 +91,7 @@ def test_outside_the_map_is_a_violation(auriga):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(x=st.floats(6.0, 20.0), y=st.floats(3.0, 9.0), yaw=st.floats(-0.6, 0.6), k=st.floats(-0.3, 0.3))
+@example(x=6.0, y=5.625, yaw=0.0, k=0.0)  # once reported 2.423 m for 2.348 m: the minimum search stopped early
 def test_clearances_agree_with_shapely(x, y, yaw, k):
     vehicle = load_vehicle("auriga-alpha-like")
     rng = np.random.default_rng(int(1000 * x) % 2**32)
