@@ -30,10 +30,11 @@ import numpy as np
 from .errors import ConfigError
 from .kinematics import Pose, Segment, TractorPath
 from .maps import OccupancyGrid
+from .progress import Progress, ProgressCallback
 from .steering import SteeringLimit, steering_limit
 from .trajectory import SpeedLimits, Trajectory, speed_profile
 from .vehicle import Vehicle
-from .verification import VerificationReport, VerifyOptions, ViolationKind, verify
+from .verification import DEFAULT_OBSTACLE_CLEARANCE, VerificationReport, VerifyOptions, ViolationKind, verify
 
 __all__ = ["PlanStatus", "PlanRequest", "Attempt", "PlanStatistics", "PlanResult", "plan"]
 
@@ -74,7 +75,12 @@ class PlanRequest:
     tractor_clearance : float
         Margin the tractor's body keeps to obstacles while planning.
     obstacle_clearance, unit_clearance : float
-        Required by verification for every unit.
+        Required by verification for every unit; ``obstacle_clearance``
+        defaults to :data:`~planner.verification.DEFAULT_OBSTACLE_CLEARANCE` (0.10 m).
+    tractor_obstacle_clearance, trailer_obstacle_clearance : float or None
+        Obstacle clearance for the tractor alone or for every trailer
+        (``None``: ``obstacle_clearance``). The tractor is planned with at
+        least its own required clearance as margin.
     max_attempts : int
         Planning attempts, the first included.
     max_iterations : int or None
@@ -97,7 +103,7 @@ class PlanRequest:
     align_tolerance: float = math.radians(2.0)
     radius_margin: float = 1.05
     tractor_clearance: float = 0.1
-    obstacle_clearance: float = 0.0
+    obstacle_clearance: float = DEFAULT_OBSTACLE_CLEARANCE
     unit_clearance: float = 0.0
     max_attempts: int = 16
     max_iterations: int | None = None
@@ -105,6 +111,8 @@ class PlanRequest:
     initial_joint_angles: tuple[float, ...] | None = None
     verify_step: float | None = None
     speed: SpeedLimits = field(default_factory=SpeedLimits)
+    tractor_obstacle_clearance: float | None = None
+    trailer_obstacle_clearance: float | None = None
 
     def __post_init__(self):
         if not (isinstance(self.time_limit, (int, float)) and self.time_limit > 0 and math.isfinite(self.time_limit)):
@@ -115,6 +123,10 @@ class PlanRequest:
             value = getattr(self, name)
             if not (value >= 0 and math.isfinite(value)):
                 raise ConfigError(name, value, "must be a number of metres >= 0")
+        for name in ("tractor_obstacle_clearance", "trailer_obstacle_clearance"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and value >= 0 and math.isfinite(value)):
+                raise ConfigError(name, value, "must be a number of metres >= 0 or None")
         if not (isinstance(self.max_attempts, int) and self.max_attempts >= 1):
             raise ConfigError("max_attempts", self.max_attempts, "must be an integer >= 1")
         if self.max_iterations is not None and not (isinstance(self.max_iterations, int) and self.max_iterations > 0):
@@ -130,6 +142,13 @@ class PlanRequest:
             if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
                 raise ConfigError(name, (pose.x, pose.y, pose.yaw), "must be finite numbers")
 
+    def verify_options(self) -> VerifyOptions:
+        """The :class:`VerifyOptions` every candidate path is checked with."""
+        return VerifyOptions(step=self.verify_step, obstacle_clearance=self.obstacle_clearance,
+                             unit_clearance=self.unit_clearance, initial_joint_angles=self.initial_joint_angles,
+                             tractor_obstacle_clearance=self.tractor_obstacle_clearance,
+                             trailer_obstacle_clearance=self.trailer_obstacle_clearance)
+
     def to_dict(self) -> dict:
         return {
             "start": {"x": self.start.x, "y": self.start.y, "yaw": self.start.yaw},
@@ -139,6 +158,8 @@ class PlanRequest:
             "align_tolerance_deg": math.degrees(self.align_tolerance),
             "radius_margin": self.radius_margin, "tractor_clearance": self.tractor_clearance,
             "obstacle_clearance": self.obstacle_clearance, "unit_clearance": self.unit_clearance,
+            "tractor_obstacle_clearance": self.tractor_obstacle_clearance,
+            "trailer_obstacle_clearance": self.trailer_obstacle_clearance,
             "max_attempts": self.max_attempts, "max_iterations": self.max_iterations,
             "improve_time": self.improve_time,
             "initial_joint_angles": self.initial_joint_angles, "verify_step": self.verify_step,
@@ -299,7 +320,7 @@ def _repair(attempt_report: VerificationReport, vehicle: Vehicle, radius: float,
         # the trailer cut in by its penetration plus the clearance it lacked: keep the
         # tractor's axle that much further from the obstacle point than it went this time
         cx, cy = v.obstacle_xy if v.obstacle_xy is not None and np.all(np.isfinite(v.obstacle_xy)) else (v.x, v.y)
-        shortfall = max(0.0, request.obstacle_clearance - v.value)
+        shortfall = max(0.0, request.verify_options().required_clearance(v.unit) - v.value)
         passed_at = float(np.min(np.hypot(axle_path[:, 0] - cx, axle_path[:, 1] - cy)))
         r = passed_at + shortfall + _PUSH
         near = [k for k, (fx, fy, fr) in enumerate(forbidden) if math.hypot(fx - cx, fy - cy) < 1.0]
@@ -317,7 +338,8 @@ def _repair(attempt_report: VerificationReport, vehicle: Vehicle, radius: float,
     if grown:
         notes.append(f"grow {grown} disc(s) hit again")
     if tractor_contacts:
-        clearance = clearance + max(0.1, max(request.obstacle_clearance - v.value for v in tractor_contacts))
+        clearance = clearance + max(0.1, max(request.verify_options().required_clearance(0) - v.value
+                                             for v in tractor_contacts))
         notes.append(f"tractor clearance -> {clearance:.2f} m")
     if (ViolationKind.JOINT_LIMIT in kinds or ViolationKind.UNIT_UNIT in kinds) and not switched:
         radius *= 1.25
@@ -328,7 +350,8 @@ def _repair(attempt_report: VerificationReport, vehicle: Vehicle, radius: float,
     return radius, clearance, forbidden, reverse, "; ".join(notes)
 
 
-def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanResult:
+def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
+         progress: ProgressCallback | None = None) -> PlanResult:
     """Plan a tractor path that the whole chain can drive, or say why there is none.
 
     Parameters
@@ -338,6 +361,9 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         and outside the map is a collision.
     vehicle : Vehicle
     request : PlanRequest
+    progress : callable, optional
+        Called with a :class:`~planner.progress.Progress` at each stage of each
+        attempt (for a progress line; it must be cheap and must not raise).
 
     Returns
     -------
@@ -350,16 +376,19 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
     from .planning import PlannerName, TractorQuery, TractorStatus, plan_tractor
 
     t0 = time.perf_counter()
-    try:
-        planner_name = PlannerName(request.planner)
-    except ValueError:
-        raise ConfigError("planner", request.planner,
-                          f"unknown planner (choose from {', '.join(p.value for p in PlannerName)})") from None
+    from .choices import planner_name as _canonical_planner
+
+    planner_name = PlannerName(_canonical_planner(request.planner))  # OMPL spellings too: BITstar, RRTConnect
     limit = steering_limit(vehicle)
     if not (limit.gamma_max > 0 and math.isfinite(limit.gamma_max)):
         raise ConfigError("tractor.max_curvature", None,
                           "the vehicle has no curvature limit: give the tractor a steering lock")
     radius = request.radius_margin / limit.gamma_max
+
+    def tell(stage: str, attempt: int, note: str = "") -> None:
+        if progress is not None:
+            elapsed = time.perf_counter() - t0
+            progress(Progress(stage, attempt, request.max_attempts, elapsed, request.time_limit - elapsed, note))
 
     def finish(status, reason, path=None, report=None, attempts=(), first=None, first_verified=None):
         trajectory = speed_profile(report.trajectory, request.speed) if (report is not None and path is not None
@@ -377,11 +406,10 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
                       f"goal ({request.goal.x:.2f}, {request.goal.y:.2f}) is outside the map {grid.bounds()}")
 
     world = ObstacleWorld(grid)
-    options = VerifyOptions(step=request.verify_step, obstacle_clearance=request.obstacle_clearance,
-                            unit_clearance=request.unit_clearance,
-                            initial_joint_angles=request.initial_joint_angles)
+    options = request.verify_options()
 
     # the chain as it stands at the start must be clear before anything is planned
+    tell("check start", 0)
     stand = TractorPath(request.start, (Segment(0.0, 1, 0.0),))
     standing = verify(vehicle, grid, stand, options, world=world)
     if not standing.passed:
@@ -397,7 +425,8 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
 
     attempts: list[Attempt] = []
     reverse = request.allow_reverse
-    clearance = request.tractor_clearance
+    # the tractor's planning margin covers at least what verification will require of it
+    clearance = max(request.tractor_clearance, options.required_clearance(0))
     forbidden: list[tuple[float, float, float]] = []
     first_solution = first_verified = None
     best_failed: VerificationReport | None = None
@@ -415,6 +444,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
             clearance=clearance, max_iterations=request.max_iterations, forbidden=tuple(forbidden),
             improve_time=request.improve_time,
         )
+        tell("plan tractor", k + 1)
         tractor = plan_tractor(grid, query, exact_valid=_exact_tractor_check(world, vehicle, clearance))
         status = tractor.status
         if status is TractorStatus.INVALID_START:
@@ -443,6 +473,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         path = tractor.path
         if run_in > 0:
             path = path.then(Segment(0.0, 1, run_in))
+        tell("verify chain", k + 1)
         report = verify(vehicle, grid, path, options, world=world)
         if report.passed and request.align:
             final = np.abs(report.trajectory.joint_angles[-1])
@@ -469,6 +500,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         best_failed = report
         radius, clearance, forbidden, reverse, note = _repair(report, vehicle, radius, clearance, forbidden,
                                                              request, reverse, k)
+        tell("repair", k + 1, note)
         attempts.append(Attempt(k, status.value, path, report, query.turning_radius, query.clearance,
                                 query.forbidden, request.seed + k, tractor.planning_time, note))
 

@@ -24,6 +24,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .choices import did_you_mean
 from .errors import VehicleError
 
 __all__ = [
@@ -49,6 +50,12 @@ class Body:
     front: float
     rear: float
     width: float
+    track_width: float | None = None
+
+    @property
+    def wheel_track(self) -> float:
+        """Distance (m) between the centres of the axle's outer wheels; the body width unless given."""
+        return self.width if self.track_width is None else self.track_width
 
     @property
     def length(self) -> float:
@@ -168,10 +175,10 @@ class Vehicle:
 
 # ---------------------------------------------------------------- YAML edge
 
-_TRACTOR_KEYS = {"front", "rear", "width", "hitch_offset", "max_curvature"}
+_TRACTOR_KEYS = {"front", "rear", "width", "hitch_offset", "max_curvature", "track_width"}
 _TRACTOR_REQUIRED = {"front", "rear", "width"}
 _TRAILER_KEYS = {
-    "tongue", "hitch_offset", "joint_limit_deg", "front", "rear", "width", "hitch_region_radius",
+    "tongue", "hitch_offset", "joint_limit_deg", "front", "rear", "width", "hitch_region_radius", "track_width",
 }
 _TRAILER_REQUIRED = {"tongue", "joint_limit_deg", "front", "rear", "width"}
 _TOP_KEYS = {"name", "description", "tractor", "trailers"}
@@ -209,7 +216,12 @@ def _body(data: Mapping, where: str, source) -> Body:
         raise VehicleError(f"{where}.width", width, "must be > 0", source)
     if front + rear <= 0:
         raise VehicleError(f"{where}.rear", rear, "front + rear (the body length) must be > 0", source)
-    return Body(front, rear, width)
+    track = data.get("track_width")
+    if track is not None:
+        track = _number(track, f"{where}.track_width", source)
+        if track <= 0:
+            raise VehicleError(f"{where}.track_width", track, "must be > 0 (m)", source)
+    return Body(front, rear, width, track)
 
 
 def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
@@ -280,6 +292,7 @@ def vehicle_to_dict(vehicle: Vehicle) -> dict:
             "front": tr.body.front,
             "rear": tr.body.rear,
             "width": tr.body.width,
+            **({"track_width": tr.body.track_width} if tr.body.track_width is not None else {}),
             "hitch_offset": tr.hitch_offset,
             "max_curvature": None if math.isinf(tr.max_curvature) else tr.max_curvature,
         },
@@ -296,6 +309,8 @@ def vehicle_to_dict(vehicle: Vehicle) -> dict:
             "rear": t.body.rear,
             "width": t.body.width,
         }
+        if t.body.track_width is not None:
+            item["track_width"] = t.body.track_width
         if t.hitch_region_radius is not None:
             item["hitch_region_radius"] = t.hitch_region_radius
         out["trailers"].append(item)
@@ -342,7 +357,7 @@ def load_vehicle(spec: str | Path | Vehicle) -> Vehicle:
     path = Path(text_spec)
     if not path.suffix and not path.exists():
         raise VehicleError(
-            "vehicle", text_spec, f"is neither a preset ({', '.join(preset_names())}) nor a file"
+            "vehicle", text_spec, "is neither a preset nor a file; " + did_you_mean(text_spec, preset_names())
         )
     try:
         text = path.read_text()

@@ -32,6 +32,7 @@ from .steering import steering_limit
 from .vehicle import Vehicle
 
 __all__ = [
+    "DEFAULT_OBSTACLE_CLEARANCE",
     "ViolationKind",
     "Violation",
     "UnitClearance",
@@ -39,6 +40,15 @@ __all__ = [
     "VerificationReport",
     "verify",
 ]
+
+
+DEFAULT_OBSTACLE_CLEARANCE = 0.10
+"""m: the obstacle clearance every unit keeps unless told otherwise. Real-map paths planned
+at 0 m passed racks at 1.5-9 cm, legal but not what anyone drives; at 0.10 m every bundled
+query still plans (fixed seeds, ``max_iterations``; see the README's clearance table)."""
+
+
+_NEAR_MISS = 0.02  # m: a shortfall up to this is reported as "misses by N mm"
 
 
 class ViolationKind(str, enum.Enum):
@@ -80,23 +90,40 @@ class Violation:
             return (f"{name}: joint angle {math.degrees(self.value):.1f} deg exceeds its limit "
                     f"{math.degrees(self.limit):.1f} deg at {where}, {span}")
         if self.kind is ViolationKind.UNIT_UNIT:
-            return (f"{name} and {unit_names[self.other]}: clearance {self.value:.3f} m < {self.limit:.3f} m "
-                    f"at {where}, {span}")
+            return self._near_miss(name, where) + (
+                f"{name} and {unit_names[self.other]}: clearance {self.value:.3f} m < {self.limit:.3f} m "
+                f"at {where}, {span}")
         if self.kind is ViolationKind.OUTSIDE_MAP:
             return f"{name}: leaves the map by {-self.value:.3f} m at {where}, {span}"
-        return (f"{name}: obstacle on its {self.side}, clearance {self.value:.3f} m < {self.limit:.3f} m "
+        text = (f"{name}: obstacle on its {self.side}, clearance {self.value:.3f} m < {self.limit:.3f} m "
                 f"at {where}, {span}")
+        return self._near_miss(name, where) + text
+
+    def _near_miss(self, name: str, where: str) -> str:
+        # a clearance short by millimetres is said first and plainly: the fix is different
+        # (a little more clearance, a margin) from that of a real collision
+        short = self.limit - self.value
+        if 0.0 < short < _NEAR_MISS:
+            return f"{name} misses by {1000.0 * short:.0f} mm at {where}; "
+        return ""
 
 
 @dataclass(frozen=True)
 class UnitClearance:
-    """A unit's smallest obstacle clearance (m) along the path, and where (tractor s, position)."""
+    """A unit's smallest obstacle clearance (m) along the path, and where.
+
+    ``s`` is the tractor's arc length there, ``x``, ``y`` the unit's axle;
+    ``body_xy`` and ``obstacle_xy`` are the nearest points of the body and of
+    the obstacle (world frame, m; ``None`` when no obstacle is in reach).
+    """
 
     unit: int
     clearance: float
     s: float
     x: float
     y: float
+    body_xy: tuple[float, float] | None = None
+    obstacle_xy: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -109,7 +136,12 @@ class VerifyOptions:
         Node spacing along the tractor path; default half the cell size,
         within [0.005, 0.05].
     obstacle_clearance : float
-        Clearance every unit must keep to obstacles (0: no contact).
+        Clearance every unit must keep to obstacles, default
+        :data:`DEFAULT_OBSTACLE_CLEARANCE` (0.10 m: what a driver keeps from a
+        rack or a wall; 0 allows touching).
+    tractor_obstacle_clearance, trailer_obstacle_clearance : float or None
+        The same for the tractor only or for every trailer; ``None`` takes
+        ``obstacle_clearance``. See :meth:`required_clearance`.
     unit_clearance : float
         Clearance required between units (outside hitch regions).
     check_joint_limits : bool
@@ -119,18 +151,29 @@ class VerifyOptions:
     """
 
     step: float | None = None
-    obstacle_clearance: float = 0.0
+    obstacle_clearance: float = DEFAULT_OBSTACLE_CLEARANCE
     unit_clearance: float = 0.0
     check_joint_limits: bool = True
     initial_joint_angles: tuple[float, ...] | None = None
+    tractor_obstacle_clearance: float | None = None
+    trailer_obstacle_clearance: float | None = None
 
     def __post_init__(self):
         if self.step is not None and not (self.step > 0 and math.isfinite(self.step)):
             raise ConfigError("step", self.step, "must be a positive number of metres")
-        for name in ("obstacle_clearance", "unit_clearance"):
+        for name in ("obstacle_clearance", "unit_clearance", "tractor_obstacle_clearance",
+                     "trailer_obstacle_clearance"):
             value = getattr(self, name)
-            if not (value >= 0 and math.isfinite(value)):
+            if value is None and name.endswith("_obstacle_clearance") and name != "obstacle_clearance":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    value >= 0 and math.isfinite(value)):
                 raise ConfigError(name, value, "must be a number of metres >= 0")
+
+    def required_clearance(self, unit: int) -> float:
+        """Obstacle clearance (m) unit ``unit`` must keep (0 is the tractor, 1.. the trailers)."""
+        own = self.tractor_obstacle_clearance if unit == 0 else self.trailer_obstacle_clearance
+        return float(self.obstacle_clearance if own is None else own)
 
     def resolved_step(self, grid: OccupancyGrid) -> float:
         if self.step is not None:
@@ -162,6 +205,21 @@ class VerificationReport:
     @property
     def min_obstacle_clearance(self) -> float:
         return min((c.clearance for c in self.obstacle_clearance), default=math.inf)
+
+    @property
+    def tightest(self) -> UnitClearance | None:
+        """The tightest point of the path: the unit closest to an obstacle, by how much and where."""
+        finite = [c for c in self.obstacle_clearance if math.isfinite(c.clearance)]
+        return min(finite, key=lambda c: c.clearance, default=None)
+
+    def describe_tightest(self) -> str:
+        """``"tightest: trailer 3, 0.104 m at s = 12.30 m (4.10, 7.20)"`` (the body's nearest point)."""
+        t = self.tightest
+        if t is None:
+            return "tightest: no obstacle within reach"
+        x, y = t.body_xy if t.body_xy is not None else (t.x, t.y)
+        return (f"tightest: {self.unit_names[t.unit]}, {t.clearance:.3f} m from an obstacle "
+                f"at s = {t.s:.2f} m ({x:.2f}, {y:.2f})")
 
     def first_violation(self) -> Violation | None:
         return min(self.violations, key=lambda v: v.s_start, default=None)
@@ -222,9 +280,13 @@ class VerificationReport:
             ],
             "obstacle_clearance": [
                 {"unit": c.unit, "unit_name": self.unit_names[c.unit], "clearance": c.clearance,
-                 "s": c.s, "x": c.x, "y": c.y}
+                 "s": c.s, "x": c.x, "y": c.y, "body_xy": c.body_xy, "obstacle_xy": c.obstacle_xy}
                 for c in self.obstacle_clearance
             ],
+            "tightest": None if self.tightest is None else {
+                "unit": self.tightest.unit, "unit_name": self.unit_names[self.tightest.unit],
+                "clearance": self.tightest.clearance, "s": self.tightest.s, "body_xy": self.tightest.body_xy,
+                "obstacle_xy": self.tightest.obstacle_xy},
             "interunit_clearance": self.interunit_clearance,
             "interunit_pair": self.interunit_pair,
             "interunit_s": self.interunit_s,
@@ -235,6 +297,8 @@ class VerificationReport:
             "options": {
                 "step": self.options.step,
                 "obstacle_clearance": self.options.obstacle_clearance,
+                "tractor_obstacle_clearance": self.options.required_clearance(0),
+                "trailer_obstacle_clearance": self.options.required_clearance(1),
                 "unit_clearance": self.options.unit_clearance,
                 "check_joint_limits": self.options.check_joint_limits,
                 "initial_joint_angles": self.options.initial_joint_angles,
@@ -256,6 +320,7 @@ class VerificationReport:
                          f" {math.degrees(self.joint_limits[u - 1]):5.1f} deg")
                 offt = f"{self.max_off_tracking[u - 1]:8.3f} m"
             lines.append(f"{self.unit_names[u]:<20} {c.clearance:12.3f} m {c.s:12.2f} m  {joint:<24}  {offt}")
+        lines.append(self.describe_tightest())
         if self.interunit_pair is not None:
             a, b = self.interunit_pair
             lines.append(f"closest units: {self.unit_names[a]} / {self.unit_names[b]}, "
@@ -499,9 +564,14 @@ def verify(
     clearances = []
     for u in range(vehicle.n_units):
         value, k, failing, exact, centres, yaws, hl, hw = _obstacle_clearance(
-            world, grid, vehicle, traj, u, options.obstacle_clearance, body_centres)
+            world, grid, vehicle, traj, u, options.required_clearance(u), body_centres)
         pose = traj.poses[k, u]
-        clearances.append(UnitClearance(u, value, float(s[k]), float(pose[0]), float(pose[1])))
+        near = world.distance(centres[k:k + 1], yaws[k:k + 1], hl, hw, signed=True)
+        body_xy = obstacle_xy = None
+        if np.all(np.isfinite(near.point_on_body[0][:2])) and np.all(np.isfinite(near.point_on_obstacle[0][:2])):
+            body_xy = (float(near.point_on_body[0][0]), float(near.point_on_body[0][1]))
+            obstacle_xy = (float(near.point_on_obstacle[0][0]), float(near.point_on_obstacle[0][1]))
+        clearances.append(UnitClearance(u, value, float(s[k]), float(pose[0]), float(pose[1]), body_xy, obstacle_xy))
         for a, b in _runs(failing):
             seg = exact[a:b + 1]
             kk = a + int(np.nanargmin(seg))
@@ -509,7 +579,7 @@ def verify(
             contact = res.point_on_body[0]
             violations.append(Violation(ViolationKind.UNIT_OBSTACLE, u, None, float(s[a]), float(s[b]),
                                         float(s[kk]), float(contact[0]), float(contact[1]),
-                                        float(exact[kk]), options.obstacle_clearance,
+                                        float(exact[kk]), options.required_clearance(u),
                                         _side(traj, kk, res.point_on_obstacle[0]),
                                         (float(res.point_on_obstacle[0][0]), float(res.point_on_obstacle[0][1]))))
 

@@ -1,0 +1,300 @@
+"""nav_msgs/Path as YAML, and plain x,y[,yaw] CSV: the paths ROS tools and trackers already write.
+
+Export
+    :func:`nav_path_dict` / :func:`write_nav_path` give the mapping
+    ``ros2 topic echo --once /plan`` prints for a ``nav_msgs/msg/Path``:
+    ``header {stamp {sec, nanosec}, frame_id}`` and ``poses``, each a
+    ``geometry_msgs/PoseStamped`` with ``position {x, y, z}`` and
+    ``orientation {x, y, z, w}`` (a yaw-only quaternion). Poses are spaced by a
+    chosen arc-length step; every segment end and cusp is kept. The orientation
+    is the tractor's heading, also on reverse stretches (where the vehicle
+    drives towards its back, as Nav2's Smac planner writes them).
+
+Import
+    :func:`load_nav_path` reads that YAML (also a bare list of poses, or the
+    mapping under a top-level ``plan``/``path`` key is *not* guessed: unknown
+    keys are errors) and :func:`load_xy_csv` a CSV with columns ``x, y`` and
+    optionally ``yaw`` (rad) or ``yaw_deg``, ``#`` comment lines allowed.
+    Both return a :class:`planner.kinematics.SampledPath` for
+    :func:`planner.verification.verify`.
+
+Deriving what the input does not carry (:func:`sampled_from_points`)
+    * heading, where none is given: the direction of the central finite
+      difference of positions, ``atan2(dy, dx)`` of ``p[k+1] - p[k-1]``
+      (one-sided at the ends), flipped by pi on reverse stretches;
+    * direction of travel: +1 where the displacement to the next pose points
+      along the heading (``cos(atan2(dy, dx) - yaw) >= 0``), -1 where it points
+      backwards; a given heading is trusted, so only input with headings can
+      carry reverse stretches;
+    * curvature and arc length: those of the circular arc through both
+      positions that turns by the heading change ``phi = wrap(yaw[k+1] - yaw[k])``:
+      ``ds = c * (phi / 2) / sin(phi / 2)`` for the chord ``c``, and
+      ``curvature = phi / (direction[k] * ds)`` (exact when the input is a
+      sampled Dubins/Reeds-Shepp path; a straight line when ``phi = 0``);
+    Poses closer than 1e-9 m to the previous one are dropped (duplicate points).
+
+Examples
+--------
+>>> from planner.kinematics import Pose, Segment, TractorPath
+>>> path = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 2.0), Segment(0.0, -1, 1.0)))
+>>> msg = nav_path_dict(path, step=0.5, frame_id="map")
+>>> len(msg["poses"]), msg["header"]["frame_id"]
+(7, 'map')
+>>> back = path_from_nav(msg)
+>>> [int(d) for d in back.direction]
+[1, 1, 1, 1, -1, -1, -1]
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import PathError
+from .kinematics import SampledPath, TractorPath
+
+__all__ = ["nav_path_dict", "nav_path_yaml", "write_nav_path", "path_from_nav", "load_nav_path",
+           "load_xy_csv", "load_path_any", "sampled_from_points"]
+
+_DUPLICATE = 1e-9  # m
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _samples(path: TractorPath | SampledPath, step: float) -> np.ndarray:
+    """Tractor poses (N, 3) at most ``step`` apart, each segment boundary once."""
+    nodes = path.nodes(step)
+    # a boundary is two nodes at the same s (end of one segment, start of the next): one pose
+    keep = np.concatenate([[True], np.diff(nodes.s) > 1e-12])
+    return nodes.poses[keep]
+
+
+def nav_path_dict(path: TractorPath | SampledPath, step: float = 0.05, frame_id: str = "map",
+                  stamp: tuple[int, int] = (0, 0)) -> dict:
+    """The nav_msgs/Path mapping of ``path``, poses every ``step`` m.
+
+    Parameters
+    ----------
+    path : TractorPath or SampledPath
+    step : float
+        Largest spacing of the poses along the path (m); segment ends are kept.
+    frame_id : str
+        ``header.frame_id`` of the path and of every pose (the map's frame).
+    stamp : (int, int)
+        ``header.stamp`` as (sec, nanosec); zero means "latest" in tf2.
+
+    Returns
+    -------
+    dict
+        With ``header`` and ``poses``; the orientation is the quaternion
+        ``(0, 0, sin(yaw/2), cos(yaw/2))`` of the tractor's heading.
+    """
+    if not (isinstance(step, (int, float)) and step > 0 and math.isfinite(step)):
+        raise PathError("step", step, "must be a positive number of metres")
+    if not isinstance(frame_id, str) or not frame_id:
+        raise PathError("frame_id", frame_id, "must be a non-empty string")
+    poses = _samples(path, float(step))
+    header = {"stamp": {"sec": int(stamp[0]), "nanosec": int(stamp[1])}, "frame_id": frame_id}
+    out = []
+    for x, y, yaw in poses:
+        out.append({
+            "header": {"stamp": dict(header["stamp"]), "frame_id": frame_id},
+            "pose": {"position": {"x": float(x), "y": float(y), "z": 0.0},
+                     "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(0.5 * yaw), "w": math.cos(0.5 * yaw)}},
+        })
+    return {"header": header, "poses": out}
+
+
+def nav_path_yaml(path: TractorPath | SampledPath, step: float = 0.05, frame_id: str = "map") -> str:
+    """:func:`nav_path_dict` as YAML text in the layout ``ros2 topic echo`` prints."""
+    import yaml
+
+    return yaml.safe_dump(nav_path_dict(path, step, frame_id), sort_keys=False, default_flow_style=False)
+
+
+def write_nav_path(out: str | Path, path: TractorPath | SampledPath, step: float = 0.05,
+                   frame_id: str = "map") -> Path:
+    """Write :func:`nav_path_yaml` atomically to ``out``."""
+    from .report import write_atomic
+
+    return write_atomic(out, nav_path_yaml(path, step, frame_id))
+
+
+def sampled_from_points(xy, yaw=None, source: str | None = None) -> SampledPath:
+    """A :class:`SampledPath` from positions (m) and optional headings (rad).
+
+    Heading, direction and curvature are derived as the module docstring says.
+    """
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    yaw = None if yaw is None else np.asarray(yaw, dtype=float).reshape(-1)
+    if not np.all(np.isfinite(xy)):
+        bad = int(np.argwhere(~np.isfinite(xy))[0, 0])
+        raise PathError(f"poses[{bad}]", xy[bad].tolist(), "x and y must be finite", source)
+    if yaw is not None and not np.all(np.isfinite(yaw)):
+        bad = int(np.argwhere(~np.isfinite(yaw))[0, 0])
+        raise PathError(f"poses[{bad}].yaw", float(yaw[bad]), "must be finite", source)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(xy, axis=0), axis=1) > _DUPLICATE])
+    xy = xy[keep]
+    yaw = None if yaw is None else yaw[keep]
+    if len(xy) < 2:
+        raise PathError("poses", len(xy), "a path needs at least 2 distinct positions", source)
+    d = np.diff(xy, axis=0)
+    seg_heading = np.arctan2(d[:, 1], d[:, 0])
+    if yaw is None:
+        # central differences inside, one-sided at the ends
+        central = np.empty(len(xy))
+        central[1:-1] = np.arctan2(xy[2:, 1] - xy[:-2, 1], xy[2:, 0] - xy[:-2, 0])
+        central[0], central[-1] = seg_heading[0], seg_heading[-1]
+        yaw = central
+        direction = np.ones(len(xy))
+    else:
+        forward = np.cos(seg_heading - yaw[:-1]) >= 0.0
+        direction = np.concatenate([np.where(forward, 1.0, -1.0), [1.0]])
+        direction[-1] = direction[-2]
+    chord = np.linalg.norm(d, axis=1)
+    turn = _wrap(np.diff(yaw))
+    # the circular arc through both positions that turns by `turn`: chord = 2 R sin(turn / 2)
+    half = 0.5 * turn
+    sinc = np.where(np.abs(half) > 1e-9, np.sin(half) / np.where(half == 0, 1.0, half), 1.0)
+    arc = chord / np.maximum(sinc, 1e-6)
+    s = np.concatenate([[0.0], np.cumsum(arc)])
+    curvature = turn / (direction[:-1] * arc)
+    curvature = np.concatenate([curvature, curvature[-1:]])
+    return SampledPath.from_arrays(xy[:, 0], xy[:, 1], yaw, curvature, direction, s)
+
+
+def _number(value: Any, where: str, source) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise PathError(where, value, "must be a finite number", source)
+    return float(value)
+
+
+def _keys(data: Any, allowed: set[str], where: str, source, required: set[str] | None = None) -> dict:
+    if not isinstance(data, dict):
+        raise PathError(where, data, "must be a mapping", source)
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise PathError(f"{where}.{unknown[0]}" if where else unknown[0], data[unknown[0]],
+                        f"unknown key (allowed: {', '.join(sorted(allowed))})", source)
+    for key in sorted(required or ()):
+        if key not in data:
+            raise PathError(f"{where}.{key}" if where else key, None, "is required", source)
+    return data
+
+
+def path_from_nav(data: Any, source: str | None = None) -> SampledPath:
+    """A :class:`SampledPath` from a nav_msgs/Path mapping (see the module docstring).
+
+    The yaw of each pose is read from its quaternion (any unit quaternion about
+    z; a tilted one is an error), the direction and curvature derived.
+    """
+    _keys(data, {"header", "poses"}, "", source, {"poses"})
+    poses = data["poses"]
+    if not isinstance(poses, list) or len(poses) < 2:
+        raise PathError("poses", len(poses) if isinstance(poses, list) else poses,
+                        "must be a list of at least 2 poses", source)
+    xy = np.empty((len(poses), 2))
+    yaw = np.empty(len(poses))
+    for k, item in enumerate(poses):
+        where = f"poses[{k}]"
+        _keys(item, {"header", "pose"}, where, source, {"pose"})
+        pose = _keys(item["pose"], {"position", "orientation"}, f"{where}.pose", source, {"position", "orientation"})
+        pos = _keys(pose["position"], {"x", "y", "z"}, f"{where}.pose.position", source, {"x", "y"})
+        q = _keys(pose["orientation"], {"x", "y", "z", "w"}, f"{where}.pose.orientation", source, {"z", "w"})
+        xy[k] = (_number(pos["x"], f"{where}.pose.position.x", source),
+                 _number(pos["y"], f"{where}.pose.position.y", source))
+        qx, qy, qz, qw = (_number(q.get(c, 0.0), f"{where}.pose.orientation.{c}", source) for c in "xyzw")
+        norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        if not norm > 0:
+            raise PathError(f"{where}.pose.orientation", q, "must be a non-zero quaternion", source)
+        if math.hypot(qx, qy) / norm > 1e-3:
+            raise PathError(f"{where}.pose.orientation", q, "must be a rotation about z only (a planar pose)",
+                            source)
+        yaw[k] = 2.0 * math.atan2(qz, qw)
+    return sampled_from_points(xy, _wrap(yaw), source)
+
+
+def load_nav_path(path: str | Path) -> SampledPath:
+    """Read a nav_msgs/Path YAML file (``ros2 topic echo --once /plan > plan.yaml``)."""
+    import yaml
+
+    name = str(path)
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise PathError("path", name, f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        # `ros2 topic echo` ends each message with a '---' line: read the first document
+        docs = [d for d in yaml.safe_load_all(text) if d is not None]
+    except yaml.YAMLError as exc:
+        raise PathError("path", name, f"is not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    if not docs:
+        raise PathError("path", name, "is empty")
+    return path_from_nav(docs[0], source=name)
+
+
+def load_xy_csv(path: str | Path) -> SampledPath:
+    """Read a CSV path: a header with ``x``, ``y`` and optionally ``yaw`` (rad) or ``yaw_deg``.
+
+    Lines starting with ``#`` are comments. Without a header the columns are
+    taken as x, y[, yaw (rad)]. Other columns (``s``, ``t``, ...) are ignored.
+    """
+    name = str(path)
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise PathError("path", name, f"cannot be read ({exc.strerror or exc})") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    rows = list(csv.reader(io.StringIO("\n".join(lines))))
+    if not rows:
+        raise PathError("path", name, "has no rows")
+    head = [c.strip().lower() for c in rows[0]]
+    try:
+        [float(c) for c in rows[0]]
+        has_header = False
+    except ValueError:
+        has_header = True
+    if has_header:
+        for need in ("x", "y"):
+            if need not in head:
+                raise PathError("columns", rows[0], f"needs a column {need!r}", name)
+        ix, iy = head.index("x"), head.index("y")
+        iyaw = head.index("yaw") if "yaw" in head else (head.index("yaw_deg") if "yaw_deg" in head else None)
+        yaw_scale = math.pi / 180.0 if iyaw is not None and head[iyaw] == "yaw_deg" else 1.0
+        body = rows[1:]
+        first_line = 2
+    else:
+        if len(rows[0]) not in (2, 3):
+            raise PathError("columns", len(rows[0]), "must be x, y or x, y, yaw without a header", name)
+        ix, iy, iyaw, yaw_scale = 0, 1, (2 if len(rows[0]) == 3 else None), 1.0
+        body = rows
+        first_line = 1
+    xy, yaw = [], []
+    for k, row in enumerate(body):
+        try:
+            xy.append((float(row[ix]), float(row[iy])))
+            if iyaw is not None:
+                yaw.append(float(row[iyaw]) * yaw_scale)
+        except (ValueError, IndexError):
+            raise PathError(f"row {k + first_line}", ",".join(row), "needs numbers in the x, y[, yaw] columns",
+                            name) from None
+    return sampled_from_points(np.array(xy), np.array(yaw) if iyaw is not None else None, name)
+
+
+def load_path_any(path: str | Path) -> TractorPath | SampledPath:
+    """A path from ``.json`` (trailer-planner), ``.yaml``/``.yml`` (nav_msgs/Path) or ``.csv`` (x,y[,yaw])."""
+    suffix = Path(path).suffix.lower()
+    if suffix in (".yaml", ".yml"):
+        return load_nav_path(path)
+    if suffix == ".csv":
+        return load_xy_csv(path)
+    from .pathio import load_path
+
+    return load_path(path)
