@@ -83,27 +83,32 @@ def _load_map_arg(args):
 
 
 def _cmd_verify(args) -> int:
-    from .pathio import chain_to_dict, load_path, path_to_dict, samples_csv, write_path_json
+    from .navpath import load_path_any
+    from .pathio import chain_to_dict, path_to_dict, samples_csv, write_path_json
     from .report import provenance, to_jsonable, write_atomic, write_json
     from .vehicle import load_vehicle, vehicle_to_dict
     from .verification import VerifyOptions, verify
 
     vehicle = load_vehicle(args.vehicle)
     grid = _load_map_arg(args)
-    path = load_path(args.path)
-    options = VerifyOptions(step=args.step, obstacle_clearance=args.clearance, unit_clearance=args.unit_clearance)
+    path = load_path_any(args.path)  # .json, nav_msgs/Path .yaml, or x,y[,yaw] .csv
+    options = VerifyOptions(step=args.step, obstacle_clearance=args.clearance, unit_clearance=args.unit_clearance,
+                            tractor_obstacle_clearance=args.clearance_tractor,
+                            trailer_obstacle_clearance=args.clearance_trailers)
     report = verify(vehicle, grid, path, options)
     prov = provenance(command="verify", map=args.map, vehicle=args.vehicle, path=args.path,
-                      step=args.step, clearance=args.clearance, unit_clearance=args.unit_clearance)
+                      step=args.step, clearance=args.clearance, unit_clearance=args.unit_clearance,
+                      clearance_tractor=args.clearance_tractor, clearance_trailers=args.clearance_trailers)
+    _write_extra_outputs(path, report, args, prov)
     if args.geojson:
-        write_json(args.geojson, report.to_geojson())
+        write_json(args.geojson, report.to_geojson(provenance=prov))
     if args.out:
         payload = path_to_dict(path)
         payload.update(chain=chain_to_dict(report.trajectory), report=report.to_dict(),
                        vehicle=vehicle_to_dict(vehicle), map=str(args.map), provenance=prov)
         write_path_json(args.out, payload)
     if args.csv:
-        write_atomic(args.csv, samples_csv(report.trajectory))
+        write_atomic(args.csv, samples_csv(report.trajectory, provenance=prov))
     if args.rrd:
         from viz.recording import record_verification
 
@@ -111,7 +116,7 @@ def _cmd_verify(args) -> int:
     if args.png:
         from viz.plots import plot_verification
 
-        plot_verification(report, grid, args.png)
+        plot_verification(report, grid, args.png, provenance=prov)
     if args.json:
         out = report.to_dict()
         out["provenance"] = prov
@@ -119,6 +124,22 @@ def _cmd_verify(args) -> int:
     else:
         print(report.summary())
     return 0 if report.passed else 1
+
+
+def _write_extra_outputs(path, report, args, prov) -> list[str]:
+    """--nav-path and --dxf, shared by plan and verify."""
+    written = []
+    if getattr(args, "nav_path", None) and path is not None:
+        from .navpath import write_nav_path
+
+        write_nav_path(args.nav_path, path, step=args.nav_path_step, frame_id=args.frame_id)
+        written.append(args.nav_path)
+    if getattr(args, "dxf", None) and report is not None:
+        from .dxf import write_report_dxf
+
+        write_report_dxf(args.dxf, report, provenance=prov)
+        written.append(args.dxf)
+    return written
 
 
 def _pose_arg(text: str, name: str):
@@ -148,11 +169,13 @@ def _write_plan_outputs(result, grid, args, prov) -> list[str]:
         written.append(args.out)
     if args.csv and result.report is not None and result.trajectory is not None:
         t = result.trajectory
-        write_atomic(args.csv, samples_csv(result.report.trajectory, speed=t.speed, time=t.time))
+        write_atomic(args.csv, samples_csv(result.report.trajectory, speed=t.speed, time=t.time, provenance=prov))
         written.append(args.csv)
     if args.geojson and result.report is not None:
-        write_json(args.geojson, result.report.to_geojson())
+        write_json(args.geojson, result.report.to_geojson(start=result.request.start, goal=result.request.goal,
+                                                          provenance=prov))
         written.append(args.geojson)
+    written += _write_extra_outputs(result.path, result.report if result.path is not None else None, args, prov)
     if args.rrd:
         from viz.recording import record_plan
 
@@ -161,7 +184,7 @@ def _write_plan_outputs(result, grid, args, prov) -> list[str]:
     if args.png:
         from viz.plots import plot_plan
 
-        plot_plan(result, grid, args.png)
+        plot_plan(result, grid, args.png, provenance=prov)
         written.append(args.png)
     return written
 
@@ -212,8 +235,12 @@ def _format_plan(result) -> str:
 
     s = result.statistics
     lines = [f"plan: {result.status.value.upper()}  {result.reason}"]
-    lines.append(f"  planner {s.planner}, seed {s.seed}, turning radius {result.turning_radius:.3f} m "
-                 f"(gamma_0m {result.steering.gamma_max:.4f} 1/m), {s.attempts} attempt(s), {s.total_time:.2f} s")
+    req = result.request
+    if result.status.value in ("no_path", "verification_failed") and s.total_time >= 0.9 * req.time_limit:
+        lines.append(f"  the {req.time_limit:g} s budget ran out: try a larger --time "
+                     f"(e.g. --time {max(10.0, 4.0 * req.time_limit):g})")
+    lines.append(f"  planner {s.planner}, seed {s.seed}, {s.attempts} attempt(s), {s.total_time:.2f} s")
+    lines.append("  " + _radius_line(result))
     if s.time_to_first_solution is not None:
         lines.append(f"  first tractor path after {s.time_to_first_solution:.3f} s"
                      + (f", first verified after {s.time_to_first_verified:.3f} s" if s.time_to_first_verified else ""))
@@ -230,6 +257,20 @@ def _format_plan(result) -> str:
     return "\n".join(lines)
 
 
+def _radius_line(result) -> str:
+    """Which turning radius the plan used, and why it is not the 1/gamma_0m that `limits` prints."""
+    gamma = result.steering.gamma_max
+    margin = result.request.radius_margin
+    first = margin / gamma
+    text = (f"turning radius {first:.3f} m = radius margin {margin:g} x 1/gamma_0m "
+            f"({1.0 / gamma:.3f} m, the tightest steady turn at which no joint reaches its limit, as `limits` "
+            f"prints)")
+    used = [a.turning_radius for a in result.attempts]
+    if used and max(used) > first * (1 + 1e-9):
+        text += f"; repairs widened it to {max(used):.3f} m"
+    return text
+
+
 def _request_from_args(args, start, goal):
     from .pipeline import PlanRequest
 
@@ -238,8 +279,10 @@ def _request_from_args(args, start, goal):
     if args.seed < 0:
         raise InputError("--seed", args.seed, "must be an integer >= 0")
     return PlanRequest(start=start, goal=goal, planner=args.planner, time_limit=args.time, seed=args.seed,
-                       allow_reverse=args.allow_reverse, align=args.align,
+                       allow_reverse=args.allow_reverse, align=args.align, radius_margin=args.radius_margin,
                        tractor_clearance=args.tractor_clearance, obstacle_clearance=args.clearance,
+                       tractor_obstacle_clearance=args.clearance_tractor,
+                       trailer_obstacle_clearance=args.clearance_trailers,
                        max_iterations=args.iterations)
 
 
@@ -253,7 +296,16 @@ def _cmd_plan(args) -> int:
     vehicle = load_vehicle(args.vehicle)
     grid = _load_map_arg(args)
     request = _request_from_args(args, start, goal)
-    result = plan(grid, vehicle, request)
+    progress = None
+    if sys.stderr.isatty():
+        from .progress import TerminalProgress
+
+        progress = TerminalProgress(sys.stderr)
+    try:
+        result = plan(grid, vehicle, request, progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
     prov = provenance(command="plan", map=args.map, vehicle=args.vehicle, request=request.to_dict())
     written = _write_plan_outputs(result, grid, args, prov)
     print(_format_plan(result))
@@ -301,6 +353,76 @@ def _cmd_demo(args) -> int:
     return 0 if result.ok else 1
 
 
+def _joints_arg(text: str | None, vehicle):
+    import math
+
+    if text is None:
+        return None
+    try:
+        values = [float(p) for p in text.split(",") if p.strip()]
+    except ValueError:
+        raise InputError("--joints", text, "must be comma-separated joint angles in degrees") from None
+    if len(values) != vehicle.n_trailers:
+        raise InputError("--joints", text, f"needs {vehicle.n_trailers} angle(s) for {vehicle.name}, "
+                         "one per trailer (deg)")
+    if not all(math.isfinite(v) for v in values):
+        raise InputError("--joints", text, "must be finite numbers")
+    return [math.radians(v) for v in values]
+
+
+def _pose_check_from_args(args, grid):
+    from .posecheck import check_pose
+    from .vehicle import load_vehicle
+    from .verification import VerifyOptions
+
+    vehicle = load_vehicle(args.vehicle)
+    pose = _pose_arg(args.pose, "--pose")
+    options = VerifyOptions(obstacle_clearance=args.clearance, tractor_obstacle_clearance=args.clearance_tractor,
+                            trailer_obstacle_clearance=args.clearance_trailers)
+    return check_pose(grid, vehicle, pose, _joints_arg(args.joints, vehicle), options)
+
+
+def _cmd_show(args) -> int:
+    from .report import provenance
+
+    if args.pose is not None and args.vehicle is None:
+        raise InputError("--vehicle", None, "is required with --pose (the chain to draw)")
+    if args.vehicle is not None and args.pose is None:
+        raise InputError("--pose", None, "is required with --vehicle (where to draw the chain)")
+    if args.joints is not None and args.pose is None:
+        raise InputError("--joints", args.joints, "needs --vehicle and --pose")
+    grid = _load_map_arg(args)
+    check = _pose_check_from_args(args, grid) if args.pose is not None else None
+    from viz.plots import plot_pose
+
+    prov = provenance(command="show", map=args.map, vehicle=args.vehicle, pose=args.pose, joints=args.joints,
+                      clearance=args.clearance, clearance_tractor=args.clearance_tractor,
+                      clearance_trailers=args.clearance_trailers)
+    plot_pose(grid, check, args.png, provenance=prov)
+    x0, y0, x1, y1 = grid.bounds()
+    print(f"map {args.map}: {grid.cols} x {grid.rows} cells at {grid.resolution:g} m, "
+          f"x {x0:.2f} .. {x1:.2f} m, y {y0:.2f} .. {y1:.2f} m")
+    if check is not None:
+        print(check.summary())
+    print(f"wrote {args.png}")
+    return 0 if check is None or check.passed else 1
+
+
+def _cmd_check_pose(args) -> int:
+    from .report import provenance, to_jsonable
+
+    grid = _load_map_arg(args)
+    check = _pose_check_from_args(args, grid)
+    if args.json:
+        out = check.to_dict()
+        out["provenance"] = provenance(command="check-pose", map=args.map, vehicle=args.vehicle, pose=args.pose,
+                                       joints=args.joints)
+        print(json.dumps(to_jsonable(out), indent=2))
+    else:
+        print(check.summary())
+    return 0 if check.passed else 1
+
+
 def _have(module: str) -> bool:
     import importlib.util
 
@@ -309,23 +431,61 @@ def _have(module: str) -> bool:
 
 def _add_plan_outputs(p):
     p.add_argument("--out", metavar="PATH.json", help="write the path, chain, trajectory and report as JSON")
-    p.add_argument("--csv", metavar="FILE", help="write the trajectory samples as CSV")
-    p.add_argument("--geojson", metavar="FILE", help="write the swept envelopes as GeoJSON")
+    p.add_argument("--csv", metavar="FILE", help="write the trajectory samples as CSV (# provenance header)")
+    p.add_argument("--geojson", metavar="FILE", help="write envelopes, tracks, start and goal as RFC 7946 GeoJSON")
     p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
     p.add_argument("--png", metavar="FILE", help="write a swept-path picture")
+    _add_exchange_outputs(p)
 
 
-def _add_map_args(p):
-    p.add_argument("--map", required=True, help="map_server YAML, or an image with --resolution")
+def _add_exchange_outputs(p):
+    p.add_argument("--nav-path", metavar="FILE.yaml",
+                   help="write the tractor path as nav_msgs/Path YAML (as `ros2 topic echo` prints it)")
+    p.add_argument("--nav-path-step", type=float, default=0.05, metavar="M",
+                   help="spacing of the nav_msgs/Path poses in m")
+    p.add_argument("--frame-id", default="map", help="header.frame_id of the nav_msgs/Path")
+    p.add_argument("--dxf", metavar="FILE.dxf",
+                   help="write envelopes, wheel tracks, centre line and tightest point as DXF in metres "
+                        "(needs ezdxf: the [dxf] extra)")
+
+
+def _add_map_args(p, required: bool = True):
+    if required:
+        p.add_argument("--map", required=True, help="map_server YAML, or an image with --resolution")
     p.add_argument("--resolution", type=float, help="m/pixel when --map is a plain image")
     p.add_argument("--unknown-free", action="store_true", help="treat unknown cells as free (default: occupied)")
 
 
+def _add_clearance_args(p):
+    from .verification import DEFAULT_OBSTACLE_CLEARANCE
+
+    p.add_argument("--clearance", type=float, default=DEFAULT_OBSTACLE_CLEARANCE, metavar="M",
+                   help="obstacle clearance every unit must keep, m (0 allows touching)")
+    p.add_argument("--clearance-tractor", type=float, metavar="M",
+                   help="obstacle clearance of the tractor alone, m (default: --clearance)")
+    p.add_argument("--clearance-trailers", type=float, metavar="M",
+                   help="obstacle clearance of every trailer, m (default: --clearance)")
+
+
+def _planner_arg(text: str) -> str:
+    from .choices import planner_name
+
+    try:
+        return planner_name(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(exc.reason) from None
+
+
 def _build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     parser = _Parser(
         prog="trailer-planner",
-        description="Steering-feasible path planning for a tractor pulling passive trailers.",
+        description="Steering-feasible path planning for a tractor pulling passive trailers. "
+                    "Poses are X,Y,YAW_DEG in the map frame (m, m, degrees); negative values may be given "
+                    "plainly, e.g. --start -13,-12,90.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("vehicles", help="list the bundled vehicle presets")
@@ -334,23 +494,25 @@ def _build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("limits", help="the tractor's steering limit gamma_0m for a vehicle")
     p.add_argument("vehicle", help="a preset name (see 'vehicles') or a vehicle YAML file")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--tolerance", type=float, default=1e-4, help="bisection tolerance in 1/m (default 1e-4)")
+    p.add_argument("--tolerance", type=float, default=1e-4, help="bisection tolerance in 1/m")
     p.add_argument("--rrd", metavar="FILE", help="write a rerun recording of the step response")
     p.set_defaults(func=_cmd_limits)
 
     p = sub.add_parser("verify", help="verify a tractor path for the whole chain (exit 1 if it fails)")
     _add_map_args(p)
     p.add_argument("--vehicle", required=True, help="a preset name or a vehicle YAML file")
-    p.add_argument("path", help="path JSON (segments from a start pose, or samples)")
+    p.add_argument("path", help="path file: trailer-planner JSON, nav_msgs/Path YAML (.yaml) "
+                                "or x,y[,yaw] CSV (.csv); curvature and direction derived where missing")
     p.add_argument("--step", type=float, help="simulation step in m (default: half a cell, 0.5-5 cm)")
-    p.add_argument("--clearance", type=float, default=0.0, help="required obstacle clearance in m")
+    _add_clearance_args(p)
     p.add_argument("--unit-clearance", type=float, default=0.0, help="required clearance between units in m")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("--geojson", metavar="OUT", help="write the swept envelopes as GeoJSON")
+    p.add_argument("--geojson", metavar="OUT", help="write envelopes, tracks and violations as RFC 7946 GeoJSON")
     p.add_argument("--out", metavar="PATH.json", help="write the path with the chain's poses and the report")
     p.add_argument("--csv", metavar="FILE", help="write the sampled path and chain as CSV")
     p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
     p.add_argument("--png", metavar="FILE", help="write a swept-path picture")
+    _add_exchange_outputs(p)
     p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("plan", help="plan a path the whole chain can drive (exit 1 if none)")
@@ -358,32 +520,113 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", required=True, help="a preset name or a vehicle YAML file")
     p.add_argument("--start", required=True, metavar="X,Y,YAW_DEG", help="tractor start pose (m, m, deg)")
     p.add_argument("--goal", required=True, metavar="X,Y,YAW_DEG", help="tractor goal pose (m, m, deg)")
-    p.add_argument("--planner", default="bitstar", help="bitstar (default), rrtconnect, rrtstar, informedrrtstar")
-    p.add_argument("--time", type=float, default=5.0, help="time budget in s, repairs included (default 5)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--planner", type=_planner_arg, default="bitstar",
+                   help="bitstar, rrtconnect, rrtstar or informedrrtstar (OMPL spellings such as BITstar too)")
+    p.add_argument("--time", type=float, default=5.0, help="time budget in s, repairs included")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--iterations", type=int, help="stop each OMPL run after this many iterations (bit-exact runs)")
     p.add_argument("--allow-reverse", action="store_true", help="Reeds-Shepp: allow reversing")
     p.add_argument("--align", action="store_true", help="arrive with every joint straight (a run-in)")
-    p.add_argument("--clearance", type=float, default=0.0, help="obstacle clearance every unit must keep (m)")
-    p.add_argument("--tractor-clearance", type=float, default=0.1, help="planning margin of the tractor (m)")
+    p.add_argument("--radius-margin", type=float, default=1.05,
+                   help="plan at this multiple (>= 1) of the minimum turning radius 1/gamma_0m")
+    _add_clearance_args(p)
+    p.add_argument("--tractor-clearance", type=float, default=0.1,
+                   help="planning margin of the tractor's body, m (raised to its required clearance)")
     _add_plan_outputs(p)
     p.set_defaults(func=_cmd_plan)
 
+    p = sub.add_parser("show", help="draw a map with a metric grid, and the chain at a pose (exit 1 if not free)")
+    p.add_argument("map", help="map_server YAML, or an image with --resolution")
+    _add_map_args(p, required=False)
+    p.add_argument("--vehicle", help="a preset name or a vehicle YAML file (with --pose)")
+    p.add_argument("--pose", metavar="X,Y,YAW_DEG", help="tractor pose (m, m, deg)")
+    p.add_argument("--joints", metavar="DEG,...", help="joint angles theta_1..theta_n in deg (default straight)")
+    _add_clearance_args(p)
+    p.add_argument("--png", required=True, metavar="OUT.png", help="the picture to write")
+    p.set_defaults(func=_cmd_show)
+
+    p = sub.add_parser("check-pose", help="is the chain free at a pose? (exit 0 free, 1 not free)")
+    p.add_argument("map", help="map_server YAML, or an image with --resolution")
+    _add_map_args(p, required=False)
+    p.add_argument("--vehicle", required=True, help="a preset name or a vehicle YAML file")
+    p.add_argument("--pose", required=True, metavar="X,Y,YAW_DEG", help="tractor pose (m, m, deg)")
+    p.add_argument("--joints", metavar="DEG,...", help="joint angles theta_1..theta_n in deg (default straight)")
+    _add_clearance_args(p)
+    p.add_argument("--json", action="store_true", help="print the verdict as JSON")
+    p.set_defaults(func=_cmd_check_pose)
+
     p = sub.add_parser("demo", help="plan the bundled default scenario and write every output")
     p.add_argument("--out", metavar="DIR", help="output folder (default: a new temporary folder)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--time", type=float, default=10.0, help="time budget in s (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--time", type=float, default=10.0, help="time budget in s")
     p.set_defaults(func=_cmd_demo)
 
     register_bench(sub)  # the suite itself lives in benchmarks/ and is imported only when it runs
     return parser
 
 
+# options whose value is a list of numbers that may begin with a minus sign
+_NUMBER_LIST_OPTIONS = ("--start", "--goal", "--pose", "--joints")
+
+
+def _join_number_lists(argv: Sequence[str]) -> list[str]:
+    """``--start -13,-12,90`` -> ``--start=-13,-12,90``.
+
+    argparse takes a value that starts with ``-`` (and is not a plain negative
+    number) for an option; a pose in a map with a negative origin is one.
+    """
+    out: list[str] = []
+    k = 0
+    argv = list(argv)
+    while k < len(argv):
+        token = argv[k]
+        if token in _NUMBER_LIST_OPTIONS and k + 1 < len(argv) and _looks_numeric(argv[k + 1]):
+            out.append(f"{token}={argv[k + 1]}")
+            k += 2
+            continue
+        out.append(token)
+        k += 1
+    return out
+
+
+def _looks_numeric(text: str) -> bool:
+    parts = text.split(",")
+    try:
+        [float(p) for p in parts]
+    except ValueError:
+        return False
+    return text.startswith("-")
+
+
+def _unknown_option(parser: argparse.ArgumentParser, argv: Sequence[str]) -> str | None:
+    """A message for the first option the chosen command does not have, with the nearest one."""
+    from .choices import nearest
+
+    sub_action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    command = next((t for t in argv if t in sub_action.choices), None)
+    target = sub_action.choices[command] if command else parser
+    known = [o for a in target._actions for o in a.option_strings]
+    after = list(argv)[list(argv).index(command) + 1:] if command else list(argv)
+    for token in after:
+        if token == "--":
+            break
+        if not token.startswith("--"):
+            continue
+        name = token.split("=", 1)[0]
+        if name not in known:
+            near = nearest(name.lstrip("-"), [o.lstrip("-") for o in known if o.startswith("--")])
+            hint = f" (did you mean --{near}?)" if near else ""
+            return f"{target.prog}: unknown option {name}{hint}"
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = _build_parser()
+    argv = _join_number_lists(sys.argv[1:] if argv is None else argv)
     try:
+        unknown = _unknown_option(parser, argv)
+        if unknown:
+            raise _UsageError(unknown)
         args = parser.parse_args(argv)
         return int(args.func(args) or 0)
     except _UsageError as exc:

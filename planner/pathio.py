@@ -174,10 +174,19 @@ def chain_to_dict(traj: ChainTrajectory, every: int = 1) -> dict:
 
 
 def samples_csv(traj: ChainTrajectory, speed: np.ndarray | None = None, time: np.ndarray | None = None,
-                every: int = 1) -> str:
-    """CSV of the sampled path: s, tractor pose, curvature, direction, [t, speed], units, joint angles (deg)."""
+                every: int = 1, provenance: dict | None = None) -> str:
+    """CSV of the sampled path: s, tractor pose, curvature, direction, [t, speed], units, joint angles (deg).
+
+    With ``provenance`` the file opens with ``#`` comment lines: what the
+    columns are in, and the provenance (versions, seed, configuration) as one
+    line of JSON. pandas reads it with ``comment="#"``, and so does
+    :func:`planner.navpath.load_xy_csv`.
+    """
     idx = np.unique(np.concatenate([np.arange(0, len(traj.s), every), [len(traj.s) - 1]]))
     out = io.StringIO()
+    if provenance is not None:
+        out.write("# trailer-planner sampled path: lengths m, yaw rad, curvature 1/m, t s, speed m/s, theta deg\n")
+        out.write("# provenance: " + json.dumps(to_jsonable(provenance), separators=(",", ":")) + "\n")
     w = csv.writer(out, lineterminator="\n")
     head = ["s", "x", "y", "yaw", "curvature", "direction"]
     if time is not None:

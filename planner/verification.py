@@ -242,30 +242,11 @@ class VerificationReport:
             out.append(shapely.union_all(hulls))
         return tuple(out)
 
-    def to_geojson(self) -> dict:
-        """Envelopes as a GeoJSON FeatureCollection (world metres, one feature per unit)."""
-        import shapely
+    def to_geojson(self, *, start=None, goal=None, provenance: dict | None = None) -> dict:
+        """Envelopes, tracks, poses and violations as RFC 7946 GeoJSON (see :mod:`planner.geojson`)."""
+        from .geojson import report_geojson
 
-        features = []
-        for u, env in enumerate(self.envelopes):
-            features.append({
-                "type": "Feature",
-                "properties": {
-                    "unit": u,
-                    "name": self.unit_names[u],
-                    "min_obstacle_clearance": _finite(self.obstacle_clearance[u].clearance),
-                    "violations": sum(1 for v in self.violations if v.unit == u),
-                },
-                "geometry": shapely.geometry.mapping(env),
-            })
-        for v in self.violations:
-            features.append({
-                "type": "Feature",
-                "properties": {"violation": v.kind.value, "unit": v.unit, "name": self.unit_names[v.unit],
-                               "s": v.s, "value": _finite(v.value), "limit": _finite(v.limit), "side": v.side},
-                "geometry": {"type": "Point", "coordinates": [v.x, v.y]},
-            })
-        return {"type": "FeatureCollection", "features": _jsonable(features)}
+        return report_geojson(self, start=start, goal=goal, provenance=provenance)
 
     def to_dict(self) -> dict:
         return _jsonable({

@@ -124,10 +124,11 @@ def test_geojson_has_one_feature_per_unit(auriga, tmp_path):
     grid = walled_grid(wall_y=8.0)
     report = verify(auriga, grid, TractorPath(Pose(8.0, 5.0, 0.0), (Segment(0.2, 1, 6.0),)))
     gj = report.to_geojson()
-    units = [f for f in gj["features"] if "unit" in f["properties"] and "violation" not in f["properties"]]
+    units = [f for f in gj["features"] if f["properties"]["kind"] == "envelope"]
     assert len(units) == auriga.n_units
     for f, env in zip(units, report.envelopes):
-        assert shapely.geometry.shape(f["geometry"]).area == pytest.approx(env.area, rel=1e-9)
+        # coordinates are rounded to 6 decimals (1 um): the area moves by about perimeter * 1e-6 m
+        assert shapely.geometry.shape(f["geometry"]).area == pytest.approx(env.area, abs=env.length * 1e-6)
     # the tractor's envelope contains every sampled tractor body
     corners = unit_corners(auriga, report.trajectory.poses[::20])
     assert all(report.envelopes[0].buffer(1e-9).contains(shapely.Polygon(c)) for c in corners[:, 0])

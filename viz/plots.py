@@ -30,7 +30,7 @@ from .recording import (
     unit_colour,
 )
 
-__all__ = ["plot_plan", "plot_verification", "plot_profiles"]
+__all__ = ["plot_plan", "plot_verification", "plot_profiles", "plot_pose", "png_metadata"]
 
 _DPI = 150
 _MAX_LISTED = 12  # violations named in the legend of a map picture
@@ -50,11 +50,25 @@ def _rgb(colour, alpha: float | None = None):
     return c if alpha is None else c + (alpha,)
 
 
-def _save(fig, canvas_cls, png_path) -> Path:
+def png_metadata(provenance: dict | None) -> dict[str, str]:
+    """PNG text chunks: ``Software`` and the provenance (versions, seed, configuration) as JSON."""
+    import json
+
+    from planner import __version__
+    from planner.report import to_jsonable
+
+    meta = {"Software": f"trailer-planner {__version__}"}
+    if provenance is not None:
+        meta["trailer-planner provenance"] = json.dumps(to_jsonable(provenance), separators=(",", ":"))
+    return meta
+
+
+def _save(fig, canvas_cls, png_path, provenance: dict | None = None) -> Path:
     canvas_cls(fig)
     buf = io.BytesIO()
     # "tight" keeps the legends placed outside the axes inside the picture
-    fig.savefig(buf, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15)
+    fig.savefig(buf, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15,
+                metadata=png_metadata(provenance))
     return write_file_atomic(png_path, buf.getvalue())
 
 
@@ -158,14 +172,19 @@ def _view_limits(points: np.ndarray, grid, margin_fraction=0.08, min_margin=1.5)
     return lo, hi
 
 
-def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str | None = None) -> Path:
+def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str | None = None,
+              provenance: dict | None = None) -> Path:
     """Draw the swept path of a plan or a verification on its map and save it as PNG.
 
     Shows the map (at its origin and resolution), every unit's swept envelope
     in its own colour (legend), the chain's body outlines at intervals, the
     tractor path (reverse dashed), start and goal, and every violation marked
-    and labelled. For a plan whose repair loop ran, the earlier attempts'
+    and labelled, and the tightest point (the unit closest to an obstacle, by
+    how much). For a plan whose repair loop ran, the earlier attempts'
     tractor paths (grey) and their forbidden discs (red dashed) are drawn too.
+    A plan without a path (no_path, invalid start or goal) shows the chain
+    standing at the start and at the goal, green where free and red where
+    not, and the tractor's tightest turning circles there.
 
     Parameters
     ----------
@@ -175,6 +194,8 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
         Written atomically.
     title : str, optional
         Replaces the default title (vehicle, outcome).
+    provenance : dict, optional
+        Stored in the PNG's text metadata (:func:`png_metadata`).
 
     Returns
     -------
@@ -288,6 +309,10 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
     if start is not None:
         _pose_marker(ax, start, (0.0, 0.55, 0.0), "start", arrow)
         _pose_marker(ax, goal, (0.75, 0.0, 0.0), "goal", arrow)
+    if report is not None:
+        _draw_tightest(ax, report, names)
+    if result is not None and result.path is None and grid is not None:
+        _draw_ends(ax, result, grid)
 
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -298,7 +323,148 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
     handles, labels = ax.get_legend_handles_labels()
     if handles:
         ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9)
-    return _save(fig, Canvas, png_path)
+    return _save(fig, Canvas, png_path, provenance)
+
+
+TIGHTEST = (0.9, 0.0, 0.7)
+FREE_COLOUR = (0.10, 0.62, 0.20)
+BLOCKED_COLOUR = (0.85, 0.05, 0.05)
+
+
+def _draw_tightest(ax, report, names):
+    tight = report.tightest
+    if tight is None:
+        return
+    bx, by = tight.body_xy if tight.body_xy is not None else (tight.x, tight.y)
+    if tight.obstacle_xy is not None:
+        ox, oy = tight.obstacle_xy
+        ax.plot([bx, ox], [by, oy], color=TIGHTEST, lw=1.6, zorder=11)
+    ax.plot([bx], [by], marker="o", ms=9, mfc="none", mec=TIGHTEST, mew=2.0, ls="none", zorder=11,
+            label=f"tightest: {names[tight.unit]}, {tight.clearance:.3f} m @ s = {tight.s:.1f} m")
+
+
+def _draw_chain(ax, check, label: str | None = None):
+    """A :class:`planner.posecheck.PoseCheck`: each body green when free, red when not."""
+    from matplotlib.patches import Polygon
+
+    for u in check.units:
+        colour = FREE_COLOUR if u.free else BLOCKED_COLOUR
+        ax.add_patch(Polygon(u.corners, closed=True, fc=colour + (0.35,), ec=colour, lw=1.4, zorder=7))
+        if not u.free and u.body_xy is not None and u.clearance < u.required:
+            ax.plot([u.body_xy[0]], [u.body_xy[1]], "x", color=BLOCKED_COLOUR, ms=8, mew=2, zorder=9)
+    hitches = check.report.trajectory.hitches[0]
+    if len(hitches):
+        ax.plot(hitches[:, 0], hitches[:, 1], ".", color="0.1", ms=4, zorder=8)
+    if label:
+        free = all(u.free for u in check.units)
+        ax.plot([], [], "s", color=FREE_COLOUR if free else BLOCKED_COLOUR,
+                label=f"{label}: {'free' if free else 'NOT free'}")
+
+
+def _draw_ends(ax, result, grid):
+    """Chain at start and goal (straight behind the tractor) and the turning circles of radius R there."""
+    from matplotlib.patches import Circle
+
+    from planner.posecheck import check_pose
+
+    req = result.request
+    options = req.verify_options() if hasattr(req, "verify_options") else None
+    radius = float(result.turning_radius)
+    for name, pose, angles in (("chain at start", req.start, req.initial_joint_angles),
+                               ("chain at goal", req.goal, None)):
+        try:
+            check = check_pose(grid, result.vehicle, pose, angles, options)
+        except Exception:  # an unusable pose must not stop the picture that explains it
+            continue
+        _draw_chain(ax, check, name)
+        for side in (1.0, -1.0):
+            cx = pose.x - side * radius * math.sin(pose.yaw)
+            cy = pose.y + side * radius * math.cos(pose.yaw)
+            ax.add_patch(Circle((cx, cy), radius, fill=False, ec="0.25", ls=(0, (4, 3)), lw=0.9, zorder=4,
+                                label=f"turning circles, R = {radius:.2f} m" if name == "chain at start"
+                                and side > 0 else None))
+
+
+def _nice_step(extent: float) -> float:
+    """1, 2 or 5 times a power of ten, giving about 8-12 grid lines over ``extent`` (m)."""
+    raw = max(extent, 1e-9) / 10.0
+    power = 10.0 ** math.floor(math.log10(raw))
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if raw <= m * power:
+            return m * power
+    return 10.0 * power
+
+
+def plot_pose(grid, check, png_path: str | os.PathLike, *, title: str | None = None,
+              provenance: dict | None = None) -> Path:
+    """Draw the map with a metric grid in map coordinates, and the chain at a pose if given.
+
+    Parameters
+    ----------
+    grid : planner.maps.OccupancyGrid
+    check : planner.posecheck.PoseCheck or None
+        The chain is drawn green where it is free and red where it is not, the
+        tractor pose as an arrow; ``None`` draws the map alone.
+    png_path : str or PathLike
+        Written atomically.
+    title : str, optional
+    provenance : dict, optional
+        Stored in the PNG's text metadata.
+
+    Returns
+    -------
+    Path
+    """
+    Figure, Canvas = _import_matplotlib()
+    from matplotlib.ticker import MultipleLocator
+
+    outline = _map_outline(grid)
+    lo, hi = outline.min(axis=0), outline.max(axis=0)
+    pad = 0.02 * float(max(hi - lo))
+    lo, hi = lo - pad, hi + pad
+    aspect = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9))
+    width = 11.0
+    height = float(np.clip((width - 3.0) * aspect, 3.5, 14.0)) + 1.0
+    fig = Figure(figsize=(width, height), layout="constrained")
+    ax = fig.add_subplot()
+    ax.set_aspect("equal")
+    ax.set_facecolor((0.93, 0.93, 0.93))
+    _draw_map(ax, grid)
+    ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
+    ox, oy, oyaw = map(float, grid.origin)
+    ax.plot([ox], [oy], "+", color=(0.1, 0.3, 0.8), ms=10, mew=1.5, zorder=3,
+            label=f"map origin ({ox:g}, {oy:g}, {math.degrees(oyaw):g}°)")
+    if lo[0] < 0 < hi[0] and lo[1] < 0 < hi[1]:
+        ax.axhline(0.0, color=(0.1, 0.3, 0.8), lw=0.7, alpha=0.6, zorder=1)
+        ax.axvline(0.0, color=(0.1, 0.3, 0.8), lw=0.7, alpha=0.6, zorder=1)
+    major = _nice_step(float(max(hi - lo)))
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(MultipleLocator(major))
+        axis.set_minor_locator(MultipleLocator(major / 5.0))
+    ax.grid(True, which="major", color=(0.2, 0.35, 0.8), lw=0.5, alpha=0.55)
+    ax.grid(True, which="minor", color=(0.2, 0.35, 0.8), lw=0.3, alpha=0.2)
+    ax.tick_params(labelsize=8)
+    if check is not None:
+        _draw_chain(ax, check, "chain")
+        vehicle = check.report.vehicle
+        p = check.pose
+        _pose_marker(ax, (p.x, p.y, p.yaw), FREE_COLOUR if check.passed else BLOCKED_COLOUR,
+                     f"({p.x:.2f}, {p.y:.2f}, {math.degrees(p.yaw):.0f}°)",
+                     max(0.6, 0.6 * float(vehicle.tractor.body.length)))
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_xlabel("x (m, map frame)")
+    ax.set_ylabel("y (m, map frame)")
+    if title is None:
+        title = (f"{grid.cols} x {grid.rows} cells at {grid.resolution:g} m — grid every {major:g} m"
+                 f" (minor {major / 5:g} m)")
+        if check is not None:
+            title += f" — {check.report.vehicle.name}: {'FREE' if check.passed else 'NOT FREE'}"
+    ax.set_title(title, fontsize=10)
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9)
+    return _save(fig, Canvas, png_path, provenance)
 
 
 def _title(report, result) -> str:
@@ -316,9 +482,9 @@ def _title(report, result) -> str:
     return " — ".join(parts)
 
 
-def plot_verification(report, grid, png_path: str | os.PathLike) -> Path:
+def plot_verification(report, grid, png_path: str | os.PathLike, *, provenance: dict | None = None) -> Path:
     """:func:`plot_plan` for a verification report (the CLI's ``verify --png``)."""
-    return plot_plan(report, grid, png_path)
+    return plot_plan(report, grid, png_path, provenance=provenance)
 
 
 # ---------------------------------------------------------------- profiles

@@ -537,6 +537,24 @@ def _log_violations(out: _Rrd, entity: str, violations, names):
     ))
 
 
+TIGHTEST_COLOUR = (230, 0, 180)
+
+
+def _log_tightest(out: _Rrd, report, names):
+    """The plan's tightest point: the body's nearest point, the obstacle's, and the gap between them."""
+    rr = out.rr
+    tight = report.tightest
+    if tight is None or tight.body_xy is None:
+        return
+    label = f"tightest: {names[tight.unit]} {tight.clearance:.3f} m @ s={tight.s:.1f} m"
+    points = [[*tight.body_xy, _Z_MARK]]
+    if tight.obstacle_xy is not None:
+        points.append([*tight.obstacle_xy, _Z_MARK])
+        out.log("world/tightest/gap", rr.LineStrips3D([points], colors=[TIGHTEST_COLOUR], radii=_ui(rr, 1.5)))
+    out.log("world/tightest", rr.Points3D(points[:1], colors=[TIGHTEST_COLOUR], radii=_ui(rr, 7.0),
+                                          labels=[label], show_labels=True))
+
+
 def _log_verification_content(out: _Rrd, report, grid, speed_trajectory, *, start=None, goal=None,
                                text: str | None = None):
     """Everything a verification report shows; returns the number of logged steps."""
@@ -569,6 +587,7 @@ def _log_verification_content(out: _Rrd, report, grid, speed_trajectory, *, star
                 [_xyz(r, _Z_ENVELOPE) for r in rings], colors=[colour] * len(rings), radii=_ui(rr, 1.0),
                 labels=[f"{names[u]} envelope"] * len(rings), show_labels=False))
     _log_violations(out, "world/violations", report.violations, names)
+    _log_tightest(out, report, names)
 
     _log_chain(out, report.vehicle, traj, idx, index, names)
     _log_joint_series(out, index, traj.joint_angles[idx], report.joint_limits)
@@ -577,8 +596,11 @@ def _log_verification_content(out: _Rrd, report, grid, speed_trajectory, *, star
         for u, name in enumerate(names):
             _log_series(out, f"plots/clearance/{unit_slug(name)}/lower_bound", index, lower[:, u],
                         f"{name} clearance (lower bound) m", unit_colour(u))
-        _log_constant(out, "plots/clearance/required", index, report.options.obstacle_clearance,
-                      "required clearance m", (200, 0, 0))
+        _log_constant(out, "plots/clearance/required", index, report.options.required_clearance(0),
+                      "required clearance m (tractor)", (200, 0, 0))
+        if report.vehicle.n_trailers and report.options.required_clearance(1) != report.options.required_clearance(0):
+            _log_constant(out, "plots/clearance/required_trailers", index, report.options.required_clearance(1),
+                          "required clearance m (trailers)", (230, 120, 0))
     for u, c in enumerate(report.obstacle_clearance):
         if math.isfinite(c.clearance):
             entity = f"plots/clearance/{unit_slug(names[u])}/exact_min"
