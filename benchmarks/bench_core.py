@@ -12,7 +12,8 @@ import time
 
 import numpy as np
 
-from planner.kinematics import Pose, Segment, TractorPath, simulate
+from planner.kinematics import simulate
+from planner.path import Pose, Segment, TractorPath
 from planner.steering import steering_limit
 from planner.vehicle import Vehicle, load_vehicle
 

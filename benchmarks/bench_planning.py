@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from planner import planning
-from planner.kinematics import Pose
+from planner.path import Pose
 from planner.maps import OccupancyGrid
 from planner.planning import PlannerName, TractorQuery, TractorStatus, plan_tractor
 from planner.vehicle import load_vehicle
@@ -61,10 +61,7 @@ def callback_cost(grid: OccupancyGrid, body, n: int = 200_000) -> tuple[float, f
     """Microseconds per check: the scalar core, and with OMPL's state accessors."""
     from ompl import base as ob
 
-    fld = planning._field(grid)
-    offsets, radius, _ = planning._axle_circles(body)
-    slack = planning._covering_slack(grid, body)
-    core = planning._make_core(fld, offsets, radius, CLEARANCE, (), None, slack)
+    core = planning.tractor_validity_checker(grid, body, CLEARANCE)
     rng = np.random.default_rng(1)
     poses = rng.uniform([0.0, 0.0, -math.pi], [SIZE, SIZE, math.pi], (n, 3)).tolist()
     valid_share = sum(core(*p) for p in poses[:20000]) / 20000

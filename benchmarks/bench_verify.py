@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from planner.collision import ObstacleWorld
-from planner.kinematics import Pose, Segment, TractorPath
+from planner.path import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid
 from planner.steering import steering_limit
 from planner.verification import verify

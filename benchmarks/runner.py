@@ -342,7 +342,7 @@ def load_scenario(path: str | os.PathLike, suite: str = "quick") -> Scenario | N
             or not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < len(queries) for i in indices)):
         raise ConfigError(f"{suite}.queries", indices, f"must list query indices in 0..{len(queries) - 1}", source)
     # check the request fields now, in the parent, rather than once per worker
-    from planner.kinematics import Pose
+    from planner.path import Pose
     from planner.pipeline import PlanRequest
 
     try:
@@ -485,7 +485,7 @@ def run_plan_task(task: dict) -> dict:
     record = {k: task[k] for k in ("kind", "scenario", "query", "planner", "seed", "time_limit")}
     record.update(status=None, ok=False, error=None, baseline=None)
     try:
-        from planner.kinematics import Pose
+        from planner.path import Pose
         from planner.pipeline import PlanRequest, plan
         from planner.vehicle import load_vehicle
 
@@ -586,7 +586,7 @@ def synthetic_map(side: float, resolution: float = SCALING_RESOLUTION):
 
 def _scaling_query(side: float, chain_length: float):
     """Start low left heading east (the chain behind it inside the map), goal up right heading north."""
-    from planner.kinematics import Pose
+    from planner.path import Pose
 
     start = Pose(chain_length + 2.0, 0.15 * side, 0.0)
     goal = Pose(0.85 * side, 0.85 * side, 0.5 * math.pi)

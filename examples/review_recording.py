@@ -43,7 +43,7 @@ def load_scenario_map(name: str):
 
 def hand_made_path(start, length: float):
     """A straight tractor path of ``length`` m from ``start`` (x, y, yaw)."""
-    from planner.kinematics import Pose, Segment, TractorPath
+    from planner.path import Pose, Segment, TractorPath
 
     return TractorPath(Pose(*start), (Segment(0.0, 1, length),))
 
@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     from planner import scenarios
-    from planner.kinematics import Pose
+    from planner.path import Pose
     from planner.steering import steering_limit
     from planner.trajectory import speed_profile
     from planner.vehicle import load_vehicle

@@ -103,7 +103,7 @@ def _cmd_verify(args) -> int:
 
 
 def _pose_arg(text: str, name: str):
-    from .kinematics import Pose
+    from .path import Pose
 
     parts = text.split(",")
     if len(parts) != 3:
@@ -257,7 +257,7 @@ def _cmd_demo(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     map_yaml = write_map(DEMO["map"], out)
     grid = load_map(map_yaml)
-    from .kinematics import Pose
+    from .path import Pose
     from .scenarios import QUERIES
 
     vehicle = load_vehicle(DEMO["vehicle"])

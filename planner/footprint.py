@@ -1,4 +1,4 @@
-"""Cheap, conservative clearance bounds for rectangular footprints.
+"""Cheap, conservative clearance bounds for rectangular footprints, vectorised and scalar.
 
 This module needs only numpy and a :class:`~planner.maps.OccupancyGrid`; it
 does not import fcl, so a planner's hot path can use it without the exact
@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import functools
 import math
+import weakref
+from typing import Callable, Sequence
 
 import numpy as np
 
 from planner.errors import VehicleError
 from planner.maps import OccupancyGrid
 
-__all__ = ["covering_circles", "clearance_lower_bound"]
+__all__ = ["covering_circles", "clearance_lower_bound", "FieldBuffer", "field_buffer", "scalar_validity"]
 
 # Absorbs floating-point rounding in the distance field and the point
 # transforms, so the bound stays below the exact distance in the worst case
@@ -129,3 +131,109 @@ def clearance_lower_bound(
     points += centers[:, None, :]
     nearest = grid.distance_at(points).min(axis=1)
     return nearest - (radius + grid.resolution * math.sqrt(2.0) + _ROUNDING_SLACK)
+
+
+class FieldBuffer:
+    """The grid's distance field as plain numbers and a flat buffer.
+
+    OMPL callbacks must capture no OMPL object nor anything that refers back
+    to one (reference cycles, nanobind leak warnings at exit), and a scalar
+    ``grid.distance_at`` call costs more than a whole pose check; this holds
+    what the scalar check reads directly.
+
+    ``distance_field()`` is a centre-to-centre distance that already counts
+    the world outside the map as an obstacle; the distance from a point to
+    the obstacle *area* is at least the value of its cell minus one cell
+    diagonal (``cell_margin``), see :meth:`OccupancyGrid.distance_field`.
+    """
+
+    def __init__(self, grid: OccupancyGrid):
+        dist = np.ascontiguousarray(grid.distance_field(), dtype=np.float64)
+        self.rows, self.cols = dist.shape
+        self.res = float(grid.resolution)
+        ox, oy, oyaw = grid.origin
+        self.ox, self.oy = float(ox), float(oy)
+        self.cos0, self.sin0 = math.cos(oyaw), math.sin(oyaw)
+        self.array = dist
+        self.flat = memoryview(dist.reshape(-1))
+        self.cell_margin = math.sqrt(2.0) * self.res
+
+
+_FIELDS: "weakref.WeakKeyDictionary[OccupancyGrid, FieldBuffer]" = weakref.WeakKeyDictionary()
+
+
+def field_buffer(grid: OccupancyGrid) -> FieldBuffer:
+    # grids compare by identity (eq=False), so they key a cache; the repair loop
+    # plans on the same grid several times
+    fld = _FIELDS.get(grid)
+    if fld is None:
+        fld = _FIELDS[grid] = FieldBuffer(grid)
+    return fld
+
+
+def scalar_validity(fld: FieldBuffer, offsets: np.ndarray, radius: float, clearance: float,
+                    forbidden: Sequence[tuple[float, float, float]],
+                    exact_valid: Callable[[float, float, float], bool] | None,
+                    slack: float) -> Callable[[float, float, float], bool]:
+    """A scalar ``valid(x, y, yaw) -> bool`` that closes over plain numbers only.
+
+    The scalar twin of :func:`clearance_lower_bound`, for callbacks that judge
+    one pose at a time (OMPL's validity checker): valid iff the axle point is
+    outside every forbidden disc and, for every covering circle,
+    ``field(centre) - cell_margin - radius - clearance > 0``. When that fails
+    by less than ``slack`` and ``exact_valid`` is given, the exact check
+    decides.
+
+    Parameters
+    ----------
+    fld : FieldBuffer
+        The grid's distance field (:func:`field_buffer`).
+    offsets : ndarray, shape (k,)
+        Circle centres ahead of the axle reference point along the heading (m).
+    radius : float
+        Covering radius (m).
+    clearance : float
+        Margin (m) required beyond the bound.
+    forbidden : sequence of (x, y, radius)
+        Discs (m) the axle reference point must stay out of.
+    exact_valid : callable or None
+        ``exact_valid(x, y, yaw) -> bool``, consulted within ``slack``.
+    slack : float
+        How far (m) below zero the bound may be and the exact check still asked.
+    """
+    offs = tuple(float(o) for o in offsets)
+    need = float(radius + clearance + fld.cell_margin + _ROUNDING_SLACK)
+    ox, oy, c0, s0 = fld.ox, fld.oy, fld.cos0, fld.sin0
+    inv = 1.0 / fld.res
+    rows, cols = fld.rows, fld.cols
+    flat = fld.flat
+    discs = tuple((float(x), float(y), float(r) * float(r)) for x, y, r in forbidden)
+    exact = exact_valid
+    floor = -float(slack) if exact is not None else 0.0
+    cos, sin = math.cos, math.sin
+
+    def valid(x: float, y: float, yaw: float) -> bool:
+        for fx, fy, fr2 in discs:
+            dx, dy = x - fx, y - fy
+            if dx * dx + dy * dy < fr2:
+                return False
+        # axle point and heading in the map's frame, in cells
+        rx, ry = x - ox, y - oy
+        u0, v0 = (c0 * rx + s0 * ry) * inv, (c0 * ry - s0 * rx) * inv
+        c, s = cos(yaw), sin(yaw)
+        du, dv = (c0 * c + s0 * s) * inv, (c0 * s - s0 * c) * inv
+        worst = math.inf
+        for o in offs:
+            u, v = u0 + o * du, v0 + o * dv
+            if u < 0.0 or v < 0.0 or u >= cols or v >= rows:
+                return False  # a circle centre off the map: outside is a collision
+            m = flat[int(v) * cols + int(u)] - need
+            if m < worst:
+                if m <= floor:
+                    return False
+                worst = m
+        if worst > 0.0:
+            return True
+        return bool(exact(x, y, yaw))
+
+    return valid

@@ -1,4 +1,4 @@
-"""Planar geometry helpers shared by the chain model, checks and plots.
+"""Planar rectangle geometry shared by the chain model, checks and plots.
 
 Poses are ``(..., 3)`` arrays of ``x, y, yaw`` in metres and radians; a body is
 an oriented rectangle given by its centre, yaw, half length and half width.
@@ -10,16 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "wrap_angle",
     "heading_vectors",
     "box_corners",
     "rect_rect_distance",
 ]
-
-
-def wrap_angle(angle):
-    """Wrap angles to the interval [-pi, pi) (radians)."""
-    return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def heading_vectors(yaw):

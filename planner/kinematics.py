@@ -1,9 +1,10 @@
-"""Tractor paths and the kinematics of the passive chain along them, in arc length.
+"""The kinematics of the passive chain along a tractor path, in arc length.
 
-A tractor path is a sequence of constant-curvature segments driven forward or
-backward (what Dubins and Reeds-Shepp curves are made of), or a user's sampled
-poses, read as constant curvature between samples. :func:`simulate` returns the
-pose of every unit and every joint angle along the tractor's arc length ``s``.
+The tractor path (:mod:`planner.path`) is a sequence of constant-curvature
+segments driven forward or backward (what Dubins and Reeds-Shepp curves are
+made of), or a user's sampled poses, read as constant curvature between
+samples. :func:`simulate` returns the pose of every unit and every joint
+angle along the tractor's arc length ``s``.
 
 Model
 -----
@@ -32,281 +33,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Iterable
 
 import numpy as np
 
 from .errors import PathError
-from .geometry import wrap_angle
+from .path import PathNodes, SampledPath, TractorPath
 from .vehicle import Vehicle
 
 __all__ = [
-    "Pose",
-    "Segment",
-    "TractorPath",
-    "PathNodes",
     "ChainTrajectory",
     "simulate",
     "steady_joint_angles",
     "steady_curvatures",
 ]
-
-
-@dataclass(frozen=True)
-class Pose:
-    """A planar pose: position (m) and heading (rad)."""
-
-    x: float
-    y: float
-    yaw: float
-
-    def as_array(self) -> np.ndarray:
-        return np.array([self.x, self.y, self.yaw], dtype=float)
-
-
-@dataclass(frozen=True)
-class Segment:
-    """A piece of tractor path with constant steering curvature.
-
-    Attributes
-    ----------
-    curvature : float
-        Steering curvature gamma_0 (1/m), positive to the left whichever way
-        the tractor drives; the heading changes by ``direction * curvature``
-        per metre of arc.
-    direction : int
-        +1 forward, -1 reverse.
-    length : float
-        Arc length (m), >= 0.
-    """
-
-    curvature: float
-    direction: int
-    length: float
-
-
-def _arc_points(start: np.ndarray, curvature, direction, u):
-    """Poses at arc lengths ``u`` along arcs from ``start`` ((..., 3) arrays)."""
-    heading_change = direction * curvature * u
-    half = 0.5 * heading_change
-    # chord = u * sinc(half) along the mid-heading; np.sinc(x) = sin(pi x)/(pi x)
-    chord = direction * u * np.sinc(half / np.pi)
-    mid = start[..., 2] + half
-    x = start[..., 0] + chord * np.cos(mid)
-    y = start[..., 1] + chord * np.sin(mid)
-    return np.stack([x, y, start[..., 2] + heading_change], axis=-1)
-
-
-@dataclass(frozen=True)
-class PathNodes:
-    """The tractor path sampled at nodes, ready for :func:`simulate`.
-
-    Node ``k`` carries the tractor pose and the curvature and direction of the
-    motion *leaving* it towards node ``k + 1``. Segment boundaries appear as two
-    nodes at the same ``s`` (the end of one segment, the start of the next), so
-    curvature steps and cusps are resolved exactly.
-
-    Attributes are ``(N,)`` arrays except ``poses``, ``(N, 3)``.
-    """
-
-    s: np.ndarray
-    poses: np.ndarray
-    curvature: np.ndarray
-    direction: np.ndarray
-    segment: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.s)
-
-    @property
-    def length(self) -> float:
-        return float(self.s[-1]) if len(self.s) else 0.0
-
-
-def _nodes_from_arcs(starts, curvature, direction, lengths, step, s0=None) -> PathNodes:
-    starts = np.asarray(starts, dtype=float).reshape(-1, 3)
-    curvature = np.asarray(curvature, dtype=float)
-    direction = np.asarray(direction, dtype=float)
-    lengths = np.asarray(lengths, dtype=float)
-    counts = np.maximum(1, np.ceil(lengths / step - 1e-9).astype(int)) + 1  # nodes per segment
-    seg = np.repeat(np.arange(len(lengths)), counts)
-    first = np.cumsum(counts) - counts
-    local = np.arange(seg.size) - first[seg]
-    u = lengths[seg] * local / (counts[seg] - 1)
-    poses = _arc_points(starts[seg], curvature[seg], direction[seg], u)
-    if s0 is None:
-        s0 = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
-    return PathNodes(
-        s=s0[seg] + u,
-        poses=poses,
-        curvature=curvature[seg],
-        direction=direction[seg],
-        segment=seg,
-    )
-
-
-@dataclass(frozen=True)
-class TractorPath:
-    """A tractor path: a start pose and constant-curvature segments.
-
-    Examples
-    --------
-    >>> p = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 10.0), Segment(0.2, 1, np.pi / 0.4)))
-    >>> round(p.length, 3), np.round(p.end_pose().as_array(), 6).tolist()
-    (17.854, [15.0, 5.0, 1.570796])
-    """
-
-    start: Pose
-    segments: tuple[Segment, ...]
-
-    def __post_init__(self):
-        for k, seg in enumerate(self.segments):
-            if not (math.isfinite(seg.length) and seg.length >= 0):
-                raise PathError(f"segments[{k}].length", seg.length, "must be a finite number >= 0 (m)")
-            if seg.direction not in (1, -1):
-                raise PathError(f"segments[{k}].direction", seg.direction, "must be 1 or -1")
-            if not math.isfinite(seg.curvature):
-                raise PathError(f"segments[{k}].curvature", seg.curvature, "must be finite (1/m)")
-
-    @property
-    def length(self) -> float:
-        return float(sum(s.length for s in self.segments))
-
-    @property
-    def cusps(self) -> int:
-        """Number of changes of driving direction between non-empty segments."""
-        dirs = [s.direction for s in self.segments if s.length > 0]
-        return sum(1 for a, b in zip(dirs, dirs[1:]) if a != b)
-
-    @property
-    def max_abs_curvature(self) -> float:
-        return max((abs(s.curvature) for s in self.segments if s.length > 0), default=0.0)
-
-    def segment_starts(self) -> np.ndarray:
-        """Start pose of every segment, shape (M, 3)."""
-        starts = np.empty((len(self.segments), 3))
-        pose = self.start.as_array()
-        for k, seg in enumerate(self.segments):
-            starts[k] = pose
-            pose = _arc_points(pose, seg.curvature, seg.direction, seg.length)
-        return starts
-
-    def end_pose(self) -> Pose:
-        if not self.segments:
-            return self.start
-        last = self.segments[-1]
-        end = _arc_points(self.segment_starts()[-1], last.curvature, last.direction, last.length)
-        return Pose(float(end[0]), float(end[1]), float(end[2]))
-
-    def nodes(self, step: float) -> PathNodes:
-        """Sample the path at most ``step`` metres apart (exact poses on each arc)."""
-        if not step > 0:
-            raise PathError("step", step, "must be > 0 (m)")
-        if not self.segments:
-            raise PathError("segments", [], "a path needs at least one segment")
-        segs = self.segments
-        return _nodes_from_arcs(
-            self.segment_starts(),
-            [s.curvature for s in segs],
-            [s.direction for s in segs],
-            [s.length for s in segs],
-            step,
-        )
-
-    def then(self, *segments: Segment) -> "TractorPath":
-        return TractorPath(self.start, self.segments + tuple(segments))
-
-    @classmethod
-    def from_samples(
-        cls,
-        x: Sequence[float],
-        y: Sequence[float],
-        yaw: Sequence[float],
-        curvature: Sequence[float] | None = None,
-        direction: Sequence[int] | None = None,
-        s: Sequence[float] | None = None,
-    ) -> "SampledPath":
-        """A path known only as sampled poses; see :class:`SampledPath`."""
-        return SampledPath.from_arrays(x, y, yaw, curvature, direction, s)
-
-
-@dataclass(frozen=True)
-class SampledPath:
-    """A tractor path given as sampled poses (e.g. a user's own path generator).
-
-    Between samples k and k+1 the tractor is taken to drive the constant
-    curvature of sample k from sample k's own pose, so positions are reset to
-    the given samples (a tracker reading curvature references does the same).
-    When no curvature is given it is estimated from consecutive headings.
-    """
-
-    s: np.ndarray
-    poses: np.ndarray
-    curvature: np.ndarray
-    direction: np.ndarray
-
-    @classmethod
-    def from_arrays(cls, x, y, yaw, curvature=None, direction=None, s=None) -> "SampledPath":
-        poses = np.stack([np.asarray(x, float), np.asarray(y, float), np.asarray(yaw, float)], -1)
-        if poses.ndim != 2 or len(poses) < 2:
-            raise PathError("samples", len(poses), "a sampled path needs at least 2 samples")
-        if not np.all(np.isfinite(poses)):
-            bad = int(np.argwhere(~np.isfinite(poses))[0, 0])
-            raise PathError(f"samples[{bad}]", poses[bad].tolist(), "x, y, yaw must be finite")
-        if direction is None:
-            direction = np.ones(len(poses))
-        direction = np.asarray(direction, dtype=float)
-        if not np.all(np.isin(direction, (1.0, -1.0))):
-            bad = int(np.argwhere(~np.isin(direction, (1.0, -1.0)))[0, 0])
-            raise PathError(f"samples[{bad}].direction", direction[bad], "must be 1 or -1")
-        if s is None:
-            step = np.linalg.norm(np.diff(poses[:, :2], axis=0), axis=1)
-            s = np.concatenate([[0.0], np.cumsum(step)])
-        s = np.asarray(s, dtype=float)
-        if np.any(np.diff(s) < 0) or not np.all(np.isfinite(s)):
-            bad = int(np.argmax(np.diff(s) < 0)) + 1
-            raise PathError(f"samples[{bad}].s", float(s[bad]), "s must be finite and non-decreasing")
-        if curvature is None:
-            ds = np.diff(s)
-            dyaw = wrap_angle(np.diff(poses[:, 2]))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                k = np.where(ds > 0, dyaw / (direction[:-1] * ds), 0.0)
-            curvature = np.concatenate([k, k[-1:]])
-        curvature = np.asarray(curvature, dtype=float)
-        if not np.all(np.isfinite(curvature)):
-            bad = int(np.argwhere(~np.isfinite(curvature))[0, 0])
-            raise PathError(f"samples[{bad}].curvature", curvature[bad], "must be finite (1/m)")
-        return cls(s=s, poses=poses, curvature=curvature, direction=direction)
-
-    @property
-    def length(self) -> float:
-        return float(self.s[-1] - self.s[0])
-
-    @property
-    def cusps(self) -> int:
-        return int(np.count_nonzero(np.diff(self.direction) != 0))
-
-    @property
-    def max_abs_curvature(self) -> float:
-        return float(np.max(np.abs(self.curvature[:-1]))) if len(self.curvature) > 1 else 0.0
-
-    @property
-    def start(self) -> Pose:
-        return Pose(*map(float, self.poses[0]))
-
-    def end_pose(self) -> Pose:
-        return Pose(*map(float, self.poses[-1]))
-
-    def nodes(self, step: float) -> PathNodes:
-        if not step > 0:
-            raise PathError("step", step, "must be > 0 (m)")
-        lengths = np.diff(self.s)
-        return _nodes_from_arcs(
-            self.poses[:-1], self.curvature[:-1], self.direction[:-1], lengths, step, s0=self.s[:-1]
-        )
-
-
-# ---------------------------------------------------------------- the chain
 
 
 @dataclass(frozen=True)
@@ -341,9 +81,6 @@ class ChainTrajectory:
     @property
     def n_trailers(self) -> int:
         return self.joint_angles.shape[1]
-
-    def final_joint_angles(self) -> np.ndarray:
-        return self.joint_angles[-1].copy()
 
 
 def _compose(p_late, q_late, p_early, q_early):
@@ -444,7 +181,7 @@ def _propagate_joint(a, b, ds, lb, lf, theta0):
 
 def simulate(
     vehicle: Vehicle,
-    path: "TractorPath | SampledPath | PathNodes",
+    path: TractorPath | SampledPath | PathNodes,
     *,
     step: float = 0.01,
     initial_joint_angles: Iterable[float] | None = None,
@@ -468,6 +205,7 @@ def simulate(
 
     Examples
     --------
+    >>> from planner.path import Pose, Segment, TractorPath
     >>> from planner.vehicle import load_vehicle
     >>> v = load_vehicle("auriga-alpha-like")
     >>> path = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 5.0),))

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .errors import ConfigError
-from .kinematics import Pose, Segment, TractorPath
+from .path import Pose, Segment, TractorPath
 from .maps import OccupancyGrid
 from .steering import SteeringLimit, steering_limit
 from .trajectory import SpeedLimits, Trajectory, speed_profile

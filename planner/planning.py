@@ -4,7 +4,7 @@ This is the only module that imports ``ompl``. :func:`plan_tractor` plans the
 tractor alone, as a car of minimum turning radius ``r``: forward-only Dubins
 curves (``DubinsStateSpace(r, isSymmetric=False)``; the symmetric variant
 would drive half of its motions backwards) or, with ``allow_reverse``,
-Reeds-Shepp curves. The result is a :class:`~planner.kinematics.TractorPath`
+Reeds-Shepp curves. The result is a :class:`~planner.path.TractorPath`
 whose constant-curvature segments are recovered exactly from OMPL.
 
 Validity model
@@ -58,15 +58,9 @@ as the generous ``time_limit`` safety cap does not fire first.
 
 Segment recovery
 ----------------
-OMPL does not expose Dubins / Reeds-Shepp segment types and lengths, but
-``space.interpolate(a, b, t, out)`` is exact and proportional to arc length.
-Each edge is bisected until every piece is reproduced (to 1e-11 m, 1e-12 rad)
-by one of the six motions {left, straight, right} x {forward, reverse}; that
-gives the word and approximate lengths, which Gauss-Newton on the edge's end
-pose then makes exact. Recovered paths end at the goal to ~1e-12 m and follow
-``interpolate`` to ~1e-12 m. Where OMPL's own Dubins curve misses its end
-state (nearly empty turns, up to ~1e-5 m measured), the recovered path still
-ends at the state and stays within twice that miss of OMPL's curve.
+OMPL does not expose Dubins / Reeds-Shepp segment types and lengths; they are
+recovered exactly from ``space.interpolate`` and ``space.distance`` by
+:mod:`planner.segments` (to ~1e-12 m; see there).
 """
 
 from __future__ import annotations
@@ -75,7 +69,6 @@ import enum
 import math
 import numbers
 import time
-import weakref
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -85,8 +78,9 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from .errors import ConfigError
-from .footprint import clearance_lower_bound, covering_circles
-from .kinematics import Pose, Segment, TractorPath
+from .footprint import clearance_lower_bound, covering_circles, field_buffer, scalar_validity
+from .path import Pose, TractorPath, wrap_angle
+from .segments import SegmentRecovery, path_from_states
 from .maps import OccupancyGrid
 from .vehicle import Body
 
@@ -97,6 +91,7 @@ __all__ = [
     "TractorPlan",
     "plan_tractor",
     "tractor_path_valid",
+    "tractor_validity_checker",
 ]
 
 
@@ -327,96 +322,47 @@ def _sampling_margin(offsets: np.ndarray, turning_radius: float, step: float) ->
     return 0.5 * step * speed
 
 
-# ----------------------------------------------------------- the distance field
+def tractor_validity_checker(grid: OccupancyGrid, footprint: Body, clearance: float, *,
+                             forbidden: Sequence[tuple[float, float, float]] = (),
+                             exact_valid: Callable[[float, float, float], bool] | None = None,
+                             ) -> Callable[[float, float, float], bool]:
+    """The planner's pose validity rule as a scalar ``valid(x, y, yaw) -> bool``.
 
+    This is the check OMPL calls for every state (module docstring,
+    *Validity model*): the tractor's covering circles against the grid's
+    distance field, the exact check where that cannot decide, the forbidden
+    discs. It captures plain numbers and ``exact_valid`` only.
 
-class _Field:
-    """The grid's distance field as plain numbers and a flat buffer.
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        Obstacles, and outside the map.
+    footprint : Body
+        The tractor's body rectangle relative to its axle reference point.
+    clearance : float
+        Margin (m) the covering circles keep beyond the cell-diagonal bound.
+    forbidden : sequence of (x, y, radius), optional
+        Discs (m) the axle reference point must stay out of.
+    exact_valid : callable, optional
+        ``exact_valid(x, y, yaw) -> bool`` for poses the circles reject by less
+        than the covering slack plus the cell diagonal.
 
-    OMPL callbacks must capture no OMPL object nor anything that refers back
-    to one (reference cycles, nanobind leak warnings at exit), and a scalar
-    ``grid.distance_at`` call costs more than a whole pose check; this holds
-    what the scalar check reads directly.
+    Returns
+    -------
+    callable
+        ``valid(x, y, yaw) -> bool`` with x, y in m and yaw in rad.
 
-    ``distance_field()`` is a centre-to-centre distance that already counts
-    the world outside the map as an obstacle; the distance from a point to
-    the obstacle *area* is at least the value of its cell minus one cell
-    diagonal (``cell_margin``), see :meth:`OccupancyGrid.distance_field`.
+    Examples
+    --------
+    >>> from planner.vehicle import Body
+    >>> grid = OccupancyGrid(np.zeros((100, 100), dtype=np.int8), 0.1)
+    >>> valid = tractor_validity_checker(grid, Body(2.0, 0.5, 1.4), 0.1)
+    >>> valid(5.0, 5.0, 0.0), valid(9.5, 5.0, 0.0)
+    (True, False)
     """
-
-    def __init__(self, grid: OccupancyGrid):
-        dist = np.ascontiguousarray(grid.distance_field(), dtype=np.float64)
-        self.rows, self.cols = dist.shape
-        self.res = float(grid.resolution)
-        ox, oy, oyaw = grid.origin
-        self.ox, self.oy = float(ox), float(oy)
-        self.cos0, self.sin0 = math.cos(oyaw), math.sin(oyaw)
-        self.array = dist
-        self.flat = memoryview(dist.reshape(-1))
-        self.cell_margin = math.sqrt(2.0) * self.res
-
-
-# as in planner.footprint: absorbs rounding in the field and transforms
-_ROUNDING_SLACK = 1e-9
-
-_FIELDS: "weakref.WeakKeyDictionary[OccupancyGrid, _Field]" = weakref.WeakKeyDictionary()
-
-
-def _field(grid: OccupancyGrid) -> _Field:
-    # grids compare by identity (eq=False), so they key a cache; the repair loop
-    # plans on the same grid several times
-    fld = _FIELDS.get(grid)
-    if fld is None:
-        fld = _FIELDS[grid] = _Field(grid)
-    return fld
-
-
-def _make_core(fld: _Field, offsets: np.ndarray, radius: float, clearance: float,
-               forbidden: Sequence[tuple[float, float, float]],
-               exact_valid: Callable[[float, float, float], bool] | None, slack: float):
-    """A scalar ``valid(x, y, yaw) -> bool`` that closes over plain numbers only.
-
-    Valid iff the axle point is outside every forbidden disc and, for every
-    covering circle, ``field(centre) - cell_margin - radius - clearance > 0``.
-    When that fails by less than ``slack`` and ``exact_valid`` is given, the
-    exact check decides.
-    """
-    offs = tuple(float(o) for o in offsets)
-    need = float(radius + clearance + fld.cell_margin + _ROUNDING_SLACK)
-    ox, oy, c0, s0 = fld.ox, fld.oy, fld.cos0, fld.sin0
-    inv = 1.0 / fld.res
-    rows, cols = fld.rows, fld.cols
-    flat = fld.flat
-    discs = tuple((float(x), float(y), float(r) * float(r)) for x, y, r in forbidden)
-    exact = exact_valid
-    floor = -float(slack) if exact is not None else 0.0
-    cos, sin = math.cos, math.sin
-
-    def valid(x: float, y: float, yaw: float) -> bool:
-        for fx, fy, fr2 in discs:
-            dx, dy = x - fx, y - fy
-            if dx * dx + dy * dy < fr2:
-                return False
-        # axle point and heading in the map's frame, in cells
-        rx, ry = x - ox, y - oy
-        u0, v0 = (c0 * rx + s0 * ry) * inv, (c0 * ry - s0 * rx) * inv
-        c, s = cos(yaw), sin(yaw)
-        du, dv = (c0 * c + s0 * s) * inv, (c0 * s - s0 * c) * inv
-        worst = math.inf
-        for o in offs:
-            u, v = u0 + o * du, v0 + o * dv
-            if u < 0.0 or v < 0.0 or u >= cols or v >= rows:
-                return False  # a circle centre off the map: outside is a collision
-            m = flat[int(v) * cols + int(u)] - need
-            if m < worst:
-                if m <= floor:
-                    return False
-                worst = m
-        if worst > 0.0:
-            return True
-        return bool(exact(x, y, yaw))
-
-    return valid
+    offsets, radius, _ = _axle_circles(footprint)
+    return scalar_validity(field_buffer(grid), offsets, radius, clearance, tuple(forbidden), exact_valid,
+                           _covering_slack(grid, footprint))
 
 
 def _pose_margins(grid: OccupancyGrid, poses: np.ndarray, body: Body, clearance: float) -> np.ndarray:
@@ -501,238 +447,42 @@ def _inner_path_valid(grid, path, footprint, clearance, step, forbidden, exact_v
 # ---------------------------------------------------------- segment recovery
 
 
-def _arc(x: float, y: float, th: float, k: float, d: int, u: float):
-    """Pose after ``u`` metres of curvature ``k`` driven in direction ``d``."""
-    dth = d * k * u
-    half = 0.5 * dth
-    sinc = math.sin(half) / half if abs(half) > 1e-8 else 1.0 - half * half / 6.0
-    chord = d * u * sinc
-    mid = th + half
-    return x + chord * math.cos(mid), y + chord * math.sin(mid), th + dth
+class _OmplCurve:
+    """OMPL's curves as the two callables :class:`~planner.segments.SegmentRecovery` takes.
 
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def _normal(th: float):
-    """Unit vector to the left of heading ``th``: a left turn's centre is this way."""
-    return -math.sin(th), math.cos(th)
-
-
-_POS_TOL = 1e-11  # m: a piece "is" one motion if it reproduces it this well
-_YAW_TOL = 1e-12  # rad
-_COARSE_SLIVER = 1e-6  # m: first pass, stop bisecting shorter pieces
-_FINE_SLIVER = 1e-11  # m: second pass, for segments shorter than the first pass sees
-_END_TOL = 1e-10  # m and rad: a recovered edge must end this close to its end state
-_REPLAY_TOL = 1e-9  # m and rad: ... and follow interpolate this closely
-
-
-def _end_poses(pa, word, lengths):
-    """Pose at the end of every segment."""
-    x, y, th = pa
-    out = []
-    for (k, d), u in zip(word, lengths):
-        x, y, th = _arc(x, y, th, k, d, u)
-        out.append((x, y, th))
-    return out
-
-
-def _fit_lengths(pa, pb, word, lengths):
-    """Lengths near ``lengths`` for which ``word`` from ``pa`` ends exactly at ``pb``.
-
-    Gauss-Newton on the end pose: lengthening segment i by du moves it du along
-    its heading and turns the rest of the path rigidly by ``d * k * du`` about
-    its end. Returns None unless it converges with every length >= 0.
-    """
-    u = np.array(lengths, dtype=float)
-    for _ in range(12):
-        ends = _end_poses(pa, word, u)
-        ex, ey, eth = ends[-1]
-        res = np.array([pb[0] - ex, pb[1] - ey, _wrap(pb[2] - eth)])
-        if np.max(np.abs(res)) <= 1e-14 * (1.0 + abs(pb[0]) + abs(pb[1])):
-            break
-        jac = np.empty((3, len(word)))
-        for i, ((k, d), (xi, yi, thi)) in enumerate(zip(word, ends)):
-            w = d * k
-            jac[:, i] = (d * math.cos(thi) - w * (ey - yi), d * math.sin(thi) + w * (ex - xi), w)
-        u = u + np.linalg.lstsq(jac, res, rcond=None)[0]
-    ex, ey, eth = _end_poses(pa, word, u)[-1]
-    if max(abs(pb[0] - ex), abs(pb[1] - ey), abs(_wrap(pb[2] - eth))) > _END_TOL or np.any(u < -1e-13):
-        return None
-    return [[k, d, max(float(v), 0.0)] for (k, d), v in zip(word, u)]
-
-
-class _EdgeRecovery:
-    """Segments of the OMPL curve between two states, from ``interpolate`` alone.
-
-    Bisection finds the word (the sequence of motions) and approximate lengths;
-    Gauss-Newton then makes the edge end exactly at its end state, and a replay
-    against ``interpolate`` decides whether the result stands (see
-    :meth:`segments`).
+    The states are set once per edge: the recovery passes the same pose
+    tuples for every point of one edge.
     """
 
-    def __init__(self, space, turning_radius: float):
+    def __init__(self, space):
         self.space = space
-        self.k = 1.0 / turning_radius
         self.a = space.allocState()
         self.b = space.allocState()
         self.out = space.allocState()
+        self.pa = self.pb = None
 
-    def _pose(self, t: float):
+    def _set(self, pa, pb) -> None:
+        if pa is not self.pa or pb is not self.pb:
+            for st, p in ((self.a, pa), (self.b, pb)):
+                st.setX(p[0])
+                st.setY(p[1])
+                st.setYaw(p[2])
+            self.pa, self.pb = pa, pb
+
+    def interpolate(self, pa, pb, t: float):
+        self._set(pa, pb)
         self.space.interpolate(self.a, self.b, t, self.out)
         o = self.out
         return o.getX(), o.getY(), o.getYaw()
 
-    def _motion(self, p0, p1, ds):
-        """The one motion that can take ``p0`` to ``p1`` in ``ds`` metres, if any."""
-        th = p0[2]
-        along = (p1[0] - p0[0]) * math.cos(th) + (p1[1] - p0[1]) * math.sin(th)
-        d = 1 if along >= 0.0 else -1
-        turn = _wrap(p1[2] - th) * d / ds  # curvature estimate
-        k = self.k if turn > 0.5 * self.k else (-self.k if turn < -0.5 * self.k else 0.0)
-        x, y, yaw = _arc(p0[0], p0[1], th, k, d, ds)
-        if abs(x - p1[0]) < _POS_TOL and abs(y - p1[1]) < _POS_TOL and abs(_wrap(yaw - p1[2])) < _YAW_TOL:
-            return k, d
-        return None
-
-    def _bisect(self, pa, pb, total, sliver) -> list[list]:
-        pieces: list[list] = []
-
-        def split(t0, p0, t1, p1):
-            ds = (t1 - t0) * total
-            tm = 0.5 * (t0 + t1)
-            pm = self._pose(tm)
-            half = 0.5 * ds
-            motion = self._motion(p0, pm, half)
-            if motion is not None and self._motion(pm, p1, ds - half) == motion:
-                pieces.append([motion[0], motion[1], ds])
-            elif ds < sliver:
-                pieces.append([None, None, ds])  # straddles a boundary
-            else:
-                split(t0, p0, tm, pm)
-                split(tm, pm, t1, p1)
-
-        # start from pieces shorter than a quarter turn, so that no composite
-        # curve can pass for a single motion; interpolate(t=1) returns the end
-        # state itself, so the last piece is measured against the curve just
-        # before it
-        n = max(4, int(math.ceil(total * self.k / (0.5 * math.pi))))
-        ts = [i / n for i in range(n + 1)]
-        ps = [tuple(pa)] + [self._pose(t) for t in ts[1:-1]] + [self._pose(1.0 - 1e-15)]
-        for i in range(n):
-            split(ts[i], ps[i], ts[i + 1], ps[i + 1])
-        return pieces
-
-    def _deviation(self, segs, total) -> float:
-        """Largest difference from ``interpolate`` at mid-segment points."""
-        x, y, th = self._pose(0.0)
-        s = 0.0
-        worst = 0.0
-        for k, d, u in segs:
-            mx, my, mth = _arc(x, y, th, k, d, 0.5 * u)
-            q = self._pose(min(1.0 - 1e-15, (s + 0.5 * u) / total))
-            worst = max(worst, abs(mx - q[0]), abs(my - q[1]), abs(_wrap(mth - q[2])))
-            x, y, th = _arc(x, y, th, k, d, u)
-            s += u
-        return worst
-
-    def segments(self, pa, pb) -> list[list]:
-        """``[[curvature, direction, length], ...]`` from pose ``pa`` to ``pb``.
-
-        1. Coarse bisection, then fitted lengths; kept if they follow
-           ``interpolate`` to 1e-9. 2. The same with bisection down to 1e-11 m,
-        for segments shorter than the coarse pass resolves. 3. OMPL's Dubins
-        curve can miss its own end state by up to ~1e-5 m when two of its
-        segments are nearly empty (its formulas lose precision there); then
-        the word is padded with a turn at either end and fitted, so the path
-        still ends at ``pb`` exactly, and stays within twice that miss of
-        OMPL's curve.
-        """
-        for st, p in ((self.a, pa), (self.b, pb)):
-            st.setX(p[0])
-            st.setY(p[1])
-            st.setYaw(p[2])
-        total = self.space.distance(self.a, self.b)
-        if not total > 0:
-            return []
-        word = pieces = None
-        for sliver in (_COARSE_SLIVER, _FINE_SLIVER):
-            pieces = self._bisect(pa, pb, total, sliver)
-            rough = _merge([p for p in pieces if p[0] is not None])
-            word = [(k, d) for k, d, _ in rough]
-            fitted = _fit_lengths(pa, pb, word, [u for _, _, u in rough])
-            if fitted is not None and self._deviation(fitted, total) <= _REPLAY_TOL:
-                return fitted
-        # how far OMPL's own curve ends from pb (interpolate(t=1) returns pb itself)
-        q = self._pose(1.0 - 1e-15)
-        miss = max(abs(q[0] - pb[0]), abs(q[1] - pb[1]), abs(_wrap(q[2] - pb[2])))
-        allowed = _REPLAY_TOL + 2.0 * miss
-        best = None
-        k = self.k
-        # nearly empty segments are where the word is unreliable: drop them, then
-        # let a turn of either sense at either end take up the slack
-        core = _merge([list(p) for p in rough if p[2] >= _COARSE_SLIVER]) or rough
-        for head in ((), (k,), (-k,)):
-            for tail in ((), (k,), (-k,)):
-                w = ([(h, core[0][1]) for h in head] + [(kk, d) for kk, d, _ in core]
-                     + [(t, core[-1][1]) for t in tail])
-                lengths = [0.0] * len(head) + [u for _, _, u in core] + [0.0] * len(tail)
-                fitted = _fit_lengths(pa, pb, _merge_word(w), _merge_lengths(w, lengths))
-                if fitted is not None:
-                    dev = self._deviation(fitted, total)
-                    if dev <= allowed and (best is None or dev < best[0]):
-                        best = (dev, fitted)
-        if best is not None:
-            return [s for s in best[1] if s[2] > 0.0] or best[1]
-        # last resort, never seen in tests: lengths from the bisection alone
-        fallback: list[list] = []
-        for kk, d, u in pieces:
-            if kk is None:
-                if fallback:
-                    fallback[-1][2] += u
-                continue
-            fallback = _merge(fallback + [[kk, d, u]])
-        return fallback
+    def distance(self, pa, pb) -> float:
+        self._set(pa, pb)
+        return self.space.distance(self.a, self.b)
 
 
-def _merge_word(word):
-    out = []
-    for m in word:
-        if not out or out[-1] != m:
-            out.append(m)
-    return out
-
-
-def _merge_lengths(word, lengths):
-    out = []
-    prev = None
-    for m, u in zip(word, lengths):
-        if out and m == prev:
-            out[-1] += u
-        else:
-            out.append(u)
-        prev = m
-    return out
-
-
-def _merge(pieces) -> list[list]:
-    merged: list[list] = []
-    for k, d, u in pieces:
-        if merged and merged[-1][0] == k and merged[-1][1] == d:
-            merged[-1][2] += u
-        else:
-            merged.append([k, d, u])
-    return merged
-
-
-def _path_from_states(recovery: _EdgeRecovery, start: Pose, states) -> TractorPath:
-    pieces = []
-    for pa, pb in zip(states, states[1:]):
-        pieces.extend(recovery.segments(pa, pb))
-    merged = [s for s in _merge(pieces) if s[2] > 0.0]
-    segments = tuple(Segment(float(k), int(d), float(u)) for k, d, u in merged)
-    return TractorPath(start, segments or (Segment(0.0, 1, 0.0),))
+def _recovery(space, turning_radius: float) -> SegmentRecovery:
+    curve = _OmplCurve(space)
+    return SegmentRecovery(curve.interpolate, curve.distance, turning_radius)
 
 
 # ------------------------------------------------------------------ planning
@@ -850,22 +600,21 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
     discs = tuple(d for d in query.forbidden
                   if math.hypot(start.x - d[0], start.y - d[1]) >= d[2]
                   and math.hypot(goal.x - d[0], goal.y - d[1]) >= d[2])
-    fld = _field(grid)
-    offsets, radius, _ = _axle_circles(query.footprint)
-    slack = _covering_slack(grid, query.footprint)
-    nominal = _make_core(fld, offsets, radius, query.clearance, (), exact_valid, slack)
+    offsets, _, _ = _axle_circles(query.footprint)
+    nominal = tractor_validity_checker(grid, query.footprint, query.clearance, exact_valid=exact_valid)
     for pose, name, status in ((start, "start", TractorStatus.INVALID_START),
                                (goal, "goal", TractorStatus.INVALID_GOAL)):
-        if not nominal(pose.x, pose.y, _wrap(pose.yaw)):
+        if not nominal(pose.x, pose.y, wrap_angle(pose.yaw)):
             why = _describe_invalid(grid, pose, query.footprint, query.clearance)
             return result(status, f"{name} ({pose.x:.2f}, {pose.y:.2f}, {pose.yaw:.2f} rad) is in collision: {why}")
 
     # margins so that nothing between two checked poses touches (module docstring)
     margin = _sampling_margin(offsets, r, step)
     planning_discs = tuple((x, y, rad + 0.5 * step) for x, y, rad in discs)
-    core = _make_core(fld, offsets, radius, query.clearance + margin, planning_discs, exact_valid, slack)
-    a_pose = (float(start.x), float(start.y), _wrap(float(start.yaw)))
-    b_pose = (float(goal.x), float(goal.y), _wrap(float(goal.yaw)))
+    core = tractor_validity_checker(grid, query.footprint, query.clearance + margin,
+                                    forbidden=planning_discs, exact_valid=exact_valid)
+    a_pose = (float(start.x), float(start.y), wrap_angle(float(start.yaw)))
+    b_pose = (float(goal.x), float(goal.y), wrap_angle(float(goal.yaw)))
     special = frozenset((a_pose, b_pose))
 
     previous_level = ou.getLogLevel()
@@ -921,9 +670,9 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
                           f"{query.planner.value} found no path in {solve_time:.2f} s "
                           f"({iterations} iterations)", **common)
         first = stop.first if stop.first is not None else solve_time
-        recovery = _EdgeRecovery(space, r)
+        recovery = _recovery(space, r)
         raw = _states(ss.getSolutionPath())
-        path = _path_from_states(recovery, start, raw)
+        path = path_from_states(recovery, start, raw)
         simplified = False
         if query.simplify and len(raw) > 2:
             if query.max_iterations is not None:
@@ -932,7 +681,7 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
                 ss.simplifySolution(0.25 * float(query.time_limit) + 0.02)
             shorter = _states(ss.getSolutionPath())
             if shorter != raw:
-                candidate = _path_from_states(recovery, start, shorter)
+                candidate = path_from_states(recovery, start, shorter)
                 # the simplifier cuts corners: keep its path only if it passes the
                 # planner's own rule at the planner's resolution
                 # (but the end poses, which need only the nominal clearance)

@@ -27,14 +27,8 @@ import numpy as np
 
 from .errors import ConfigError
 from .interunit import joint_contacts, nonadjacent_clearance
-from .kinematics import (
-    Pose,
-    Segment,
-    TractorPath,
-    simulate,
-    steady_curvatures,
-    steady_joint_angles,
-)
+from .kinematics import simulate, steady_curvatures, steady_joint_angles
+from .path import Pose, Segment, TractorPath
 from .vehicle import Vehicle
 
 __all__ = [

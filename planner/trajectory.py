@@ -54,7 +54,8 @@ def speed_profile(chain: ChainTrajectory, limits: SpeedLimits | None = None) -> 
     Examples
     --------
     >>> from planner.vehicle import load_vehicle
-    >>> from planner.kinematics import Pose, Segment, TractorPath, simulate
+    >>> from planner.kinematics import simulate
+    >>> from planner.path import Pose, Segment, TractorPath
     >>> chain = simulate(load_vehicle("auriga-alpha-like"), TractorPath(Pose(0, 0, 0), (Segment(0, 1, 20.0),)))
     >>> traj = speed_profile(chain, SpeedLimits(1.0, 0.5, 0.5))
     >>> round(float(traj.speed.max()), 6), round(traj.duration, 3)  # 2 s (1 m) up, 18 m cruise, 2 s down

@@ -26,7 +26,8 @@ import numpy as np
 from .collision import ObstacleWorld, box_distance, clearance_lower_bound
 from .errors import ConfigError
 from .interunit import joint_contacts, nonadjacent_clearance, unit_centres, unit_corners
-from .kinematics import ChainTrajectory, PathNodes, SampledPath, TractorPath, simulate
+from .kinematics import ChainTrajectory, simulate
+from .path import PathNodes, SampledPath, TractorPath
 from .maps import OccupancyGrid
 from .steering import steering_limit
 from .vehicle import Vehicle

@@ -6,15 +6,8 @@ from hypothesis import given, settings, HealthCheck
 from scipy.integrate import solve_ivp
 
 from planner.errors import PathError
-from planner.kinematics import (
-    Pose,
-    SampledPath,
-    Segment,
-    TractorPath,
-    simulate,
-    steady_curvatures,
-    steady_joint_angles,
-)
+from planner.kinematics import simulate, steady_curvatures, steady_joint_angles
+from planner.path import Pose, SampledPath, Segment, TractorPath
 
 from conftest import random_vehicles
 

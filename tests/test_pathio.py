@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from planner.errors import PathError
-from planner.kinematics import Pose, SampledPath, Segment, TractorPath, simulate
+from planner.kinematics import simulate
+from planner.path import Pose, SampledPath, Segment, TractorPath
 from planner.pathio import chain_to_dict, load_path, path_from_dict, path_to_dict, samples_csv
 from planner.trajectory import SpeedLimits, speed_profile
 

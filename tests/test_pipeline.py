@@ -9,7 +9,7 @@ import pytest
 
 from planner.cli import main
 from planner.errors import ConfigError
-from planner.kinematics import Pose
+from planner.path import Pose
 from planner.maps import OccupancyGrid, save_map
 from planner.pipeline import PlanRequest, PlanStatus, plan
 from planner.verification import VerifyOptions, verify
@@ -101,7 +101,7 @@ _SCRIPT = """
 import json, math, numpy as np
 from planner.maps import OccupancyGrid
 from planner.pipeline import PlanRequest, plan
-from planner.kinematics import Pose
+from planner.path import Pose
 from planner.vehicle import load_vehicle
 values = np.zeros((300, 400), np.int8); values[100:300, 180:200] = 100
 grid = OccupancyGrid(values=values, resolution=0.1)

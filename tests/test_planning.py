@@ -15,7 +15,7 @@ import pytest
 
 from planner.errors import ConfigError
 from planner.footprint import clearance_lower_bound
-from planner.kinematics import Pose, Segment, TractorPath
+from planner.path import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid
 from planner.planning import (
     PlannerName,
@@ -284,7 +284,7 @@ def test_same_seed_same_path_in_one_process(wall):
 def test_same_seed_same_path_in_two_processes():
     script = textwrap.dedent("""
         import numpy as np
-        from planner.kinematics import Pose
+        from planner.path import Pose
         from planner.maps import OccupancyGrid
         from planner.planning import TractorQuery, plan_tractor
         from planner.vehicle import Body
@@ -315,7 +315,7 @@ def test_same_seed_same_path_in_two_processes():
 def test_recovered_segments_replay_interpolate(reverse):
     from ompl import base as ob
 
-    from planner.planning import _EdgeRecovery
+    from planner.planning import _recovery
 
     r = 4.0
     space = ob.ReedsSheppStateSpace(r) if reverse else ob.DubinsStateSpace(r, isSymmetric=False)
@@ -323,7 +323,7 @@ def test_recovered_segments_replay_interpolate(reverse):
     bounds.setLow(-100.0)
     bounds.setHigh(100.0)
     space.setBounds(bounds)
-    recovery = _EdgeRecovery(space, r)
+    recovery = _recovery(space, r)
     a, b, out = space.allocState(), space.allocState(), space.allocState()
     rng = random.Random(5)
     for case in range(150):

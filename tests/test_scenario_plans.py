@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from planner.kinematics import Pose
+from planner.path import Pose
 from planner.pipeline import PlanRequest, PlanStatus, plan
 from planner.scenarios import QUERIES, build
 from planner.verification import VerifyOptions, verify

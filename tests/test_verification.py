@@ -6,7 +6,7 @@ import shapely
 from hypothesis import HealthCheck, example, given, settings, strategies as st
 
 from planner.interunit import unit_corners
-from planner.kinematics import Pose, Segment, TractorPath
+from planner.path import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid
 from planner.steering import steering_limit
 from planner.verification import VerifyOptions, ViolationKind, _distance_to_arcs, verify

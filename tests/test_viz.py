@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planner.kinematics import Pose, Segment, TractorPath
+from planner.path import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid
 from planner.trajectory import speed_profile
 from planner.vehicle import load_vehicle, with_trailers
@@ -323,7 +323,7 @@ def test_planner_verifies_and_plans_with_rerun_and_matplotlib_blocked():
     code = _BLOCK + textwrap.dedent("""
         import planner
         import planner.verification
-        from planner.kinematics import Pose, Segment, TractorPath
+        from planner.path import Pose, Segment, TractorPath
         from planner import scenarios
         grid = scenarios.build("sbend")
         vehicle = planner.load_vehicle("auriga-alpha-like")

@@ -6,7 +6,7 @@ import math
 import pytest
 import shapely
 
-from planner.kinematics import Pose, Segment, TractorPath
+from planner.path import Pose, Segment, TractorPath
 from planner.pipeline import PlanRequest, PlanStatus, plan
 from planner.planning import tractor_path_valid
 from planner.scenarios import QUERIES, build

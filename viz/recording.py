@@ -798,7 +798,8 @@ def record_limits(limit, vehicle, path: str | os.PathLike) -> RecordingSummary:
         When rerun-sdk is not installed.
     """
     rr, rrb = _import_rerun()
-    from planner.kinematics import Pose, Segment, TractorPath, simulate, steady_joint_angles
+    from planner.kinematics import simulate, steady_joint_angles
+    from planner.path import Pose, Segment, TractorPath
     from planner.report import format_limits
     from planner.steering import step_response
 
