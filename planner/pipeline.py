@@ -29,11 +29,12 @@ import numpy as np
 
 from .errors import ConfigError
 from .path import Pose, Segment, TractorPath
+from .repair import RepairPolicy, RepairState, repair
 from .maps import OccupancyGrid
 from .steering import SteeringLimit, steering_limit
 from .trajectory import SpeedLimits, Trajectory, speed_profile
 from .vehicle import Vehicle
-from .verification import VerificationReport, VerifyOptions, ViolationKind, verify
+from .verification import VerificationReport, VerifyOptions, verify
 
 __all__ = ["PlanStatus", "PlanRequest", "Attempt", "PlanStatistics", "PlanResult", "plan"]
 
@@ -85,6 +86,8 @@ class PlanRequest:
         the chain is verified; ``None`` uses the attempt's whole time share.
     speed : SpeedLimits
         For the trajectory handed to a path tracker.
+    repair : RepairPolicy
+        The constants of the repair rules (:mod:`planner.repair`).
     """
 
     start: Pose
@@ -105,6 +108,7 @@ class PlanRequest:
     initial_joint_angles: tuple[float, ...] | None = None
     verify_step: float | None = None
     speed: SpeedLimits = field(default_factory=SpeedLimits)
+    repair: RepairPolicy = field(default_factory=RepairPolicy)
 
     def __post_init__(self):
         if not (isinstance(self.time_limit, (int, float)) and self.time_limit > 0 and math.isfinite(self.time_limit)):
@@ -144,6 +148,7 @@ class PlanRequest:
             "initial_joint_angles": self.initial_joint_angles, "verify_step": self.verify_step,
             "speed": {"max_speed": self.speed.max_speed, "max_acceleration": self.speed.max_acceleration,
                       "max_lateral_acceleration": self.speed.max_lateral_acceleration},
+            "repair": self.repair.to_dict(),
         }
 
 
@@ -265,69 +270,6 @@ def _pre_goal(goal: Pose, length: float) -> Pose:
     return Pose(goal.x - length * math.cos(goal.yaw), goal.y - length * math.sin(goal.yaw), goal.yaw)
 
 
-_PUSH = 0.3  # m: how much further each repair keeps the tractor from a place a trailer hit
-
-
-def _repair(attempt_report: VerificationReport, vehicle: Vehicle, radius: float, clearance: float,
-            forbidden: list, request: PlanRequest, reverse: bool, attempt_index: int):
-    """Decide what the next attempt changes from a failed verification.
-
-    Returns (radius, clearance, forbidden, reverse, description).
-    """
-    kinds = {v.kind for v in attempt_report.violations}
-    notes = []
-    traj = attempt_report.trajectory
-    switched = False
-    if reverse:
-        # a passive chain is unstable in reverse: when it folds up while reversing,
-        # a wider turn will not save it, so the next attempt drives forward only
-        for v in attempt_report.violations:
-            if v.kind in (ViolationKind.JOINT_LIMIT, ViolationKind.UNIT_UNIT):
-                k = int(np.searchsorted(traj.s, v.s_start))
-                if np.any(traj.direction[max(0, k - 1):k + 1] < 0):
-                    reverse, switched = False, True
-                    notes.append("the chain jack-knifed while reversing: forward only")
-                    break
-    trailer_contacts = [v for v in attempt_report.violations
-                        if v.kind in (ViolationKind.UNIT_OBSTACLE, ViolationKind.OUTSIDE_MAP) and v.unit > 0]
-    tractor_contacts = [v for v in attempt_report.violations
-                        if v.kind in (ViolationKind.UNIT_OBSTACLE, ViolationKind.OUTSIDE_MAP) and v.unit == 0]
-    new_discs = []
-    grown = 0
-    axle_path = attempt_report.trajectory.poses[:, 0, :2]
-    for v in trailer_contacts:
-        # the trailer cut in by its penetration plus the clearance it lacked: keep the
-        # tractor's axle that much further from the obstacle point than it went this time
-        cx, cy = v.obstacle_xy if v.obstacle_xy is not None and np.all(np.isfinite(v.obstacle_xy)) else (v.x, v.y)
-        shortfall = max(0.0, request.obstacle_clearance - v.value)
-        passed_at = float(np.min(np.hypot(axle_path[:, 0] - cx, axle_path[:, 1] - cy)))
-        r = passed_at + shortfall + _PUSH
-        near = [k for k, (fx, fy, fr) in enumerate(forbidden) if math.hypot(fx - cx, fy - cy) < 1.0]
-        if near:
-            # hit again next to an earlier disc: push harder there
-            k = near[0]
-            fx, fy, fr = forbidden[k]
-            forbidden = forbidden[:k] + [(fx, fy, max(fr, r) + _PUSH)] + forbidden[k + 1:]
-            grown += 1
-        elif not any(math.hypot(dx - cx, dy - cy) < 0.5 for dx, dy, _ in new_discs):
-            new_discs.append((cx, cy, r))
-    if new_discs:
-        forbidden = forbidden + new_discs
-        notes.append(f"forbid {len(new_discs)} disc(s) where trailers touched")
-    if grown:
-        notes.append(f"grow {grown} disc(s) hit again")
-    if tractor_contacts:
-        clearance = clearance + max(0.1, max(request.obstacle_clearance - v.value for v in tractor_contacts))
-        notes.append(f"tractor clearance -> {clearance:.2f} m")
-    if (ViolationKind.JOINT_LIMIT in kinds or ViolationKind.UNIT_UNIT in kinds) and not switched:
-        radius *= 1.25
-        notes.append(f"turning radius -> {radius:.2f} m")
-    if not notes:
-        radius *= 1.1
-        notes.append(f"turning radius -> {radius:.2f} m")
-    return radius, clearance, forbidden, reverse, "; ".join(notes)
-
-
 def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanResult:
     """Plan a tractor path that the whole chain can drive, or say why there is none.
 
@@ -429,12 +371,11 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         if status is TractorStatus.GOAL_OUTSIDE_MAP:
             return finish(PlanStatus.GOAL_OUTSIDE_MAP, tractor.reason, attempts=attempts)
         if tractor.path is None:
+            # the repairs may have closed the way: give some of it back
+            state, note = repair(None, RepairState(radius, clearance, tuple(forbidden), reverse), request.repair)
             attempts.append(Attempt(k, status.value, None, None, radius, clearance, tuple(forbidden),
-                                    request.seed + k, tractor.planning_time,
-                                    "no tractor path" if not forbidden else "no tractor path with the repairs: shrink the discs"))
-            if forbidden:
-                # the repairs closed the way: give some of it back
-                forbidden = [(x, y, max(0.1, r - _PUSH)) for x, y, r in forbidden]
+                                    request.seed + k, tractor.planning_time, note))
+            forbidden = list(state.forbidden)
             continue
         found_any = True
         if first_solution is None:
@@ -467,8 +408,9 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
             return finish(PlanStatus.SUCCESS, f"verified on attempt {k + 1}", path, report, attempts,
                           first_solution, first_verified)
         best_failed = report
-        radius, clearance, forbidden, reverse, note = _repair(report, vehicle, radius, clearance, forbidden,
-                                                             request, reverse, k)
+        state, note = repair(report, RepairState(radius, clearance, tuple(forbidden), reverse), request.repair)
+        radius, clearance, reverse = state.turning_radius, state.tractor_clearance, state.allow_reverse
+        forbidden = list(state.forbidden)
         attempts.append(Attempt(k, status.value, path, report, query.turning_radius, query.clearance,
                                 query.forbidden, request.seed + k, tractor.planning_time, note))
 
