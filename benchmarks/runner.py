@@ -1073,7 +1073,7 @@ def run_suite(scenario_paths: Sequence[str | os.PathLike] | None = None, *, suit
     dict
         The JSON document (see the module docstring).
     """
-    from planner.report import provenance
+    from planner.outputs import provenance
 
     t0 = time.perf_counter()
     info = machine()
@@ -1143,7 +1143,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         0 when every run completed (whatever the planners achieved), 1 when
         some worker failed.
     """
-    from planner.report import write_json
+    from planner.outputs import write_json
 
     if args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "must be an integer >= 1")

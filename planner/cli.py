@@ -35,7 +35,7 @@ def _cmd_vehicles(args) -> int:
 
 
 def _cmd_limits(args) -> int:
-    from .report import format_limits, provenance, to_jsonable
+    from .outputs import provenance, to_jsonable
     from .steering import steering_limit
     from .vehicle import load_vehicle
 
@@ -52,7 +52,7 @@ def _cmd_limits(args) -> int:
         payload.update(provenance(vehicle=args.vehicle, tolerance=args.tolerance))
         print(json.dumps(to_jsonable(payload), indent=2))
     else:
-        print(format_limits(limit))
+        print(limit.summary())
     return 0
 
 
@@ -65,7 +65,7 @@ def _load_map_arg(args):
 
 def _cmd_verify(args) -> int:
     from .pathio import chain_to_dict, load_path, path_to_dict, samples_csv, write_path_json
-    from .report import provenance, to_jsonable, write_atomic, write_json
+    from .outputs import provenance, to_jsonable, write_atomic, write_json
     from .vehicle import load_vehicle, vehicle_to_dict
     from .verification import VerifyOptions, verify
 
@@ -121,7 +121,7 @@ def _pose_arg(text: str, name: str):
 
 def _write_plan_outputs(result, grid, args, prov) -> list[str]:
     from .pathio import samples_csv, write_path_json
-    from .report import write_atomic, write_json
+    from .outputs import write_atomic, write_json
 
     written = []
     if args.out:
@@ -226,7 +226,7 @@ def _request_from_args(args, start, goal):
 
 def _cmd_plan(args) -> int:
     from .pipeline import plan
-    from .report import provenance
+    from .outputs import provenance
     from .vehicle import load_vehicle
 
     start = _pose_arg(args.start, "--start")
@@ -249,7 +249,7 @@ def _cmd_demo(args) -> int:
 
     from .maps import load_map
     from .pipeline import PlanRequest, plan
-    from .report import provenance
+    from .outputs import provenance
     from .scenarios import DEMO, write_map
     from .vehicle import load_vehicle
 

@@ -34,7 +34,7 @@ import numpy as np
 from .errors import PathError
 from .kinematics import ChainTrajectory
 from .path import Pose, SampledPath, Segment, TractorPath
-from .report import to_jsonable, write_atomic
+from .outputs import to_jsonable, write_atomic
 
 __all__ = ["load_path", "path_from_dict", "path_to_dict", "chain_to_dict", "samples_csv", "FORMAT"]
 

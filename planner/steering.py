@@ -79,6 +79,10 @@ def back_propagated_limit(lb: float, lf: float, gamma_i_max: float) -> float:
     return gamma_i_max / math.sqrt(radicand)
 
 
+def _fmt(x: float | None, digits: int = 4) -> str:
+    return "none" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
 @dataclass(frozen=True)
 class JointBounds:
     """Steady-analysis limits on the curvature of unit i-1 from joint i (1/m).
@@ -165,6 +169,37 @@ class SteeringLimit:
     steady_joint_angles: np.ndarray
     steady_radii: np.ndarray
     off_tracking: np.ndarray
+
+    def summary(self) -> str:
+        """A readable table: the limit, what binds it, and every joint's bounds (eqs. (6)-(9))."""
+        lines = [
+            f"vehicle            {self.vehicle}",
+            f"gamma_max          {_fmt(self.gamma_max)} 1/m   (min turning radius {_fmt(self.min_turning_radius, 3)} m)",
+            f"bound by           {self.binding}",
+            f"steady analysis    {_fmt(self.steady_gamma_max)} 1/m   ({self.steady_binding})",
+            f"steering lock      {_fmt(self.steering_lock)} 1/m",
+            "dynamic analysis   "
+            + (f"lowered it by {_fmt(self.dynamic_reduction)} 1/m (tolerance {self.tolerance:g})"
+               if self.dynamic_analysis and self.dynamic_reduction > 0
+               else ("ran, no reduction" if self.dynamic_analysis else "not needed (inner hitches on-axle)")),
+            "",
+            "joint  eq.(6)    mech.(7)  back.(8)  limit(9)  binding               joint limit      "
+            "steady angle  step peak  off-tracking",
+        ]
+        peaks = None if self.step is None else np.degrees(self.step.peaks)
+        for k, j in enumerate(self.joints):
+            peak = "-" if peaks is None else f"{peaks[k]:.2f} deg"
+            lines.append(
+                f"{j.joint:>5}  {_fmt(j.equilibrium):>8}  {_fmt(j.mechanical):>8}  {_fmt(j.back_propagated):>8}"
+                f"  {_fmt(j.limit):>8}  {j.binding:<20}  {math.degrees(j.effective_joint_limit):6.2f} deg "
+                f"{'(' + j.joint_limit_source + ')':<8} {math.degrees(self.steady_joint_angles[k]):8.2f} deg"
+                f"  {peak:>9}  {_fmt(self.off_tracking[k], 3):>8} m"
+            )
+        if not self.joints:
+            lines.append("  (no trailers)")
+        lines.append("")
+        lines.append("curvature in 1/m of the towing unit; joint angles at +gamma_max (a left turn is negative)")
+        return "\n".join(lines)
 
     def to_dict(self) -> dict:
         """A JSON-ready mapping (degrees in fields whose names say so)."""

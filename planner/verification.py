@@ -29,6 +29,7 @@ from .interunit import joint_contacts, nonadjacent_clearance, unit_centres, unit
 from .kinematics import ChainTrajectory, simulate
 from .path import PathNodes, SampledPath, TractorPath
 from .maps import OccupancyGrid
+from .outputs import to_jsonable
 from .steering import steering_limit
 from .vehicle import Vehicle
 
@@ -208,10 +209,10 @@ class VerificationReport:
                                "s": v.s, "value": _finite(v.value), "limit": _finite(v.limit), "side": v.side},
                 "geometry": {"type": "Point", "coordinates": [v.x, v.y]},
             })
-        return {"type": "FeatureCollection", "features": _jsonable(features)}
+        return {"type": "FeatureCollection", "features": to_jsonable(features)}
 
     def to_dict(self) -> dict:
-        return _jsonable({
+        return to_jsonable({
             "passed": self.passed,
             "step": self.step,
             "violations": [
@@ -267,12 +268,6 @@ class VerificationReport:
 def _finite(x):
     x = float(x)
     return x if math.isfinite(x) else None
-
-
-def _jsonable(x):
-    from .report import to_jsonable
-
-    return to_jsonable(x)
 
 
 def _runs(mask: np.ndarray):

@@ -41,7 +41,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from planner.errors import OptionalDependencyError
-from planner.report import write_atomic
+from planner.outputs import write_atomic
 
 __all__ = [
     "APPLICATION_ID",
@@ -800,7 +800,6 @@ def record_limits(limit, vehicle, path: str | os.PathLike) -> RecordingSummary:
     rr, rrb = _import_rerun()
     from planner.kinematics import simulate, steady_joint_angles
     from planner.path import Pose, Segment, TractorPath
-    from planner.report import format_limits
     from planner.steering import step_response
 
     started = time.perf_counter()
@@ -834,7 +833,7 @@ def record_limits(limit, vehicle, path: str | os.PathLike) -> RecordingSummary:
                                            _Z_PATH)
                 tidx = np.clip(np.searchsorted(traj.s, step.s[idx] - step.s[0]), 0, len(traj.s) - 1)
                 _log_chain(out, vehicle, traj, tidx, index, names)
-        out.log("report/limits", rr.TextDocument(format_limits(limit), media_type="text/plain"))
+        out.log("report/limits", rr.TextDocument(limit.summary(), media_type="text/plain"))
         out.rec.flush()
         elapsed = time.perf_counter() - started
     return RecordingSummary(Path(path), rid, tuple(sorted(out.entities)), steps, elapsed)
