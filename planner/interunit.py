@@ -31,8 +31,8 @@ import shapely
 from .geometry import box_corners, rect_rect_distance
 from .vehicle import Body, Vehicle
 
-__all__ = ["JointContact", "joint_contacts", "unit_centres", "unit_corners", "hitch_region_radius",
-           "nonadjacent_clearance"]
+__all__ = ["JointContact", "joint_contacts", "effective_joint_limits", "unit_centres", "unit_corners",
+           "hitch_region_radius", "nonadjacent_clearance"]
 
 _TABLE_DEG = 0.25  # clearance table resolution
 _REGION_MARGIN = 1e-3  # m added to a computed hitch-region radius, so the straight chain is clear
@@ -146,6 +146,36 @@ def joint_contacts(vehicle: Vehicle) -> tuple[JointContact, ...]:
             contact = hi
         out.append(JointContact(joint, radius, float(contact), angles, clearance))
     return tuple(out)
+
+
+def effective_joint_limits(vehicle: Vehicle) -> np.ndarray:
+    """Each joint's effective limit (rad): the smaller of its stop and its body-contact angle.
+
+    This is the mechanical joint limit theta_m of deck eq. (7) once the bodies
+    are taken into account; the steering analysis and verification both use it.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+
+    Returns
+    -------
+    ndarray, shape (n,)
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> v = load_vehicle("auriga-alpha-like")
+    >>> bool(np.all(effective_joint_limits(v) <= v.joint_limits))
+    True
+    """
+    return np.array(_effective_joint_limits(vehicle))
+
+
+@lru_cache(maxsize=256)
+def _effective_joint_limits(vehicle: Vehicle) -> tuple[float, ...]:
+    contacts = joint_contacts(vehicle)
+    return tuple(min(float(stop), c.contact_angle) for stop, c in zip(vehicle.joint_limits, contacts))
 
 
 def unit_centres(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ from functools import lru_cache
 import numpy as np
 
 from .errors import ConfigError
-from .interunit import joint_contacts, nonadjacent_clearance
+from .interunit import effective_joint_limits, nonadjacent_clearance
 from .kinematics import simulate, steady_curvatures, steady_joint_angles
 from .path import Pose, Segment, TractorPath
 from .vehicle import Vehicle
@@ -240,15 +240,14 @@ class SteeringLimit:
 
 
 def _steady_bounds(vehicle: Vehicle) -> tuple[JointBounds, ...]:
-    contacts = joint_contacts(vehicle)
+    effective = effective_joint_limits(vehicle)
     bounds: list[JointBounds] = []
     gamma_next = math.inf  # gamma_im of the unit behind the joint being processed
     for i in range(vehicle.n_trailers, 0, -1):
         lb = float(vehicle.hitch_offsets[i - 1])
         lf = float(vehicle.tongues[i - 1])
-        stop = float(vehicle.joint_limits[i - 1])
-        contact = contacts[i - 1].contact_angle
-        theta_m, source = (stop, "stop") if stop <= contact else (contact, "body contact")
+        theta_m = float(effective[i - 1])
+        source = "stop" if theta_m == float(vehicle.joint_limits[i - 1]) else "body contact"
         m1 = equilibrium_limit(lb, lf)
         m2 = mechanical_limit(lb, lf, theta_m)
         m3 = back_propagated_limit(lb, lf, gamma_next) if i < vehicle.n_trailers else math.inf
@@ -296,7 +295,7 @@ def step_response(vehicle: Vehicle, gamma: float, *, step: float | None = None) 
         path = TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),))
         traj = simulate(vehicle, path, step=step, initial_joint_angles=theta_start)
     peaks = np.max(np.abs(traj.joint_angles), axis=0)
-    limits = _effective_limits(vehicle)
+    limits = effective_joint_limits(vehicle)
     every = max(1, int(round(0.05 / step)))  # bodies are checked every 5 cm of tractor travel
     nonadjacent = nonadjacent_clearance(vehicle, traj.poses[::every], exact=False)[0]
     margin = peaks - limits
@@ -312,10 +311,6 @@ def step_response(vehicle: Vehicle, gamma: float, *, step: float | None = None) 
     return StepResponse(gamma, traj.s, traj.joint_angles, peaks, nonadjacent, feasible, reason)
 
 
-def _effective_limits(vehicle: Vehicle) -> np.ndarray:
-    return np.array([b.effective_joint_limit for b in _steady_bounds_cached(vehicle)])
-
-
 @lru_cache(maxsize=256)
 def _steady_bounds_cached(vehicle: Vehicle) -> tuple[JointBounds, ...]:
     return _steady_bounds(vehicle)
@@ -329,7 +324,7 @@ def _dynamic_threshold(vehicle: Vehicle, first_failure: StepResponse, tolerance:
     whenever the margin is not informative (e.g. body overlap decided).
     Returns (gamma, its StepResponse, the failing StepResponse at the bracket top).
     """
-    limits = _effective_limits(vehicle)
+    limits = effective_joint_limits(vehicle)
 
     def margin(r: StepResponse) -> float:
         if not np.all(np.isfinite(r.peaks)):

@@ -6,7 +6,8 @@ unit's clearance to obstacles (outside the map counts as an obstacle), and
 the clearance between units (see :mod:`planner.interunit` for what that means
 for adjacent units). It returns a frozen :class:`VerificationReport`: pass or
 fail, every violation with where and by how much, and the figures a reviewer
-asks for (clearances, peak joint angles, off-tracking, swept envelopes).
+asks for (clearances, peak joint angles, off-tracking from
+:mod:`planner.offtracking`, swept envelopes).
 
 Obstacle clearance is decided in two stages, like Nav2's footprint checks: a
 cheap conservative bound from the distance field and covering circles screens
@@ -25,12 +26,12 @@ import numpy as np
 
 from .collision import ObstacleWorld, box_distance, clearance_lower_bound
 from .errors import ConfigError
-from .interunit import joint_contacts, nonadjacent_clearance, unit_centres, unit_corners
+from .interunit import effective_joint_limits, joint_contacts, nonadjacent_clearance, unit_centres, unit_corners
 from .kinematics import ChainTrajectory, simulate
 from .path import PathNodes, SampledPath, TractorPath
 from .maps import OccupancyGrid
+from .offtracking import off_tracking
 from .outputs import to_jsonable
-from .steering import steering_limit
 from .vehicle import Vehicle
 
 __all__ = [
@@ -292,102 +293,6 @@ def _side(traj: ChainTrajectory, k: int, point: np.ndarray) -> str:
     return "left" if cross > 0 else "right"
 
 
-def _distance_to_arcs(pts, starts, curvature, direction, lengths):
-    """Distance from points to the tractor's arcs (one arc per point), exact for constant curvature."""
-    heading = starts[:, 2]
-    t = np.stack([np.cos(heading), np.sin(heading)], -1)
-    n = np.stack([-t[:, 1], t[:, 0]], -1)
-    rel = pts - starts[:, :2]
-    # a frame that follows the direction of travel: reversing flips both axes
-    along = np.einsum("ij,ij->i", rel, t) * direction
-    across = np.einsum("ij,ij->i", rel, n) * direction
-    out = np.empty(len(pts))
-    straight = np.abs(curvature) < 1e-12
-    # straight pieces: distance to the segment
-    u = np.clip(along, 0.0, lengths)
-    out[straight] = np.hypot(along - u, across)[straight]
-    curved = ~straight
-    if curved.any():
-        k = (curvature * direction)[curved]  # curvature relative to the direction of travel
-        radius = 1.0 / np.abs(k)
-        side = np.sign(k)
-        cx = np.zeros(k.shape)
-        cy = side * radius
-        px, py = along[curved], across[curved]
-        dx, dy = px - cx, py - cy
-        # angle swept from the start point around the centre, in the direction of travel
-        start_angle = np.arctan2(-cy, 0.0 - cx)
-        ang = np.arctan2(dy, dx)
-        swept = (side * (ang - start_angle)) % (2 * np.pi)
-        arc_angle = lengths[curved] / radius
-        on_arc = swept <= arc_angle
-        d_circle = np.abs(np.hypot(dx, dy) - radius)
-        end_x = cx + radius * np.cos(start_angle + side * arc_angle)
-        end_y = cy + radius * np.sin(start_angle + side * arc_angle)
-        d_ends = np.minimum(np.hypot(px, py), np.hypot(px - end_x, py - end_y))
-        out[curved] = np.where(on_arc, d_circle, d_ends)
-    return out
-
-
-def _off_tracking(traj: ChainTrajectory, spacing: float = 0.1):
-    """Distance (m) of every trailer axle from the tractor's path: the largest, its s, and per node.
-
-    The nearest nodes of the tractor path are found with a k-d tree; the exact
-    distance is then taken to the constant-curvature arcs on either side of
-    them, so no chord error enters (a polyline would read a sagitta h^2 / 8R short).
-    Behind the start the tractor's path is taken to continue straight back (the
-    chain starts there), so trailers waiting behind the start are not off-tracking.
-    Off-tracking changes over metres, so it is evaluated every ``spacing`` m of
-    tractor travel, interpolated between, and evaluated at every node around
-    each trailer's maximum.
-    """
-    from scipy.spatial import cKDTree
-
-    path = traj.poses[:, 0, :2]
-    n = traj.n_trailers
-    N = len(path)
-    worst = np.zeros(n)
-    worst_s = np.zeros(n)
-    series = np.zeros((N, n))
-    if n == 0 or N < 2:
-        return worst, worst_s, series
-    tree = cKDTree(path)
-    lengths = np.diff(traj.s)
-    starts = traj.poses[:-1, 0]
-    first = traj.poses[0, 0]
-    behind = float(np.sum(np.abs(traj.poses[0, 1:, :2] - first[:2]).sum(axis=-1))) + 1.0
-    lead_in = np.array([first[0] - behind * np.cos(first[2]), first[1] - behind * np.sin(first[2]), first[2]])
-    step = max(float(np.max(lengths)), 1e-9)
-    every = max(1, int(spacing / step))
-    coarse = np.unique(np.concatenate([np.arange(0, N, every), [N - 1]]))
-
-    def distance(i, idx):
-        pts = traj.poses[idx, i + 1, :2]
-        # a few nearest nodes, since a path that passes a place twice (or ends where it
-        # began) has its closest arc next to any of them
-        _, nearest = tree.query(pts, k=min(3, N))
-        nearest = nearest.reshape(len(pts), -1)
-        best = np.full(len(pts), np.inf)
-        for j in range(nearest.shape[1]):
-            for seg in (np.clip(nearest[:, j] - 1, 0, len(lengths) - 1), np.clip(nearest[:, j], 0, len(lengths) - 1)):
-                d = _distance_to_arcs(pts, starts[seg], traj.curvature[seg], traj.direction[seg], lengths[seg])
-                best = np.minimum(best, d)
-        ones = np.ones(len(pts))
-        lead = _distance_to_arcs(pts, np.broadcast_to(lead_in, (len(pts), 3)), 0.0 * ones, ones, behind * ones)
-        return np.minimum(best, lead)
-
-    for i in range(n):
-        coarse_d = distance(i, coarse)
-        series[:, i] = np.interp(np.arange(N), coarse, coarse_d)
-        k = int(np.argmax(coarse_d))
-        around = np.arange(max(0, coarse[k] - every), min(N, coarse[k] + every + 1))
-        fine = distance(i, around)
-        series[around, i] = fine
-        j = int(np.argmax(fine))
-        worst[i], worst_s[i] = fine[j], traj.s[around[j]]
-    return worst, worst_s, series
-
-
 def _tight_circle_count(half_length: float, half_width: float, slack: float) -> int:
     """Covering circles whose radius exceeds the half width by at most ``slack`` (m)."""
     along = math.sqrt((half_width + slack) ** 2 - half_width ** 2)
@@ -466,7 +371,7 @@ def verify(
     s = traj.s
 
     # joint limits (effective: the stop or the adjacent bodies' contact angle)
-    limits = np.array([b.effective_joint_limit for b in steering_limit(vehicle).joints])
+    limits = effective_joint_limits(vehicle)
     abs_theta = np.abs(traj.joint_angles)
     peaks = abs_theta.max(axis=0) if len(s) else np.zeros(vehicle.n_trailers)
     if options.check_joint_limits:
@@ -534,7 +439,7 @@ def verify(
             best_pair, best_value, best_s = pair, value, float(s[k])
         violations.extend(_nonadjacent_violations(vehicle, traj, body_centres, options.unit_clearance))
 
-    off, off_s, off_series = _off_tracking(traj)
+    off, off_s, off_series = off_tracking(traj)
     return VerificationReport(
         passed=not violations,
         violations=tuple(sorted(violations, key=lambda v: (v.s_start, v.unit))),

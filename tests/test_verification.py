@@ -9,7 +9,8 @@ from planner.interunit import unit_corners
 from planner.path import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid
 from planner.steering import steering_limit
-from planner.verification import VerifyOptions, ViolationKind, _distance_to_arcs, verify
+from planner.offtracking import distance_to_arcs
+from planner.verification import VerifyOptions, ViolationKind, verify
 from planner.vehicle import load_vehicle
 
 
@@ -26,7 +27,7 @@ def test_distance_to_arcs_forward_and_reverse():
     on_left = [2 * math.sin(0.5), 2 - 2 * math.cos(0.5)]
     back_left = [-2 * math.sin(0.5), 2 - 2 * math.cos(0.5)]
     pts = np.array([on_left, [on_left[0], on_left[1] + 0.1], back_left, [0.0, -0.25]])
-    d = _distance_to_arcs(pts, starts, np.array([0.5, 0.5, 0.5, 0.0]), np.array([1, 1, -1, -1.0]),
+    d = distance_to_arcs(pts, starts, np.array([0.5, 0.5, 0.5, 0.0]), np.array([1, 1, -1, -1.0]),
                           np.array([3.0, 3.0, 3.0, 3.0]))
     expected_second = abs(math.hypot(on_left[0], on_left[1] + 0.1 - 2) - 2)
     np.testing.assert_allclose(d, [0.0, expected_second, 0.0, 0.25], atol=1e-12)
