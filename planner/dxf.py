@@ -85,7 +85,7 @@ def write_dxf(path: str | Path, layers: Sequence[DxfLayer], *, provenance: dict 
     -------
     Path
     """
-    from .report import to_jsonable, write_atomic
+    from .outputs import to_jsonable, write_atomic
 
     ezdxf = _ezdxf()
     doc = ezdxf.new("R2010", setup=False)

@@ -104,7 +104,7 @@ def report_geojson(report, *, start=None, goal=None, provenance: dict | None = N
     dict
         A FeatureCollection; coordinates in m (map frame), at most 6 decimals.
     """
-    from .report import to_jsonable
+    from .outputs import to_jsonable
 
     traj = report.trajectory
     names = report.unit_names

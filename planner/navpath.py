@@ -15,7 +15,7 @@ Import
     mapping under a top-level ``plan``/``path`` key is *not* guessed: unknown
     keys are errors) and :func:`load_xy_csv` a CSV with columns ``x, y`` and
     optionally ``yaw`` (rad) or ``yaw_deg``, ``#`` comment lines allowed.
-    Both return a :class:`planner.kinematics.SampledPath` for
+    Both return a :class:`planner.path.SampledPath` for
     :func:`planner.verification.verify`.
 
 Deriving what the input does not carry (:func:`sampled_from_points`)
@@ -35,7 +35,7 @@ Deriving what the input does not carry (:func:`sampled_from_points`)
 
 Examples
 --------
->>> from planner.kinematics import Pose, Segment, TractorPath
+>>> from planner.path import Pose, Segment, TractorPath
 >>> path = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 2.0), Segment(0.0, -1, 1.0)))
 >>> msg = nav_path_dict(path, step=0.5, frame_id="map")
 >>> len(msg["poses"]), msg["header"]["frame_id"]
@@ -56,7 +56,7 @@ from typing import Any
 import numpy as np
 
 from .errors import PathError
-from .kinematics import SampledPath, TractorPath
+from .path import SampledPath, TractorPath
 
 __all__ = ["nav_path_dict", "nav_path_yaml", "write_nav_path", "path_from_nav", "load_nav_path",
            "load_xy_csv", "load_path_any", "sampled_from_points"]
@@ -122,7 +122,7 @@ def nav_path_yaml(path: TractorPath | SampledPath, step: float = 0.05, frame_id:
 def write_nav_path(out: str | Path, path: TractorPath | SampledPath, step: float = 0.05,
                    frame_id: str = "map") -> Path:
     """Write :func:`nav_path_yaml` atomically to ``out``."""
-    from .report import write_atomic
+    from .outputs import write_atomic
 
     return write_atomic(out, nav_path_yaml(path, step, frame_id))
 

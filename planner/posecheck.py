@@ -10,7 +10,7 @@ Examples
 --------
 >>> from planner.scenarios import build
 >>> from planner.vehicle import load_vehicle
->>> from planner.kinematics import Pose
+>>> from planner.path import Pose
 >>> check = check_pose(build("warehouse"), load_vehicle("tugger-train"), Pose(18.0, 5.3, 0.0))
 >>> check.passed, len(check.units)
 (True, 5)
@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .interunit import unit_corners
-from .kinematics import Pose, Segment, TractorPath
+from .path import Pose, Segment, TractorPath
 from .maps import OccupancyGrid
 from .vehicle import Vehicle
 from .verification import VerificationReport, VerifyOptions, Violation, ViolationKind, verify
@@ -78,7 +78,7 @@ class PoseCheck:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        from .report import to_jsonable
+        from .outputs import to_jsonable
 
         return to_jsonable({
             "passed": self.passed,

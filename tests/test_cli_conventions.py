@@ -11,7 +11,7 @@ import pytest
 from planner.choices import PLANNERS, nearest, planner_name
 from planner.cli import _join_number_lists, main
 from planner.errors import ConfigError, VehicleError
-from planner.kinematics import Pose, Segment, TractorPath
+from planner.path import Pose, Segment, TractorPath
 from planner.maps import save_map
 from planner.pipeline import PlanRequest, PlanStatus, plan
 from planner.planning import PlannerName

@@ -14,7 +14,7 @@ import yaml
 
 from planner.cli import main
 from planner.errors import PathError, VehicleError
-from planner.kinematics import Pose, Segment, TractorPath
+from planner.path import Pose, Segment, TractorPath
 from planner.navpath import (load_nav_path, load_path_any, load_xy_csv, nav_path_dict, path_from_nav,
                              sampled_from_points)
 from planner.scenarios import build, write_map

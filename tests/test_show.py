@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from planner.cli import main
-from planner.kinematics import Pose, Segment, TractorPath
+from planner.path import Pose, Segment, TractorPath
 from planner.pipeline import PlanRequest, PlanStatus, plan
 from planner.posecheck import check_pose
 from planner.scenarios import build, write_map

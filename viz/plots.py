@@ -55,7 +55,7 @@ def png_metadata(provenance: dict | None) -> dict[str, str]:
     import json
 
     from planner import __version__
-    from planner.report import to_jsonable
+    from planner.outputs import to_jsonable
 
     meta = {"Software": f"trailer-planner {__version__}"}
     if provenance is not None:

@@ -41,7 +41,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from planner.errors import OptionalDependencyError
-from planner.report import write_atomic
+from planner.outputs import write_atomic
 
 __all__ = [
     "APPLICATION_ID",
@@ -820,8 +820,8 @@ def record_limits(limit, vehicle, path: str | os.PathLike) -> RecordingSummary:
         When rerun-sdk is not installed.
     """
     rr, rrb = _import_rerun()
-    from planner.kinematics import Pose, Segment, TractorPath, simulate, steady_joint_angles
-    from planner.report import format_limits
+    from planner.kinematics import simulate, steady_joint_angles
+    from planner.path import Pose, Segment, TractorPath
     from planner.steering import step_response
 
     started = time.perf_counter()
@@ -855,7 +855,7 @@ def record_limits(limit, vehicle, path: str | os.PathLike) -> RecordingSummary:
                                            _Z_PATH)
                 tidx = np.clip(np.searchsorted(traj.s, step.s[idx] - step.s[0]), 0, len(traj.s) - 1)
                 _log_chain(out, vehicle, traj, tidx, index, names)
-        out.log("report/limits", rr.TextDocument(format_limits(limit), media_type="text/plain"))
+        out.log("report/limits", rr.TextDocument(limit.summary(), media_type="text/plain"))
         out.rec.flush()
         elapsed = time.perf_counter() - started
     return RecordingSummary(Path(path), rid, tuple(sorted(out.entities)), steps, elapsed)
