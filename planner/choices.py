@@ -15,11 +15,11 @@ Examples
 from __future__ import annotations
 
 import difflib
-from typing import Iterable
+from collections.abc import Iterable
 
 from .errors import ConfigError
 
-__all__ = ["PLANNERS", "planner_name", "nearest", "did_you_mean"]
+__all__ = ["PLANNERS", "did_you_mean", "nearest", "planner_name"]
 
 # the values of planning.PlannerName, repeated so that reading a name never imports OMPL
 PLANNERS = ("bitstar", "rrtconnect", "rrtstar", "informedrrtstar")

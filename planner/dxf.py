@@ -22,15 +22,15 @@ from __future__ import annotations
 
 import io
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 from .errors import OptionalDependencyError
 
-__all__ = ["DxfLayer", "write_dxf", "read_provenance", "report_layers", "write_report_dxf", "layer_slug"]
+__all__ = ["DxfLayer", "layer_slug", "read_provenance", "report_layers", "write_dxf", "write_report_dxf"]
 
 _XRECORD = "TRAILER_PLANNER"
 _CHUNK = 250  # characters per DXF string group (a string tag holds at most 255)
@@ -178,7 +178,7 @@ def report_layers(report) -> list[DxfLayer]:
     tight = report.tightest
     if tight is not None:
         bx, by = tight.body_xy if tight.body_xy is not None else (tight.x, tight.y)
-        lines = ()
+        lines: tuple[np.ndarray, ...] = ()
         circles = [(bx, by, 0.1)]
         if tight.obstacle_xy is not None:
             ox, oy = tight.obstacle_xy

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DECIMALS", "COORDINATE_FRAME", "report_geojson"]
+__all__ = ["COORDINATE_FRAME", "DECIMALS", "report_geojson"]
 
 DECIMALS = 6
 COORDINATE_FRAME = {

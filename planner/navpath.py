@@ -58,8 +58,16 @@ import numpy as np
 from .errors import PathError
 from .path import SampledPath, TractorPath
 
-__all__ = ["nav_path_dict", "nav_path_yaml", "write_nav_path", "path_from_nav", "load_nav_path",
-           "load_xy_csv", "load_path_any", "sampled_from_points"]
+__all__ = [
+    "load_nav_path",
+    "load_path_any",
+    "load_xy_csv",
+    "nav_path_dict",
+    "nav_path_yaml",
+    "path_from_nav",
+    "sampled_from_points",
+    "write_nav_path",
+]
 
 _DUPLICATE = 1e-9  # m
 
@@ -101,11 +109,12 @@ def nav_path_dict(path: TractorPath | SampledPath, step: float = 0.05, frame_id:
     if not isinstance(frame_id, str) or not frame_id:
         raise PathError("frame_id", frame_id, "must be a non-empty string")
     poses = _samples(path, float(step))
-    header = {"stamp": {"sec": int(stamp[0]), "nanosec": int(stamp[1])}, "frame_id": frame_id}
+    sec, nanosec = int(stamp[0]), int(stamp[1])
+    header = {"stamp": {"sec": sec, "nanosec": nanosec}, "frame_id": frame_id}
     out = []
     for x, y, yaw in poses:
         out.append({
-            "header": {"stamp": dict(header["stamp"]), "frame_id": frame_id},
+            "header": {"stamp": {"sec": sec, "nanosec": nanosec}, "frame_id": frame_id},
             "pose": {"position": {"x": float(x), "y": float(y), "z": 0.0},
                      "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(0.5 * yaw), "w": math.cos(0.5 * yaw)}},
         })

@@ -25,12 +25,18 @@ import numpy as np
 
 from .errors import ConfigError
 from .interunit import unit_corners
-from .path import Pose, Segment, TractorPath
 from .maps import OccupancyGrid
+from .path import Pose, Segment, TractorPath
 from .vehicle import Vehicle
-from .verification import VerificationReport, VerifyOptions, Violation, ViolationKind, verify
+from .verification import (
+    VerificationReport,
+    VerifyOptions,
+    Violation,
+    ViolationKind,
+    verify,
+)
 
-__all__ = ["UnitVerdict", "PoseCheck", "check_pose"]
+__all__ = ["PoseCheck", "UnitVerdict", "check_pose"]
 
 
 @dataclass(frozen=True)

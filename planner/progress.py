@@ -16,8 +16,9 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, TextIO
+from typing import TextIO
 
 __all__ = ["Progress", "ProgressCallback", "TerminalProgress"]
 

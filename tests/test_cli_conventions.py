@@ -11,14 +11,19 @@ import pytest
 from planner.choices import PLANNERS, nearest, planner_name
 from planner.cli import _join_number_lists, main
 from planner.errors import ConfigError, VehicleError
-from planner.path import Pose, Segment, TractorPath
 from planner.maps import save_map
+from planner.path import Pose, Segment, TractorPath
 from planner.pipeline import PlanRequest, PlanStatus, plan
 from planner.planning import PlannerName
 from planner.progress import Progress, TerminalProgress
 from planner.scenarios import build
 from planner.vehicle import load_vehicle
-from planner.verification import DEFAULT_OBSTACLE_CLEARANCE, VerifyOptions, Violation, ViolationKind
+from planner.verification import (
+    DEFAULT_OBSTACLE_CLEARANCE,
+    VerifyOptions,
+    Violation,
+    ViolationKind,
+)
 
 # the warehouse with its origin moved to (-20, -10): every pose of interest has negative coordinates,
 # as on real Nav2 maps; query 3 of the warehouse (the staging area, a straight run) becomes this

@@ -14,9 +14,15 @@ import yaml
 
 from planner.cli import main
 from planner.errors import PathError, VehicleError
+from planner.navpath import (
+    load_nav_path,
+    load_path_any,
+    load_xy_csv,
+    nav_path_dict,
+    path_from_nav,
+    sampled_from_points,
+)
 from planner.path import Pose, Segment, TractorPath
-from planner.navpath import (load_nav_path, load_path_any, load_xy_csv, nav_path_dict, path_from_nav,
-                             sampled_from_points)
 from planner.scenarios import build, write_map
 from planner.vehicle import load_vehicle, vehicle_from_dict, vehicle_to_dict
 from planner.verification import verify

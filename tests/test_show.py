@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pytest
@@ -17,7 +16,7 @@ from planner.vehicle import load_vehicle
 from planner.verification import verify
 
 pytest.importorskip("matplotlib")
-from PIL import Image  # noqa: E402
+from PIL import Image
 
 # the warehouse's south wall is y = 0..0.3 m: a tugger train heading east at y = 5.3 is free; at y = 0.55
 # its 1.0 m wide tractor and 0.8 m carts reach into the wall

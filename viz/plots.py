@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.errors import OptionalDependencyError
+from planner.errors import OptionalDependencyError, TrailerPlannerError
 
 from .recording import (
     ATTEMPT_COLOUR,
@@ -374,7 +374,7 @@ def _draw_ends(ax, result, grid):
                                ("chain at goal", req.goal, None)):
         try:
             check = check_pose(grid, result.vehicle, pose, angles, options)
-        except Exception:  # an unusable pose must not stop the picture that explains it
+        except TrailerPlannerError:  # e.g. a non-finite pose: nothing to draw there, the rest still helps
             continue
         _draw_chain(ax, check, name)
         for side in (1.0, -1.0):
