@@ -356,9 +356,12 @@ def _draw_chain(ax, check, label: str | None = None):
     if len(hitches):
         ax.plot(hitches[:, 0], hitches[:, 1], ".", color="0.1", ms=4, zorder=8)
     if label:
-        free = all(u.free for u in check.units)
-        ax.plot([], [], "s", color=FREE_COLOUR if free else BLOCKED_COLOUR,
-                label=f"{label}: {'free' if free else 'NOT free'}")
+        free = sum(u.free for u in check.units)
+        if free:
+            ax.plot([], [], "s", color=FREE_COLOUR, label=f"{label}: {free} unit(s) free")
+        if free < len(check.units):
+            ax.plot([], [], "s", color=BLOCKED_COLOUR,
+                    label=f"{label}: {len(check.units) - free} unit(s) NOT free (x: nearest point)")
 
 
 def _draw_ends(ax, result, grid):
@@ -386,8 +389,8 @@ def _draw_ends(ax, result, grid):
 
 
 def _nice_step(extent: float) -> float:
-    """1, 2 or 5 times a power of ten, giving about 8-12 grid lines over ``extent`` (m)."""
-    raw = max(extent, 1e-9) / 10.0
+    """1, 2 or 5 times a power of ten, giving about 6-12 grid lines over ``extent`` (m)."""
+    raw = max(extent, 1e-9) / 12.0
     power = 10.0 ** math.floor(math.log10(raw))
     for m in (1.0, 2.0, 5.0, 10.0):
         if raw <= m * power:
@@ -448,7 +451,7 @@ def plot_pose(grid, check, png_path: str | os.PathLike, *, title: str | None = N
         _draw_chain(ax, check, "chain")
         vehicle = check.report.vehicle
         p = check.pose
-        _pose_marker(ax, (p.x, p.y, p.yaw), FREE_COLOUR if check.passed else BLOCKED_COLOUR,
+        _pose_marker(ax, (p.x, p.y, p.yaw), (0.1, 0.1, 0.35),
                      f"({p.x:.2f}, {p.y:.2f}, {math.degrees(p.yaw):.0f}°)",
                      max(0.6, 0.6 * float(vehicle.tractor.body.length)))
     ax.set_xlim(lo[0], hi[0])
