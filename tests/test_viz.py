@@ -110,7 +110,7 @@ def test_verification_recording_has_the_entities_and_one_row_per_5cm(tmp_path, r
     units = unit_entities(report.unit_names)
     expected = {"/world", "/world/map", "/world/path/tractor", "/world/path/start", "/world/path/goal",
                 "/world/violations", "/world/chain/axles", "/world/chain/hitches", "/report/summary",
-                "/plots/clearance/required", "/plots/speed/tractor"}
+                "/plots/clearance/required", "/plots/speed/tractor", "/world/tightest", "/world/tightest/gap"}
     expected |= {f"/world/envelopes/{u}" for u in units}
     expected |= {f"/world/chain/{u}/body" for u in units}
     expected |= {f"/plots/clearance/{u}/{k}" for u in units for k in ("lower_bound", "exact_min")}
