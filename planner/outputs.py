@@ -36,6 +36,11 @@ def provenance(**config: Any) -> dict:
         name: _version(name)
         for name in ("trailer-planner", "numpy", "scipy", "shapely", "python-fcl", "ompl", "rerun-sdk")
     }
+    if versions["trailer-planner"] is None:
+        # run from a checkout (not installed): the package still knows its own version
+        from . import __version__
+
+        versions["trailer-planner"] = __version__
     versions["python"] = platform.python_version()
     return {"versions": versions, "config": to_jsonable(config)}
 
