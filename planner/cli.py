@@ -342,6 +342,8 @@ def _cmd_demo(args) -> int:
     args.geojson = str(out / "envelopes.geojson")
     args.rrd = str(out / "plan.rrd") if _have("rerun") else None
     args.png = str(out / "plan.png") if _have("matplotlib") else None
+    args.nav_path, args.nav_path_step, args.frame_id = str(out / "plan.nav_path.yaml"), 0.05, "map"
+    args.dxf = str(out / "plan.dxf") if _have("ezdxf") else None
     written = _write_plan_outputs(result, grid, args, prov)
     print(f"demo: {DEMO['vehicle']} on the {DEMO['map']} map ({DEMO['what']})")
     print(_format_plan(result))

@@ -34,7 +34,8 @@ def provenance(**config: Any) -> dict:
     """Versions of this package and its numeric dependencies, plus ``config`` echoed."""
     versions = {
         name: _version(name)
-        for name in ("trailer-planner", "numpy", "scipy", "shapely", "python-fcl", "ompl", "rerun-sdk")
+        for name in ("trailer-planner", "numpy", "scipy", "shapely", "python-fcl", "ompl", "rerun-sdk",
+                     "matplotlib", "ezdxf")
     }
     if versions["trailer-planner"] is None:
         # run from a checkout (not installed): the package still knows its own version
