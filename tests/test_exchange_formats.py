@@ -290,6 +290,10 @@ def test_plan_writes_every_format_with_provenance(tmp_path, warehouse_yaml, caps
     assert meta["config"]["request"]["seed"] == 4 and png.text["Software"].startswith("trailer-planner")
     msg = yaml.safe_load(files["yaml"].read_text())
     assert msg["header"]["frame_id"] == "odom" and len(msg["poses"]) == 69  # 34 m every 0.5 m, both ends
+    # what plan wrote, verify reads: the CSV (comment header skipped) and the nav_msgs/Path
+    for f in (files["csv"], files["yaml"]):
+        assert main(["verify", "--map", warehouse_yaml, "--vehicle", "tugger-train", str(f)]) == 0
+        assert "verification: PASS" in capsys.readouterr().out
 
 
 def test_png_extra_is_matplotlib_alone():
