@@ -39,6 +39,15 @@ _EXPORTS = {
     "PlanStatus": "pipeline",
     "SpeedLimits": "trajectory",
     "load_path": "pathio",
+    # issue 12: what other tools read and write
+    "check_pose": "posecheck",
+    "PoseCheck": "posecheck",
+    "nav_path_dict": "navpath",
+    "write_nav_path": "navpath",
+    "load_nav_path": "navpath",
+    "load_path_any": "navpath",
+    "write_report_dxf": "dxf",
+    "DEFAULT_OBSTACLE_CLEARANCE": "verification",
 }
 
 __all__ = sorted(_EXPORTS)
