@@ -454,7 +454,7 @@ def _add_exchange_outputs(p):
 def _add_map_args(p, required: bool = True):
     if required:
         p.add_argument("--map", required=True, help="map_server YAML, or an image with --resolution")
-    p.add_argument("--resolution", type=float, help="m/pixel when --map is a plain image")
+    p.add_argument("--resolution", type=float, help="m/pixel when the map is a plain image")
     p.add_argument("--unknown-free", action="store_true", help="treat unknown cells as free (default: occupied)")
 
 
