@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import math
 from dataclasses import replace
 
@@ -16,7 +17,7 @@ from planner.path import Pose, Segment, TractorPath
 from planner.pipeline import PlanRequest, PlanStatus, plan
 from planner.planning import PlannerName
 from planner.progress import Progress, TerminalProgress
-from planner.scenarios import build
+from planner.scenarios import build, write_map
 from planner.vehicle import load_vehicle
 from planner.verification import (
     DEFAULT_OBSTACLE_CLEARANCE,
@@ -181,6 +182,18 @@ def test_a_miss_by_millimetres_is_said_plainly():
     assert text.startswith("trailer 3 misses by 2 mm at s = 10.50 m (4.00, 7.00); ")
     far = replace(v, value=-0.3)
     assert "misses by" not in far.describe(("tractor", "trailer 1", "trailer 2", "trailer 3"))
+
+
+def test_a_miss_by_millimetres_on_the_command_line(capsys, tmp_path):
+    # the warehouse's south wall ends at y = 0.3 m and the tractor is 1.0 m wide: driving east
+    # at y = 0.898 m passes it at 0.098 m, 2 mm short of the default 0.10 m
+    grid_yaml = str(write_map("warehouse", tmp_path))
+    path = tmp_path / "path.json"
+    path.write_text(json.dumps({"start": {"x": 18.0, "y": 0.898, "yaw": 0.0},
+                                "segments": [{"curvature": 0.0, "direction": 1, "length": 5.0}]}))
+    code, out, _ = run(capsys, "verify", "--map", grid_yaml, "--vehicle", "tugger-train", str(path))
+    assert code == 1
+    assert "  violation  tractor misses by 2 mm at s = 0.00 m" in out
 
 
 def test_clearance_defaults_and_per_unit_kind(capsys, neg_map):
