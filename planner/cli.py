@@ -398,9 +398,10 @@ def _cmd_show(args) -> int:
     from viz.plots import plot_pose
 
     prov = provenance(command="show", map=args.map, vehicle=args.vehicle, pose=args.pose, joints=args.joints,
+                      window=args.window,
                       clearance=args.clearance, clearance_tractor=args.clearance_tractor,
                       clearance_trailers=args.clearance_trailers)
-    plot_pose(grid, check, args.png, provenance=prov)
+    plot_pose(grid, check, args.png, provenance=prov, window=_window_arg(args.window))
     x0, y0, x1, y1 = grid.bounds()
     print(f"map {args.map}: {grid.cols} x {grid.rows} cells at {grid.resolution:g} m, "
           f"x {x0:.2f} .. {x1:.2f} m, y {y0:.2f} .. {y1:.2f} m")
@@ -408,6 +409,20 @@ def _cmd_show(args) -> int:
         print(check.summary())
     print(f"wrote {args.png}")
     return 0 if check is None or check.passed else 1
+
+
+def _window_arg(text: str | None):
+    import math
+
+    if text is None:
+        return None
+    try:
+        x0, y0, x1, y1 = (float(p) for p in text.split(","))
+    except ValueError:
+        raise InputError("--window", text, "must be X0,Y0,X1,Y1 (m, map frame)") from None
+    if not all(math.isfinite(v) for v in (x0, y0, x1, y1)) or not (x1 > x0 and y1 > y0):
+        raise InputError("--window", text, "must be finite with X1 > X0 and Y1 > Y0")
+    return (x0, y0, x1, y1)
 
 
 def _cmd_check_pose(args) -> int:
@@ -544,6 +559,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pose", metavar="X,Y,YAW_DEG", help="tractor pose (m, m, deg)")
     p.add_argument("--joints", metavar="DEG,...", help="joint angles theta_1..theta_n in deg (default straight)")
     _add_clearance_args(p)
+    p.add_argument("--window", metavar="X0,Y0,X1,Y1", help="draw only this part of the map (m, map frame)")
     p.add_argument("--png", required=True, metavar="OUT.png", help="the picture to write")
     p.set_defaults(func=_cmd_show)
 
@@ -568,7 +584,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 # options whose value is a list of numbers that may begin with a minus sign
-_NUMBER_LIST_OPTIONS = ("--start", "--goal", "--pose", "--joints")
+_NUMBER_LIST_OPTIONS = ("--start", "--goal", "--pose", "--joints", "--window")
 
 
 def _join_number_lists(argv: Sequence[str]) -> list[str]:

@@ -86,6 +86,16 @@ def test_show_draws_the_map_and_the_chain(tmp_path, capsys, warehouse_yaml):
     assert meta["config"]["pose"] == WALL_POSE
     code = main(["show", warehouse_yaml, "--pose", FREE_POSE, "--png", str(png)])
     assert code == 2 and "--vehicle" in capsys.readouterr().err
+    # a window (negative corners in the plain form) draws that part only: same chain, larger
+    zoom_png = tmp_path / "zoom.png"
+    assert main(["show", warehouse_yaml, "--vehicle", "tugger-train", "--pose", FREE_POSE,
+                 "--window", "-1,-1,25,10", "--png", str(zoom_png)]) == 0
+    capsys.readouterr()
+    zoom = np.asarray(Image.open(zoom_png).convert("RGB")).astype(int)
+    assert count(zoom, green) > 1.8 * count(free, green)  # outlines: 60 m of map across -> 26 m
+    assert json.loads(Image.open(zoom_png).text["trailer-planner provenance"])["config"]["window"] == "-1,-1,25,10"
+    code = main(["show", warehouse_yaml, "--window", "5,5,1,1", "--png", str(png)])
+    assert code == 2 and "--window" in capsys.readouterr().err
 
 
 def test_no_path_picture_shows_the_chain_and_turning_circles(tmp_path):

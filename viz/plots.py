@@ -399,7 +399,7 @@ def _nice_step(extent: float) -> float:
 
 
 def plot_pose(grid, check, png_path: str | os.PathLike, *, title: str | None = None,
-              provenance: dict | None = None) -> Path:
+              provenance: dict | None = None, window: tuple[float, float, float, float] | None = None) -> Path:
     """Draw the map with a metric grid in map coordinates, and the chain at a pose if given.
 
     Parameters
@@ -413,6 +413,8 @@ def plot_pose(grid, check, png_path: str | os.PathLike, *, title: str | None = N
     title : str, optional
     provenance : dict, optional
         Stored in the PNG's text metadata.
+    window : (x0, y0, x1, y1), optional
+        The part of the map to draw (m, map frame); default the whole map.
 
     Returns
     -------
@@ -422,9 +424,12 @@ def plot_pose(grid, check, png_path: str | os.PathLike, *, title: str | None = N
     from matplotlib.ticker import MultipleLocator
 
     outline = _map_outline(grid)
-    lo, hi = outline.min(axis=0), outline.max(axis=0)
-    pad = 0.02 * float(max(hi - lo))
-    lo, hi = lo - pad, hi + pad
+    if window is not None:
+        lo, hi = np.array(window[:2], float), np.array(window[2:], float)
+    else:
+        lo, hi = outline.min(axis=0), outline.max(axis=0)
+        pad = 0.02 * float(max(hi - lo))
+        lo, hi = lo - pad, hi + pad
     aspect = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9))
     width = 11.0
     height = float(np.clip((width - 3.0) * aspect, 3.5, 14.0)) + 1.0
