@@ -16,6 +16,18 @@ turns a verification report into the layers a site designer expects:
 
 ``<UNIT>`` is ``TRACTOR``, ``TRAILER_1``, ... Writing needs ``ezdxf`` (the
 ``[dxf]`` extra); it is imported only when a drawing is written or read.
+
+Examples
+--------
+Any result can be handed over the same way, e.g. a template's outline:
+
+>>> import tempfile, numpy as np
+>>> ring = np.array([[0.0, 0.0], [12.0, 0.0], [12.0, 3.5], [0.0, 3.5]])
+>>> out = write_dxf(tempfile.mkdtemp() + "/template.dxf",
+...                 [DxfLayer("TP_TEMPLATE", colour=3, outlines=(ring,), texts=((0.0, 4.0, "R = 12 m"),))],
+...                 provenance={"seed": 0})
+>>> out.suffix
+'.dxf'
 """
 
 from __future__ import annotations
