@@ -138,6 +138,11 @@ def test_plain_xy_csv_into_verify(tmp_path, warehouse_yaml, capsys):
     (tmp_path / "xyyaw.csv").write_text("\n".join(f"{18.0 + 10 - v:.4f},5.3,0.0" for v in s) + "\n")
     backwards = load_path_any(tmp_path / "xyyaw.csv")  # headerless x,y,yaw: driven in reverse
     assert np.all(backwards.direction == -1)
+    (tmp_path / "deg.csv").write_text("t,x,y,yaw_deg\n" + "\n".join(
+        f"{k},{18.0 + 8 * math.sin(a):.9f},{13.3 - 8 * math.cos(a):.9f},{math.degrees(a):.9f}"
+        for k, a in enumerate(np.linspace(0.0, 1.0, 41))) + "\n")
+    arc = load_xy_csv(tmp_path / "deg.csv")  # an 8 m radius left arc, yaw in degrees, extra column ignored
+    assert np.allclose(arc.curvature, 1 / 8.0, atol=1e-6) and arc.length == pytest.approx(8.0, abs=1e-6)
     code = main(["verify", "--map", warehouse_yaml, "--vehicle", "tugger-train", str(tmp_path / "xy.csv")])
     assert code == 0, capsys.readouterr().out
     (tmp_path / "bad.csv").write_text("x,y\n1,2\n3,oops\n")
