@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .choices import planner_name as canonical_planner
 from .errors import ConfigError
 from .path import Pose, Segment, TractorPath
 from .repair import RepairPolicy, RepairState, repair
@@ -317,9 +318,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     from .planning import PlannerName, TractorQuery, TractorStatus, plan_tractor
 
     t0 = time.perf_counter()
-    from .choices import planner_name as _canonical_planner
-
-    planner_name = PlannerName(_canonical_planner(request.planner))  # OMPL spellings too: BITstar, RRTConnect
+    planner_name = PlannerName(canonical_planner(request.planner))  # OMPL spellings too: BITstar, RRTConnect
     limit = steering_limit(vehicle)
     if not (limit.gamma_max > 0 and math.isfinite(limit.gamma_max)):
         raise ConfigError("tractor.max_curvature", None,
