@@ -8,6 +8,7 @@ exceptions: they come back as result values with a status.
 
 from __future__ import annotations
 
+import reprlib
 from typing import Any
 
 __all__ = [
@@ -46,7 +47,25 @@ class InputError(TrailerPlannerError, ValueError):
         self.reason = reason
         self.source = source
         where = f"{source}: " if source else ""
-        super().__init__(f"{where}{field} = {value!r}: {reason}")
+        # one line of bounded length whatever the value is (a huge or nested value, a newline)
+        message = f"{where}{field} = {_short(value)}: {reason}"
+        super().__init__(" ".join(message.split()))
+
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = 80
+_REPR.maxother = 80
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 6
+_REPR.maxlevel = 3
+
+
+def _short(value: Any) -> str:
+    """``repr(value)`` cut to about 100 characters, safe for recursive or huge values."""
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a value whose repr fails still gets a message
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= 120 else text[:117] + "..."
 
 
 class VehicleError(InputError):

@@ -38,6 +38,7 @@ import numpy as np
 
 from .errors import PathError
 from .geometry import wrap_angle
+from .validate import LIMITS, angle, coordinate, integer, real
 from .vehicle import Vehicle
 
 __all__ = [
@@ -59,6 +60,11 @@ class Pose:
     x: float
     y: float
     yaw: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x", coordinate(self.x, "pose.x", PathError))
+        object.__setattr__(self, "y", coordinate(self.y, "pose.y", PathError))
+        object.__setattr__(self, "yaw", angle(self.yaw, "pose.yaw", PathError))
 
     def as_array(self) -> np.ndarray:
         return np.array([self.x, self.y, self.yaw], dtype=float)
@@ -83,6 +89,31 @@ class Segment:
     curvature: float
     direction: int
     length: float
+
+    def __post_init__(self) -> None:
+        _check_segment(self, "segment")
+
+
+def _check_segment(seg: "Segment", where: str) -> None:
+    """The one rule for a segment: |curvature| <= max_curvature, direction +-1, 0 <= length <= max_path_length."""
+    object.__setattr__(seg, "curvature", real(seg.curvature, f"{where}.curvature", PathError,
+                                              low=-LIMITS.max_curvature, high=LIMITS.max_curvature, unit="1/m"))
+    direction = integer(seg.direction, f"{where}.direction", PathError, low=-1, high=1)
+    if direction == 0:
+        raise PathError(f"{where}.direction", seg.direction, "must be 1 or -1")
+    object.__setattr__(seg, "direction", direction)
+    object.__setattr__(seg, "length", real(seg.length, f"{where}.length", PathError, low=0.0,
+                                           high=LIMITS.max_path_length, unit="m"))
+
+
+def _check_node_count(lengths: np.ndarray, step: float) -> None:
+    """Refuse a sampling that would exceed :attr:`planner.validate.Limits.max_nodes` (bounded memory)."""
+    count = float(np.sum(np.maximum(1.0, np.ceil(np.asarray(lengths, dtype=float) / step)) + 1.0))
+    if count > LIMITS.max_nodes:
+        total = float(np.sum(lengths))
+        raise PathError("step", step, f"would sample the {total:g} m path at {count:.3g} nodes; at most "
+                                      f"{LIMITS.max_nodes} are allowed: use a step of at least "
+                                      f"{total / (LIMITS.max_nodes - 2 * len(lengths)):.3g} m")
 
 
 def _arc_points(start: np.ndarray, curvature, direction, u):
@@ -160,13 +191,18 @@ class TractorPath:
     segments: tuple[Segment, ...]
 
     def __post_init__(self):
+        if not isinstance(self.start, Pose):
+            raise PathError("start", self.start, "must be a Pose")
+        if not isinstance(self.segments, (tuple, list)):
+            raise PathError("segments", self.segments, "must be a tuple of Segment")
+        object.__setattr__(self, "segments", tuple(self.segments))
         for k, seg in enumerate(self.segments):
-            if not (math.isfinite(seg.length) and seg.length >= 0):
-                raise PathError(f"segments[{k}].length", seg.length, "must be a finite number >= 0 (m)")
-            if seg.direction not in (1, -1):
-                raise PathError(f"segments[{k}].direction", seg.direction, "must be 1 or -1")
-            if not math.isfinite(seg.curvature):
-                raise PathError(f"segments[{k}].curvature", seg.curvature, "must be finite (1/m)")
+            if not isinstance(seg, Segment):
+                raise PathError(f"segments[{k}]", seg, "must be a Segment")
+        total = sum(seg.length for seg in self.segments)
+        if total > LIMITS.max_path_length:
+            raise PathError("segments", f"{total:g} m in total",
+                            f"a path may be at most {LIMITS.max_path_length:g} m long")
 
     @property
     def length(self) -> float:
@@ -205,6 +241,7 @@ class TractorPath:
         if not self.segments:
             raise PathError("segments", [], "a path needs at least one segment")
         segs = self.segments
+        _check_node_count(np.array([seg.length for seg in segs]), step)
         return _nodes_from_arcs(
             self.segment_starts(),
             [s.curvature for s in segs],
@@ -247,12 +284,20 @@ class SampledPath:
 
     @classmethod
     def from_arrays(cls, x, y, yaw, curvature=None, direction=None, s=None) -> "SampledPath":
-        poses = np.stack([np.asarray(x, float), np.asarray(y, float), np.asarray(yaw, float)], -1)
+        try:
+            poses = np.stack([np.asarray(x, float), np.asarray(y, float), np.asarray(yaw, float)], -1)
+        except (TypeError, ValueError) as exc:
+            raise PathError("samples", "x, y, yaw", f"must be three equal-length sequences of numbers "
+                                                    f"({' '.join(str(exc).split())[:80]})") from None
         if poses.ndim != 2 or len(poses) < 2:
             raise PathError("samples", len(poses), "a sampled path needs at least 2 samples")
-        if not np.all(np.isfinite(poses)):
-            bad = int(np.argwhere(~np.isfinite(poses))[0, 0])
-            raise PathError(f"samples[{bad}]", poses[bad].tolist(), "x, y, yaw must be finite")
+        if len(poses) > LIMITS.max_samples:
+            raise PathError("samples", len(poses), f"a sampled path may have at most {LIMITS.max_samples} samples")
+        ok = np.isfinite(poses) & (np.abs(poses) <= np.array([LIMITS.max_coordinate, LIMITS.max_coordinate, 1e6]))
+        if not np.all(ok):
+            bad = int(np.argwhere(~ok)[0, 0])
+            raise PathError(f"samples[{bad}]", poses[bad].tolist(),
+                            f"x, y must be finite within +-{LIMITS.max_coordinate:g} m, yaw within +-1e6 rad")
         if direction is None:
             direction = np.ones(len(poses))
         direction = np.asarray(direction, dtype=float)
@@ -273,9 +318,15 @@ class SampledPath:
                 k = np.where(ds > 0, dyaw / (direction[:-1] * ds), 0.0)
             curvature = np.concatenate([k, k[-1:]])
         curvature = np.asarray(curvature, dtype=float)
-        if not np.all(np.isfinite(curvature)):
-            bad = int(np.argwhere(~np.isfinite(curvature))[0, 0])
-            raise PathError(f"samples[{bad}].curvature", curvature[bad], "must be finite (1/m)")
+        if curvature.shape != (len(poses),) or direction.shape != (len(poses),) or s.shape != (len(poses),):
+            raise PathError("samples", len(poses), "curvature, direction and s need one value per sample")
+        ok = np.abs(curvature) <= LIMITS.max_curvature
+        if not np.all(ok):
+            bad = int(np.argwhere(~ok)[0, 0])
+            raise PathError(f"samples[{bad}].curvature", float(curvature[bad]),
+                            f"must be finite, in [-{LIMITS.max_curvature:g}, {LIMITS.max_curvature:g}] 1/m")
+        if s[-1] - s[0] > LIMITS.max_path_length:
+            raise PathError("samples", f"{s[-1] - s[0]:g} m", f"a path may be at most {LIMITS.max_path_length:g} m long")
         return cls(s=s, poses=poses, curvature=curvature, direction=direction)
 
     @property
@@ -301,6 +352,7 @@ class SampledPath:
         if not step > 0:
             raise PathError("step", step, "must be > 0 (m)")
         lengths = np.diff(self.s)
+        _check_node_count(lengths, step)
         return _nodes_from_arcs(
             self.poses[:-1], self.curvature[:-1], self.direction[:-1], lengths, step, s0=self.s[:-1]
         )

@@ -13,15 +13,13 @@ unknown, and (``scale``/``raw`` modes) values in between.
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
-import numbers
 import os
-import re
-import secrets
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any, BinaryIO, Callable
+from typing import Any
 
 import numpy as np
 import yaml
@@ -29,6 +27,8 @@ from PIL import Image, UnidentifiedImageError
 from scipy import ndimage
 
 from planner.errors import MapError
+from planner.files import write_atomic
+from planner.validate import LIMITS, angle, coordinate, is_real, read_yaml, real
 
 __all__ = [
     "FREE",
@@ -54,9 +54,6 @@ _YAML_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "fre
 _REQUIRED_YAML_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 # Pillow's name for the writer of binary PGM files.
 _PIL_FORMAT = {"pgm": "PPM", "png": "PNG", "bmp": "BMP"}
-# YAML 1.1 (PyYAML) leaves "1e-3" as a string, while yaml-cpp (Nav2) reads it as a
-# number; accept plain decimal/exponent strings so such maps load as in Nav2.
-_NUMBER_TEXT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +105,7 @@ class OccupancyGrid:
         values = np.asarray(self.values)
         if values.ndim != 2 or values.shape[0] < 1 or values.shape[1] < 1:
             raise MapError("values", f"array of shape {values.shape}", "must be a non-empty 2-D array", src)
+        _check_cells(values.shape[0], values.shape[1], src)
         if not np.issubdtype(values.dtype, np.integer):
             raise MapError("values", f"array of dtype {values.dtype}", "must hold integers", src)
         low, high = int(values.min()), int(values.max())
@@ -397,16 +395,11 @@ def load_map(yaml_path: str | os.PathLike, *, unknown_is_occupied: bool = True) 
         occupied_thresh``, an unknown mode, and a missing, unreadable or non-image
         image file.
     """
+    if not isinstance(yaml_path, (str, os.PathLike)) or not str(yaml_path):
+        raise MapError("yaml_path", yaml_path, "must be the path of a map YAML file")
     path = Path(yaml_path)
     src = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MapError("yaml", src, f"cannot read the map file ({_why(exc)})", src) from exc
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise MapError("yaml", src, f"not valid YAML ({_why(exc)})", src) from exc
+    doc = read_yaml(path, MapError, "yaml")
     if not isinstance(doc, dict):
         raise MapError("yaml", src, "must be a mapping with keys " + ", ".join(_YAML_KEYS), src)
     for key, value in doc.items():
@@ -460,6 +453,8 @@ def load_image_map(
     MapError
         For an invalid parameter or a missing, unreadable or non-image file.
     """
+    if not isinstance(image_path, (str, os.PathLike)) or not str(image_path):
+        raise MapError("image_path", image_path, "must be the path of an image file")
     path = Path(image_path)
     src = str(path)
     params = _validated_params(
@@ -498,6 +493,8 @@ def load_any(
     -------
     OccupancyGrid
     """
+    if not isinstance(path, (str, os.PathLike)) or not str(path):
+        raise MapError("map", path, "must be the path of a map YAML file or an image")
     p = Path(path)
     if p.suffix.lower() in _YAML_SUFFIXES:
         if resolution is not None:
@@ -575,8 +572,10 @@ def save_map(grid: OccupancyGrid, yaml_path: str | os.PathLike, image_format: st
         "free_thresh": float(grid.free_thresh),
     }
     text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
-    _atomic_write(folder / image_name, lambda fh: image.save(fh, format=_PIL_FORMAT[fmt]))
-    _atomic_write(yaml_path, lambda fh: fh.write(text.encode("utf-8")))
+    encoded = io.BytesIO()
+    image.save(encoded, format=_PIL_FORMAT[fmt])
+    write_atomic(folder / image_name, encoded.getvalue())
+    write_atomic(yaml_path, text)
     return yaml_path
 
 
@@ -588,28 +587,21 @@ def _points(xy: Any) -> np.ndarray:
     return pts
 
 
-def _is_real(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+_is_real = is_real
 
 
-def _number(field: str, value: Any, source: str | None) -> float:
-    if isinstance(value, str) and _NUMBER_TEXT.fullmatch(value.strip()):
-        value = float(value)
-    if not _is_real(value):
-        raise MapError(field, value, "must be a number", source)
-    number = float(value)
-    if not math.isfinite(number):
-        raise MapError(field, value, "must be finite", source)
-    return number
+def _check_cells(rows: int, cols: int, source: str | None) -> None:
+    """The one bound on grid size (:attr:`planner.validate.Limits.max_cells`), checked before decoding."""
+    if rows * cols > LIMITS.max_cells:
+        raise MapError("image", f"{cols} x {rows} cells",
+                       f"a map may have at most {LIMITS.max_cells} cells (memory stays below ~2.3 GB)", source)
 
 
 def _validated_params(raw: dict[str, Any], source: str | None) -> dict[str, Any]:
     """Check and normalise the map_server parameters (everything but the image)."""
     out: dict[str, Any] = {}
-    resolution = _number("resolution", raw["resolution"], source)
-    if resolution <= 0:
-        raise MapError("resolution", raw["resolution"], "must be > 0 (metres per cell)", source)
-    out["resolution"] = resolution
+    out["resolution"] = real(raw["resolution"], "resolution", MapError, low=LIMITS.min_resolution,
+                             high=LIMITS.max_resolution, unit="metres per cell", source=source)
 
     origin = raw["origin"]
     if isinstance(origin, np.ndarray):
@@ -618,7 +610,9 @@ def _validated_params(raw: dict[str, Any], source: str | None) -> dict[str, Any]
         raise MapError("origin", origin, "must be a list [x, y, yaw]", source)
     if len(origin) != 3:
         raise MapError("origin", origin, f"must have exactly 3 elements [x, y, yaw], not {len(origin)}", source)
-    out["origin"] = tuple(_number(f"origin[{i}]", v, source) for i, v in enumerate(origin))
+    out["origin"] = (coordinate(origin[0], "origin[0]", MapError, source=source),
+                     coordinate(origin[1], "origin[1]", MapError, source=source),
+                     angle(origin[2], "origin[2]", MapError, source=source))
 
     negate = raw.get("negate", False)
     if isinstance(negate, (bool, np.bool_)) or (_is_real(negate) and negate in (0, 1)):
@@ -627,10 +621,7 @@ def _validated_params(raw: dict[str, Any], source: str | None) -> dict[str, Any]
         raise MapError("negate", negate, "must be 0, 1, true or false", source)
 
     for key in ("occupied_thresh", "free_thresh"):
-        value = _number(key, raw[key], source)
-        if not 0.0 <= value <= 1.0:
-            raise MapError(key, raw[key], "must lie in [0, 1]", source)
-        out[key] = value
+        out[key] = real(raw[key], key, MapError, low=0.0, high=1.0, source=source)
     if out["free_thresh"] >= out["occupied_thresh"]:
         raise MapError(
             "free_thresh",
@@ -640,7 +631,7 @@ def _validated_params(raw: dict[str, Any], source: str | None) -> dict[str, Any]
         )
 
     mode = raw.get("mode", "trinary")
-    if mode not in MODES:
+    if not isinstance(mode, str) or mode not in MODES:
         raise MapError("mode", mode, "must be one of " + ", ".join(MODES), source)
     out["mode"] = mode
     return out
@@ -655,6 +646,7 @@ def _read_cells(path: Path, params: dict[str, Any], *, field: str, value: Any, s
     """Decode an image file into grid values (row 0 at the bottom)."""
     try:
         with Image.open(path) as image:
+            _check_cells(image.size[1], image.size[0], source)
             image.load()
             colour_sum, alpha, maxval = _channels(image, field, value, source)
     except FileNotFoundError as exc:
@@ -776,18 +768,3 @@ def _canonical_level(value: int, mode: str, negate: bool) -> float:
     else:
         level = 255.0 * (100 - value) / 100.0
     return 255.0 - level if negate else level
-
-
-def _atomic_write(path: Path, write: Callable[[BinaryIO], Any]) -> None:
-    # A named temporary opened with "x" (not mkstemp) so the final file gets
-    # the usual umask-derived permissions rather than 0600.
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        with open(tmp, "xb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise

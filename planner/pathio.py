@@ -34,6 +34,7 @@ import numpy as np
 from .errors import PathError
 from .kinematics import ChainTrajectory, Pose, SampledPath, Segment, TractorPath
 from .report import to_jsonable, write_atomic
+from .validate import LIMITS, read_json, real
 
 __all__ = ["load_path", "path_from_dict", "path_to_dict", "chain_to_dict", "samples_csv", "FORMAT"]
 
@@ -45,9 +46,8 @@ _SAMPLE_KEYS = {"s", "x", "y", "yaw", "curvature", "direction", "speed", "t"}
 
 
 def _num(value: Any, name: str, source) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise PathError(name, value, "must be a finite number", source)
-    return float(value)
+    # ranges are checked by Pose, Segment and SampledPath, the one home of each rule
+    return real(value, name, PathError, source=source)
 
 
 def path_from_dict(data: Any, source: str | None = None) -> TractorPath | SampledPath:
@@ -69,9 +69,14 @@ def path_from_dict(data: Any, source: str | None = None) -> TractorPath | Sample
         for key in ("x", "y", "yaw"):
             if key not in start:
                 raise PathError(f"start.{key}", None, "is required", source)
-        pose = Pose(*(_num(start[k], f"start.{k}", source) for k in ("x", "y", "yaw")))
+        try:
+            pose = Pose(*(_num(start[k], f"start.{k}", source) for k in ("x", "y", "yaw")))
+        except PathError as exc:
+            raise PathError(exc.field.replace("pose.", "start."), exc.value, exc.reason, source) from None
         if not isinstance(data["segments"], list) or not data["segments"]:
             raise PathError("segments", data["segments"], "must be a non-empty list", source)
+        if len(data["segments"]) > LIMITS.max_samples:
+            raise PathError("segments", len(data["segments"]), f"at most {LIMITS.max_samples} segments", source)
         segments = []
         for k, seg in enumerate(data["segments"]):
             where = f"segments[{k}]"
@@ -87,15 +92,22 @@ def path_from_dict(data: Any, source: str | None = None) -> TractorPath | Sample
             if direction not in (1, -1) or isinstance(direction, bool):
                 raise PathError(f"{where}.direction", direction, "must be 1 or -1", source)
             length = _num(seg["length"], f"{where}.length", source)
-            if length < 0:
-                raise PathError(f"{where}.length", length, "must be >= 0 (m)", source)
-            segments.append(Segment(_num(seg["curvature"], f"{where}.curvature", source), int(direction), length))
-        return TractorPath(pose, tuple(segments))
+            try:
+                segments.append(Segment(_num(seg["curvature"], f"{where}.curvature", source), int(direction),
+                                        length))
+            except PathError as exc:
+                raise PathError(exc.field.replace("segment.", f"{where}."), exc.value, exc.reason, source) from None
+        try:
+            return TractorPath(pose, tuple(segments))
+        except PathError as exc:
+            raise PathError(exc.field, exc.value, exc.reason, source) from None
     if "samples" in data:
         samples = data["samples"]
         if not isinstance(samples, list) or len(samples) < 2:
             raise PathError("samples", samples if not isinstance(samples, list) else len(samples),
                             "must be a list of at least 2 samples", source)
+        if len(samples) > LIMITS.max_samples:
+            raise PathError("samples", len(samples), f"at most {LIMITS.max_samples} samples", source)
         cols: dict[str, list] = {k: [] for k in _SAMPLE_KEYS}
         for k, sample in enumerate(samples):
             if not isinstance(sample, dict):
@@ -118,23 +130,18 @@ def path_from_dict(data: Any, source: str | None = None) -> TractorPath | Sample
                 raise PathError(f"samples[].{key}", len(cols[key]), f"must be given for all {n} samples or none", source)
             return cols[key]
 
-        return SampledPath.from_arrays(cols["x"], cols["y"], cols["yaw"], column("curvature"),
-                                       column("direction"), column("s"))
+        try:
+            return SampledPath.from_arrays(cols["x"], cols["y"], cols["yaw"], column("curvature"),
+                                           column("direction"), column("s"))
+        except PathError as exc:
+            raise PathError(exc.field, exc.value, exc.reason, source) from None
     raise PathError("segments", None, "a path needs 'segments' (with 'start') or 'samples'", source)
 
 
 def load_path(path: str | Path) -> TractorPath | SampledPath:
     """Load a JSON path file; raises :class:`PathError` naming the field and value."""
-    text_path = str(path)
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise PathError("path", text_path, f"cannot be read ({exc.strerror or exc})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise PathError(f"line {exc.lineno}", text_path, f"is not valid JSON ({exc.msg})") from None
-    return path_from_dict(data, source=text_path)
+    data = read_json(path, PathError, "path")
+    return path_from_dict(data, source=str(path))
 
 
 def path_to_dict(path: TractorPath | SampledPath) -> dict:

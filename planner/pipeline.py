@@ -24,9 +24,11 @@ import enum
 import math
 import time
 from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
+from . import validate as val
 from .errors import ConfigError
 from .kinematics import Pose, Segment, TractorPath
 from .maps import OccupancyGrid
@@ -107,28 +109,7 @@ class PlanRequest:
     speed: SpeedLimits = field(default_factory=SpeedLimits)
 
     def __post_init__(self):
-        if not (isinstance(self.time_limit, (int, float)) and self.time_limit > 0 and math.isfinite(self.time_limit)):
-            raise ConfigError("time_limit", self.time_limit, "must be a positive number of seconds")
-        if not (self.radius_margin >= 1.0 and math.isfinite(self.radius_margin)):
-            raise ConfigError("radius_margin", self.radius_margin, "must be >= 1")
-        for name in ("tractor_clearance", "obstacle_clearance", "unit_clearance"):
-            value = getattr(self, name)
-            if not (value >= 0 and math.isfinite(value)):
-                raise ConfigError(name, value, "must be a number of metres >= 0")
-        if not (isinstance(self.max_attempts, int) and self.max_attempts >= 1):
-            raise ConfigError("max_attempts", self.max_attempts, "must be an integer >= 1")
-        if self.max_iterations is not None and not (isinstance(self.max_iterations, int) and self.max_iterations > 0):
-            raise ConfigError("max_iterations", self.max_iterations, "must be a positive integer")
-        if self.improve_time is not None and not (self.improve_time >= 0 and math.isfinite(self.improve_time)):
-            raise ConfigError("improve_time", self.improve_time, "must be a number of seconds >= 0")
-        if not (0 < self.align_tolerance < math.pi):
-            raise ConfigError("align_tolerance", self.align_tolerance, "must be in (0, pi) rad")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
-            raise ConfigError("seed", self.seed, "must be an integer >= 0")
-        for name in ("start", "goal"):
-            pose = getattr(self, name)
-            if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
-                raise ConfigError(name, (pose.x, pose.y, pose.yaw), "must be finite numbers")
+        _check_request(self)
 
     def to_dict(self) -> dict:
         return {
@@ -145,6 +126,42 @@ class PlanRequest:
             "speed": {"max_speed": self.speed.max_speed, "max_acceleration": self.speed.max_acceleration,
                       "max_lateral_acceleration": self.speed.max_lateral_acceleration},
         }
+
+
+def _check_request(request: "PlanRequest") -> None:
+    """Every field's type and range, with the helpers and bounds of :mod:`planner.validate`."""
+    err = ConfigError
+    for name in ("start", "goal"):
+        if not isinstance(getattr(request, name), Pose):
+            raise err(name, getattr(request, name), "must be a Pose (x m, y m, yaw rad)")
+    val.text(request.planner, "planner", err, max_chars=50, empty=False)
+    fix = partial(object.__setattr__, request)
+    fix("time_limit", val.seconds(request.time_limit, "time_limit", err))
+    fix("seed", val.integer(request.seed, "seed", err, low=0, high=2**31 - 1))
+    fix("allow_reverse", val.boolean(request.allow_reverse, "allow_reverse", err))
+    fix("align", val.boolean(request.align, "align", err))
+    fix("align_tolerance", val.real(request.align_tolerance, "align_tolerance", err, low=0.0, high=math.pi,
+                                  low_open=True, high_open=True, unit="rad"))
+    fix("radius_margin", val.real(request.radius_margin, "radius_margin", err, low=1.0, high=100.0))
+    for name in ("tractor_clearance", "obstacle_clearance", "unit_clearance"):
+        fix(name, val.length(getattr(request, name), name, err, zero=True))
+    fix("max_attempts", val.integer(request.max_attempts, "max_attempts", err, low=1, high=val.LIMITS.max_attempts))
+    if request.max_iterations is not None:
+        fix("max_iterations", val.integer(request.max_iterations, "max_iterations", err, low=1,
+                                        high=val.LIMITS.max_iterations))
+    if request.improve_time is not None:
+        fix("improve_time", val.seconds(request.improve_time, "improve_time", err, zero=True))
+    if request.initial_joint_angles is not None:
+        angles = request.initial_joint_angles
+        if not isinstance(angles, (tuple, list)) or len(angles) > val.LIMITS.max_trailers:
+            raise err("initial_joint_angles", angles, "must be a tuple of one angle (rad) per trailer")
+        fix("initial_joint_angles", tuple(val.real(a, f"initial_joint_angles[{k}]", err, low=-math.pi, high=math.pi,
+                                                 unit="rad") for k, a in enumerate(angles)))
+    if request.verify_step is not None:
+        fix("verify_step", val.real(request.verify_step, "verify_step", err, low=val.LIMITS.min_step, high=10.0,
+                                  unit="m"))
+    if not isinstance(request.speed, SpeedLimits):
+        raise err("speed", request.speed, "must be a SpeedLimits")
 
 
 @dataclass(frozen=True)

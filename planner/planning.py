@@ -77,6 +77,7 @@ import numbers
 import time
 import weakref
 from dataclasses import dataclass
+from functools import partial
 from typing import Callable, Sequence
 
 import numpy as np
@@ -84,6 +85,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from . import validate as v
 from .errors import ConfigError
 from .footprint import clearance_lower_bound, covering_circles
 from .kinematics import Pose, Segment, TractorPath
@@ -217,28 +219,27 @@ class TractorQuery:
     improve_time: float | None = None
 
     def __post_init__(self):
-        if self.improve_time is not None and not (_finite(self.improve_time) and self.improve_time >= 0):
-            raise ConfigError("improve_time", self.improve_time, "must be a number of seconds >= 0")
+        err, fix = ConfigError, partial(object.__setattr__, self)
+        if self.improve_time is not None:
+            fix("improve_time", v.seconds(self.improve_time, "improve_time", err, zero=True))
         object.__setattr__(self, "planner", _planner_name(self.planner))
         for name in ("start", "goal"):
             pose = getattr(self, name)
-            if not isinstance(pose, Pose) or not all(_finite(v) for v in (pose.x, pose.y, pose.yaw)):
+            if not isinstance(pose, Pose):
                 raise ConfigError(name, pose, "must be a Pose of finite numbers (m, m, rad)")
-        if not (_finite(self.turning_radius) and self.turning_radius > 0):
-            raise ConfigError("turning_radius", self.turning_radius, "must be a positive number of metres")
-        if not (_finite(self.time_limit) and self.time_limit > 0):
-            raise ConfigError("time_limit", self.time_limit, "must be a positive number of seconds")
-        if not (_whole(self.seed) and 0 <= self.seed < 2**32 - 1):
-            raise ConfigError("seed", self.seed, "must be an integer in [0, 2**32 - 2]")
-        object.__setattr__(self, "seed", int(self.seed))
-        if not (_finite(self.clearance) and self.clearance >= 0):
-            raise ConfigError("clearance", self.clearance, "must be a number of metres >= 0")
-        if self.check_resolution is not None and not (_finite(self.check_resolution) and self.check_resolution > 0):
-            raise ConfigError("check_resolution", self.check_resolution, "must be a positive number of metres")
+        fix("turning_radius", v.real(self.turning_radius, "turning_radius", err, low=1.0 / v.LIMITS.max_curvature,
+                                     high=1e4, unit="m"))
+        fix("time_limit", v.seconds(self.time_limit, "time_limit", err))
+        fix("seed", v.integer(self.seed, "seed", err, low=0, high=2**32 - 2))
+        fix("clearance", v.length(self.clearance, "clearance", err, zero=True))
+        fix("allow_reverse", v.boolean(self.allow_reverse, "allow_reverse", err))
+        fix("simplify", v.boolean(self.simplify, "simplify", err))
+        if self.check_resolution is not None:
+            fix("check_resolution", v.real(self.check_resolution, "check_resolution", err, low=v.LIMITS.min_step,
+                                           high=10.0, unit="m"))
         if self.max_iterations is not None:
-            if not (_whole(self.max_iterations) and self.max_iterations > 0):
-                raise ConfigError("max_iterations", self.max_iterations, "must be a positive integer")
-            object.__setattr__(self, "max_iterations", int(self.max_iterations))
+            fix("max_iterations", v.integer(self.max_iterations, "max_iterations", err, low=1,
+                                            high=v.LIMITS.max_iterations))
         body = self.footprint
         if not isinstance(body, Body) or not (
             _finite(body.front) and _finite(body.rear) and _finite(body.width)

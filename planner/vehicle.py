@@ -25,6 +25,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import VehicleError
+from .validate import LIMITS, length, parse_yaml, read_yaml, real, text
 
 __all__ = [
     "Body",
@@ -49,6 +50,10 @@ class Body:
     front: float
     rear: float
     width: float
+
+    def __post_init__(self) -> None:
+        for name, value in zip(("front", "rear", "width"), _body_numbers(self.front, self.rear, self.width, "body")):
+            object.__setattr__(self, name, value)
 
     @property
     def length(self) -> float:
@@ -85,6 +90,11 @@ class Tractor:
     hitch_offset: float = 0.0
     max_curvature: float = math.inf
 
+    def __post_init__(self) -> None:
+        _is_body(self.body, "tractor.body")
+        object.__setattr__(self, "hitch_offset", _offset(self.hitch_offset, "tractor.hitch_offset"))
+        object.__setattr__(self, "max_curvature", _lock(self.max_curvature, "tractor.max_curvature"))
+
 
 @dataclass(frozen=True)
 class Trailer:
@@ -112,6 +122,18 @@ class Trailer:
     hitch_offset: float = 0.0
     hitch_region_radius: float | None = None
 
+    def __post_init__(self) -> None:
+        _is_body(self.body, "trailer.body")
+        object.__setattr__(self, "tongue", length(self.tongue, "trailer.tongue", VehicleError))
+        limit = real(self.joint_limit, "trailer.joint_limit", VehicleError, low=0.0, high=math.pi,
+                     low_open=True, high_open=True, unit="rad")
+        object.__setattr__(self, "joint_limit", limit)
+        object.__setattr__(self, "hitch_offset", _offset(self.hitch_offset, "trailer.hitch_offset"))
+        if self.hitch_region_radius is not None:
+            object.__setattr__(self, "hitch_region_radius",
+                               length(self.hitch_region_radius, "trailer.hitch_region_radius", VehicleError,
+                                      zero=True))
+
 
 @dataclass(frozen=True)
 class Vehicle:
@@ -121,6 +143,23 @@ class Vehicle:
     tractor: Tractor
     trailers: tuple[Trailer, ...] = ()
     description: str = ""
+
+    def __post_init__(self) -> None:
+        text(self.name, "name", VehicleError, max_chars=200, empty=False)
+        text(self.description, "description", VehicleError, max_chars=2000)
+        if not isinstance(self.tractor, Tractor):
+            raise VehicleError("tractor", self.tractor, "must be a Tractor")
+        if not isinstance(self.trailers, (tuple, list)):
+            raise VehicleError("trailers", self.trailers, "must be a tuple of Trailer")
+        object.__setattr__(self, "trailers", tuple(self.trailers))
+        if len(self.trailers) > LIMITS.max_trailers:
+            raise VehicleError("trailers", f"{len(self.trailers)} trailers",
+                               f"at most {LIMITS.max_trailers} trailers are supported (the steering analysis "
+                               "grows steeply beyond)")
+        for k, trailer in enumerate(self.trailers):
+            if not isinstance(trailer, Trailer):
+                raise VehicleError(f"trailers[{k}]", trailer, "must be a Trailer")
+        _check_straight_chain(self)
 
     @property
     def n_trailers(self) -> int:
@@ -166,6 +205,61 @@ class Vehicle:
         return front + rear
 
 
+def _body_numbers(front, rear, width, where: str, source: str | None = None) -> tuple[float, float, float]:
+    """The one rule for a body rectangle: each extent within +-max_length, width and length >= min_length."""
+    f = length(front, f"{where}.front", VehicleError, signed=True, zero=True, source=source)
+    r = length(rear, f"{where}.rear", VehicleError, signed=True, zero=True, source=source)
+    w = length(width, f"{where}.width", VehicleError, source=source)
+    if not LIMITS.min_length <= f + r <= LIMITS.max_length:
+        raise VehicleError(f"{where}.rear", rear, f"front + rear (the body length, {f + r:g} m) must be in "
+                           f"[{LIMITS.min_length:g}, {LIMITS.max_length:g}] m", source)
+    return f, r, w
+
+
+def _offset(value, field: str, source: str | None = None) -> float:
+    return length(value, field, VehicleError, signed=True, zero=True, source=source)
+
+
+def _lock(value, field: str, source: str | None = None) -> float:
+    return real(value, field, VehicleError, low=0.0, low_open=True, high=LIMITS.max_curvature, unit="1/m",
+                allow_inf=True, source=source)
+
+
+def _is_body(body, field: str) -> None:
+    if not isinstance(body, Body):
+        raise VehicleError(field, body, "must be a Body")
+
+
+def unit_name(i: int) -> str:
+    return "tractor" if i == 0 else f"trailer {i}"
+
+
+def _check_straight_chain(vehicle: "Vehicle", source: str | None = None) -> None:
+    """Refuse a vehicle whose non-adjacent bodies overlap with the chain straight.
+
+    Adjacent units may overlap near their shared hitch (a fifth wheel, a
+    drawbar eye: see :func:`planner.interunit.hitch_region_radius`); units two
+    or more apart cannot, since no joint angle separates them when straight.
+    Body i spans ``[x_i - rear_i, x_i + front_i]`` along the straight chain,
+    with axles at ``x_i = x_(i-1) - L_(i-1)b - L_if``; all widths are > 0, so
+    overlapping spans mean overlapping rectangles.
+    """
+    x, spans = 0.0, [(-vehicle.tractor.body.rear, vehicle.tractor.body.front)]
+    ahead = vehicle.tractor
+    for trailer in vehicle.trailers:
+        x = x - ahead.hitch_offset - trailer.tongue
+        spans.append((x - trailer.body.rear, x + trailer.body.front))
+        ahead = trailer
+    for i in range(len(spans)):
+        for j in range(i + 2, len(spans)):
+            depth = min(spans[i][1], spans[j][1]) - max(spans[i][0], spans[j][0])
+            if depth > 1e-9:
+                raise VehicleError(
+                    "trailers", f"{unit_name(i)} and {unit_name(j)}",
+                    f"these bodies overlap by {depth:.3f} m with the chain straight, which no vehicle can do",
+                    source)
+
+
 # ---------------------------------------------------------------- YAML edge
 
 _TRACTOR_KEYS = {"front", "rear", "width", "hitch_offset", "max_curvature"}
@@ -175,15 +269,6 @@ _TRAILER_KEYS = {
 }
 _TRAILER_REQUIRED = {"tongue", "joint_limit_deg", "front", "rear", "width"}
 _TOP_KEYS = {"name", "description", "tractor", "trailers"}
-
-
-def _number(value: Any, field_name: str, source: str | None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise VehicleError(field_name, value, "must be a number", source)
-    value = float(value)
-    if not math.isfinite(value):
-        raise VehicleError(field_name, value, "must be finite", source)
-    return value
 
 
 def _check_keys(data: Any, allowed: set[str], required: set[str], where: str, source):
@@ -202,18 +287,14 @@ def _check_keys(data: Any, allowed: set[str], required: set[str], where: str, so
 
 
 def _body(data: Mapping, where: str, source) -> Body:
-    front = _number(data["front"], f"{where}.front", source)
-    rear = _number(data["rear"], f"{where}.rear", source)
-    width = _number(data["width"], f"{where}.width", source)
-    if width <= 0:
-        raise VehicleError(f"{where}.width", width, "must be > 0", source)
-    if front + rear <= 0:
-        raise VehicleError(f"{where}.rear", rear, "front + rear (the body length) must be > 0", source)
-    return Body(front, rear, width)
+    return Body(*_body_numbers(data["front"], data["rear"], data["width"], where, source))
 
 
 def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
     """Build a :class:`Vehicle` from the YAML mapping; unknown keys are errors.
+
+    Every number is checked against the supported ranges of
+    :data:`planner.validate.LIMITS` (lengths 1 mm..100 m, at most 12 trailers).
 
     Raises
     ------
@@ -221,53 +302,55 @@ def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
         Naming the field and value of the first problem found.
     """
     _check_keys(data, _TOP_KEYS, {"tractor"}, "", source)
-    name = data.get("name", Path(source).stem if source else "vehicle")
-    if not isinstance(name, str) or not name:
-        raise VehicleError("name", name, "must be a non-empty string", source)
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise VehicleError("description", description, "must be a string", source)
+    name = text(data.get("name", Path(source).stem if source else "vehicle"), "name", VehicleError,
+                max_chars=200, empty=False, source=source)
+    description = text(data.get("description", ""), "description", VehicleError, max_chars=2000, source=source)
 
     t = data["tractor"]
     _check_keys(t, _TRACTOR_KEYS, _TRACTOR_REQUIRED, "tractor", source)
     max_curvature = math.inf
     if t.get("max_curvature") is not None:
-        max_curvature = _number(t["max_curvature"], "tractor.max_curvature", source)
-        if max_curvature <= 0:
-            raise VehicleError("tractor.max_curvature", max_curvature, "must be > 0 (1/m)", source)
+        max_curvature = _lock(t["max_curvature"], "tractor.max_curvature", source)
+        if math.isinf(max_curvature):
+            raise VehicleError("tractor.max_curvature", t["max_curvature"],
+                               "must be finite; leave it out (or null) for no steering lock", source)
     tractor = Tractor(
         body=_body(t, "tractor", source),
-        hitch_offset=_number(t.get("hitch_offset", 0.0), "tractor.hitch_offset", source),
+        hitch_offset=_offset(t.get("hitch_offset", 0.0), "tractor.hitch_offset", source),
         max_curvature=max_curvature,
     )
 
     raw_trailers = data.get("trailers", []) or []
     if not isinstance(raw_trailers, list):
         raise VehicleError("trailers", raw_trailers, "must be a list", source)
+    if len(raw_trailers) > LIMITS.max_trailers:
+        raise VehicleError("trailers", f"{len(raw_trailers)} trailers",
+                           f"at most {LIMITS.max_trailers} trailers are supported", source)
     trailers = []
     for k, tr in enumerate(raw_trailers):
         where = f"trailers[{k}]"
         _check_keys(tr, _TRAILER_KEYS, _TRAILER_REQUIRED, where, source)
-        tongue = _number(tr["tongue"], f"{where}.tongue", source)
-        if tongue <= 0:
-            raise VehicleError(f"{where}.tongue", tongue, "must be > 0 (m)", source)
-        limit_deg = _number(tr["joint_limit_deg"], f"{where}.joint_limit_deg", source)
-        if not 0 < limit_deg < 180:
-            raise VehicleError(f"{where}.joint_limit_deg", limit_deg, "must be in (0, 180) degrees", source)
+        tongue = length(tr["tongue"], f"{where}.tongue", VehicleError, source=source)
+        limit_deg = real(tr["joint_limit_deg"], f"{where}.joint_limit_deg", VehicleError, low=0.0, high=180.0,
+                         low_open=True, high_open=True, unit="degrees", source=source)
         region = tr.get("hitch_region_radius")
         if region is not None:
-            region = _number(region, f"{where}.hitch_region_radius", source)
-            if region < 0:
-                raise VehicleError(f"{where}.hitch_region_radius", region, "must be >= 0 (m)", source)
+            region = length(region, f"{where}.hitch_region_radius", VehicleError, zero=True, source=source)
         trailers.append(
             Trailer(
                 tongue=tongue,
                 joint_limit=math.radians(limit_deg),
                 body=_body(tr, where, source),
-                hitch_offset=_number(tr.get("hitch_offset", 0.0), f"{where}.hitch_offset", source),
+                hitch_offset=_offset(tr.get("hitch_offset", 0.0), f"{where}.hitch_offset", source),
                 hitch_region_radius=region,
             )
         )
+    vehicle = Vehicle.__new__(Vehicle)
+    object.__setattr__(vehicle, "name", name)
+    object.__setattr__(vehicle, "tractor", tractor)
+    object.__setattr__(vehicle, "trailers", tuple(trailers))
+    object.__setattr__(vehicle, "description", description)
+    _check_straight_chain(vehicle, source)  # with the file named in the message
     return Vehicle(name=name, tractor=tractor, trailers=tuple(trailers), description=description)
 
 
@@ -308,17 +391,6 @@ def preset_names() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
-def _read_yaml(text: str, source: str):
-    import yaml
-
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        where = f"line {line + 1}" if line is not None else "file"
-        raise VehicleError(where, source, f"is not valid YAML ({getattr(exc, 'problem', exc)})") from None
-
-
 def load_vehicle(spec: str | Path | Vehicle) -> Vehicle:
     """Load a vehicle from a preset name or a YAML file path.
 
@@ -335,20 +407,18 @@ def load_vehicle(spec: str | Path | Vehicle) -> Vehicle:
     """
     if isinstance(spec, Vehicle):
         return spec
+    if not isinstance(spec, (str, Path)) or not str(spec):
+        raise VehicleError("vehicle", spec, "must be a preset name, a YAML file path or a Vehicle")
     text_spec = str(spec)
     if text_spec in preset_names():
         ref = resources.files("planner") / "presets" / f"{text_spec}.yaml"
-        return vehicle_from_dict(_read_yaml(ref.read_text(), text_spec), source=f"preset {text_spec}")
+        return vehicle_from_dict(parse_yaml(ref.read_text(), VehicleError, text_spec), source=f"preset {text_spec}")
     path = Path(text_spec)
     if not path.suffix and not path.exists():
         raise VehicleError(
             "vehicle", text_spec, f"is neither a preset ({', '.join(preset_names())}) nor a file"
         )
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise VehicleError("vehicle", text_spec, f"cannot be read ({exc.strerror or exc})") from None
-    return vehicle_from_dict(_read_yaml(text, text_spec), source=text_spec)
+    return vehicle_from_dict(read_yaml(path, VehicleError, "vehicle"), source=text_spec)
 
 
 def with_trailers(vehicle: Vehicle, trailers: tuple[Trailer, ...]) -> Vehicle:

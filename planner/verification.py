@@ -29,6 +29,7 @@ from .interunit import joint_contacts, nonadjacent_clearance, unit_centres, unit
 from .kinematics import ChainTrajectory, PathNodes, SampledPath, TractorPath, simulate
 from .maps import OccupancyGrid
 from .steering import steering_limit
+from .validate import LIMITS, boolean, length, real
 from .vehicle import Vehicle
 
 __all__ = [
@@ -125,17 +126,36 @@ class VerifyOptions:
     initial_joint_angles: tuple[float, ...] | None = None
 
     def __post_init__(self):
-        if self.step is not None and not (self.step > 0 and math.isfinite(self.step)):
-            raise ConfigError("step", self.step, "must be a positive number of metres")
+        if self.step is not None:
+            object.__setattr__(self, "step", real(self.step, "step", ConfigError, low=LIMITS.min_step, high=10.0,
+                                                  unit="m"))
         for name in ("obstacle_clearance", "unit_clearance"):
-            value = getattr(self, name)
-            if not (value >= 0 and math.isfinite(value)):
-                raise ConfigError(name, value, "must be a number of metres >= 0")
+            object.__setattr__(self, name, length(getattr(self, name), name, ConfigError, zero=True))
+        object.__setattr__(self, "check_joint_limits", boolean(self.check_joint_limits, "check_joint_limits",
+                                                               ConfigError))
+        if self.initial_joint_angles is not None:
+            angles = self.initial_joint_angles
+            if not isinstance(angles, (tuple, list)) or len(angles) > LIMITS.max_trailers:
+                raise ConfigError("initial_joint_angles", angles, "must be a tuple of one angle (rad) per trailer")
+            object.__setattr__(self, "initial_joint_angles", tuple(
+                real(a, f"initial_joint_angles[{k}]", ConfigError, low=-math.pi, high=math.pi, unit="rad")
+                for k, a in enumerate(angles)))
 
-    def resolved_step(self, grid: OccupancyGrid) -> float:
+    def resolved_step(self, grid: OccupancyGrid, path_length: float | None = None) -> float:
+        """The node spacing: ``step``, or half a cell within [0.005, 0.05] m.
+
+        The default is coarsened to ``2 * path_length / max_nodes`` when it
+        would sample the path at more than half of
+        :attr:`planner.validate.Limits.max_nodes` nodes (bounded memory; the
+        other half is left for segment ends). An explicit ``step`` is never
+        changed: the path sampler refuses one that needs too many nodes.
+        """
         if self.step is not None:
             return float(self.step)
-        return float(min(0.05, max(0.005, 0.5 * grid.resolution)))
+        default = float(min(0.05, max(0.005, 0.5 * grid.resolution)))
+        if path_length is not None and path_length / default > 0.5 * LIMITS.max_nodes:
+            default = 2.0 * float(path_length) / LIMITS.max_nodes
+        return default
 
 
 @dataclass(frozen=True)
@@ -158,6 +178,7 @@ class VerificationReport:
     unit_names: tuple[str, ...]
     vehicle: Vehicle = field(repr=False)
     trajectory: ChainTrajectory = field(repr=False)
+    warnings: tuple[str, ...] = ()
 
     @property
     def min_obstacle_clearance(self) -> float:
@@ -225,6 +246,7 @@ class VerificationReport:
                  "s": c.s, "x": c.x, "y": c.y}
                 for c in self.obstacle_clearance
             ],
+            "warnings": list(self.warnings),
             "interunit_clearance": self.interunit_clearance,
             "interunit_pair": self.interunit_pair,
             "interunit_s": self.interunit_s,
@@ -247,6 +269,8 @@ class VerificationReport:
                  f"path {self.trajectory.s[-1]:.2f} m)"]
         for v in sorted(self.violations, key=lambda v: v.s_start):
             lines.append("  violation  " + v.describe(self.unit_names))
+        for w in self.warnings:
+            lines.append("  warning    " + w)
         lines.append("unit                 min obstacle clearance     at s      peak |theta|  limit    max off-tracking")
         for u, c in enumerate(self.obstacle_clearance):
             if u == 0:
@@ -462,7 +486,7 @@ def verify(
         ``passed`` is True only when no check fails anywhere.
     """
     options = options or VerifyOptions()
-    step = options.resolved_step(grid)
+    step = options.resolved_step(grid, None if isinstance(path, PathNodes) else path.length)
     world = world or ObstacleWorld(grid)
     traj = simulate(vehicle, path, step=step, initial_joint_angles=options.initial_joint_angles)
     names = ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1))
@@ -556,7 +580,25 @@ def verify(
         unit_names=names,
         vehicle=vehicle,
         trajectory=traj,
+        warnings=_curvature_warnings(vehicle, traj),
     )
+
+
+def _curvature_warnings(vehicle: Vehicle, traj: ChainTrajectory) -> tuple[str, ...]:
+    """Say when the path steers tighter than gamma_0m (deck eq. (9)) though the joints stayed in their limits.
+
+    Such a path passes when it is short enough for the chain not to reach its
+    steady angles; it is not a Dubins/Reeds-Shepp path of the planner's radius.
+    """
+    gamma = steering_limit(vehicle).gamma_max
+    if not (len(traj.s) and math.isfinite(gamma) and gamma > 0):
+        return ()
+    k = int(np.argmax(np.abs(traj.curvature)))
+    peak = float(abs(traj.curvature[k]))
+    if peak <= gamma * (1.0 + 1e-6):
+        return ()
+    return (f"the path's curvature reaches {peak:.4f} 1/m at s = {traj.s[k]:.2f} m, above the steering limit "
+            f"gamma_0m = {gamma:.4f} 1/m: held longer, the chain would exceed a joint limit",)
 
 
 def _outside_depth(grid: OccupancyGrid, point: np.ndarray) -> float:

@@ -1,9 +1,21 @@
 import math
+import os
 
 import pytest
+from hypothesis import HealthCheck, assume, settings
 from hypothesis import strategies as st
 
+from planner.errors import VehicleError
 from planner.vehicle import Body, Tractor, Trailer, Vehicle
+
+# The default run is deterministic: the same examples on every machine and every run, no example
+# database. Exploration (new random examples, more of them) is opt-in:
+#   HYPOTHESIS_PROFILE=explore python -m pytest -m slow ...
+settings.register_profile("default", derandomize=True, database=None, print_blob=True, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("explore", derandomize=False, max_examples=500, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
 @st.composite
@@ -38,7 +50,11 @@ def random_vehicles(draw, max_trailers=10, off_axle=None, min_trailers=0):
                 hitch_offset=offset() if k < n - 1 else 0.0,
             )
         )
-    return Vehicle(name=f"random-{n}", tractor=tractor, trailers=tuple(trailers))
+    try:
+        return Vehicle(name=f"random-{n}", tractor=tractor, trailers=tuple(trailers))
+    except VehicleError:
+        # a chain whose non-adjacent bodies overlap when straight cannot exist (issue 10, item 6)
+        assume(False)
 
 
 @pytest.fixture

@@ -135,15 +135,20 @@ def test_end_pose_and_cusps():
     np.testing.assert_allclose(nodes.poses[-1], [end.x, end.y, end.yaw], atol=1e-12)
 
 
-@pytest.mark.parametrize("segments,field", [
-    ((Segment(0.0, 2, 1.0),), "segments[0].direction"),
-    ((Segment(0.0, 1, -1.0),), "segments[0].length"),
-    ((Segment(float("nan"), 1, 1.0),), "segments[0].curvature"),
+@pytest.mark.parametrize("args,field", [
+    ((0.0, 2, 1.0), "direction"),
+    ((0.0, True, 1.0), "direction"),
+    ((0.0, 1, -1.0), "length"),
+    ((0.0, 1, 1e9), "length"),
+    ((float("nan"), 1, 1.0), "curvature"),
+    ((1e9, 1, 1.0), "curvature"),
 ])
-def test_bad_segments(segments, field):
+def test_bad_segments(args, field):
+    # a Segment is checked when it is built, so a bad one never reaches a path
     with pytest.raises(PathError) as info:
-        TractorPath(Pose(0, 0, 0), segments)
-    assert info.value.field == field
+        Segment(*args)
+    assert info.value.field == f"segment.{field}"
+    assert repr(info.value.value) == repr(args[("curvature", "direction", "length").index(field)])
 
 
 def test_bad_initial_angles(auriga):

@@ -92,7 +92,7 @@ def test_unknown_preset_and_unreadable_file(tmp_path, capsys):
     folder.mkdir()
     assert main(["limits", str(folder)]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "cannot be read" in err
+    assert len(err.splitlines()) == 1 and "cannot read the file" in err
     broken = tmp_path / "broken.yaml"
     broken.write_text("tractor: {front: 1, rear: [\n")
     assert main(["limits", str(broken)]) == 2

@@ -31,7 +31,6 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import tempfile
 import time
 import uuid
 from dataclasses import dataclass
@@ -41,6 +40,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from planner.errors import OptionalDependencyError
+from planner.files import publish_temporary, temporary_beside
 from planner.report import write_atomic
 
 __all__ = [
@@ -201,19 +201,11 @@ def clearance_series(report, grid, idx: np.ndarray | None = None) -> tuple[np.nd
 
 
 def _temporary_beside(path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    return Path(tmp)
+    return temporary_beside(path)
 
 
 def _publish(tmp: Path, path: Path) -> Path:
-    """Give ``tmp`` the mode a new file would have (mkstemp makes it 0600), then rename it to ``path``."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
-    return path
+    return publish_temporary(tmp, path)
 
 
 # Byte outputs (pictures) use the library's one atomic writer.
