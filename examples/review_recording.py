@@ -56,6 +56,8 @@ def main(argv=None) -> int:
     parser.add_argument("--vehicle", default="tugger-train", help="vehicle preset or YAML file")
     parser.add_argument("--time-limit", type=float, default=5.0, help="planning budget in seconds")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--iterations", type=int, default=None,
+                        help="stop each planner run after this many iterations (reproducible on any machine)")
     parser.add_argument("--verify-only", action="store_true", help="verify a hand-made path, do not plan")
     args = parser.parse_args(argv)
 
@@ -84,7 +86,8 @@ def main(argv=None) -> int:
             t = time.perf_counter()
             try:
                 result = plan(grid, vehicle, PlanRequest(start=Pose(*start), goal=Pose(*goal),
-                                                         time_limit=args.time_limit, seed=args.seed))
+                                                         time_limit=args.time_limit, seed=args.seed,
+                                                         max_iterations=args.iterations))
             except NotImplementedError:
                 result = None
             if result is not None:

@@ -11,7 +11,7 @@ import sys
 from typing import Sequence
 
 from .bench_cli import register as register_bench
-from .errors import InputError, OptionalDependencyError, TrailerPlannerError
+from .errors import ConfigError, InputError, OptionalDependencyError, TrailerPlannerError
 
 __all__ = ["main"]
 
@@ -39,14 +39,17 @@ def _cmd_limits(args) -> int:
     from .steering import steering_limit
     from .vehicle import load_vehicle
 
+    from .files import atomic_path
+    from .validate import real
+
+    _check_outputs(args, ("rrd",))
+    real(args.tolerance, "--tolerance", ConfigError, low=0.0, low_open=True, high=1.0, unit="1/m")
     vehicle = load_vehicle(args.vehicle)
-    if not args.tolerance > 0:
-        raise InputError("--tolerance", args.tolerance, "must be > 0 (1/m)")
     limit = steering_limit(vehicle, args.tolerance)
-    if args.rrd:
+    if args.rrd is not None:
         from viz.recording import record_limits
 
-        record_limits(limit, vehicle, args.rrd)
+        atomic_path(args.rrd, lambda tmp: record_limits(limit, vehicle, tmp))
     if args.json:
         payload = limit.to_dict()
         payload.update(provenance(vehicle=args.vehicle, tolerance=args.tolerance))
@@ -64,35 +67,43 @@ def _load_map_arg(args):
 
 
 def _cmd_verify(args) -> int:
-    from .pathio import chain_to_dict, load_path, path_to_dict, samples_csv, write_path_json
-    from .report import provenance, to_jsonable, write_atomic, write_json
+    from .files import OutputSet, new_run_id
+    from .pathio import chain_to_dict, load_path, path_to_dict, samples_csv
+    from .report import provenance, to_jsonable
     from .vehicle import load_vehicle, vehicle_to_dict
     from .verification import VerifyOptions, verify
 
+    _check_outputs(args, _OUTPUTS)
+    with _cli_names(_VERIFY_FLAGS):
+        options = VerifyOptions(step=args.step, obstacle_clearance=args.clearance,
+                                unit_clearance=args.unit_clearance)
     vehicle = load_vehicle(args.vehicle)
     grid = _load_map_arg(args)
     path = load_path(args.path)
-    options = VerifyOptions(step=args.step, obstacle_clearance=args.clearance, unit_clearance=args.unit_clearance)
     report = verify(vehicle, grid, path, options)
+    run_id = new_run_id()
     prov = provenance(command="verify", map=args.map, vehicle=args.vehicle, path=args.path,
                       step=args.step, clearance=args.clearance, unit_clearance=args.unit_clearance)
-    if args.geojson:
-        write_json(args.geojson, report.to_geojson())
-    if args.out:
-        payload = path_to_dict(path)
-        payload.update(chain=chain_to_dict(report.trajectory), report=report.to_dict(),
-                       vehicle=vehicle_to_dict(vehicle), map=str(args.map), provenance=prov)
-        write_path_json(args.out, payload)
-    if args.csv:
-        write_atomic(args.csv, samples_csv(report.trajectory))
-    if args.rrd:
-        from viz.recording import record_verification
+    prov["run_id"] = run_id
+    with OutputSet(run_id) as outputs:  # every file rendered first, then all renamed together
+        if args.geojson is not None:
+            outputs.add(args.geojson, _json_text(dict(report.to_geojson(), run_id=run_id)))
+        if args.out is not None:
+            payload = path_to_dict(path)
+            payload.update(chain=chain_to_dict(report.trajectory), report=report.to_dict(),
+                           vehicle=vehicle_to_dict(vehicle), map=str(args.map), provenance=prov)
+            outputs.add(args.out, _json_text(payload, indent=1))
+        if args.csv is not None:
+            outputs.add(args.csv, samples_csv(report.trajectory))
+        if args.rrd is not None:
+            from viz.recording import record_verification
 
-        record_verification(report, grid, args.rrd)
-    if args.png:
-        from viz.plots import plot_verification
+            outputs.add_file(args.rrd, lambda tmp: record_verification(report, grid, tmp))
+        if args.png is not None:
+            from viz.plots import plot_verification
 
-        plot_verification(report, grid, args.png)
+            outputs.add_file(args.png, lambda tmp: plot_verification(report, grid, tmp))
+        outputs.publish()
     if args.json:
         out = report.to_dict()
         out["provenance"] = prov
@@ -116,35 +127,84 @@ def _pose_arg(text: str, name: str):
 
     if not all(math.isfinite(v) for v in (x, y, yaw_deg)):
         raise InputError(name, text, "must be finite numbers")
-    return Pose(x, y, math.radians(yaw_deg))
+    try:
+        return Pose(x, y, math.radians(yaw_deg))
+    except InputError as exc:
+        raise InputError(name, text, f"{exc.field.replace('pose.', '')} {exc.reason}") from None
 
 
 def _write_plan_outputs(result, grid, args, prov) -> list[str]:
-    from .pathio import samples_csv, write_path_json
-    from .report import write_atomic, write_json
+    """Render every requested output, then publish them together (see :class:`planner.files.OutputSet`)."""
+    from .files import OutputSet
+    from .pathio import samples_csv
 
+    run_id = prov["run_id"]
     written = []
-    if args.out:
-        write_path_json(args.out, plan_payload(result, prov, map_name=str(args.map)))
-        written.append(args.out)
-    if args.csv and result.report is not None and result.trajectory is not None:
-        t = result.trajectory
-        write_atomic(args.csv, samples_csv(result.report.trajectory, speed=t.speed, time=t.time))
-        written.append(args.csv)
-    if args.geojson and result.report is not None:
-        write_json(args.geojson, result.report.to_geojson())
-        written.append(args.geojson)
-    if args.rrd:
-        from viz.recording import record_plan
+    with OutputSet(run_id) as outputs:
+        if args.out is not None:
+            outputs.add(args.out, _json_text(plan_payload(result, prov, map_name=str(args.map)), indent=1))
+            written.append(args.out)
+        if args.csv is not None and result.report is not None and result.trajectory is not None:
+            t = result.trajectory
+            outputs.add(args.csv, samples_csv(result.report.trajectory, speed=t.speed, time=t.time))
+            written.append(args.csv)
+        if args.geojson is not None and result.report is not None:
+            outputs.add(args.geojson, _json_text(dict(result.report.to_geojson(), run_id=run_id)))
+            written.append(args.geojson)
+        if args.rrd is not None:
+            from viz.recording import record_plan
 
-        record_plan(result, grid, args.rrd)
-        written.append(args.rrd)
-    if args.png:
-        from viz.plots import plot_plan
+            outputs.add_file(args.rrd, lambda tmp: record_plan(result, grid, tmp))
+            written.append(args.rrd)
+        if args.png is not None:
+            from viz.plots import plot_plan
 
-        plot_plan(result, grid, args.png)
-        written.append(args.png)
+            outputs.add_file(args.png, lambda tmp: plot_plan(result, grid, tmp))
+            written.append(args.png)
+        outputs.publish()
     return written
+
+
+_OUTPUTS = ("out", "csv", "geojson", "rrd", "png")
+# PlanRequest / VerifyOptions fields as the command line names them
+_PLAN_FLAGS = {"time_limit": "--time", "seed": "--seed", "max_iterations": "--iterations",
+               "tractor_clearance": "--tractor-clearance", "obstacle_clearance": "--clearance",
+               "planner": "--planner"}
+_VERIFY_FLAGS = {"step": "--step", "obstacle_clearance": "--clearance", "unit_clearance": "--unit-clearance"}
+
+
+def _check_outputs(args, names) -> None:
+    """Refuse every unwritable output location before any work (exit 2, one line)."""
+    from .files import check_output_path
+
+    needs = {"rrd": ("rerun", "rerun-sdk", "--rrd recordings"), "png": ("matplotlib", "matplotlib", "--png pictures")}
+    for name in names:
+        value = getattr(args, name, None)
+        if value is not None:
+            check_output_path(value, f"--{name}")
+            if name in needs and not _have(needs[name][0]):
+                raise OptionalDependencyError(*needs[name][1:])
+
+
+class _cli_names:
+    """Re-raise a library ConfigError under the command-line option's name (``time_limit`` -> ``--time``)."""
+
+    def __init__(self, flags: dict):
+        self.flags = flags
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None and issubclass(exc_type, InputError) and exc.field in self.flags:
+            raise type(exc)(self.flags[exc.field], exc.value, exc.reason, exc.source) from None
+        return False
+
+
+def _json_text(payload, indent: int = 2) -> str:
+    from .report import to_jsonable
+
+    return json.dumps(to_jsonable(payload), indent=indent, allow_nan=False) + "\n"
 
 
 def plan_payload(result, prov: dict, map_name: str) -> dict:
@@ -214,28 +274,28 @@ def _format_plan(result) -> str:
 def _request_from_args(args, start, goal):
     from .pipeline import PlanRequest
 
-    if not args.time > 0:
-        raise InputError("--time", args.time, "must be a positive number of seconds")
-    if args.seed < 0:
-        raise InputError("--seed", args.seed, "must be an integer >= 0")
-    return PlanRequest(start=start, goal=goal, planner=args.planner, time_limit=args.time, seed=args.seed,
-                       allow_reverse=args.allow_reverse, align=args.align,
-                       tractor_clearance=args.tractor_clearance, obstacle_clearance=args.clearance,
-                       max_iterations=args.iterations)
+    with _cli_names(_PLAN_FLAGS):
+        return PlanRequest(start=start, goal=goal, planner=args.planner, time_limit=args.time, seed=args.seed,
+                           allow_reverse=args.allow_reverse, align=args.align,
+                           tractor_clearance=args.tractor_clearance, obstacle_clearance=args.clearance,
+                           max_iterations=args.iterations)
 
 
 def _cmd_plan(args) -> int:
+    from .files import new_run_id
     from .pipeline import plan
     from .report import provenance
     from .vehicle import load_vehicle
 
+    _check_outputs(args, _OUTPUTS)
     start = _pose_arg(args.start, "--start")
     goal = _pose_arg(args.goal, "--goal")
+    request = _request_from_args(args, start, goal)
     vehicle = load_vehicle(args.vehicle)
     grid = _load_map_arg(args)
-    request = _request_from_args(args, start, goal)
     result = plan(grid, vehicle, request)
     prov = provenance(command="plan", map=args.map, vehicle=args.vehicle, request=request.to_dict())
+    prov["run_id"] = new_run_id()
     written = _write_plan_outputs(result, grid, args, prov)
     print(_format_plan(result))
     for w in written:
@@ -250,14 +310,20 @@ def _cmd_demo(args) -> int:
     from .maps import load_map
     from .pipeline import PlanRequest, plan
     from .report import provenance
+    from .kinematics import Pose
     from .scenarios import DEMO, write_map
     from .vehicle import load_vehicle
 
-    out = Path(args.out or tempfile.mkdtemp(prefix="trailer-planner-demo-"))
+    from .files import check_output_path, new_run_id
+
+    if args.out is not None:
+        check_output_path(args.out, "--out", directory=True)
+    with _cli_names(_PLAN_FLAGS):
+        PlanRequest(start=Pose(0.0, 0.0, 0.0), goal=Pose(0.0, 0.0, 0.0), seed=args.seed, time_limit=args.time)
+    out = Path(args.out if args.out is not None else tempfile.mkdtemp(prefix="trailer-planner-demo-"))
     out.mkdir(parents=True, exist_ok=True)
     map_yaml = write_map(DEMO["map"], out)
     grid = load_map(map_yaml)
-    from .kinematics import Pose
     from .scenarios import QUERIES
 
     vehicle = load_vehicle(DEMO["vehicle"])
@@ -265,6 +331,7 @@ def _cmd_demo(args) -> int:
     request = PlanRequest(start=start, goal=goal, seed=args.seed, time_limit=args.time)
     result = plan(grid, vehicle, request)
     prov = provenance(command="demo", map=str(map_yaml), vehicle=DEMO["vehicle"], request=request.to_dict())
+    prov["run_id"] = new_run_id()
     args.map = str(map_yaml)
     args.out = str(out / "plan.json")
     args.csv = str(out / "plan.csv")
@@ -285,7 +352,10 @@ def _cmd_demo(args) -> int:
 def _have(module: str) -> bool:
     import importlib.util
 
-    return importlib.util.find_spec(module) is not None
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):  # a module blocked with sys.modules[name] = None
+        return False
 
 
 def _add_plan_outputs(p):
@@ -379,15 +449,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TrailerPlannerError as exc:
         print(f"trailer-planner: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("trailer-planner: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:
         # the reader (e.g. `| head`) went away: stop quietly, as Unix tools do
         import os
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:  # e.g. the disk filled up while writing an output checked before
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"trailer-planner: cannot write{where}: {exc.strerror or type(exc).__name__}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("trailer-planner: out of memory (the inputs are within the supported ranges, but this machine "
+              "has too little memory for them)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("trailer-planner: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -46,6 +46,7 @@ __all__ = [
     "Segment",
     "TractorPath",
     "PathNodes",
+    "arc_nodes",
     "ChainTrajectory",
     "simulate",
     "steady_joint_angles",
@@ -174,6 +175,16 @@ def _nodes_from_arcs(starts, curvature, direction, lengths, step, s0=None) -> Pa
         direction=direction[seg],
         segment=seg,
     )
+
+
+def arc_nodes(curvature: float, length: float, step: float) -> PathNodes:
+    """Nodes of one forward arc from the origin, for the library's own analyses (the step response).
+
+    Not bounded by the user-path limits of :mod:`planner.validate` (the
+    analysis bounds its own length); a user's path goes through
+    :class:`Segment` and :class:`TractorPath`, which are.
+    """
+    return _nodes_from_arcs(np.zeros(3), [float(curvature)], [1.0], [float(length)], float(step))
 
 
 @dataclass(frozen=True)

@@ -594,7 +594,7 @@ def _check_cells(rows: int, cols: int, source: str | None) -> None:
     """The one bound on grid size (:attr:`planner.validate.Limits.max_cells`), checked before decoding."""
     if rows * cols > LIMITS.max_cells:
         raise MapError("image", f"{cols} x {rows} cells",
-                       f"a map may have at most {LIMITS.max_cells} cells (memory stays below ~2.3 GB)", source)
+                       f"a map may have at most {LIMITS.max_cells} cells (34 bytes each: memory stays near 1 GB)", source)
 
 
 def _validated_params(raw: dict[str, Any], source: str | None) -> dict[str, Any]:

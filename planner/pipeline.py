@@ -128,6 +128,12 @@ class PlanRequest:
         }
 
 
+def _check_arguments(**given) -> None:
+    for name, (value, kind) in given.items():
+        if not isinstance(value, kind):
+            raise ConfigError(name, value, f"must be a {kind.__name__}")
+
+
 def _check_request(request: "PlanRequest") -> None:
     """Every field's type and range, with the helpers and bounds of :mod:`planner.validate`."""
     err = ConfigError
@@ -361,11 +367,14 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
     PlanResult
         ``status`` SUCCESS only with a path that passed :func:`verify`.
         Wall time stays within ``request.time_limit`` plus one verification
-        and the final speed profile.
+        and the final speed profile; the steering analysis counts against the
+        budget but is not interrupted (cached per vehicle; at most ~2.2 s for
+        12 trailers, measured on random chains).
     """
     from .collision import ObstacleWorld
     from .planning import PlannerName, TractorQuery, TractorStatus, plan_tractor
 
+    _check_arguments(grid=(grid, OccupancyGrid), vehicle=(vehicle, Vehicle), request=(request, PlanRequest))
     t0 = time.perf_counter()
     try:
         planner_name = PlannerName(request.planner)
@@ -386,6 +395,10 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         return PlanResult(status, reason, path if status is PlanStatus.SUCCESS else None,
                           report, trajectory, tuple(attempts), stats, request, limit, radius, vehicle)
 
+    spent = time.perf_counter() - t0
+    if spent >= request.time_limit:  # the steering analysis is part of the budget
+        return finish(PlanStatus.NO_PATH, f"the steering-limit analysis took {spent:.2f} s, the whole "
+                                          f"{request.time_limit:g} s budget")
     if _outside(grid, request.start):
         return finish(PlanStatus.START_OUTSIDE_MAP,
                       f"start ({request.start.x:.2f}, {request.start.y:.2f}) is outside the map {grid.bounds()}")

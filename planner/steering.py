@@ -28,13 +28,12 @@ import numpy as np
 from .errors import ConfigError
 from .interunit import joint_contacts, nonadjacent_clearance
 from .kinematics import (
-    Pose,
-    Segment,
-    TractorPath,
+    arc_nodes,
     simulate,
     steady_curvatures,
     steady_joint_angles,
 )
+from .validate import LIMITS
 from .vehicle import Vehicle
 
 __all__ = [
@@ -239,6 +238,9 @@ def _settle_length(vehicle: Vehicle) -> float:
 
 
 _SETTLED = 1e-7  # rad: the chain has settled when its last angles are this close to equilibrium
+# Longest step-response run: 100,000 nodes (2 km at the 2 cm step), ~3 s with 12 trailers (measured);
+# unbounded doubling took 1.4 M nodes and 65 s on a 12-trailer chain that settles very slowly.
+_MAX_SETTLE_NODES = LIMITS.max_nodes // 4
 
 
 def step_response(vehicle: Vehicle, gamma: float, *, step: float | None = None) -> StepResponse:
@@ -258,14 +260,16 @@ def step_response(vehicle: Vehicle, gamma: float, *, step: float | None = None) 
     if step is None:
         step = float(min(0.02, np.min(vehicle.tongues) / 25.0))
     length = _settle_length(vehicle)
-    path = TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),))
-    traj = simulate(vehicle, path, step=step, initial_joint_angles=theta_start)
+    traj = simulate(vehicle, arc_nodes(gamma, length, step), step=step, initial_joint_angles=theta_start)
     for _ in range(6):
         if np.max(np.abs(traj.joint_angles[-1] - theta_end)) < _SETTLED:
             break
+        if 2.0 * length / step > _MAX_SETTLE_NODES:
+            # a chain this slow to settle has long passed its peaks: judge on the run so far,
+            # so that time and memory stay bounded (one run of at most _MAX_SETTLE_NODES nodes)
+            break
         length *= 2.0
-        path = TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),))
-        traj = simulate(vehicle, path, step=step, initial_joint_angles=theta_start)
+        traj = simulate(vehicle, arc_nodes(gamma, length, step), step=step, initial_joint_angles=theta_start)
     peaks = np.max(np.abs(traj.joint_angles), axis=0)
     limits = _effective_limits(vehicle)
     every = max(1, int(round(0.05 / step)))  # bodies are checked every 5 cm of tractor travel

@@ -79,19 +79,21 @@ class Limits:
     min_resolution, max_resolution : float
         1 mm and 10 m per cell.
     max_cells : int
-        64 Mi cells (8192 x 8192): the grid and its derived arrays take about
-        34 bytes per cell (int8 values, bool masks, the float64 distance field
-        and its padded copy, the fcl boxes' index), ~2.3 GB, within a 4 GB address space.
+        32 Mi cells (e.g. 8192 x 4096, a 400 m x 200 m hall at 5 cm): the grid
+        and what verification derives from it take 34 bytes per cell
+        (measured at 4 and 16 Mi cells: int8 values, bool masks, the float64
+        distance field and its padded copy), ~1.1 GB.
     max_path_length : float
         10 km: a yard or warehouse manoeuvre; longer routes are road routing.
     min_step : float
         1 mm: the smallest verification node spacing.
     max_nodes : int
-        2,000,000 verification nodes per path: ~1.6 GB for the chain's poses and
-        propagators with 12 trailers. An explicit step asking for more is
-        refused; the default step is coarsened to ``length / max_nodes``.
+        400,000 verification nodes per path: verifying a 12-trailer chain takes
+        3.5 kB and 0.5 ms per node (measured), so ~1.4 GB and ~200 s at most;
+        together with the largest map the process stays below 4 GB. An explicit
+        step asking for more is refused; the default step is coarsened.
     max_samples : int
-        1,000,000 poses in a sampled path file.
+        200,000 poses in a sampled path file (each gap gets at least 2 nodes).
     max_time : float
         1 day (86400 s) for any time budget.
     max_iterations : int
@@ -99,8 +101,8 @@ class Limits:
     max_attempts : int
         1000 planning attempts.
     max_yaml_bytes, max_json_bytes : int
-        1 MiB for YAML files (a 12-trailer vehicle is ~2 kB) and 64 MiB for a
-        JSON path file (1e6 samples at ~60 bytes each).
+        1 MiB for YAML files (a 12-trailer vehicle is ~2 kB) and 32 MiB for a
+        JSON path file (200,000 samples at ~120 bytes each).
     max_depth : int
         32 levels of nesting in any file: the formats need 4.
     """
@@ -112,16 +114,16 @@ class Limits:
     max_coordinate: float = 1e6
     min_resolution: float = 1e-3
     max_resolution: float = 10.0
-    max_cells: int = 8192 * 8192
+    max_cells: int = 1 << 25
     max_path_length: float = 10_000.0
     min_step: float = 1e-3
-    max_nodes: int = 2_000_000
-    max_samples: int = 1_000_000
+    max_nodes: int = 400_000
+    max_samples: int = 200_000
     max_time: float = 86_400.0
     max_iterations: int = 1_000_000_000
     max_attempts: int = 1000
     max_yaml_bytes: int = 1 << 20
-    max_json_bytes: int = 64 << 20
+    max_json_bytes: int = 32 << 20
     max_depth: int = 32
 
 

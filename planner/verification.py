@@ -485,6 +485,12 @@ def verify(
     VerificationReport
         ``passed`` is True only when no check fails anywhere.
     """
+    for name, value, kind in (("vehicle", vehicle, Vehicle), ("grid", grid, OccupancyGrid),
+                              ("path", path, (TractorPath, SampledPath, PathNodes)),
+                              ("options", options, (VerifyOptions, type(None)))):
+        if not isinstance(value, kind):
+            raise ConfigError(name, value, "must be a " + " or ".join(
+                k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)) if k is not type(None)))
     options = options or VerifyOptions()
     step = options.resolved_step(grid, None if isinstance(path, PathNodes) else path.length)
     world = world or ObstacleWorld(grid)

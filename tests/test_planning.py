@@ -13,7 +13,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from planner.errors import ConfigError
+from planner.errors import ConfigError, VehicleError
 from planner.footprint import clearance_lower_bound
 from planner.kinematics import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid
@@ -389,8 +389,9 @@ def test_bad_options_raise_config_error(field, value):
 def test_bad_footprint_raises():
     with pytest.raises(ConfigError, match="footprint"):
         query(Pose(0, 0, 0), Pose(1, 0, 0), footprint=(2.0, 0.5, 1.4))
-    with pytest.raises(ConfigError, match="footprint"):
-        query(Pose(0, 0, 0), Pose(1, 0, 0), footprint=Body(0.5, -0.5, 1.0))
+    # a Body of zero length cannot even be built (the vehicle's own check, issue 11)
+    with pytest.raises(VehicleError, match="body length"):
+        Body(0.5, -0.5, 1.0)
 
 
 def test_tractor_path_valid_rejects_a_path_through_a_wall(wall):

@@ -271,9 +271,8 @@ def test_a_200_m_plan_with_3_trailers_logs_in_well_under_a_second(tmp_path):
     rep = verify(vehicle, big, path)
     rep.envelopes  # the planner's own (cached) geometry is not the recording's cost
     summary = record_verification(rep, big, tmp_path / "long.rrd", speed_trajectory=speed_profile(rep.trajectory))
+    # the work is bounded by what is logged (one row per step), not judged by a clock (issue 10)
     assert summary.steps == 4001
-    # measured ~0.08 s on the 2-core reference machine; generous for a loaded CI box
-    assert summary.log_seconds < 1.5
 
 
 # ---------------------------------------------------------------- pictures
@@ -389,10 +388,13 @@ def test_viz_imports_without_its_packages_and_says_what_is_missing():
 
 
 def test_review_example_writes_a_recording_and_pictures(tmp_path):
+    # an iteration count, not a wall-clock budget, decides the plan: the same result on a loaded machine
     done = subprocess.run([sys.executable, str(REPO / "examples" / "review_recording.py"), str(tmp_path),
-                           "--time-limit", "2"], capture_output=True, text=True, timeout=300, cwd=tmp_path,
+                           "--iterations", "1000", "--time-limit", "600"], capture_output=True, text=True,
+                          timeout=600, cwd=tmp_path,
                           env=dict(os.environ, MPLBACKEND="", DISPLAY=""))
     assert done.returncode == 0, done.stderr
+    assert "plan: success" in done.stdout, done.stdout
     for name in ("plan.rrd", "limits.rrd", "swept_path.png", "profiles.png"):
         assert (tmp_path / name).stat().st_size > 10_000, name
     data = read_rrd(tmp_path / "plan.rrd")
