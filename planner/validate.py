@@ -370,8 +370,9 @@ def parse_yaml(source_text: str, error: type[InputError], source: str) -> Any:
         _fail(error, "yaml", source, f"is larger than {LIMITS.max_yaml_bytes} bytes", None)
     if "\0" in source_text:
         _fail(error, "yaml", source, "contains a NUL byte (a binary file?)", None)
-    loader = _LOADER[0](source_text)
+    loader = None
     try:
+        loader = _LOADER[0](source_text)  # the reader refuses unprintable characters here
         return loader.get_single_data()
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
@@ -381,7 +382,8 @@ def parse_yaml(source_text: str, error: type[InputError], source: str) -> Any:
     except RecursionError:  # pragma: no cover - the depth bound comes first
         _fail(error, "yaml", source, f"nested deeper than {LIMITS.max_depth} levels", None)
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def read_yaml(path: Any, error: type[InputError], field: str = "file") -> Any:
