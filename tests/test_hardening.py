@@ -25,7 +25,7 @@ from planner.errors import ConfigError, InputError, MapError, PathError, Vehicle
 from planner.files import OutputSet, check_output_path
 from planner.kinematics import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid, load_map, save_map
-from planner.pathio import load_path, path_to_dict
+from planner.pathio import load_path
 from planner.pipeline import PlanRequest, plan
 from planner.validate import LIMITS, parse_json, parse_yaml, read_yaml
 from planner.vehicle import Body, Tractor, Trailer, Vehicle, load_vehicle
