@@ -35,7 +35,7 @@ def _cmd_vehicles(args) -> int:
 
 
 def _cmd_limits(args) -> int:
-    from .report import format_limits, provenance, to_jsonable
+    from .outputs import provenance, to_jsonable
     from .steering import steering_limit
     from .vehicle import load_vehicle
 
@@ -55,7 +55,7 @@ def _cmd_limits(args) -> int:
         payload.update(provenance(vehicle=args.vehicle, tolerance=args.tolerance))
         print(json.dumps(to_jsonable(payload), indent=2))
     else:
-        print(format_limits(limit))
+        print(limit.summary())
     return 0
 
 
@@ -68,9 +68,12 @@ def _load_map_arg(args):
 
 def _cmd_verify(args) -> int:
     from .files import OutputSet, new_run_id
+    from .outputs import provenance, to_jsonable
     from .pathio import chain_to_dict, load_path, path_to_dict, samples_csv
-    from .report import provenance, to_jsonable
     from .vehicle import load_vehicle, vehicle_to_dict
+    from dataclasses import replace
+
+    from .steering import steering_limit
     from .verification import VerifyOptions, verify
 
     _check_outputs(args, _OUTPUTS)
@@ -80,6 +83,8 @@ def _cmd_verify(args) -> int:
     vehicle = load_vehicle(args.vehicle)
     grid = _load_map_arg(args)
     path = load_path(args.path)
+    # gamma_0m lets the report warn where the path steers tighter than the chain can hold (issue 10)
+    options = replace(options, steering_limit=steering_limit(vehicle).gamma_max)
     report = verify(vehicle, grid, path, options)
     run_id = new_run_id()
     prov = provenance(command="verify", map=args.map, vehicle=args.vehicle, path=args.path,
@@ -114,7 +119,7 @@ def _cmd_verify(args) -> int:
 
 
 def _pose_arg(text: str, name: str):
-    from .kinematics import Pose
+    from .path import Pose
 
     parts = text.split(",")
     if len(parts) != 3:
@@ -202,7 +207,7 @@ class _cli_names:
 
 
 def _json_text(payload, indent: int = 2) -> str:
-    from .report import to_jsonable
+    from .outputs import to_jsonable
 
     return json.dumps(to_jsonable(payload), indent=indent, allow_nan=False) + "\n"
 
@@ -284,7 +289,7 @@ def _request_from_args(args, start, goal):
 def _cmd_plan(args) -> int:
     from .files import new_run_id
     from .pipeline import plan
-    from .report import provenance
+    from .outputs import provenance
     from .vehicle import load_vehicle
 
     _check_outputs(args, _OUTPUTS)
@@ -309,8 +314,8 @@ def _cmd_demo(args) -> int:
 
     from .maps import load_map
     from .pipeline import PlanRequest, plan
-    from .report import provenance
-    from .kinematics import Pose
+    from .outputs import provenance
+    from .path import Pose
     from .scenarios import DEMO, write_map
     from .vehicle import load_vehicle
 

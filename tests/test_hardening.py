@@ -23,9 +23,9 @@ from hypothesis import strategies as st
 from planner.cli import main
 from planner.errors import ConfigError, InputError, MapError, PathError, VehicleError
 from planner.files import OutputSet, check_output_path
-from planner.kinematics import Pose, Segment, TractorPath
+from planner.path import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid, load_map, save_map
-from planner.pathio import load_path
+from planner.pathio import load_path, path_to_dict
 from planner.pipeline import PlanRequest, plan
 from planner.validate import LIMITS, parse_json, parse_yaml, read_yaml
 from planner.vehicle import Body, Tractor, Trailer, Vehicle, load_vehicle
@@ -387,20 +387,30 @@ def test_time_inf_names_the_option(files, capsys):
     assert_one_line(code, lines, "--step")
 
 
-def test_verify_warns_when_the_path_steers_above_the_limit(files):
+def test_verify_warns_when_the_path_steers_above_the_limit(files, capsys):
     vehicle = load_vehicle("auriga-alpha-like")
     grid = load_map(files / "m.yaml")
     from planner.steering import steering_limit
 
     gamma = steering_limit(vehicle).gamma_max
     # a short, sharp arc: the joints stay inside their limits, the curvature does not
+    options = VerifyOptions(steering_limit=gamma)
     report = verify(vehicle, grid, TractorPath(Pose(6.0, 5.0, 0.0), (Segment(0.0, 1, 1.0),
-                                                                     Segment(1.5 * gamma, 1, 0.3))))
+                                                                     Segment(1.5 * gamma, 1, 0.3))), options)
     assert report.passed
     assert len(report.warnings) == 1 and "above the steering limit" in report.warnings[0]
     assert "warning" in report.summary() and report.to_dict()["warnings"] == list(report.warnings)
-    calm = verify(vehicle, grid, TractorPath(Pose(6.0, 5.0, 0.0), (Segment(0.5 * gamma, 1, 0.3),)))
+    calm = verify(vehicle, grid, TractorPath(Pose(6.0, 5.0, 0.0), (Segment(0.5 * gamma, 1, 0.3),)), options)
     assert calm.warnings == ()
+    # the CLI passes the vehicle's gamma_0m, so `verify` says it too
+    (files / "sharp.json").write_text(json.dumps(path_to_dict(report_path(gamma))))
+    code = main(["verify", "--map", str(files / "m.yaml"), "--vehicle", "auriga-alpha-like", str(files / "sharp.json")])
+    assert code == 0
+    assert "warning    the path's curvature reaches" in capsys.readouterr().out
+
+
+def report_path(gamma):
+    return TractorPath(Pose(6.0, 5.0, 0.0), (Segment(0.0, 1, 1.0), Segment(1.5 * gamma, 1, 0.3)))
 
 
 # ------------------------------------------------------------ fuzz

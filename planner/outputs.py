@@ -1,0 +1,64 @@
+"""The output writers: atomic files, JSON values, provenance.
+
+Every machine-readable output carries the versions and the configuration it
+was made with (see :func:`provenance`). Results render themselves
+(``VerificationReport.summary`` / ``to_dict``, ``SteeringLimit.summary`` /
+``to_dict``); this module only turns their values into files. It imports
+nothing else of the package, so any module may write through it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .files import write_atomic
+
+__all__ = ["provenance", "write_atomic", "write_json", "to_jsonable"]
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def provenance(**config: Any) -> dict:
+    """Versions of this package and its numeric dependencies, plus ``config`` echoed."""
+    versions = {
+        name: _version(name)
+        for name in ("trailer-planner", "numpy", "scipy", "shapely", "python-fcl", "ompl", "rerun-sdk")
+    }
+    versions["python"] = platform.python_version()
+    return {"versions": versions, "config": to_jsonable(config)}
+
+
+def to_jsonable(value: Any) -> Any:
+    """Convert numpy values, tuples and non-finite floats into plain JSON values (inf/nan -> None)."""
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def write_json(path: str | Path, payload: Any) -> Path:
+    return write_atomic(path, json.dumps(to_jsonable(payload), indent=2, allow_nan=False) + "\n")
