@@ -42,7 +42,7 @@ import numpy as np
 
 from .errors import OptionalDependencyError
 
-__all__ = ["DxfLayer", "layer_slug", "read_provenance", "report_layers", "write_dxf", "write_report_dxf"]
+__all__ = ["DxfLayer", "dxf_text", "layer_slug", "read_provenance", "report_layers", "write_dxf", "write_report_dxf"]
 
 _XRECORD = "TRAILER_PLANNER"
 _CHUNK = 250  # characters per DXF string group (a string tag holds at most 255)
@@ -97,7 +97,14 @@ def write_dxf(path: str | Path, layers: Sequence[DxfLayer], *, provenance: dict 
     -------
     Path
     """
-    from .outputs import to_jsonable, write_atomic
+    from .files import write_atomic
+
+    return write_atomic(path, dxf_text(layers, provenance=provenance, text_height=text_height))
+
+
+def dxf_text(layers: Sequence[DxfLayer], *, provenance: dict | None = None, text_height: float = 0.25) -> str:
+    """The DXF drawing of ``layers`` as text (what :func:`write_dxf` writes)."""
+    from .outputs import to_jsonable
 
     ezdxf = _ezdxf()
     doc = ezdxf.new("R2010", setup=False)
@@ -130,7 +137,7 @@ def write_dxf(path: str | Path, layers: Sequence[DxfLayer], *, provenance: dict 
             doc.header.custom_vars.append("trailer-planner", str(versions["trailer-planner"]))
     stream = io.StringIO()
     doc.write(stream)
-    return write_atomic(path, stream.getvalue())
+    return stream.getvalue()
 
 
 def read_provenance(doc) -> dict | None:

@@ -57,6 +57,7 @@ import numpy as np
 
 from .errors import PathError
 from .path import SampledPath, TractorPath
+from .validate import LIMITS, coordinate, read_text, real
 
 __all__ = [
     "load_nav_path",
@@ -131,7 +132,7 @@ def nav_path_yaml(path: TractorPath | SampledPath, step: float = 0.05, frame_id:
 def write_nav_path(out: str | Path, path: TractorPath | SampledPath, step: float = 0.05,
                    frame_id: str = "map") -> Path:
     """Write :func:`nav_path_yaml` atomically to ``out``."""
-    from .outputs import write_atomic
+    from .files import write_atomic
 
     return write_atomic(out, nav_path_yaml(path, step, frame_id))
 
@@ -179,12 +180,6 @@ def sampled_from_points(xy, yaw=None, source: str | None = None) -> SampledPath:
     return SampledPath.from_arrays(xy[:, 0], xy[:, 1], yaw, curvature, direction, s)
 
 
-def _number(value: Any, where: str, source) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise PathError(where, value, "must be a finite number", source)
-    return float(value)
-
-
 def _keys(data: Any, allowed: set[str], where: str, source, required: set[str] | None = None) -> dict:
     if not isinstance(data, dict):
         raise PathError(where, data, "must be a mapping", source)
@@ -217,9 +212,10 @@ def path_from_nav(data: Any, source: str | None = None) -> SampledPath:
         pose = _keys(item["pose"], {"position", "orientation"}, f"{where}.pose", source, {"position", "orientation"})
         pos = _keys(pose["position"], {"x", "y", "z"}, f"{where}.pose.position", source, {"x", "y"})
         q = _keys(pose["orientation"], {"x", "y", "z", "w"}, f"{where}.pose.orientation", source, {"z", "w"})
-        xy[k] = (_number(pos["x"], f"{where}.pose.position.x", source),
-                 _number(pos["y"], f"{where}.pose.position.y", source))
-        qx, qy, qz, qw = (_number(q.get(c, 0.0), f"{where}.pose.orientation.{c}", source) for c in "xyzw")
+        xy[k] = (coordinate(pos["x"], f"{where}.pose.position.x", PathError, source=source),
+                 coordinate(pos["y"], f"{where}.pose.position.y", PathError, source=source))
+        qx, qy, qz, qw = (real(q.get(c, 0.0), f"{where}.pose.orientation.{c}", PathError, low=-2.0, high=2.0,
+                               source=source) for c in "xyzw")
         norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
         if not norm > 0:
             raise PathError(f"{where}.pose.orientation", q, "must be a non-zero quaternion", source)
@@ -231,22 +227,35 @@ def path_from_nav(data: Any, source: str | None = None) -> SampledPath:
 
 
 def load_nav_path(path: str | Path) -> SampledPath:
-    """Read a nav_msgs/Path YAML file (``ros2 topic echo --once /plan > plan.yaml``)."""
-    import yaml
+    """Read a nav_msgs/Path YAML file (``ros2 topic echo --once /plan > plan.yaml``).
+
+    Read under the library's YAML policy (:mod:`planner.validate`), with the
+    size bound of path files; of several messages (``---`` between them) the
+    first is read.
+    """
+    from .validate import parse_yaml
 
     name = str(path)
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise PathError("path", name, f"cannot be read ({exc.strerror or exc})") from None
-    try:
-        # `ros2 topic echo` ends each message with a '---' line: read the first document
-        docs = [d for d in yaml.safe_load_all(text) if d is not None]
-    except yaml.YAMLError as exc:
-        raise PathError("path", name, f"is not valid YAML ({getattr(exc, 'problem', exc)})") from None
-    if not docs:
+    text = read_text(path, "path", PathError, max_bytes=LIMITS.max_json_bytes)
+    data = parse_yaml(_first_document(text), PathError, name, max_bytes=LIMITS.max_json_bytes)
+    if data is None:
         raise PathError("path", name, "is empty")
-    return path_from_nav(docs[0], source=name)
+    return path_from_nav(data, source=name)
+
+
+def _first_document(text: str) -> str:
+    """The text of the first YAML document: `ros2 topic echo` ends every message with a '---' line."""
+    lines = text.splitlines(keepends=True)
+    seen_content = False
+    for k, line in enumerate(lines):
+        bare = line.strip()
+        if bare == "---" or bare.startswith("--- "):
+            if seen_content:
+                return "".join(lines[:k])
+            continue
+        if bare and not bare.startswith("#"):
+            seen_content = True
+    return text
 
 
 def load_xy_csv(path: str | Path) -> SampledPath:
@@ -256,10 +265,7 @@ def load_xy_csv(path: str | Path) -> SampledPath:
     taken as x, y[, yaw (rad)]. Other columns (``s``, ``t``, ...) are ignored.
     """
     name = str(path)
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise PathError("path", name, f"cannot be read ({exc.strerror or exc})") from None
+    text = read_text(path, "path", PathError, max_bytes=LIMITS.max_json_bytes)
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     rows = list(csv.reader(io.StringIO("\n".join(lines))))
     if not rows:

@@ -32,6 +32,7 @@ from .path import PathNodes, SampledPath, TractorPath
 from .maps import OccupancyGrid
 from .offtracking import off_tracking
 from .outputs import to_jsonable
+from .validate import LIMITS, boolean, length, real
 from .vehicle import Vehicle
 
 __all__ = [
@@ -151,6 +152,10 @@ class VerifyOptions:
         Check |theta_i| against each joint's effective limit (stop or body contact).
     initial_joint_angles : tuple of float or None
         Joint angles at the start (rad); default a straight chain.
+    steering_limit : float or None
+        gamma_0m (1/m, deck eq. (9)) of the vehicle: the report warns where the
+        path steers tighter (see :attr:`VerificationReport.warnings`). ``None``:
+        no such check (verification itself never runs the steering analysis).
     """
 
     step: float | None = None
@@ -158,30 +163,52 @@ class VerifyOptions:
     unit_clearance: float = 0.0
     check_joint_limits: bool = True
     initial_joint_angles: tuple[float, ...] | None = None
+    steering_limit: float | None = None
     tractor_obstacle_clearance: float | None = None
     trailer_obstacle_clearance: float | None = None
 
     def __post_init__(self):
-        if self.step is not None and not (self.step > 0 and math.isfinite(self.step)):
-            raise ConfigError("step", self.step, "must be a positive number of metres")
-        for name in ("obstacle_clearance", "unit_clearance", "tractor_obstacle_clearance",
-                     "trailer_obstacle_clearance"):
-            value = getattr(self, name)
-            if value is None and name.endswith("_obstacle_clearance") and name != "obstacle_clearance":
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    value >= 0 and math.isfinite(value)):
-                raise ConfigError(name, value, "must be a number of metres >= 0")
+        if self.step is not None:
+            object.__setattr__(self, "step", real(self.step, "step", ConfigError, low=LIMITS.min_step, high=10.0,
+                                                  unit="m"))
+        for name in ("obstacle_clearance", "unit_clearance"):
+            object.__setattr__(self, name, length(getattr(self, name), name, ConfigError, zero=True))
+        for name in ("tractor_obstacle_clearance", "trailer_obstacle_clearance"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, length(getattr(self, name), name, ConfigError, zero=True))
+        object.__setattr__(self, "check_joint_limits", boolean(self.check_joint_limits, "check_joint_limits",
+                                                               ConfigError))
+        if self.initial_joint_angles is not None:
+            angles = self.initial_joint_angles
+            if not isinstance(angles, (tuple, list)) or len(angles) > LIMITS.max_trailers:
+                raise ConfigError("initial_joint_angles", angles, "must be a tuple of one angle (rad) per trailer")
+            object.__setattr__(self, "initial_joint_angles", tuple(
+                real(a, f"initial_joint_angles[{k}]", ConfigError, low=-math.pi, high=math.pi, unit="rad")
+                for k, a in enumerate(angles)))
+        if self.steering_limit is not None:
+            object.__setattr__(self, "steering_limit", real(self.steering_limit, "steering_limit", ConfigError,
+                                                            low=0.0, allow_inf=True, unit="1/m"))
 
     def required_clearance(self, unit: int) -> float:
         """Obstacle clearance (m) unit ``unit`` must keep (0 is the tractor, 1.. the trailers)."""
         own = self.tractor_obstacle_clearance if unit == 0 else self.trailer_obstacle_clearance
         return float(self.obstacle_clearance if own is None else own)
 
-    def resolved_step(self, grid: OccupancyGrid) -> float:
+    def resolved_step(self, grid: OccupancyGrid, path_length: float | None = None) -> float:
+        """The node spacing: ``step``, or half a cell within [0.005, 0.05] m.
+
+        The default is coarsened to ``2 * path_length / max_nodes`` when it
+        would sample the path at more than half of
+        :attr:`planner.validate.Limits.max_nodes` nodes (bounded memory; the
+        other half is left for segment ends). An explicit ``step`` is never
+        changed: the path sampler refuses one that needs too many nodes.
+        """
         if self.step is not None:
             return float(self.step)
-        return float(min(0.05, max(0.005, 0.5 * grid.resolution)))
+        default = float(min(0.05, max(0.005, 0.5 * grid.resolution)))
+        if path_length is not None and path_length / default > 0.5 * LIMITS.max_nodes:
+            default = 2.0 * float(path_length) / LIMITS.max_nodes
+        return default
 
 
 @dataclass(frozen=True)
@@ -204,6 +231,7 @@ class VerificationReport:
     unit_names: tuple[str, ...]
     vehicle: Vehicle = field(repr=False)
     trajectory: ChainTrajectory = field(repr=False)
+    warnings: tuple[str, ...] = ()
 
     @property
     def min_obstacle_clearance(self) -> float:
@@ -271,6 +299,7 @@ class VerificationReport:
                 "unit": self.tightest.unit, "unit_name": self.unit_names[self.tightest.unit],
                 "clearance": self.tightest.clearance, "s": self.tightest.s, "body_xy": self.tightest.body_xy,
                 "obstacle_xy": self.tightest.obstacle_xy},
+            "warnings": list(self.warnings),
             "interunit_clearance": self.interunit_clearance,
             "interunit_pair": self.interunit_pair,
             "interunit_s": self.interunit_s,
@@ -295,6 +324,8 @@ class VerificationReport:
                  f"path {self.trajectory.s[-1]:.2f} m)"]
         for v in sorted(self.violations, key=lambda v: v.s_start):
             lines.append("  violation  " + v.describe(self.unit_names))
+        for w in self.warnings:
+            lines.append("  warning    " + w)
         lines.append("unit                 min obstacle clearance     at s      peak |theta|  limit    max off-tracking")
         for u, c in enumerate(self.obstacle_clearance):
             if u == 0:
@@ -408,8 +439,14 @@ def verify(
     VerificationReport
         ``passed`` is True only when no check fails anywhere.
     """
+    for name, value, kind in (("vehicle", vehicle, Vehicle), ("grid", grid, OccupancyGrid),
+                              ("path", path, (TractorPath, SampledPath, PathNodes)),
+                              ("options", options, (VerifyOptions, type(None)))):
+        if not isinstance(value, kind):
+            raise ConfigError(name, value, "must be a " + " or ".join(
+                k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)) if k is not type(None)))
     options = options or VerifyOptions()
-    step = options.resolved_step(grid)
+    step = options.resolved_step(grid, None if isinstance(path, PathNodes) else path.length)
     world = world or ObstacleWorld(grid)
     traj = simulate(vehicle, path, step=step, initial_joint_angles=options.initial_joint_angles)
     names = ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1))
@@ -508,7 +545,24 @@ def verify(
         unit_names=names,
         vehicle=vehicle,
         trajectory=traj,
+        warnings=_curvature_warnings(options.steering_limit, traj),
     )
+
+
+def _curvature_warnings(gamma: float | None, traj: ChainTrajectory) -> tuple[str, ...]:
+    """Say when the path steers tighter than gamma_0m (deck eq. (9)) though the joints stayed in their limits.
+
+    Such a path passes when it is short enough for the chain not to reach its
+    steady angles; it is not a Dubins/Reeds-Shepp path of the planner's radius.
+    """
+    if gamma is None or not (len(traj.s) and math.isfinite(gamma) and gamma > 0):
+        return ()
+    k = int(np.argmax(np.abs(traj.curvature)))
+    peak = float(abs(traj.curvature[k]))
+    if peak <= gamma * (1.0 + 1e-6):
+        return ()
+    return (f"the path's curvature reaches {peak:.4f} 1/m at s = {traj.s[k]:.2f} m, above the steering limit "
+            f"gamma_0m = {gamma:.4f} 1/m: held longer, the chain would exceed a joint limit",)
 
 
 def _outside_depth(grid: OccupancyGrid, point: np.ndarray) -> float:

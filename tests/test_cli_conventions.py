@@ -131,7 +131,7 @@ def test_radius_margin_and_the_radius_explained(capsys, neg_map):
     assert f"turning radius {1.2 / gamma:.3f} m = radius margin 1.2 x 1/gamma_0m ({1 / gamma:.3f} m" in out
     code, _, err = run(capsys, "plan", "--map", neg_map, "--vehicle", "tugger-train", "--start", NEG_START,
                        "--goal", NEG_GOAL, "--radius-margin", "0.9")
-    assert code == 2 and "radius_margin" in err
+    assert code == 2 and err.strip() == "trailer-planner: --radius-margin = 0.9: must be in [1, 100]"
 
 
 def test_progress_reaches_the_callback_and_a_terminal_line():
