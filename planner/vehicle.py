@@ -220,7 +220,9 @@ def _body_numbers(front, rear, width, where: str, source: str | None = None) -> 
     r = length(rear, f"{where}.rear", VehicleError, signed=True, zero=True, source=source)
     w = length(width, f"{where}.width", VehicleError, source=source)
     if not LIMITS.min_length <= f + r <= LIMITS.max_length:
-        raise VehicleError(f"{where}.rear", rear, f"front + rear (the body length, {f + r:g} m) must be in "
+        # name the extent that reaches the wrong way (a negative front is the unusual one), else the rear
+        name, value = (f"{where}.front", front) if f < 0 <= r else (f"{where}.rear", rear)
+        raise VehicleError(name, value, f"front + rear (the body length, {f + r:g} m) must be in "
                            f"[{LIMITS.min_length:g}, {LIMITS.max_length:g}] m", source)
     return f, r, w
 
