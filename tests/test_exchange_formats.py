@@ -235,6 +235,8 @@ def test_dxf_has_every_layer_in_metres(tmp_path, warehouse, tugger):
     report = verify(tugger, warehouse, RS_PATH)
     out = write_report_dxf(tmp_path / "plan.dxf", report, provenance={"seed": 3, "config": {"x": "y" * 600}})
     doc = ezdxf.readfile(out)
+    audit = doc.audit()
+    assert not audit.errors and not audit.fixes  # a drawing CAD tools open without repairs
     assert doc.units == 6 and doc.header["$MEASUREMENT"] == 1
     names = {layer.dxf.name for layer in doc.layers}
     units = ["TRACTOR"] + [f"TRAILER_{i}" for i in range(1, tugger.n_trailers + 1)]
