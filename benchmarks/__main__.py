@@ -1,8 +1,8 @@
-"""``python -m benchmarks``: run the benchmark suite (see :mod:`benchmarks.runner`)."""
+"""``python -m benchmarks``: the benchmark suite, which lives in :mod:`planner.bench` (so it ships with the package)."""
 
 import sys
 
-from benchmarks.runner import main
+from planner.bench.command import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(prog="python -m benchmarks"))

@@ -10,7 +10,7 @@ import json
 import sys
 from typing import Sequence
 
-from .bench_cli import register as register_bench
+from .bench.command import register as register_bench
 from .errors import InputError, OptionalDependencyError, TrailerPlannerError
 
 __all__ = ["main"]
@@ -356,7 +356,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time", type=float, default=10.0, help="time budget in s (default 10)")
     p.set_defaults(func=_cmd_demo)
 
-    register_bench(sub)  # the suite itself lives in benchmarks/ and is imported only when it runs
+    register_bench(sub)  # the suite, in planner/bench/ with its scenarios, is imported only when it runs
     return parser
 
 

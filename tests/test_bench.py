@@ -6,21 +6,14 @@ These test the code, not the speed: nothing here asserts a time.
 import argparse
 import json
 import os
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-# benchmarks/ lives in the source tree, not in the installed package
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from benchmarks import runner  # noqa: E402
-from planner.errors import ConfigError  # noqa: E402
-from planner.maps import OccupancyGrid, save_map  # noqa: E402
-from planner.pipeline import PlanStatus  # noqa: E402
+from planner.bench import command, pool, scaling, scenario, stats, suite, tables, tasks
+from planner.errors import ConfigError
+from planner.maps import OccupancyGrid, save_map
+from planner.pipeline import PlanStatus
 
 ROW_FIELDS = {
     "scenario", "planner", "time_limit", "runs", "errors", "successes", "success_rate", "statuses", "failed_checks",
@@ -60,7 +53,7 @@ def tiny_scenario(tmp_path):
 
 
 def _check_document(doc, jobs):
-    assert doc["schema"] == runner.SCHEMA
+    assert doc["schema"] == suite.SCHEMA
     assert doc["suite"] == "quick"
     assert {"platform", "cpu_count", "python"} <= set(doc["machine"])
     assert doc["versions"]["ompl"] and doc["versions"]["numpy"]
@@ -95,7 +88,7 @@ def _check_document(doc, jobs):
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_runner_writes_complete_json(tiny_scenario, tmp_path, jobs, capsys):
     out = tmp_path / "out" / "bench.json"
-    code = runner.main(["--scenario", str(tiny_scenario), "--jobs", str(jobs), "--out", str(out), "--no-progress"])
+    code = command.main(["--scenario", str(tiny_scenario), "--jobs", str(jobs), "--out", str(out), "--no-progress"])
     assert code == 0
     _check_document(json.loads(out.read_text()), jobs)
     # written through a temporary file: nothing else is left in the folder
@@ -105,10 +98,8 @@ def test_runner_writes_complete_json(tiny_scenario, tmp_path, jobs, capsys):
 
 
 def test_bench_command_glue(tiny_scenario, tmp_path):
-    from planner import bench_cli
-
     parser = argparse.ArgumentParser(prog="trailer-planner")
-    bench_cli.register(parser.add_subparsers(dest="command"))
+    command.register(parser.add_subparsers(dest="command"))
     out = tmp_path / "cli.json"
     args = parser.parse_args(["bench", "--scenario", str(tiny_scenario), "--jobs", "1", "--out", str(out),
                               "--no-progress", "--no-baseline"])
@@ -121,7 +112,7 @@ def test_bench_command_glue(tiny_scenario, tmp_path):
 def test_bad_scenario_is_one_line_and_exit_2(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("map: warehouse\nvehicle: tugger-train\nquick: {planners: [prm]}\n", encoding="utf-8")
-    assert runner.main(["--scenario", str(bad), "--no-progress"]) == 2
+    assert command.main(["--scenario", str(bad), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "planners" in err and "prm" in err
 
@@ -139,15 +130,15 @@ def test_scenario_errors_name_the_field(tmp_path, text, field):
     path = tmp_path / "s.yaml"
     path.write_text(text, encoding="utf-8")
     with pytest.raises(ConfigError) as info:
-        runner.load_scenario(path, "quick")
+        scenario.load_scenario(path, "quick")
     assert info.value.field == field
 
 
 def test_bundled_scenarios_load_for_both_suites():
-    files = runner.scenario_files()
+    files = scenario.scenario_files()
     assert files
-    for suite in runner.SUITES:
-        loaded = [runner.load_scenario(p, suite) for p in files]
+    for name in scenario.SUITES:
+        loaded = [scenario.load_scenario(p, name) for p in files]
         assert any(loaded)
         for sc in filter(None, loaded):
             assert sc.queries and sc.planners and sc.seeds
@@ -168,14 +159,14 @@ def _flaky_worker(task):
 def _fails_on_seed_1(task):
     if task["seed"] == 1:
         raise RuntimeError("injected failure")
-    return runner.run_plan_task(task)
+    return tasks.run_plan_task(task)
 
 
 def test_a_failing_or_dying_worker_is_recorded_not_lost():
     modes = ["ok", "raise", "ok", "die", "ok", "ok"]
     tasks = [{"kind": "plan", "scenario": "s", "query": 0, "planner": "bitstar", "seed": k, "time_limit": 1.0,
               "mode": m} for k, m in enumerate(modes)]
-    results = runner.run_tasks(tasks, _flaky_worker, jobs=2)
+    results = pool.run_tasks(tasks, _flaky_worker, jobs=2)
     assert [r["seed"] for r in results] == list(range(len(tasks)))
     for r, mode in zip(results, modes):
         if mode == "ok":
@@ -187,21 +178,21 @@ def test_a_failing_or_dying_worker_is_recorded_not_lost():
 
 
 def test_suite_keeps_the_other_runs_when_one_fails(tiny_scenario):
-    doc = runner.run_suite([tiny_scenario], jobs=2, progress=False, plan_worker=_fails_on_seed_1)
+    doc = suite.run_suite([tiny_scenario], jobs=2, progress=False, plan_worker=_fails_on_seed_1)
     assert len(doc["runs"]) == 2
     [failure] = doc["failures"]
     assert failure["seed"] == 1 and "injected failure" in failure["error"]
     [row] = doc["rows"]
     assert row["runs"] == 2 and row["errors"] == 1
-    assert "tiny" in runner.format_table(doc["rows"], doc["baseline"])
+    assert "tiny" in tables.format_table(doc["rows"], doc["baseline"])
 
 
 def test_run_plan_task_returns_the_error_instead_of_raising(tmp_path):
-    task = runner.plan_tasks([runner.Scenario(
+    task = tasks.plan_tasks([scenario.Scenario(
         name="gone", description="", map=str(tmp_path / "missing.yaml"), vehicle="tugger-train",
-        queries=(runner.QuerySpec((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),), query_indices=(0,), planners=("bitstar",),
+        queries=(scenario.QuerySpec((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),), query_indices=(0,), planners=("bitstar",),
         seeds=(0,), time_limit=1.0)])[0]
-    record = runner.run_plan_task(task)
+    record = tasks.run_plan_task(task)
     assert record["error"] and "missing.yaml" in record["error"]
     assert record["ok"] is False and record["seed"] == 0
 
@@ -210,29 +201,38 @@ def test_run_plan_task_returns_the_error_instead_of_raising(tmp_path):
 
 
 def test_percentiles_count_runs_that_never_got_there_as_slowest():
-    stats = runner._time_stats([0.1, 0.2, None, None])
-    assert stats["reached"] == 2 and stats["runs"] == 4
-    assert stats["median"] == float("inf") and stats["p95"] == float("inf")
-    stats = runner._time_stats([0.1, 0.3, 0.2])
-    assert stats["median"] == pytest.approx(0.2)
-    assert runner._time_stats([])["median"] is None
+    st = stats.time_stats([0.1, 0.2, None, None])
+    assert st["reached"] == 2 and st["runs"] == 4
+    assert st["median"] == float("inf") and st["p95"] == float("inf")
+    st = stats.time_stats([0.1, 0.3, 0.2])
+    assert st["median"] == pytest.approx(0.2)
+    assert stats.time_stats([])["median"] is None
 
 
 def test_synthetic_maps_leave_the_scaling_query_free():
-    grid = runner.synthetic_map(25.0)
+    grid = scaling.synthetic_map(25.0)
     assert grid.rows == grid.cols == 500
-    start, goal = runner._scaling_query(25.0, runner.tugger_chain(4).total_length)
+    start, goal = scaling._scaling_query(25.0, scaling.tugger_chain(4).total_length)
     assert grid.free_at([[start.x, start.y], [goal.x, goal.y]]).all()
     assert grid.occupied.any()
-    assert [runner.tugger_chain(n).n_trailers for n in (0, 1, 3)] == [0, 1, 3]
-    assert runner.tugger_chain(3).trailers[-1].hitch_offset == 0.0
+    assert [scaling.tugger_chain(n).n_trailers for n in (0, 1, 3)] == [0, 1, 3]
+    assert scaling.tugger_chain(3).trailers[-1].hitch_offset == 0.0
 
 
-def test_bench_command_without_the_source_tree_is_an_input_error(monkeypatch, tmp_path):
-    from planner import bench_cli
-    from planner.errors import InputError
+def test_the_suite_ships_with_the_package():
+    """``trailer-planner bench`` needs no source tree: its scenarios and maps are package data."""
+    import tomllib
+    from fnmatch import fnmatch
+    from pathlib import Path
 
-    monkeypatch.setitem(sys.modules, "benchmarks", None)  # as if not importable
-    monkeypatch.setattr(bench_cli, "__file__", str(tmp_path / "site-packages" / "planner" / "bench_cli.py"))
-    with pytest.raises(InputError, match="source tree"):
-        bench_cli._import_runner()
+    import planner
+
+    package = Path(planner.__file__).resolve().parent
+    assert scenario.SCENARIO_DIR.is_relative_to(package)
+    globs = tomllib.loads((package.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
+        "planner"]
+    data = [p for p in (package / "bench").rglob("*") if p.is_file() and p.suffix not in {".py", ".pyc"}]
+    assert any(p.suffix == ".yaml" for p in data)
+    for p in data:
+        rel = p.relative_to(package).as_posix()
+        assert any(fnmatch(rel, g) for g in globs), f"{rel} is not shipped as package data"

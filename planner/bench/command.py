@@ -1,0 +1,114 @@
+"""``trailer-planner bench`` and ``python -m planner.bench``: the benchmark suite's command line.
+
+Run it with::
+
+    trailer-planner bench                      # the quick suite, 2 worker processes
+    trailer-planner bench --full --jobs 2      # more seeds, every planner, scaling runs
+    trailer-planner bench --scenario my.yaml --out bench.json
+
+The suite's scenario files and real maps ship inside the package
+(``planner/bench/scenarios``, ``planner/bench/maps``), so the command runs
+the same from an installed package as from a checkout. ``python -m
+benchmarks`` in a checkout is the same command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Sequence
+
+from planner.errors import ConfigError, TrailerPlannerError
+
+__all__ = ["add_arguments", "run_from_args", "register", "main"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Declare the bench options on ``parser``."""
+    suite = parser.add_mutually_exclusive_group()
+    suite.add_argument("--quick", action="store_true",
+                       help="the quick suite (default): a few seeds and planners, a few minutes on 2 cores")
+    suite.add_argument("--full", action="store_true",
+                       help="the full suite: more seeds, every planner, and the scaling runs")
+    parser.add_argument("--jobs", type=int, default=2, metavar="N", help="worker processes (default 2)")
+    parser.add_argument("--out", metavar="FILE.json", help="write every figure, the versions and the machine as JSON")
+    parser.add_argument("--scenario", nargs="+", action="extend", metavar="FILE",
+                        help="scenario YAML files to run instead of the suite's own (planner/bench/scenarios)")
+    parser.add_argument("--scaling", action="store_true",
+                        help="also run the map-size and trailer-count scaling cases (always on with --full)")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the tractor-only baseline")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run the suite as the command line asked, print the tables, write the JSON.
+
+    Returns
+    -------
+    int
+        0 when every run completed (whatever the planners achieved), 1 when
+        some run could not be made (its worker failed, or the planner lacks a
+        field the scenario needs).
+    """
+    from planner.report import write_json
+
+    from .suite import run_suite
+    from .tables import format_scaling, format_table
+
+    if args.jobs < 1:
+        raise ConfigError("--jobs", args.jobs, "must be an integer >= 1")
+    suite = "full" if args.full else "quick"
+    config = {"suite": suite, "jobs": args.jobs, "scenario": args.scenario, "out": args.out,
+              "scaling": args.scaling or suite == "full", "baseline": not args.no_baseline}
+    doc = run_suite(args.scenario, suite=suite, jobs=args.jobs, scaling=config["scaling"],
+                    baseline=config["baseline"], progress=not args.no_progress, config=config)
+    m = doc["machine"]
+    print(f"{suite} suite on {m['platform']}, {m.get('cpu_model') or m['processor']}, {m['cpu_count']} cpu(s), "
+          f"{args.jobs} job(s), python {m['python']}, ompl {doc['versions'].get('ompl')}; "
+          f"{doc['wall_time']:.0f} s wall" + (f"; load average {m['load_average_at_start'][0]:.2f} at the start"
+                                              if "load_average_at_start" in m else ""))
+    print(format_table(doc["rows"], doc["baseline"]))
+    if doc["scaling"]:
+        print()
+        print(format_scaling(doc["scaling"]["rows"]))
+    for r in doc["failures"]:
+        where = (f"{r.get('scenario')} query {r.get('query')} {r.get('planner')} seed {r.get('seed')}"
+                 if r.get("kind") == "plan"
+                 else f"scaling {r.get('axis')}={r.get('value')} {r.get('planner')} seed {r.get('seed')}")
+        print(f"FAILED {where}: {r['error']}", file=sys.stderr)
+    if args.out:
+        write_json(args.out, doc)
+        print(f"wrote {args.out}")
+    return 1 if doc["failures"] else 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    return run_from_args(args)
+
+
+def register(sub) -> None:
+    """Add the ``bench`` command to the CLI's subparsers.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        From ``parser.add_subparsers`` in :func:`planner.cli._build_parser`.
+    """
+    p = sub.add_parser("bench", help="benchmark planning speed and reliability (tables, JSON)")
+    add_arguments(p)
+    p.set_defaults(func=_cmd_bench)
+
+
+def main(argv: Sequence[str] | None = None, prog: str = "python -m planner.bench") -> int:
+    """The suite's own entry point: bad input prints one line on stderr and exits with 2."""
+    parser = argparse.ArgumentParser(prog=prog, description="Benchmark planning speed and reliability.")
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run_from_args(args)
+    except TrailerPlannerError as exc:
+        print(f"{parser.prog}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{parser.prog}: interrupted", file=sys.stderr)
+        return 130

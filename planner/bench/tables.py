@@ -1,0 +1,78 @@
+"""The plain-text tables a benchmark run prints."""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from .scaling import SCALING_TRAILER_MAP_SIDE
+
+__all__ = ["format_table", "format_scaling"]
+
+
+def _f(x, digits: int = 2, budget: float | None = None) -> str:
+    if x is None:
+        return "-"
+    if math.isinf(x):
+        return f">{budget:g}" if budget is not None else "inf"
+    return f"{x:.{digits}f}"
+
+
+def format_table(rows: Sequence[dict], baseline: Sequence[dict]) -> str:
+    """The plain-text tables printed at the end of a run."""
+    w = max([len("scenario")] + [len(r["scenario"]) for r in rows] + [len(b["scenario"]) for b in baseline])
+    head = (f"{'scenario':<{w}} {'planner':<15} {'verified':>9} {'t_first med/p95 s':>18} "
+            f"{'t_verif med/p95 s':>18} {'len/best':>8} {'repairs':>7} {'|th|/lim':>8} {'clear m':>7} "
+            f"{'offtr m':>7} {'cusps':>5} {'err':>3}")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        T = r["time_limit"]
+        tf, tv = r["time_to_first_solution"], r["time_to_first_verified"]
+        lines.append(
+            f"{r['scenario']:<{w}} {r['planner']:<15} {r['successes']:>4}/{r['runs']:<4}"
+            f" {_f(tf['median'], 2, T):>8}/{_f(tf['p95'], 2, T):<9}"
+            f" {_f(tv['median'], 2, T):>8}/{_f(tv['p95'], 2, T):<9}"
+            f" {_f(r['length_ratio']['median'], 3):>8} {_f(r['repairs']['mean'], 1):>7}"
+            f" {_f(r['peak_theta_ratio']['max'], 2):>8} {_f(r['min_clearance'], 2):>7}"
+            f" {_f(r['max_off_tracking'], 2):>7} {_f(r['cusps']['max'], 0):>5} {r['errors']:>3}")
+    lines.append("times: median/95th percentile over all runs ('>T': that share of runs did not get there within "
+                 "the budget T s);")
+    lines.append("len/best: median path length over the shortest verified one for the query; repairs: mean attempts "
+                 "after the first;")
+    lines.append("|th|/lim: worst peak joint angle over its limit; clear: smallest obstacle clearance of any unit; "
+                 "offtr: largest off-tracking; cusps: max (verified paths only).")
+    lines.append("")
+    head = (f"{'baseline (tractor only)':<{w}} {'runs':>5} {'path found':>10} {'chain fails':>12}  "
+            f"{'failed checks (runs)':<40}")
+    lines += [head, "-" * len(head)]
+    for b in baseline:
+        rate = f"{b['chain_failed']} ({100 * b['chain_fail_rate']:.0f} %)" if b["chain_fail_rate"] is not None else "-"
+        kinds = ", ".join(f"{k} {n}" for k, n in sorted(b["violations"].items(), key=lambda kv: -kv[1])) or "-"
+        lines.append(f"{b['scenario']:<{w}} {b['runs']:>5} {b['found']:>10} {rate:>12}  {kinds}")
+    lines.append("baseline: plan_tractor with the same radius, footprint, clearance, planner, seed and budget, "
+                 "no chain check; chain fails: its path fails verify().")
+    return "\n".join(lines)
+
+
+def format_scaling(rows: Sequence[dict]) -> str:
+    """The scaling table: one line per case and planner."""
+    head = (f"{'planner':<11} {'case':<11} {'cells':>11} {'ok':>5} {'field s':>7} {'plan s':>7} {'t_first s':>9} "
+            f"{'world s':>7} {'verify s':>8} {'nodes':>6} {'path m':>6} {'radius m':>8} {'peak RSS MiB':>12} "
+            f"{'growth MiB':>10}")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        case = f"{r['value']:g} m" if r["axis"] == "map_side" else f"{r['value']} carts"
+        cells = f"{r['cells']:,.0f}" if r["cells"] is not None else "-"
+        lines.append(f"{r['planner']:<11} {case:<11} {cells:>11} {r['successes']:>2}/{r['runs']:<2}"
+                     f" {_f(r['field_time']):>7} {_f(r['plan_time']):>7} {_f(r['time_to_first_solution'], 3):>9}"
+                     f" {_f(r['world_time']):>7} {_f(r['verify_time'], 3):>8} {_f(r['verify_nodes'], 0):>6}"
+                     f" {_f(r['length'], 1):>6} {_f(r['turning_radius'], 2):>8} {_f(r['peak_rss_mib'], 0):>12}"
+                     f" {_f(r['rss_growth_mib'], 0):>10}")
+    lines.append("medians over seeds. m cases: tugger train with 4 carts on a square map of that side; carts cases: "
+                 f"{SCALING_TRAILER_MAP_SIDE:g} m map; 5 cm cells.")
+    lines.append("field: distance transform; plan: plan() (its own collision world and verification included); "
+                 "world, verify: one")
+    lines.append("verification of the result (or last candidate) with a prebuilt fcl world; growth: peak RSS of the "
+                 "case minus the worker's before it.")
+    return "\n".join(lines)
+
