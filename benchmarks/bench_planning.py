@@ -7,7 +7,8 @@ walls with 14 m gaps at alternating ends) plus scattered 1 m pillars; turning
 radius 5 m; the farm tractor's body with 0.1 m clearance. For each planner and
 seed, one time-limited run: the time to its first exact solution (polled from
 the termination condition), the final length, and the wall time of the call.
-Then the cost of the validity check the planner calls, in microseconds.
+Then the cost of the validity check the planner calls per state
+(:func:`planner.planning.tractor_validity_checker`), in microseconds.
 """
 
 from __future__ import annotations
@@ -20,10 +21,9 @@ import time
 
 import numpy as np
 
-from planner import planning
-from planner.kinematics import Pose
+from planner import Pose
 from planner.maps import OccupancyGrid
-from planner.planning import PlannerName, TractorQuery, TractorStatus, plan_tractor
+from planner.planning import PlannerName, TractorQuery, TractorStatus, plan_tractor, tractor_validity_checker
 from planner.vehicle import load_vehicle
 
 RES = 0.1
@@ -57,39 +57,16 @@ def maze(keep_clear=(), seed: int = 0) -> OccupancyGrid:
     return OccupancyGrid(values, RES)
 
 
-def callback_cost(grid: OccupancyGrid, body, n: int = 200_000) -> tuple[float, float, float]:
-    """Microseconds per check: the scalar core, and with OMPL's state accessors."""
-    from ompl import base as ob
-
-    fld = planning._field(grid)
-    offsets, radius, _ = planning._axle_circles(body)
-    slack = planning._covering_slack(grid, body)
-    core = planning._make_core(fld, offsets, radius, CLEARANCE, (), None, slack)
+def check_cost(grid: OccupancyGrid, body, n: int = 200_000) -> tuple[float, float]:
+    """Microseconds per call of the planner's validity check, and the share of random poses it accepts."""
+    valid = tractor_validity_checker(grid, body, CLEARANCE)
     rng = np.random.default_rng(1)
     poses = rng.uniform([0.0, 0.0, -math.pi], [SIZE, SIZE, math.pi], (n, 3)).tolist()
-    valid_share = sum(core(*p) for p in poses[:20000]) / 20000
+    valid_share = sum(valid(*p) for p in poses[:20000]) / 20000
     t0 = time.perf_counter()
     for x, y, yaw in poses:
-        core(x, y, yaw)
-    per_core = (time.perf_counter() - t0) / n * 1e6
-    space = ob.DubinsStateSpace(RADIUS)
-    state = space.allocState()
-    check = planning._ompl_checker(core, frozenset())
-    m = n // 4
-    t0 = time.perf_counter()
-    for x, y, yaw in poses[:m]:
-        state.setX(x)
-        state.setY(y)
-        state.setYaw(yaw)
-    setting = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for x, y, yaw in poses[:m]:
-        state.setX(x)
-        state.setY(y)
-        state.setYaw(yaw)
-        check(state)
-    per_wrapped = (time.perf_counter() - t0 - setting) / m * 1e6
-    return per_core, per_wrapped, valid_share
+        valid(x, y, yaw)
+    return (time.perf_counter() - t0) / n * 1e6, valid_share
 
 
 def main() -> None:
@@ -123,10 +100,9 @@ def main() -> None:
         length = f"{statistics.median(lengths):11.1f}" if lengths else f"{'-':>11}"
         print(f"{name.value:<16} {solved:>3}/{args.seeds:<2} {first} {spread:>14} {length} "
               f"{statistics.median(calls):9.3f}")
-    per_core, per_wrapped, share = callback_cost(grid, body)
-    n = planning._axle_circles(body)[2]
-    print(f"validity check ({n} circles, {share:.0%} of random poses valid): {per_core:.2f} us scalar core, "
-          f"{per_wrapped:.2f} us as OMPL's callback (state accessors included)")
+    per_call, share = check_cost(grid, body)
+    print(f"validity check (planning.tractor_validity_checker, {share:.0%} of random poses valid): "
+          f"{per_call:.2f} us per call")
 
 
 if __name__ == "__main__":

@@ -97,6 +97,7 @@ __all__ = [
     "TractorPlan",
     "plan_tractor",
     "tractor_path_valid",
+    "tractor_validity_checker",
 ]
 
 
@@ -417,6 +418,40 @@ def _make_core(fld: _Field, offsets: np.ndarray, radius: float, clearance: float
         return bool(exact(x, y, yaw))
 
     return valid
+
+
+def tractor_validity_checker(grid: OccupancyGrid, footprint: Body, clearance: float, *,
+                             forbidden: Sequence[tuple[float, float, float]] = (),
+                             exact_valid: Callable[[float, float, float], bool] | None = None,
+                             ) -> Callable[[float, float, float], bool]:
+    """The planner's pose validity rule as a scalar ``valid(x, y, yaw) -> bool``.
+
+    The check OMPL calls for every state: the tractor's covering circles
+    against the grid's distance field, ``exact_valid`` where they cannot
+    decide, the forbidden discs.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        Obstacles, and outside the map.
+    footprint : Body
+        The tractor's body rectangle relative to its axle reference point.
+    clearance : float
+        Margin (m) the covering circles keep beyond the cell-diagonal bound.
+    forbidden : sequence of (x, y, radius), optional
+        Discs (m) the axle reference point must stay out of.
+    exact_valid : callable, optional
+        ``exact_valid(x, y, yaw) -> bool`` for poses the circles reject by less
+        than the covering slack plus the cell diagonal.
+
+    Returns
+    -------
+    callable
+        ``valid(x, y, yaw) -> bool`` with x, y in m and yaw in rad.
+    """
+    offsets, radius, _ = _axle_circles(footprint)
+    return _make_core(_field(grid), offsets, radius, clearance, tuple(forbidden), exact_valid,
+                      _covering_slack(grid, footprint))
 
 
 def _pose_margins(grid: OccupancyGrid, poses: np.ndarray, body: Body, clearance: float) -> np.ndarray:
