@@ -3,7 +3,8 @@
 Each map is a real scenario for a tractor pulling trailers (see
 :data:`DESCRIPTIONS`); :data:`QUERIES` holds start/goal poses ``(x [m], y [m],
 yaw [rad])`` in free space, each with at least 2.5 m clearance along the 12 m
-behind it, where the trailers stand.
+behind it, where the trailers stand (``parking``, sized for a small AGV and
+its cart, keeps 0.6 m along the 2.5 m behind).
 
 Run ``python -m planner.scenarios OUTDIR [NAME ...]`` to write ``NAME.yaml``,
 ``NAME.pgm`` and ``NAME.queries.yaml`` (yaw in degrees) per map, plus a
@@ -210,12 +211,41 @@ def _open_field() -> OccupancyGrid:
     return c.grid()
 
 
+def _parking() -> OccupancyGrid:
+    # 24 x 14 m cart parking hall for a small tow AGV: eight 1.4 m wide slots
+    # between 0.1 m rails along the north wall and four along the east wall,
+    # each 1.8 m deep (a 1.2 x 0.8 m cart parks with 0.3 m either side), a
+    # 10 m lane between them and a row of shelving on the south wall, and
+    # three building columns in the lane. The cart is reversed into a slot.
+    c = _Canvas(24.0, 14.0, 0.05)
+    c.border(0.2)
+    for j in range(9):
+        x = PARKING_NORTH_RAILS_X0 + PARKING_SLOT_PITCH * j
+        c.rect(x - 0.05, 13.8 - PARKING_SLOT_DEPTH, x + 0.05, 13.8)  # north slot rails
+    for j in range(5):
+        y = PARKING_EAST_RAILS_Y0 + PARKING_SLOT_PITCH * j
+        c.rect(23.8 - PARKING_SLOT_DEPTH, y - 0.05, 23.8, y + 0.05)  # east slot rails
+    c.rect(0.2, 0.2, 20.0, 1.2)  # shelving along the south wall
+    for x in (7.0, 13.0, 19.0):
+        c.rect(x - 0.2, 3.3, x + 0.2, 3.7)  # columns
+    return c.grid()
+
+
+#: Parking map geometry (m): the north slots' first rail, the east slots' lowest rail,
+#: the rail pitch and the slot depth (from the wall's inner face at y = 13.8 / x = 23.8).
+PARKING_NORTH_RAILS_X0 = 4.0
+PARKING_EAST_RAILS_Y0 = 3.0
+PARKING_SLOT_PITCH = 1.5
+PARKING_SLOT_DEPTH = 1.8
+
+
 _BUILDERS: dict[str, Callable[[], OccupancyGrid]] = {
     "warehouse": _warehouse,
     "yard": _yard,
     "farm": _farm,
     "sbend": _sbend,
     "open_field": _open_field,
+    "parking": _parking,
 }
 MAP_NAMES: tuple[str, ...] = tuple(_BUILDERS)
 
@@ -236,6 +266,10 @@ DESCRIPTIONS: dict[str, str] = {
     "open_field": (
         "200x200 m at 0.1 m: nearly empty meadow with trees, a pond, bale stacks and an unknown patch; "
         "long queries and large-map speed."
+    ),
+    "parking": (
+        "24x14 m at 0.05 m: cart parking for a small tow AGV, eight 1.4 m slots on the north wall and four "
+        "on the east wall (1.8 m deep), a 10 m lane with columns; carts are reversed into the slots."
     ),
 }
 
@@ -279,6 +313,15 @@ QUERIES: dict[str, list[tuple[Pose, Pose]]] = {
         (_pose(20.0, 20.0, 45.0), _pose(180.0, 120.0, 90.0)),
         (_pose(100.0, 20.0, 90.0), _pose(100.0, 180.0, 90.0)),
         (_pose(30.0, 100.0, 0.0), _pose(170.0, 60.0, -90.0)),
+    ],
+    # sized for the agv-cart preset (2.4 m from robot front to cart rear), not for 12 m trains
+    "parking": [
+        # Along the lane, past the columns.
+        (_pose(3.5, 8.5, 0.0), _pose(19.0, 6.5, 0.0)),
+        # Turn round in the lane.
+        (_pose(5.0, 9.0, 0.0), _pose(6.0, 5.8, 180.0)),
+        # From the lane to the front of the east slots, heading south.
+        (_pose(10.0, 9.0, 0.0), _pose(20.0, 4.5, -90.0)),
     ],
 }
 

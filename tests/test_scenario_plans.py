@@ -22,6 +22,7 @@ FITS = {
     "farm": ["farm-tractor", "tugger-train"],
     "sbend": ["tugger-train", "auriga-alpha-like"],
     "open_field": ["farm-tractor", "semitrailer", "drawbar-truck", "tugger-train", "auriga-alpha-like"],
+    "parking": ["agv-cart"],
 }
 
 QUICK = [

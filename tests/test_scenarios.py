@@ -23,7 +23,10 @@ SPECS = {  # name: (width m, height m, resolution m)
     "farm": (100.0, 80.0, 0.1),
     "sbend": (50.0, 30.0, 0.05),
     "open_field": (200.0, 200.0, 0.1),
+    "parking": (24.0, 14.0, 0.05),
 }
+# a map for a small AGV and its cart asks less room than one for 12 m trains: (clearance, length behind) in m
+ROOM = {"parking": (0.6, 2.5)}
 
 
 @pytest.fixture(scope="module")
@@ -42,9 +45,9 @@ def test_map_names_and_sizes(grids):
         assert name in scenarios.DESCRIPTIONS and scenarios.QUERIES[name]
 
 
-def _behind(pose, step):
+def _behind(pose, step, length=TRAIN_BEHIND):
     x, y, yaw = pose
-    s = np.arange(0.0, TRAIN_BEHIND + step / 2, step)
+    s = np.arange(0.0, length + step / 2, step)
     return np.stack([x - s * math.cos(yaw), y - s * math.sin(yaw)], axis=1)
 
 
@@ -53,12 +56,13 @@ def test_queries_leave_room_for_the_train(grids, name):
     grid = grids[name]
     # The field is centre-to-centre; one cell diagonal less is a true clearance.
     slack = grid.resolution * math.sqrt(2)
+    need, length = ROOM.get(name, (CLEARANCE, TRAIN_BEHIND))
     for start, goal in scenarios.QUERIES[name]:
         for pose in (start, goal):
-            line = _behind(pose, grid.resolution / 2)
+            line = _behind(pose, grid.resolution / 2, length)
             assert grid.contains(line).all(), (name, pose)
             clearance = grid.distance_at(line) - slack
-            assert clearance.min() >= CLEARANCE, (name, pose, float(clearance.min()))
+            assert clearance.min() >= need, (name, pose, float(clearance.min()))
 
 
 @pytest.mark.parametrize("name", scenarios.MAP_NAMES)
@@ -155,3 +159,18 @@ def test_command_line_writes_a_subset(tmp_path, capsys):
         scenarios.main([str(tmp_path), "moon"])
     with pytest.raises(KeyError):
         scenarios.build("moon")
+
+
+def test_parking_slots_fit_a_cart_with_room_either_side(grids):
+    grid = grids["parking"]
+    res = grid.resolution
+    # across the north slots, 1 m into them from the wall: 1.4 m between rails
+    row = int((13.8 - 1.0) / res)
+    runs = _free_runs(~grid.occupied[row], res)
+    slots = [r for r in runs if r < 2.0]
+    assert len(slots) == 8 and all(abs(r - 1.4) <= res + 1e-9 for r in slots), runs
+    # and the same on the east wall
+    col = int((23.8 - 1.0) / res)
+    runs = _free_runs(~grid.occupied[:, col], res)
+    slots = [r for r in runs if r < 2.0]
+    assert len(slots) == 4 and all(abs(r - 1.4) <= res + 1e-9 for r in slots), runs
