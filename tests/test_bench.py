@@ -222,7 +222,6 @@ def test_synthetic_maps_leave_the_scaling_query_free():
 def test_the_suite_ships_with_the_package():
     """``trailer-planner bench`` needs no source tree: its scenarios and maps are package data."""
     import tomllib
-    from fnmatch import fnmatch
     from pathlib import Path
 
     import planner
@@ -231,8 +230,10 @@ def test_the_suite_ships_with_the_package():
     assert scenario.SCENARIO_DIR.is_relative_to(package)
     globs = tomllib.loads((package.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
         "planner"]
-    data = [p for p in (package / "bench").rglob("*") if p.is_file() and p.suffix not in {".py", ".pyc"}]
-    assert any(p.suffix == ".yaml" for p in data)
+    # setuptools reads the globs as pathlib does ("**" is any depth, the folder itself included)
+    shipped = {p for g in globs for p in package.glob(g) if p.is_file()}
+    data = [p for p in (package / "bench").rglob("*")
+            if p.is_file() and p.suffix not in {".py", ".pyc"} and "__pycache__" not in p.parts]
+    assert any(p.suffix == ".yaml" for p in data) and any(p.suffix == ".pgm" for p in data)
     for p in data:
-        rel = p.relative_to(package).as_posix()
-        assert any(fnmatch(rel, g) for g in globs), f"{rel} is not shipped as package data"
+        assert p in shipped, f"{p.relative_to(package)} is not shipped as package data"

@@ -37,6 +37,12 @@ def _mean(xs):
     return sum(xs) / len(xs) if xs else None
 
 
+def _rate(pairs) -> float | None:
+    """Median of count / seconds over the runs that report a count (expansions per second of plan time)."""
+    rates = [n / t for n, t in pairs if n is not None and t]
+    return percentile(rates, 50)
+
+
 def _best_lengths(runs: Sequence[dict]) -> dict:
     best: dict = {}
     for r in runs:
@@ -89,6 +95,10 @@ def summarise(runs: Sequence[dict], scenarios: Sequence[Scenario]) -> tuple[list
                 "min_clearance": min(clear, default=None),
                 "max_off_tracking": max(offs, default=None),
                 "cusps": {"mean": _mean([r["cusps"] for r in ok]), "max": max((r["cusps"] for r in ok), default=None)},
+                # which planning stage delivered each verified path (None: the planner does not say)
+                "stages": dict(Counter(r.get("stage") or "unknown" for r in ok)),
+                "expansions_per_second": _rate([(r.get("expansions"), r.get("total_time")) for r in ran]),
+                "analytic_shots": {"mean": _mean([r.get("analytic_shots") for r in ran])},
             })
 
         def pool(rs):

@@ -18,23 +18,37 @@ def _f(x, digits: int = 2, budget: float | None = None) -> str:
     return f"{x:.{digits}f}"
 
 
+def _pct(rate: float | None) -> str:
+    return "-" if rate is None else f"{100 * rate:.0f}%"
+
+
+def _stages(counts: dict) -> str:
+    """``t3 c2``: verified paths per stage (``?`` where the planner does not say which)."""
+    short = {"tractor": "t", "chain": "c", "unknown": "?"}
+    return " ".join(f"{short.get(k, k)}{n}" for k, n in sorted(counts.items())) or "-"
+
+
 def format_table(rows: Sequence[dict], baseline: Sequence[dict]) -> str:
     """The plain-text tables printed at the end of a run."""
     w = max([len("scenario")] + [len(r["scenario"]) for r in rows] + [len(b["scenario"]) for b in baseline])
-    head = (f"{'scenario':<{w}} {'planner':<15} {'verified':>9} {'t_first med/p95 s':>18} "
-            f"{'t_verif med/p95 s':>18} {'len/best':>8} {'repairs':>7} {'|th|/lim':>8} {'clear m':>7} "
-            f"{'offtr m':>7} {'cusps':>5} {'err':>3}")
+    head = (f"{'scenario':<{w}} {'planner':<15} {'verified':>14} {'t_first med/p95 s':>18} "
+            f"{'t_verif med/p95 s':>18} {'stage':<9} {'exp/s':>7} {'len/best':>8} {'repairs':>7} {'|th|/lim':>8} "
+            f"{'clear m':>7} {'offtr m':>7} {'cusps':>5} {'err':>3}")
     lines = [head, "-" * len(head)]
     for r in rows:
         T = r["time_limit"]
         tf, tv = r["time_to_first_solution"], r["time_to_first_verified"]
         lines.append(
-            f"{r['scenario']:<{w}} {r['planner']:<15} {r['successes']:>4}/{r['runs']:<4}"
+            f"{r['scenario']:<{w}} {r['planner']:<15} {r['successes']:>4}/{r['runs']:<4}{_pct(r['success_rate']):>5}"
             f" {_f(tf['median'], 2, T):>8}/{_f(tf['p95'], 2, T):<9}"
             f" {_f(tv['median'], 2, T):>8}/{_f(tv['p95'], 2, T):<9}"
+            f" {_stages(r.get('stages') or {}):<9} {_f(r.get('expansions_per_second'), 0):>7}"
             f" {_f(r['length_ratio']['median'], 3):>8} {_f(r['repairs']['mean'], 1):>7}"
             f" {_f(r['peak_theta_ratio']['max'], 2):>8} {_f(r['min_clearance'], 2):>7}"
             f" {_f(r['max_off_tracking'], 2):>7} {_f(r['cusps']['max'], 0):>5} {r['errors']:>3}")
+    lines.append("verified: runs whose path passed verification, and their share; stage: which planning stage "
+                 "delivered them (t tractor, c chain; ? not reported); exp/s: chain-search expansions per second "
+                 "of plan time (median);")
     lines.append("times: median/95th percentile over all runs ('>T': that share of runs did not get there within "
                  "the budget T s);")
     lines.append("len/best: median path length over the shortest verified one for the query; repairs: mean attempts "
