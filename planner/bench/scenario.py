@@ -6,7 +6,7 @@ map, a vehicle, queries and how to run them::
     name: warehouse-tugger
     description: tugger train through the rack aisles
     map: warehouse            # a bundled map (planner.scenarios), or a map_server YAML path
-                              # relative to this file (a real map: ../maps/nav2-warehouse.yaml)
+                              # relative to this file (a real map: ../maps/nav2_bringup/warehouse.yaml)
     vehicle: tugger-train     # a preset name or a vehicle YAML path (relative to this file)
     queries: bundled          # the bundled map's queries, or a list of
                               #   {start: {x: 18, y: 5.3, yaw_deg: 0}, goal: {...}, label: ...,
