@@ -50,7 +50,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         some run could not be made (its worker failed, or the planner lacks a
         field the scenario needs).
     """
-    from planner.report import write_json
+    from planner.outputs import write_json
 
     from .suite import run_suite
     from .tables import format_scaling, format_table

@@ -140,7 +140,7 @@ def run_suite(scenario_paths: Sequence[str | os.PathLike] | None = None, *, suit
     dict
         The JSON document (see the module docstring).
     """
-    from planner.report import provenance
+    from planner.outputs import provenance
 
     t0 = time.perf_counter()
     info = machine()
