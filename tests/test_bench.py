@@ -94,7 +94,7 @@ def test_runner_writes_complete_json(tiny_scenario, tmp_path, jobs, capsys):
     # written through a temporary file: nothing else is left in the folder
     assert os.listdir(out.parent) == ["bench.json"]
     printed = capsys.readouterr().out
-    assert "tiny" in printed and "rrtconnect" in printed and "baseline" in printed
+    assert "tiny" in printed and "rrtconnect" in printed and "baseline" in printed and "all runs" in printed
 
 
 def test_bench_command_glue(tiny_scenario, tmp_path):

@@ -229,3 +229,14 @@ def test_real_map_files_are_the_ones_the_readme_accounts_for():
     accounted = {f"{h.split('/')[0]}/{n}" for h, b in sections.items()
                  for n in re.findall(r"`([^`]+)` [0-9a-f]{64}", b)}
     assert shipped == accounted
+
+
+def test_the_suite_pooled():
+    runs = [{"kind": "plan", "error": None, "ok": True, "time_to_first_verified": 1.0},
+            {"kind": "plan", "error": None, "ok": False, "time_to_first_verified": None},
+            {"kind": "plan", "error": "boom", "ok": False},
+            {"kind": "scaling", "error": None, "ok": True, "time_to_first_verified": 0.1}]
+    total = stats.overall(runs)
+    assert (total["runs"], total["errors"], total["successes"]) == (2, 1, 1)
+    assert total["success_rate"] == pytest.approx(0.5, abs=1e-12)
+    assert total["time_to_first_verified"]["median"] == float("inf")  # one of two never got there

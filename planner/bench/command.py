@@ -67,7 +67,7 @@ def run_from_args(args: argparse.Namespace) -> int:
           f"{args.jobs} job(s), python {m['python']}, ompl {doc['versions'].get('ompl')}; "
           f"{doc['wall_time']:.0f} s wall" + (f"; load average {m['load_average_at_start'][0]:.2f} at the start"
                                               if "load_average_at_start" in m else ""))
-    print(format_table(doc["rows"], doc["baseline"]))
+    print(format_table(doc["rows"], doc["baseline"], doc["overall"]))
     if doc["scaling"]:
         print()
         print(format_scaling(doc["scaling"]["rows"]))

@@ -8,7 +8,7 @@ from typing import Sequence
 
 from .scenario import Scenario
 
-__all__ = ["percentile", "time_stats", "summarise", "summarise_scaling"]
+__all__ = ["overall", "percentile", "summarise", "summarise_scaling", "time_stats"]
 
 
 def percentile(values: Sequence[float], q: float) -> float | None:
@@ -116,6 +116,19 @@ def summarise(runs: Sequence[dict], scenarios: Sequence[Scenario]) -> tuple[list
         entry["by_planner"] = {p: pool([r for r in mine if r.get("planner") == p]) for p in sc.planners}
         base_rows.append(entry)
     return rows, base_rows
+
+
+def overall(runs: Sequence[dict]) -> dict:
+    """The whole suite pooled: verified share and time to the first verified path over every plan run.
+
+    The figure to hold against an earlier run of the same suite (runs that
+    errored are left out, as in the rows).
+    """
+    ran = [r for r in runs if r.get("kind") == "plan" and r.get("error") is None]
+    ok = [r for r in ran if r.get("ok")]
+    return {"runs": len(ran), "errors": sum(1 for r in runs if r.get("kind") == "plan") - len(ran),
+            "successes": len(ok), "success_rate": len(ok) / len(ran) if ran else None,
+            "time_to_first_verified": time_stats([r.get("time_to_first_verified") for r in ran])}
 
 
 def summarise_scaling(runs: Sequence[dict]) -> list[dict]:

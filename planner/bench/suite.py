@@ -30,7 +30,7 @@ Written atomically (temporary file, then ``os.replace``). Top-level keys:
 tree, ``+dirty`` if ``planner/`` or ``benchmarks/`` had uncommitted changes;
 ``null`` for an installed package), ``machine`` (platform, cpu count, load
 average at the start), ``config`` (the arguments), ``scenarios`` (resolved,
-with their seeds), ``rows`` (the table), ``baseline`` (per scenario, pooled
+with their seeds), ``rows`` (the table), ``overall`` (every plan run pooled), ``baseline`` (per scenario, pooled
 over planners, and per planner), ``runs`` (one record per plan, with its
 seed), ``failures`` (runs whose worker raised or died, with the error text),
 ``scaling`` and ``wall_time``. Times in s, lengths in m, memory in MiB;
@@ -52,7 +52,7 @@ from planner.errors import ConfigError
 from .pool import Progress, run_tasks
 from .scaling import SCALING_RESOLUTION, run_scaling_task, scaling_tasks
 from .scenario import load_scenario, scenario_files
-from .stats import summarise, summarise_scaling
+from .stats import overall, summarise, summarise_scaling
 from .tasks import plan_tasks, run_plan_task
 
 __all__ = ["SCHEMA", "source_revision", "machine", "run_suite"]
@@ -177,6 +177,7 @@ def run_suite(scenario_paths: Sequence[str | os.PathLike] | None = None, *, suit
         "config": prov["config"],
         "scenarios": [sc.to_dict() for sc in scenarios],
         "rows": rows,
+        "overall": overall(runs),
         "baseline": base_rows,
         "runs": runs,
     }

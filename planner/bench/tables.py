@@ -28,8 +28,8 @@ def _stages(counts: dict) -> str:
     return " ".join(f"{short.get(k, k)}{n}" for k, n in sorted(counts.items())) or "-"
 
 
-def format_table(rows: Sequence[dict], baseline: Sequence[dict]) -> str:
-    """The plain-text tables printed at the end of a run."""
+def format_table(rows: Sequence[dict], baseline: Sequence[dict], total: dict | None = None) -> str:
+    """The plain-text tables printed at the end of a run (``total``: :func:`planner.bench.stats.overall`)."""
     w = max([len("scenario")] + [len(r["scenario"]) for r in rows] + [len(b["scenario"]) for b in baseline])
     head = (f"{'scenario':<{w}} {'planner':<15} {'verified':>14} {'t_first med/p95 s':>18} "
             f"{'t_verif med/p95 s':>18} {'stage':<9} {'exp/s':>7} {'len/best':>8} {'repairs':>7} {'|th|/lim':>8} "
@@ -46,6 +46,13 @@ def format_table(rows: Sequence[dict], baseline: Sequence[dict]) -> str:
             f" {_f(r['length_ratio']['median'], 3):>8} {_f(r['repairs']['mean'], 1):>7}"
             f" {_f(r['peak_theta_ratio']['max'], 2):>8} {_f(r['min_clearance'], 2):>7}"
             f" {_f(r['max_off_tracking'], 2):>7} {_f(r['cusps']['max'], 0):>5} {r['errors']:>3}")
+    if total is not None:
+        tv = total["time_to_first_verified"]
+        T = max((r["time_limit"] for r in rows), default=None)
+        lines.append("-" * len(head))
+        lines.append(f"{'all runs':<{w}} {'':<15} {total['successes']:>4}/{total['runs']:<4}"
+                     f"{_pct(total['success_rate']):>5} {'':>18} {_f(tv['median'], 2, T):>8}/{_f(tv['p95'], 2, T):<9}"
+                     f" ({total['errors']} run(s) with errors left out)")
     lines.append("verified: runs whose path passed verification, and their share; stage: which planning stage "
                  "delivered them (t tractor, c chain; ? not reported); exp/s: chain-search expansions per second "
                  "of plan time (median);")
