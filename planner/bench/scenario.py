@@ -186,7 +186,7 @@ def _queries_from(raw: Any, map_name: str, bundled: bool, n_trailers: int, sourc
             raise ConfigError("queries", raw, "must list start/goal poses unless the map is a bundled one", source)
         from planner.scenarios import QUERIES
 
-        return [QuerySpec(tuple(s), tuple(g), f"bundled {k}") for k, (s, g) in enumerate(QUERIES[map_name])]
+        return [QuerySpec(s, g, f"bundled {k}") for k, (s, g) in enumerate(QUERIES[map_name])]
     if not isinstance(raw, list) or not raw:
         raise ConfigError("queries", raw, "must be 'bundled' or a non-empty list of {start, goal}", source)
     out = []

@@ -85,8 +85,9 @@ def source_revision() -> str | None:
 
 def machine() -> dict:
     """Where the figures were measured."""
-    info = {"platform": platform.platform(), "machine": platform.machine(), "processor": platform.processor(),
-            "python": platform.python_version(), "cpu_count": os.cpu_count()}
+    info: dict[str, Any] = {"platform": platform.platform(), "machine": platform.machine(),
+                            "processor": platform.processor(), "python": platform.python_version(),
+                            "cpu_count": os.cpu_count()}
     try:
         # other work on the machine slows every figure down: say how busy it was
         info["load_average_at_start"] = list(os.getloadavg())
@@ -145,7 +146,7 @@ def run_suite(scenario_paths: Sequence[str | os.PathLike] | None = None, *, suit
     t0 = time.perf_counter()
     info = machine()
     explicit = scenario_paths is not None
-    paths = [Path(p) for p in scenario_paths] if explicit else scenario_files()
+    paths = [Path(p) for p in scenario_paths] if scenario_paths is not None else scenario_files()
     scenarios = []
     for p in paths:
         sc = load_scenario(p, suite)
