@@ -237,3 +237,14 @@ def test_the_suite_ships_with_the_package():
     assert any(p.suffix == ".yaml" for p in data) and any(p.suffix == ".pgm" for p in data)
     for p in data:
         assert p in shipped, f"{p.relative_to(package)} is not shipped as package data"
+
+
+def test_a_query_the_chain_cannot_stand_in_is_refused_before_planning(tmp_path, capsys):
+    bad = tmp_path / "bad-pose.yaml"
+    # the tugger at this start noses into rack 0 (x 14.3-16.7)
+    bad.write_text("map: warehouse\nvehicle: tugger-train\nqueries:\n"
+                   "  - {label: into the rack, start: {x: 14.0, y: 14.0, yaw_deg: 0}, goal: {x: 42, y: 5.3, yaw_deg: 0}}\n"
+                   "quick: {planners: [rrtconnect], seeds: 1, time_limit: 1.0}\n", encoding="utf-8")
+    assert command.main(["--scenario", str(bad), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "queries[0]" in err and "start" in err and "not the planner" in err

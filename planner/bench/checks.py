@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["QueryCheck", "check_query", "straight_offsets"]
+__all__ = ["QueryCheck", "check_query", "check_scenario", "straight_offsets"]
 
 # the verifier needs a path: the chain's pose at one point is checked on a 1 cm straight stretch
 _STUB = 0.01
@@ -115,3 +115,32 @@ def check_query(grid, vehicle, query, request=None, *, world=None) -> QueryCheck
             problems.append(f"{name}: the tractor at ({x:.2f}, {y:.2f}, {math.degrees(yaw):.1f} deg) is short of "
                             f"the planner's tractor_clearance {request.tractor_clearance:g} m")
     return QueryCheck(problems=tuple(problems), goal_tractor=goal_tractor)
+
+
+def check_scenario(sc) -> None:
+    """Check every query of a resolved scenario; raise on the first unfair one.
+
+    Parameters
+    ----------
+    sc : planner.bench.scenario.Scenario
+
+    Raises
+    ------
+    planner.errors.ConfigError
+        Naming ``queries[i]`` (its index in the file), its label and the problem.
+    """
+    from planner import Pose, PlanRequest, load_vehicle
+    from planner.collision import ObstacleWorld
+    from planner.errors import ConfigError
+    from planner.maps import load_any
+    from planner.scenarios import MAP_NAMES, build
+
+    grid = build(sc.map) if sc.map in MAP_NAMES else load_any(sc.map)
+    world = ObstacleWorld(grid)
+    vehicle = load_vehicle(sc.vehicle)
+    for i, q in zip(sc.query_indices, sc.queries):
+        request = PlanRequest(start=Pose(*q.start), goal=Pose(*q.goal), **sc.request)
+        verdict = check_query(grid, vehicle, q, request, world=world)
+        if not verdict.ok:
+            raise ConfigError(f"queries[{i}]", q.label or i, verdict.problems[0] + " (the query, not the planner)",
+                              sc.source)

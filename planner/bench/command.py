@@ -38,6 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also run the map-size and trailer-count scaling cases (always on with --full)")
     parser.add_argument("--no-baseline", action="store_true", help="skip the tractor-only baseline")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument("--no-query-check", action="store_true",
+                        help="plan queries whose start or goal chain fails the verifier instead of refusing them")
 
 
 def run_from_args(args: argparse.Namespace) -> int:
@@ -59,9 +61,11 @@ def run_from_args(args: argparse.Namespace) -> int:
         raise ConfigError("--jobs", args.jobs, "must be an integer >= 1")
     suite = "full" if args.full else "quick"
     config = {"suite": suite, "jobs": args.jobs, "scenario": args.scenario, "out": args.out,
-              "scaling": args.scaling or suite == "full", "baseline": not args.no_baseline}
+              "scaling": args.scaling or suite == "full", "baseline": not args.no_baseline,
+              "query_check": not args.no_query_check}
     doc = run_suite(args.scenario, suite=suite, jobs=args.jobs, scaling=config["scaling"],
-                    baseline=config["baseline"], progress=not args.no_progress, config=config)
+                    baseline=config["baseline"], progress=not args.no_progress, config=config,
+                    check_queries=config["query_check"])
     m = doc["machine"]
     print(f"{suite} suite on {m['platform']}, {m.get('cpu_model') or m['processor']}, {m['cpu_count']} cpu(s), "
           f"{args.jobs} job(s), python {m['python']}, ompl {doc['versions'].get('ompl')}; "

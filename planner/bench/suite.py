@@ -52,6 +52,7 @@ from planner.errors import ConfigError
 from .pool import Progress, run_tasks
 from .scaling import SCALING_RESOLUTION, run_scaling_task, scaling_tasks
 from .scenario import load_scenario, scenario_files
+from .checks import check_scenario
 from .stats import overall, summarise, summarise_scaling
 from .tasks import plan_tasks, run_plan_task
 
@@ -109,7 +110,8 @@ def machine() -> dict:
 def run_suite(scenario_paths: Sequence[str | os.PathLike] | None = None, *, suite: str = "quick",
               jobs: int = 2, scaling: bool | None = None, baseline: bool = True,
               progress: bool = True, plan_worker: Callable[[dict], dict] = run_plan_task,
-              scaling_seeds: Sequence[int] = (0, 1, 2), config: dict | None = None) -> dict:
+              scaling_seeds: Sequence[int] = (0, 1, 2), config: dict | None = None,
+              check_queries: bool = True) -> dict:
     """Run the benchmark suite and return everything it measured.
 
     Workers are started with ``spawn``, so a script calling this must do so
@@ -135,6 +137,10 @@ def run_suite(scenario_paths: Sequence[str | os.PathLike] | None = None, *, suit
     config : dict, optional
         Echoed into the document (the command line passes its arguments);
         default these parameters.
+    check_queries : bool
+        Check every query's start and goal chain with the verifier before
+        planning (:func:`planner.bench.checks.check_scenario`), so that a
+        failure in the table is the planner's, not the query's.
 
     Returns
     -------
@@ -159,6 +165,9 @@ def run_suite(scenario_paths: Sequence[str | os.PathLike] | None = None, *, suit
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup is not None:
         raise ConfigError("name", dup, "two scenario files share this name")
+    if check_queries:
+        for sc in scenarios:
+            check_scenario(sc)
     scaling = (suite == "full") if scaling is None else scaling
     if config is None:
         config = {"suite": suite, "jobs": jobs, "scenario": [str(p) for p in paths], "scaling": scaling,
