@@ -243,7 +243,8 @@ def test_a_query_the_chain_cannot_stand_in_is_refused_before_planning(tmp_path, 
     bad = tmp_path / "bad-pose.yaml"
     # the tugger at this start noses into rack 0 (x 14.3-16.7)
     bad.write_text("map: warehouse\nvehicle: tugger-train\nqueries:\n"
-                   "  - {label: into the rack, start: {x: 14.0, y: 14.0, yaw_deg: 0}, goal: {x: 42, y: 5.3, yaw_deg: 0}}\n"
+                   "  - {label: into the rack, start: {x: 14.0, y: 14.0, yaw_deg: 0},"
+                   " goal: {x: 42, y: 5.3, yaw_deg: 0}}\n"
                    "quick: {planners: [rrtconnect], seeds: 1, time_limit: 1.0}\n", encoding="utf-8")
     assert command.main(["--scenario", str(bad), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()

@@ -129,7 +129,7 @@ def check_scenario(sc) -> None:
     planner.errors.ConfigError
         Naming ``queries[i]`` (its index in the file), its label and the problem.
     """
-    from planner import Pose, PlanRequest, load_vehicle
+    from planner import PlanRequest, Pose, load_vehicle
     from planner.collision import ObstacleWorld
     from planner.errors import ConfigError
     from planner.maps import load_any

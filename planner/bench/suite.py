@@ -49,10 +49,10 @@ from typing import Any, Callable, Sequence
 
 from planner.errors import ConfigError
 
+from .checks import check_scenario
 from .pool import Progress, run_tasks
 from .scaling import SCALING_RESOLUTION, run_scaling_task, scaling_tasks
 from .scenario import load_scenario, scenario_files
-from .checks import check_scenario
 from .stats import overall, summarise, summarise_scaling
 from .tasks import plan_tasks, run_plan_task
 
