@@ -99,6 +99,15 @@ def test_a_query_a_vehicle_cannot_stand_in_is_caught():
     assert not verdict.ok and verdict.problems[0].startswith("start")
 
 
+def test_the_baseline_aims_the_tractor_ahead_of_the_goal_unit():
+    vehicle = load_vehicle("semitrailer")
+    task = {"start": [20.0, 25.0, 0.0], "goal": [41.0, 45.4, -math.pi / 2], "goal_unit": "last"}
+    # issue 9's hand-converted dock goal: --goal 41,38.1,-90 (7.4 m ahead of the trailer's axle)
+    assert tasks.baseline_goal(task, vehicle) == pytest.approx((41.0, 38.0, -math.pi / 2), abs=1e-9)
+    assert tasks.baseline_goal(dict(task, goal_unit="tractor"), vehicle) == pytest.approx(tuple(task["goal"]),
+                                                                                          abs=0)
+
+
 def test_straight_offsets_follow_the_hitch_chain():
     v = load_vehicle("tugger-train")
     off = checks.straight_offsets(v)
@@ -169,6 +178,10 @@ def test_goal_unit_reaches_the_request_or_the_row_says_why_not():
             tasks.plan_request(task)
         record = tasks.run_plan_task(task)
         assert record["ok"] is False and "goal_unit" in record["error"]
+        # today's answer is still measured: the tractor-only planner aimed at the straight-chain pose
+        assert record["baseline"]["goal"] == pytest.approx(list(tasks.baseline_goal(task, load_vehicle("agv-cart"))),
+                                                           abs=1e-12)
+        assert record["baseline"]["status"]
     # a tractor goal never needs the field, so a planner without it still runs it
     request = tasks.plan_request(dict(task, goal_unit="tractor"))
     assert getattr(request, "goal_unit", "tractor") == "tractor"

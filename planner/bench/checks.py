@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["QueryCheck", "check_query", "check_scenario", "straight_offsets"]
+__all__ = ["QueryCheck", "check_query", "check_scenario", "straight_offsets", "tractor_pose_ahead_of"]
 
 # the verifier needs a path: the chain's pose at one point is checked on a 1 cm straight stretch
 _STUB = 0.01
@@ -59,6 +59,16 @@ def straight_offsets(vehicle) -> np.ndarray:
     """
     return np.concatenate([[0.0], np.cumsum(np.asarray(vehicle.hitch_offsets, float)
                                             + np.asarray(vehicle.tongues, float))])
+
+
+def tractor_pose_ahead_of(vehicle, pose, unit: int) -> tuple[float, float, float]:
+    """The tractor's pose (m, m, rad) when the chain stands straight with unit ``unit`` at ``pose``.
+
+    ``unit`` is an index into the chain (0 = the tractor, whose pose it returns).
+    """
+    back = float(straight_offsets(vehicle)[unit])
+    x, y, yaw = pose
+    return x + back * math.cos(yaw), y + back * math.sin(yaw), yaw
 
 
 def _chain_report(vehicle, grid, pose, joints, request, world):
@@ -99,9 +109,7 @@ def check_query(grid, vehicle, query, request=None, *, world=None) -> QueryCheck
     tractor_free = tractor_validity_checker(grid, vehicle.tractor.body, request.tractor_clearance)
 
     k = query.goal_unit_index(vehicle.n_trailers)
-    back = float(straight_offsets(vehicle)[k])
-    gx, gy, gyaw = query.goal
-    goal_tractor = (gx + back * math.cos(gyaw), gy + back * math.sin(gyaw), gyaw)
+    goal_tractor = tractor_pose_ahead_of(vehicle, query.goal, k)
     for name, pose, joints in (("start", query.start, query.start_joints), ("goal", goal_tractor, None)):
         report = _chain_report(vehicle, grid, pose, joints, request, world)
         if not report.passed:

@@ -102,7 +102,8 @@ def summarise(runs: Sequence[dict], scenarios: Sequence[Scenario]) -> tuple[list
             })
 
         def pool(rs):
-            bs = [r["baseline"] for r in rs if r.get("error") is None and r.get("baseline")]
+            # a run the planner could not be asked for (e.g. no goal_unit yet) may still have its baseline
+            bs = [r["baseline"] for r in rs if r.get("baseline")]
             found = [b for b in bs if b["found"]]
             failed = [b for b in found if not b["chain_passed"]]
             kinds = Counter(k for b in failed for k in b["violations"])

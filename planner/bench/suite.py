@@ -9,7 +9,10 @@ worker process, followed by the **baseline**: the tractor alone planned by
 ``improve_time`` as the plan's first attempt but the whole time budget, and
 *no* chain verification or repair, which is what a Nav2-style tractor planner
 hands over; its path is then checked with :func:`planner.verify` for the
-whole chain. A query whose goal is a trailer's pose has no baseline.
+whole chain. For a query whose goal is a trailer's pose, the baseline plans
+the tractor to where it stands when the chain is straight ahead of that
+trailer at its goal: the goal a user of a tractor-only planner would type
+in. It runs even when the planner lacks ``PlanRequest.goal_unit``.
 
 Per scenario x planner the table gives: verified successes over all runs;
 time to the first tractor solution and to the first verified one (median and

@@ -142,30 +142,47 @@ def run_plan_task(task: dict) -> dict:
 
         grid = _grid(task["map"])
         vehicle = load_vehicle(task["vehicle"])
-        request = plan_request(task)
-        result = plan(grid, vehicle, request)
-        stats = result.statistics
-        record.update(
-            status=result.status.value, ok=bool(result.ok), reason=result.reason,
-            time_to_first_solution=stats.time_to_first_solution,
-            time_to_first_verified=stats.time_to_first_verified, total_time=stats.total_time,
-            attempts=stats.attempts, repairs=max(0, stats.attempts - 1), turning_radius=result.turning_radius,
-            violations=[] if result.ok else _violation_kinds(result.report),
-            # the chain-state search's figures, where the planner reports them
-            stage=_stage(getattr(stats, "stage", None)), expansions=getattr(stats, "expansions", None),
-            analytic_shots=getattr(stats, "analytic_shots", None),
-        )
-        if result.ok:
-            record.update(_report_figures(result.report, result.path))
+        try:
+            request = plan_request(task)
+        except PlannerLacksField as exc:
+            # the plan cannot be asked for; the baseline below still can
+            request = None
+            record.update(error=error_text(exc))
+        if request is not None:
+            result = plan(grid, vehicle, request)
+            stats = result.statistics
+            record.update(
+                status=result.status.value, ok=bool(result.ok), reason=result.reason,
+                time_to_first_solution=stats.time_to_first_solution,
+                time_to_first_verified=stats.time_to_first_verified, total_time=stats.total_time,
+                attempts=stats.attempts, repairs=max(0, stats.attempts - 1), turning_radius=result.turning_radius,
+                violations=[] if result.ok else _violation_kinds(result.report),
+                # the chain-state search's figures, where the planner reports them
+                stage=_stage(getattr(stats, "stage", None)), expansions=getattr(stats, "expansions", None),
+                analytic_shots=getattr(stats, "analytic_shots", None),
+            )
+            if result.ok:
+                record.update(_report_figures(result.report, result.path))
         if task.get("baseline"):
-            if record["goal_unit"] == "tractor":
-                record["baseline"] = _baseline(grid, vehicle, request)
-            else:
-                # a tractor-only planner cannot aim a trailer at its goal: nothing to compare
-                record["baseline_skipped"] = f"the goal is unit {record['goal_unit']!r}'s pose, not the tractor's"
+            goal = baseline_goal(task, vehicle)
+            record["baseline"] = _baseline(grid, vehicle, plan_request(dict(task, goal=list(goal),
+                                                                            goal_unit="tractor")))
+            record["baseline"]["goal"] = list(goal)
     except Exception as exc:  # a benchmark keeps going: the error is a result too
         record.update(error=error_text(exc), traceback=traceback.format_exc(limit=-4))
     return record
+
+
+def baseline_goal(task: dict, vehicle) -> tuple[float, float, float]:
+    """The tractor pose the baseline plans to: the goal itself, or for a trailer's goal the tractor's
+    pose with the chain straight ahead of that trailer (what a user of a tractor-only planner would
+    type in, as issue 9's ``--goal 41,38.1,-90`` for the yard's dock bay)."""
+    from .checks import tractor_pose_ahead_of
+    from .scenario import QuerySpec
+
+    x, y, yaw = task["goal"]
+    q = QuerySpec(tuple(task["start"]), (x, y, yaw), goal_unit=task.get("goal_unit", "tractor"))
+    return tractor_pose_ahead_of(vehicle, q.goal, q.goal_unit_index(vehicle.n_trailers))
 
 
 def _stage(value) -> str | None:
