@@ -249,3 +249,34 @@ def test_a_query_the_chain_cannot_stand_in_is_refused_before_planning(tmp_path, 
     assert command.main(["--scenario", str(bad), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "queries[0]" in err and "start" in err and "not the planner" in err
+
+
+def test_the_suite_loads_from_a_copy_of_what_an_install_ships(tmp_path):
+    """The package as setuptools would install it (its modules and package data, no source tree)."""
+    import shutil
+    import subprocess
+    import sys
+    import tomllib
+    from pathlib import Path
+
+    import planner
+
+    package = Path(planner.__file__).resolve().parent
+    globs = tomllib.loads((package.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
+        "planner"]
+    shipped = {p for p in package.rglob("*.py") if "__pycache__" not in p.parts}
+    shipped |= {p for g in globs for p in package.glob(g) if p.is_file()}
+    for p in shipped:
+        target = tmp_path / "site" / "planner" / p.relative_to(package)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(p, target)
+    code = ("import planner, planner.bench.scenario as s\n"
+            "assert planner.__file__.startswith(%r), planner.__file__\n"
+            "files = s.scenario_files()\n"
+            "loaded = [s.load_scenario(f, suite) for f in files for suite in s.SUITES]\n"
+            "print(len(files), sum(x is not None for x in loaded))\n") % str(tmp_path / "site")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env={"PYTHONPATH": str(tmp_path / "site")},
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    n_files, n_loaded = map(int, out.stdout.split())
+    assert n_files == len(scenario.scenario_files()) and n_loaded >= n_files
