@@ -12,7 +12,8 @@ from typing import Any, Iterable
 
 from .scenario import Scenario
 
-__all__ = ["plan_tasks", "plan_request", "run_plan_task", "failure_record", "error_text", "PlannerLacksField"]
+__all__ = ["PlannerLacksField", "baseline_goal", "error_text", "failure_record", "plan_request", "plan_tasks",
+           "run_plan_task"]
 
 
 def plan_tasks(scenarios: Iterable[Scenario], baseline: bool = True) -> list[dict]:
@@ -107,7 +108,8 @@ def _baseline(grid, vehicle, request) -> dict:
            "verify_time": None}
     if tractor.path is not None:
         options = VerifyOptions(step=request.verify_step, obstacle_clearance=request.obstacle_clearance,
-                                unit_clearance=request.unit_clearance)
+                                unit_clearance=request.unit_clearance,
+                                initial_joint_angles=request.initial_joint_angles)
         t = time.perf_counter()
         report = verify(vehicle, grid, tractor.path, options)
         out["verify_time"] = time.perf_counter() - t
@@ -174,14 +176,18 @@ def run_plan_task(task: dict) -> dict:
 
 
 def baseline_goal(task: dict, vehicle) -> tuple[float, float, float]:
-    """The tractor pose the baseline plans to: the goal itself, or for a trailer's goal the tractor's
-    pose with the chain straight ahead of that trailer (what a user of a tractor-only planner would
-    type in, as issue 9's ``--goal 41,38.1,-90`` for the yard's dock bay)."""
+    """The tractor pose (m, m, rad) the baseline plans to.
+
+    The goal itself, or for a trailer's goal the tractor's pose with the chain
+    straight ahead of that trailer: what a user of a tractor-only planner
+    would type in (issue 9's ``--goal 41,38.1,-90`` for a yard dock bay).
+    """
     from .checks import tractor_pose_ahead_of
     from .scenario import QuerySpec
 
+    sx, sy, syaw = task["start"]
     x, y, yaw = task["goal"]
-    q = QuerySpec(tuple(task["start"]), (x, y, yaw), goal_unit=task.get("goal_unit", "tractor"))
+    q = QuerySpec((sx, sy, syaw), (x, y, yaw), goal_unit=task.get("goal_unit", "tractor"))
     return tractor_pose_ahead_of(vehicle, q.goal, q.goal_unit_index(vehicle.n_trailers))
 
 
