@@ -206,6 +206,9 @@ def test_stage_and_expansion_columns():
     assert row["expansions_per_second"] == pytest.approx(1000.0, abs=1e-9)  # median of 2000, 1000, 500
     text = tables.format_table(rows, [])
     assert "c2 t1" in text and "75%" in text and "1000" in text
+    assert row["statuses"] == {"success": 3, "search_exhausted": 1}
+    [line] = [ln for ln in text.splitlines() if ln.startswith("s ")]
+    assert line.split()[-2:] == ["1", "0"]  # one search_exhausted, no errors
 
 
 # --------------------------------------------------------- real-map provenance

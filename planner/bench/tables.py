@@ -33,7 +33,7 @@ def format_table(rows: Sequence[dict], baseline: Sequence[dict], total: dict | N
     w = max([len("scenario")] + [len(r["scenario"]) for r in rows] + [len(b["scenario"]) for b in baseline])
     head = (f"{'scenario':<{w}} {'planner':<15} {'verified':>14} {'t_first med/p95 s':>18} "
             f"{'t_verif med/p95 s':>18} {'stage':<9} {'exp/s':>7} {'len/best':>8} {'repairs':>7} {'|th|/lim':>8} "
-            f"{'clear m':>7} {'offtr m':>7} {'cusps':>5} {'err':>3}")
+            f"{'clear m':>7} {'offtr m':>7} {'cusps':>5} {'exh':>3} {'err':>3}")
     lines = [head, "-" * len(head)]
     for r in rows:
         T = r["time_limit"]
@@ -45,7 +45,8 @@ def format_table(rows: Sequence[dict], baseline: Sequence[dict], total: dict | N
             f" {_stages(r.get('stages') or {}):<9} {_f(r.get('expansions_per_second'), 0):>7}"
             f" {_f(r['length_ratio']['median'], 3):>8} {_f(r['repairs']['mean'], 1):>7}"
             f" {_f(r['peak_theta_ratio']['max'], 2):>8} {_f(r['min_clearance'], 2):>7}"
-            f" {_f(r['max_off_tracking'], 2):>7} {_f(r['cusps']['max'], 0):>5} {r['errors']:>3}")
+            f" {_f(r['max_off_tracking'], 2):>7} {_f(r['cusps']['max'], 0):>5}"
+            f" {r['statuses'].get('search_exhausted', 0):>3} {r['errors']:>3}")
     if total is not None:
         tv = total["time_to_first_verified"]
         T = max((r["time_limit"] for r in rows), default=None)
@@ -61,7 +62,9 @@ def format_table(rows: Sequence[dict], baseline: Sequence[dict], total: dict | N
     lines.append("len/best: median path length over the shortest verified one for the query; repairs: mean attempts "
                  "after the first;")
     lines.append("|th|/lim: worst peak joint angle over its limit; clear: smallest obstacle clearance of any unit; "
-                 "offtr: largest off-tracking; cusps: max (verified paths only).")
+                 "offtr: largest off-tracking; cusps: max (verified paths only);")
+    lines.append("exh: runs whose chain-state search proved there is no path at its resolution (search_exhausted); "
+                 "err: runs that could not be made (see FAILED lines).")
     lines.append("")
     head = (f"{'baseline (tractor only)':<{w}} {'runs':>5} {'path found':>10} {'chain fails':>12}  "
             f"{'failed checks (runs)':<40}")
