@@ -270,11 +270,12 @@ def test_the_suite_loads_from_a_copy_of_what_an_install_ships(tmp_path):
         target = tmp_path / "site" / "planner" / p.relative_to(package)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(p, target)
+    site = str(tmp_path / "site")
     code = ("import planner, planner.bench.scenario as s\n"
-            "assert planner.__file__.startswith(%r), planner.__file__\n"
+            f"assert planner.__file__.startswith({site!r}), planner.__file__\n"
             "files = s.scenario_files()\n"
             "loaded = [s.load_scenario(f, suite) for f in files for suite in s.SUITES]\n"
-            "print(len(files), sum(x is not None for x in loaded))\n") % str(tmp_path / "site")
+            "print(len(files), sum(x is not None for x in loaded))\n")
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env={"PYTHONPATH": str(tmp_path / "site")},
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

@@ -13,7 +13,7 @@ import math
 import sys
 import time
 import traceback
-from typing import Sequence
+from collections.abc import Sequence
 
 from .tasks import error_text
 

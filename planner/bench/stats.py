@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from typing import Sequence
+from collections.abc import Sequence
 
 from .scenario import Scenario
 
@@ -143,7 +143,7 @@ def summarise_scaling(runs: Sequence[dict]) -> list[dict]:
                 rs = [r for r in mine if r["value"] == value]
                 ran = [r for r in rs if r.get("error") is None]
 
-                def med(key):
+                def med(key, ran=ran):
                     return percentile([r[key] for r in ran if r.get(key) is not None], 50)
 
                 out.append({

@@ -46,9 +46,10 @@ from __future__ import annotations
 import os
 import platform
 import time
-from datetime import datetime, timezone
+from collections.abc import Callable, Sequence
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from planner.errors import ConfigError
 
@@ -184,7 +185,7 @@ def run_suite(scenario_paths: Sequence[str | os.PathLike] | None = None, *, suit
     doc: dict[str, Any] = {
         "schema": SCHEMA,
         "suite": suite,
-        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "versions": dict(prov["versions"], source=source_revision()),
         "machine": info,
         "config": prov["config"],

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import time
 import traceback
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 from .scenario import Scenario
 
