@@ -125,6 +125,10 @@ def test_bad_scenario_is_one_line_and_exit_2(tmp_path, capsys):
     ("map: warehouse\nvehicle: tugger-train\nrequest: {radius_margin: 0.5}\nquick: {}\n", "request.radius_margin"),
     ("map: warehouse\nvehicle: tugger-train\nrequest: {start: 1}\nquick: {}\n", "request.start"),
     ("map: warehouse\nvehicle: tugger-train\nspeed: 3\n", "speed"),
+    ("map: warehouse\nvehicle: tugger-train\nquick: {time_limit: true}\n", "quick.time_limit"),
+    ("map: warehouse\nvehicle: tugger-train\nqueries:\n"
+     "  - {start: {x: 1, y: 2, yaw_deg: .nan}, goal: {x: 1, y: 2, yaw_deg: 0}}\nquick: {}\n",
+     "queries[0].start.yaw_deg"),
 ])
 def test_scenario_errors_name_the_field(tmp_path, text, field):
     path = tmp_path / "s.yaml"

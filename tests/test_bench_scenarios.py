@@ -144,7 +144,8 @@ def test_goal_unit_and_start_joints_are_read(tmp_path):
     ("goal_unit: 2", "queries[0].goal_unit"),
     ("goal_unit: true", "queries[0].goal_unit"),
     ("start_joints_deg: [10, 5]", "queries[0].start_joints_deg"),
-    ("start_joints_deg: [200]", "queries[0].start_joints_deg"),
+    ("start_joints_deg: [200]", "queries[0].start_joints_deg[0]"),
+    ("goal_unit: 1.0", "queries[0].goal_unit"),
     ("speed: 3", "queries[0]"),
 ])
 def test_bad_query_keys_name_the_field(tmp_path, extra, field):

@@ -34,8 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from planner import validate
 from planner.errors import ConfigError, InputError
 
 __all__ = ["SCENARIO_DIR", "SUITES", "GOAL_UNITS", "QuerySpec", "Scenario", "load_scenario", "scenario_files"]
@@ -152,32 +151,28 @@ def _all_planners() -> tuple[str, ...]:
 def _pose_from(data: Any, field_name: str, source: str) -> tuple[float, float, float]:
     if not isinstance(data, dict) or set(data) != {"x", "y", "yaw_deg"}:
         raise ConfigError(field_name, data, "must be a mapping with exactly x, y (m) and yaw_deg (deg)", source)
-    values = []
-    for key in ("x", "y", "yaw_deg"):
-        v = data[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ConfigError(f"{field_name}.{key}", v, "must be a finite number", source)
-        values.append(float(v))
-    return values[0], values[1], math.radians(values[2])
+    x = validate.coordinate(data["x"], f"{field_name}.x", ConfigError, source=source)
+    y = validate.coordinate(data["y"], f"{field_name}.y", ConfigError, source=source)
+    yaw = validate.real(data["yaw_deg"], f"{field_name}.yaw_deg", ConfigError, low=-360.0, high=360.0, unit="deg",
+                        source=source)
+    return x, y, math.radians(yaw)
 
 
 def _goal_unit_from(raw: Any, n_trailers: int, where: str, source: str) -> str | int:
-    if raw in GOAL_UNITS:
-        return raw
-    if isinstance(raw, int) and not isinstance(raw, bool) and 0 <= raw <= n_trailers:
-        return raw
+    if isinstance(raw, str):
+        return validate.choice(raw, where, GOAL_UNITS, ConfigError, source=source)
+    if validate.is_real(raw) and not isinstance(raw, float):
+        return validate.integer(raw, where, ConfigError, low=0, high=n_trailers, source=source)
     raise ConfigError(where, raw, f"must be 'tractor', 'last' or a unit index in 0..{n_trailers}", source)
 
 
 def _joints_from(raw: Any, n_trailers: int, where: str, source: str) -> tuple[float, ...] | None:
     if raw is None:
         return None
-    if (not isinstance(raw, list) or len(raw) != n_trailers
-            or not all(isinstance(a, (int, float)) and not isinstance(a, bool) and math.isfinite(a)
-                       and abs(a) < 180.0 for a in raw)):
-        raise ConfigError(where, raw, f"must list {n_trailers} joint angle(s) in degrees, each in (-180, 180)",
-                          source)
-    return tuple(math.radians(float(a)) for a in raw)
+    if not isinstance(raw, list) or len(raw) != n_trailers:
+        raise ConfigError(where, raw, f"must list {n_trailers} joint angle(s) in degrees, one per trailer", source)
+    return tuple(math.radians(validate.real(a, f"{where}[{i}]", ConfigError, low=-180.0, high=180.0, low_open=True,
+                                            high_open=True, unit="deg", source=source)) for i, a in enumerate(raw))
 
 
 def _queries_from(raw: Any, map_name: str, bundled: bool, n_trailers: int, source: str) -> list[QuerySpec]:
@@ -257,12 +252,7 @@ def load_scenario(path: str | os.PathLike, suite: str = "quick") -> Scenario | N
         raise ConfigError("suite", suite, f"must be one of {', '.join(SUITES)}")
     path = Path(path)
     source = str(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError("scenario", source, f"cannot be read ({exc.strerror or exc})") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError("scenario", source, f"is not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    data = validate.read_yaml(path, ConfigError, "scenario")
     if not isinstance(data, dict):
         raise ConfigError("scenario", source, "must be a YAML mapping")
     unknown = sorted(set(data) - _SCENARIO_KEYS)
@@ -319,10 +309,7 @@ def load_scenario(path: str | os.PathLike, suite: str = "quick") -> Scenario | N
                           f"unknown key (allowed: {', '.join(sorted(_SUITE_KEYS))})", source)
     planners = _planners_from(block.get("planners", ["bitstar"]), source, f"{suite}.planners")
     seeds = _seeds_from(block.get("seeds", 3), source, f"{suite}.seeds")
-    time_limit = block.get("time_limit", 2.0)
-    if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not (
-            time_limit > 0 and math.isfinite(time_limit)):
-        raise ConfigError(f"{suite}.time_limit", time_limit, "must be a positive number of seconds", source)
+    time_limit = validate.seconds(block.get("time_limit", 2.0), f"{suite}.time_limit", ConfigError, source=source)
     indices = block.get("queries", list(range(len(queries))))
     if (not isinstance(indices, list) or not indices
             or not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < len(queries) for i in indices)):
