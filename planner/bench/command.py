@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the bench options on ``parser``."""
     suite = parser.add_mutually_exclusive_group()
     suite.add_argument("--quick", action="store_true",
-                       help="the quick suite (default): a few seeds and planners, a few minutes on 2 cores")
+                       help="the quick suite (default): a few seeds and planners, about 2 minutes on 2 cores")
     suite.add_argument("--full", action="store_true",
                        help="the full suite: more seeds, every planner, and the scaling runs")
     parser.add_argument("--jobs", type=int, default=2, metavar="N", help="worker processes (default 2)")
