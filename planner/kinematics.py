@@ -398,6 +398,38 @@ def _prefix_products(p: np.ndarray, q: np.ndarray, growth: float):
     return P / scale, Q / scale
 
 
+def magnus_steps(a, b, h, lb: float, lf: float):
+    """Step propagators of the joint-angle Riccati equation (see :func:`_propagate_joint`).
+
+    ``a = v_(i-1)/|v_0|`` and ``b = dphi_(i-1)/ds`` at the nodes along the last
+    axis (any leading axes); ``h`` the step lengths (broadcastable to one node
+    fewer). Returns ``(p, q, root)``: the step ``k`` maps
+    ``zeta -> (p zeta + q) / (conj(q) zeta + conj(p))``, the exponential of the
+    two-term Magnus expansion for A linear over the step; ``root`` is the
+    step's growth exponent. One function for :func:`simulate` and the search's
+    batched rollout, so both integrate the chain with the same arithmetic.
+    """
+    alpha = (a - 1j * lb * b) / (2.0 * lf)
+    beta = -0.5 * b
+    a0, a1 = alpha[..., :-1], alpha[..., 1:]
+    b0, b1 = beta[..., :-1], beta[..., 1:]
+    k = h * h / 6.0  # (h^2 / 12) * 2 from the commutator [A1, A0]
+    beta_step = 0.5 * h * (b0 + b1) + k * np.imag(a1 * np.conj(a0))
+    alpha_step = 0.5 * h * (a0 + a1) + 1j * k * (b1 * a0 - b0 * a1)
+    mu2 = alpha_step.real ** 2 + alpha_step.imag ** 2 - beta_step * beta_step
+    root = np.sqrt(np.abs(mu2))
+    hyperbolic = mu2 >= 0
+    small = root < 1e-6
+    safe = np.where(small, 1.0, root)
+    cos_like = np.where(hyperbolic, np.cosh(root), np.cos(root))
+    sin_over = np.where(
+        small, 1.0 + mu2 / 6.0, np.where(hyperbolic, np.sinh(root), np.sin(root)) / safe
+    )
+    p = cos_like + 1j * (beta_step * sin_over)
+    q = alpha_step * sin_over
+    return p, q, root
+
+
 def _propagate_joint(a, b, ds, lb, lf, theta0):
     """Joint angle theta_i at every node given unit i-1's motion.
 
@@ -413,25 +445,7 @@ def _propagate_joint(a, b, ds, lb, lf, theta0):
 
     Returns ``exp(i theta_i)`` at every node (complex, shape (N,)).
     """
-    alpha = (a - 1j * lb * b) / (2.0 * lf)
-    beta = -0.5 * b
-    a0, a1 = alpha[:-1], alpha[1:]
-    b0, b1 = beta[:-1], beta[1:]
-    h = ds
-    k = h * h / 6.0  # (h^2 / 12) * 2 from the commutator [A1, A0]
-    beta_step = 0.5 * h * (b0 + b1) + k * np.imag(a1 * np.conj(a0))
-    alpha_step = 0.5 * h * (a0 + a1) + 1j * k * (b1 * a0 - b0 * a1)
-    mu2 = alpha_step.real ** 2 + alpha_step.imag ** 2 - beta_step * beta_step
-    root = np.sqrt(np.abs(mu2))
-    hyperbolic = mu2 >= 0
-    small = root < 1e-6
-    safe = np.where(small, 1.0, root)
-    cos_like = np.where(hyperbolic, np.cosh(root), np.cos(root))
-    sin_over = np.where(
-        small, 1.0 + mu2 / 6.0, np.where(hyperbolic, np.sinh(root), np.sin(root)) / safe
-    )
-    p = cos_like + 1j * (beta_step * sin_over)
-    q = alpha_step * sin_over
+    p, q, root = magnus_steps(a, b, ds, lb, lf)
     growth = float(root.max()) if root.size else 0.0
     zeta = np.empty(len(a), dtype=complex)
     z0 = complex(math.cos(theta0), math.sin(theta0))

@@ -97,6 +97,7 @@ __all__ = [
     "TractorPlan",
     "plan_tractor",
     "tractor_path_valid",
+    "CurveMetric",
 ]
 
 
@@ -952,3 +953,58 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
             ss.clear()
         del ss
         ou.setLogLevel(previous_level)
+
+
+# ------------------------------------------------------- curves between poses
+
+
+class CurveMetric:
+    """OMPL's Dubins (forward) or Reeds-Shepp curves of one radius, for the chain search.
+
+    Parameters
+    ----------
+    turning_radius : float
+        Radius r (m) of the curves' arcs.
+    allow_reverse : bool
+        Reeds-Shepp (shortest with reverse segments) instead of forward Dubins.
+
+    Examples
+    --------
+    >>> m = CurveMetric(2.0, allow_reverse=False)
+    >>> round(float(m.distances(np.array([[0.0, 0.0, 0.0]]), Pose(5.0, 0.0, 0.0))[0]), 9)
+    5.0
+    >>> [(s.curvature, s.direction, round(s.length, 6)) for s in m.segments(Pose(0, 0, 0), Pose(5, 0, 0))]
+    [(0.0, 1, 5.0)]
+    """
+
+    def __init__(self, turning_radius: float, allow_reverse: bool):
+        if not (_finite(turning_radius) and turning_radius > 0):
+            raise ConfigError("turning_radius", turning_radius, "must be a positive number of metres")
+        self.turning_radius = float(turning_radius)
+        self.allow_reverse = bool(allow_reverse)
+        r = self.turning_radius
+        self._space = ob.ReedsSheppStateSpace(r) if allow_reverse else ob.DubinsStateSpace(r, isSymmetric=False)
+        self._a, self._b = self._space.allocState(), self._space.allocState()
+
+    def distances(self, starts: np.ndarray, goal: Pose) -> np.ndarray:
+        """Length (m) of the shortest curve from each pose ``starts`` (N, 3) to ``goal``."""
+        a, b, dist = self._a, self._b, self._space.distance
+        b.setX(float(goal.x))
+        b.setY(float(goal.y))
+        b.setYaw(_wrap(float(goal.yaw)))
+        starts = np.asarray(starts, float).reshape(-1, 3)
+        out = np.empty(len(starts))
+        for k, (x, y, yaw) in enumerate(starts.tolist()):
+            a.setX(x)
+            a.setY(y)
+            a.setYaw(_wrap(yaw))
+            out[k] = dist(a, b)
+        return out
+
+    def segments(self, start: Pose, goal: Pose) -> tuple[Segment, ...]:
+        """The shortest curve from ``start`` to ``goal`` as exact constant-curvature segments."""
+        recovery = _EdgeRecovery(self._space, self.turning_radius)
+        pa = (float(start.x), float(start.y), _wrap(float(start.yaw)))
+        pb = (float(goal.x), float(goal.y), _wrap(float(goal.yaw)))
+        pieces = [p for p in _merge(recovery.segments(pa, pb)) if p[2] > 0.0]
+        return tuple(Segment(float(k), int(d), float(u)) for k, d, u in pieces)

@@ -1,0 +1,642 @@
+"""Deterministic search in the whole chain's state: Hybrid A* over (x, y, phi_0, theta_1..theta_n).
+
+This is stage 2 of :func:`planner.pipeline.plan`, for what a tractor-only
+planner cannot do: reversing a chain into a dock, passing rack ends that
+trailers clip, and telling "no path at this resolution" from "not found".
+
+Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the chain)
+--------------------------------------------------------------------------------------
+* A node holds the continuous chain state. The closed set is keyed on the
+  tractor pose binned at ``xy_resolution`` / ``yaw_resolution`` and on every
+  joint angle binned at ``joint_resolution`` (coarse, so chains that differ
+  only a little in their trailers do not prune each other).
+* Expansions are constant-curvature tractor primitives of one length, at
+  ``curvatures`` evenly spaced values in [-gamma_0m, gamma_0m], forward and
+  (with ``allow_reverse``) reverse, simulated and checked together for a
+  batch of nodes by :func:`planner.rollout.rollout`. In reverse the
+  curvature limit guarantees nothing: the simulation decides.
+* Cost: tractor arc length, times ``reverse_cost`` in reverse, times
+  ``1 + steer_cost |kappa| / gamma_0m``, plus ``switch_cost`` per change of
+  direction.
+* Heuristic: ``heuristic_weight`` times the larger of (a) OMPL's Dubins or
+  Reeds-Shepp distance of the goal unit to its goal at that unit's steady
+  radius under gamma_0m (deck eq. 5), divided by the largest ratio of that
+  unit's speed to the tractor's in steady turns (1 for on-axle hitches; off-
+  axle hitches can exceed 1; transients are not bounded, so this part is
+  approximately admissible), and (b) the obstacle-aware 2-D distance of the
+  goal unit's body centre to its goal position, by Dijkstra over a grid of
+  ``xy_resolution`` cells, computed once per query. With a weight > 1 the
+  search is not optimal (bounded suboptimality); it stays complete.
+* Analytic expansion: from the best node of a batch within ``shot_range`` of
+  the goal, OMPL's Dubins / Reeds-Shepp curve to the goal (for a trailer
+  goal: to the tractor pose with the chain straight behind it) is simulated
+  from that node's joint angles and accepted if the whole chain passes and
+  the goal unit ends within the tolerances.
+
+Completeness for the resolution
+-------------------------------
+With finitely many primitives and bins the search terminates; an empty open
+set means no path exists *at this resolution* (``EXHAUSTED``; a finer one may
+still find a path). The 2-D Dijkstra only prunes what no unit placement can
+reach: a cell is passable unless the distance field proves an obstacle
+within the goal unit's inscribed radius of every point of the cell, so a
+goal whose unit cannot get out (walled in) is answered at once.
+
+Determinism: no randomness, ties broken by insertion order; the same inputs
+give the same path in any process on any machine, as long as neither the
+time budget nor ``max_expansions`` stops the search first.
+"""
+
+from __future__ import annotations
+
+import enum
+import heapq
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .errors import ConfigError
+from .kinematics import Pose, Segment, TractorPath, simulate, steady_curvatures
+from .maps import OccupancyGrid
+from .rollout import ChainModel, chain_model, check_chain, rollout
+from .vehicle import Vehicle
+
+__all__ = ["SearchOptions", "SearchStatus", "SearchResult", "GoalSpec", "search_chain",
+           "passable_distance", "straight_chain_tractor_pose", "goal_unit_pose"]
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """Resolution and costs of the chain search (m, rad).
+
+    Attributes
+    ----------
+    xy_resolution, yaw_resolution, joint_resolution : float
+        Bins of the closed set: tractor position (m), heading (rad), every joint (rad).
+    curvatures : int
+        Number of primitive curvatures (odd, >= 3), evenly spaced in [-gamma_0m, gamma_0m].
+    primitive_length : float or None
+        Arc length of a primitive (m); default the larger of 1.1 cell
+        diagonals and one heading bin at gamma_0m, rounded up to whole steps.
+    reverse_cost, steer_cost, switch_cost : float
+        Cost factors (see the module docstring); ``switch_cost`` in m.
+    heuristic_weight : float
+        >= 1; 1 keeps the search optimal for its resolution.
+    batch : int
+        Nodes expanded together (one rollout call).
+    shot_range : float or None
+        Analytic shots are tried within this curve distance of the goal (m);
+        default three vehicle lengths + 10 m.
+    max_expansions : int or None
+        Stop after this many expansions (a deterministic budget, for tests).
+    """
+
+    xy_resolution: float = 0.5
+    yaw_resolution: float = math.radians(7.5)
+    joint_resolution: float = math.radians(15.0)
+    curvatures: int = 5
+    primitive_length: float | None = None
+    reverse_cost: float = 1.5
+    steer_cost: float = 0.05
+    switch_cost: float = 2.0
+    heuristic_weight: float = 1.5
+    batch: int = 8
+    shot_range: float | None = None
+    max_expansions: int | None = None
+
+    def __post_init__(self):
+        for name in ("xy_resolution", "yaw_resolution", "joint_resolution"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(name, value, "must be a positive number")
+        if not (isinstance(self.curvatures, int) and self.curvatures >= 3 and self.curvatures % 2 == 1):
+            raise ConfigError("curvatures", self.curvatures, "must be an odd integer >= 3")
+        if self.primitive_length is not None and not (math.isfinite(self.primitive_length)
+                                                      and self.primitive_length > 0):
+            raise ConfigError("primitive_length", self.primitive_length, "must be a positive number of metres")
+        for name in ("reverse_cost", "heuristic_weight"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 1.0):
+                raise ConfigError(name, getattr(self, name), "must be a number >= 1")
+        for name in ("steer_cost", "switch_cost"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ConfigError(name, getattr(self, name), "must be a number >= 0")
+        if not (isinstance(self.batch, int) and self.batch >= 1):
+            raise ConfigError("batch", self.batch, "must be an integer >= 1")
+        if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
+                                                    and self.max_expansions >= 1):
+            raise ConfigError("max_expansions", self.max_expansions, "must be a positive integer")
+
+    def resolution_text(self) -> str:
+        return (f"{self.xy_resolution:g} m / {math.degrees(self.yaw_resolution):g}° resolution "
+                f"(joints {math.degrees(self.joint_resolution):g}°)")
+
+
+class SearchStatus(str, enum.Enum):
+    FOUND = "found"
+    EXHAUSTED = "exhausted"  # the open set emptied: no path at this resolution
+    UNREACHABLE = "unreachable"  # the goal unit cannot reach its goal even as a disc
+    TIME = "time"  # the budget ran out
+    EXPANSION_LIMIT = "expansion_limit"
+
+
+@dataclass(frozen=True)
+class GoalSpec:
+    """Where the search must bring which unit (m, rad).
+
+    ``unit`` 0 is the tractor; ``pose`` is that unit's axle reference pose;
+    ``align_tolerance`` (rad) or None requires every |theta_i| within it.
+    """
+
+    unit: int
+    pose: Pose
+    position_tolerance: float
+    heading_tolerance: float
+    align_tolerance: float | None = None
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """Outcome of :func:`search_chain`. Times in s."""
+
+    status: SearchStatus
+    path: TractorPath | None
+    reason: str
+    expansions: int
+    rollouts: int
+    analytic_shots: int
+    exact_checks: int
+    elapsed: float
+    resolution: str
+    closest: tuple[float, float, float] | None = None
+    closest_distance: float = math.inf
+
+
+def goal_unit_pose(vehicle: Vehicle, unit_poses: np.ndarray, unit: int) -> np.ndarray:
+    return unit_poses[..., unit, :]
+
+
+def straight_chain_tractor_pose(vehicle: Vehicle, unit: int, pose: Pose) -> Pose:
+    """The tractor pose that puts ``unit``'s axle at ``pose`` with every joint straight."""
+    ahead = float(np.sum(vehicle.hitch_offsets[:unit] + vehicle.tongues[:unit]))
+    return Pose(pose.x + ahead * math.cos(pose.yaw), pose.y + ahead * math.sin(pose.yaw), pose.yaw)
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+# ---------------------------------------------------------------- heuristics
+
+
+def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
+    """Obstacle-aware 2-D distance (m) to ``goal_xy`` of a point that keeps ``radius`` from obstacles.
+
+    Dijkstra over 8-connected cells of side ``cell`` (a multiple of the map's
+    cell). A coarse cell is passable when some map cell in it may hold a
+    point at least ``radius`` from every obstacle: the distance to the
+    obstacle area of any point of a map cell is at most
+    ``field - res / 2 + res * sqrt(2) / 2`` (a centre-to-centre field, see
+    :meth:`OccupancyGrid.distance_field`). So impassable cells are certainly
+    blocked, and an infinite distance proves that no such point reaches the goal.
+
+    Returns a function ``xy (N, 2) -> (N,)`` of lower bounds on the distance
+    (m, the graph distance less one coarse diagonal; ``inf`` where unreachable).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    res = grid.resolution
+    f = max(1, int(round(cell / res)))
+    field = grid.distance_field()
+    upper = field - 0.5 * res + 0.5 * math.sqrt(2.0) * res
+    ok = upper >= radius
+    R, C = -(-grid.rows // f), -(-grid.cols // f)
+    pad = np.zeros((R * f, C * f), bool)
+    pad[:grid.rows, :grid.cols] = ok
+    coarse = pad.reshape(R, f, C, f).any(axis=(1, 3))
+    size = f * res
+    ids = np.arange(R * C).reshape(R, C)
+    rows, cols, weights = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        c0, c1 = max(0, -dc), C - max(0, dc)
+        a = coarse[0:R - dr, c0:c1]
+        b = coarse[dr:R, c0 + dc:c1 + dc]
+        both = a & b
+        rows.append(ids[0:R - dr, c0:c1][both])
+        cols.append(ids[dr:R, c0 + dc:c1 + dc][both])
+        weights.append(np.full(int(both.sum()), size * math.hypot(dr, dc)))
+    graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(R * C, R * C)).tocsr()
+    rc = grid.world_to_cell(np.asarray(goal_xy, float).reshape(1, 2))[0] // f
+    if not (0 <= rc[0] < R and 0 <= rc[1] < C) or not coarse[rc[0], rc[1]]:
+        dist = np.full(R * C, np.inf)
+    else:
+        dist = dijkstra(graph, directed=False, indices=int(ids[rc[0], rc[1]]))
+    dist = np.maximum(dist.reshape(R, C) - size * math.sqrt(2.0), 0.0)
+
+    def lookup(xy: np.ndarray) -> np.ndarray:
+        cells = grid.world_to_cell(np.asarray(xy, float).reshape(-1, 2)) // f
+        inside = (cells[:, 0] >= 0) & (cells[:, 0] < R) & (cells[:, 1] >= 0) & (cells[:, 1] < C)
+        out = np.full(len(cells), np.inf)
+        out[inside] = dist[cells[inside, 0], cells[inside, 1]]
+        return out
+
+    return lookup
+
+
+def _speed_ratio_bound(vehicle: Vehicle, unit: int, gamma: float) -> float:
+    """Largest steady |v_unit / v_0| under |gamma_0| <= gamma (deck eq. 2 with eq. 5)."""
+    g = steady_curvatures(vehicle, gamma)
+    ratio = 1.0
+    for i in range(unit):
+        gi = g[i] if math.isfinite(g[i]) else 1e6
+        ratio *= math.sqrt(1.0 + (gi * vehicle.hitch_offsets[i]) ** 2)
+    return ratio
+
+
+# ------------------------------------------------------------- docking shot
+
+
+def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *, gamma: float, step: float,
+                      max_length: float, lookahead: float | None = None) -> tuple[Segment, ...] | None:
+    """Reverse a one-trailer chain onto the line of ``trailer_goal`` by steering the trailer.
+
+    The passive trailer is unstable in reverse, so an open-loop tractor curve
+    from a slightly bent chain misses a dock. Here the trailer is steered
+    instead, as a car driven backwards: pure pursuit on the goal line (look-
+    ahead ``lookahead``, default 0.75 max(L_1f, 3 m)) gives the trailer a
+    curvature kappa_t, hence a joint angle reference atan(kappa_t L_1f)
+    (clipped to 0.6 of the joint limit and 40°), and the tractor curvature
+    that drives theta_1 towards it comes from deck eq. (3, corrected) solved
+    for gamma_0, clipped to |gamma_0| <= ``gamma``. It stops when the
+    trailer's axle reaches the goal along the line.
+
+    Each step is a constant-curvature tractor segment of length ``step``,
+    integrated exactly (constant coefficients), so :func:`simulate` replays
+    the returned segments as the controller saw them. Returns the segments,
+    or None when it does not reach the goal within ``max_length`` m.
+    """
+    import cmath
+
+    if vehicle.n_trailers != 1:
+        return None
+    lb, lf = float(vehicle.hitch_offsets[0]), float(vehicle.tongues[0])
+    limit = float(vehicle.trailers[0].joint_limit)
+    clip = min(0.6 * limit, math.radians(40.0))
+    omega = 1.0 / (lookahead or 0.75 * max(lf, 3.0))
+    gain = 4.0 * omega
+    x, y, phi, theta = (float(v) for v in state[:4])
+    ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
+    gx, gy = trailer_goal.x, trailer_goal.y
+    segs: list[Segment] = []
+    h = float(step)
+    for _ in range(int(max_length / h) + 1):
+        phi1 = phi + theta
+        hx, hy = x - lb * math.cos(phi), y - lb * math.sin(phi)
+        px, py = hx - lf * math.cos(phi1), hy - lf * math.sin(phi1)
+        remaining = (gx - px) * ux + (gy - py) * uy
+        if remaining <= 0.5 * h:
+            return tuple(segs) if segs else None
+        # the trailer as a car driven backwards along the line: e' = sin(psi), psi' = kappa_t
+        e = ux * (py - gy) - uy * (px - gx)
+        psi = (phi1 + math.pi - math.atan2(uy, ux) + math.pi) % (2.0 * math.pi) - math.pi
+        kappa_t = -(omega * omega * e + 2.0 * omega * math.sin(psi))
+        theta_ref = max(-clip, min(clip, math.atan(kappa_t * lf)))
+        # reverse (d = -1): dtheta/ds = (sin theta + k0 L_b cos theta) / L_f + k0
+        denom = 1.0 + lb * math.cos(theta) / lf
+        k0 = (-gain * (theta - theta_ref) - math.sin(theta) / lf) / denom if abs(denom) > 1e-9 else 0.0
+        k0 = max(-gamma, min(gamma, k0))
+        # one step of constant curvature, exact for constant coefficients (magnus_steps)
+        a, b = -1.0, -k0
+        alpha_s = h * (a - 1j * lb * b) / (2.0 * lf)
+        beta_s = -0.5 * h * b
+        mu2 = alpha_s.real ** 2 + alpha_s.imag ** 2 - beta_s * beta_s
+        root = math.sqrt(abs(mu2))
+        if root < 1e-6:
+            cos_like, sin_over = (math.cosh(root) if mu2 >= 0 else math.cos(root)), 1.0 + mu2 / 6.0
+        elif mu2 >= 0:
+            cos_like, sin_over = math.cosh(root), math.sinh(root) / root
+        else:
+            cos_like, sin_over = math.cos(root), math.sin(root) / root
+        pp = cos_like + 1j * beta_s * sin_over
+        qq = alpha_s * sin_over
+        z = cmath.exp(1j * theta)
+        z = (pp * z + qq) / (qq.conjugate() * z + pp.conjugate())
+        theta = math.atan2(z.imag, z.real)
+        if abs(theta) > limit:
+            return None
+        dth = -k0 * h
+        half = 0.5 * dth
+        chord = -h * (math.sin(half) / half if abs(half) > 1e-12 else 1.0)
+        x += chord * math.cos(phi + half)
+        y += chord * math.sin(phi + half)
+        phi += dth
+        if segs and segs[-1].curvature == k0:
+            segs[-1] = Segment(k0, -1, segs[-1].length + h)
+        else:
+            segs.append(Segment(k0, -1, h))
+    return None
+
+
+# -------------------------------------------------------------------- search
+
+
+def search_chain(
+    grid: OccupancyGrid,
+    vehicle: Vehicle,
+    start: Pose,
+    start_joints,
+    goal: GoalSpec,
+    *,
+    gamma: float,
+    allow_reverse: bool,
+    step: float,
+    options: SearchOptions = SearchOptions(),
+    world=None,
+    shot_radius: float | None = None,
+    obstacle_clearance: float = 0.0,
+    unit_clearance: float = 0.0,
+    remaining: Callable[[], float] | None = None,
+    clock: Callable[[], float] | None = None,
+    model: ChainModel | None = None,
+) -> SearchResult:
+    """Search a tractor path in the chain's state (module docstring).
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+    vehicle : Vehicle
+    start : Pose
+        Tractor axle pose at the start.
+    start_joints : sequence of float
+        theta_1..theta_n at the start (rad).
+    goal : GoalSpec
+    gamma : float
+        gamma_0m (1/m): primitives keep |kappa| <= gamma.
+    allow_reverse : bool
+    step : float
+        Node spacing (m) of the rollouts; use verification's step, so the
+        search simulates the chain exactly as verification will.
+    options : SearchOptions
+    world : ObstacleWorld, optional
+        Exact distances where the distance-field bound is undecided.
+    shot_radius : float, optional
+        Turning radius of analytic shots (m); default 1 / gamma.
+    obstacle_clearance, unit_clearance : float
+        Clearances verification will require (m); the search keeps a little more.
+    remaining : callable, optional
+        Seconds left in the caller's budget; the search stops when <= 0,
+        checked once per batch.
+    clock : callable, optional
+        For ``elapsed``; default :func:`time.perf_counter`.
+    model : ChainModel, optional
+        Reuse the rollout's precomputed arrays.
+
+    Returns
+    -------
+    SearchResult
+    """
+    import time
+
+    from .planning import CurveMetric
+
+    clock = clock or time.perf_counter
+    t0 = clock()
+    n = vehicle.n_trailers
+    model = model or chain_model(vehicle, grid.resolution)
+    o = options
+    res_text = o.resolution_text()
+    theta0 = np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n)
+    gu = int(goal.unit)
+    gpose = goal.pose
+    K = max(1, math.ceil((o.primitive_length or max(1.1 * math.sqrt(2.0) * o.xy_resolution,
+                                                     o.yaw_resolution / gamma)) / step - 1e-9))
+    length = K * step
+    # obstacles are checked every ~cell; the margin covers a body point's motion in between
+    every = max(1, int(math.floor(grid.resolution / step + 1e-9)))
+    spacing = every * step
+    margin = obstacle_clearance + 0.75 * spacing + 0.01
+    joint_margin = 1e-3
+    kappas = np.linspace(-gamma, gamma, o.curvatures)
+    dirs = (1.0, -1.0) if allow_reverse else (1.0,)
+    prim_k = np.concatenate([kappas for _ in dirs])
+    prim_d = np.repeat(np.array(dirs), len(kappas))
+    n_prim = len(prim_k)
+    prim_cost = length * np.where(prim_d < 0, o.reverse_cost, 1.0) * (1.0 + o.steer_cost * np.abs(prim_k) / gamma)
+
+    expansions = rollouts = shots = exact_checks = 0
+
+    closest = [math.inf, None]
+
+    def done(status, reason, path=None):
+        pose = None if closest[1] is None else tuple(float(v) for v in closest[1])
+        return SearchResult(status, path, reason, expansions, rollouts, shots, exact_checks, clock() - t0,
+                            res_text, pose, closest[0])
+
+    # --- heuristics, once per query
+    body = vehicle.bodies[gu]
+    inscribed = min(body.half_width, body.half_length)
+    g_centre = np.array([gpose.x + body.center_offset * math.cos(gpose.yaw),
+                         gpose.y + body.center_offset * math.sin(gpose.yaw)])
+    dijkstra = passable_distance(grid, g_centre, inscribed, o.xy_resolution)
+
+    def centres_of(poses_u):
+        return poses_u[:, :2] + body.center_offset * np.stack([np.cos(poses_u[:, 2]), np.sin(poses_u[:, 2])], -1)
+
+    g_unit = steady_curvatures(vehicle, gamma)[gu]
+    unit_radius = 1.0 / g_unit if (math.isfinite(g_unit) and g_unit > 0) else 0.05
+    metric = CurveMetric(max(unit_radius, 0.05), allow_reverse)
+    scale = _speed_ratio_bound(vehicle, gu, gamma)
+    shot_metric = CurveMetric(shot_radius or 1.0 / gamma, allow_reverse)
+    shot_target = straight_chain_tractor_pose(vehicle, gu, gpose)
+    shot_range = o.shot_range if o.shot_range is not None else 3.0 * vehicle.total_length + 10.0
+    # the last trailer's pose with the chain straight at the goal: what a reversing dock steers for
+    dock = None
+    if allow_reverse and n == 1:
+        ahead = float(np.sum(vehicle.hitch_offsets[:gu] + vehicle.tongues[:gu]))
+        tractor_goal = Pose(gpose.x + ahead * math.cos(gpose.yaw), gpose.y + ahead * math.sin(gpose.yaw), gpose.yaw)
+        behind = float(vehicle.hitch_offsets[0] + vehicle.tongues[0])
+        dock = Pose(tractor_goal.x - behind * math.cos(gpose.yaw), tractor_goal.y - behind * math.sin(gpose.yaw),
+                    gpose.yaw)
+
+    def dock_candidate(node_poses: np.ndarray, joints: np.ndarray) -> bool:
+        """A chain roughly lined up in front of the dock, in the cone a reversing trailer can steer from."""
+        px, py, pyaw = node_poses[-1]
+        ux, uy = -math.cos(dock.yaw), -math.sin(dock.yaw)
+        along = (dock.x - px) * ux + (dock.y - py) * uy
+        across = abs(-(dock.x - px) * uy + (dock.y - py) * ux)
+        return (0.0 < along <= shot_range and across <= 0.5 * along + 0.5
+                and abs(float(_wrap(pyaw - dock.yaw))) <= math.radians(45.0)
+                and abs(float(joints[-1])) <= math.radians(30.0))
+
+    def try_dock(node: int):
+        st = states[node]
+        segs = reverse_dock_shot(vehicle, st, dock, gamma=gamma, step=step, max_length=2.0 * shot_range)
+        if segs is None:
+            return None
+        return _accept(st, segs)
+
+    def heuristic(poses_u: np.ndarray) -> np.ndarray:
+        return o.heuristic_weight * np.maximum(metric.distances(poses_u, gpose) / scale,
+                                               dijkstra(centres_of(poses_u)))
+
+    def at_goal(poses_u: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        ok = (np.hypot(poses_u[:, 0] - gpose.x, poses_u[:, 1] - gpose.y) <= goal.position_tolerance) \
+            & (np.abs(_wrap(poses_u[:, 2] - gpose.yaw)) <= goal.heading_tolerance)
+        if goal.align_tolerance is not None and n:
+            ok &= np.all(np.abs(joints) <= goal.align_tolerance, axis=1)
+        return ok
+
+    from .rollout import unit_poses
+    root_state = np.concatenate([[start.x, start.y, start.yaw], theta0])
+    root_poses = unit_poses(vehicle, root_state[None, :3], root_state[None, 3:])[0]
+    h0 = heuristic(root_poses[None, gu])[0]
+    if not math.isfinite(h0):
+        return done(SearchStatus.UNREACHABLE,
+                    f"no path: the {'tractor' if gu == 0 else f'trailer {gu}'} cannot reach its goal even as a "
+                    f"{2 * inscribed:.2f} m disc (obstacle-aware 2-D distance at {o.xy_resolution:g} m cells)")
+    if at_goal(root_poses[None, gu], theta0[None])[0]:
+        return done(SearchStatus.FOUND, "the start is already at the goal",
+                    TractorPath(start, (Segment(0.0, 1, 0.0),)))
+
+    # node storage: parallel arrays grown in chunks would be faster; lists keep it simple
+    states = [root_state]
+    parent = [-1]
+    prim = [-1]
+    g_cost = [0.0]
+    yaw_bins = max(1, int(round(2 * math.pi / o.yaw_resolution)))
+
+    def key_of(st: np.ndarray):
+        xb = np.floor(st[:, 0] / o.xy_resolution).astype(np.int64)
+        yb = np.floor(st[:, 1] / o.xy_resolution).astype(np.int64)
+        hb = np.floor(np.mod(st[:, 2], 2 * math.pi) / (2 * math.pi) * yaw_bins).astype(np.int64) % yaw_bins
+        jb = np.floor(st[:, 3:] / o.joint_resolution).astype(np.int64)
+        return [tuple(row) for row in np.column_stack([xb, yb, hb, jb]).tolist()]
+
+    root_key = key_of(root_state[None])[0]
+    best_g = {root_key: 0.0}
+    closed: set = set()
+    heap = [(h0, 0, 0, root_key)]
+    seq = 1
+
+    def path_to(node: int, extra=()) -> TractorPath:
+        segs = []
+        while node > 0:
+            j = prim[node]
+            segs.append((float(prim_k[j]), int(prim_d[j]), length))
+            node = parent[node]
+        segs.reverse()
+        segs.extend((s.curvature, s.direction, s.length) for s in extra)
+        merged: list[list] = []
+        for k, d, u in segs:
+            if merged and merged[-1][0] == k and merged[-1][1] == d:
+                merged[-1][2] += u
+            else:
+                merged.append([k, d, u])
+        return TractorPath(start, tuple(Segment(k, d, u) for k, d, u in merged) or (Segment(0.0, 1, 0.0),))
+
+    def try_shot(node: int):
+        st = states[node]
+        segs = shot_metric.segments(Pose(float(st[0]), float(st[1]), float(st[2])), shot_target)
+        if not segs:
+            return None
+        return _accept(st, segs)
+
+    def _accept(st, segs):
+        traj = simulate(vehicle, TractorPath(Pose(float(st[0]), float(st[1]), float(st[2])), segs), step=step,
+                        initial_joint_angles=st[3:])
+        if not at_goal(traj.poses[-1:, gu], traj.joint_angles[-1:])[0]:
+            return None
+        fail, ex = check_chain(model, grid, world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
+                               obstacle_margin=margin, joint_margin=joint_margin,
+                               unit_clearance=unit_clearance, every=every)
+        nonlocal exact_checks
+        exact_checks += ex
+        return segs if fail[0] == len(traj.s) - 1 else None
+
+    while heap:
+        if o.max_expansions is not None and expansions >= o.max_expansions:
+            return done(SearchStatus.EXPANSION_LIMIT,
+                        f"no path within {o.max_expansions} expansions at {res_text}")
+        if remaining is not None and remaining() <= 0:
+            return done(SearchStatus.TIME, f"the budget ran out after {expansions} expansions at {res_text}")
+        batch = []
+        while heap and len(batch) < o.batch:
+            f, _, node, key = heapq.heappop(heap)
+            if key in closed:
+                continue
+            closed.add(key)
+            batch.append(node)
+        if not batch:
+            break
+        expansions += len(batch)
+        # analytic shot from the batch's best node when it is near
+        best = batch[0]
+        sb = states[best]
+        if shot_metric.distances(sb[None, :3], shot_target)[0] <= shot_range:
+            shots += 1
+            segs = try_shot(best)
+            if segs is not None:
+                return done(SearchStatus.FOUND, f"found after {expansions} expansions (analytic shot)",
+                            path_to(best, segs))
+        if dock is not None:
+            for b in batch:
+                st = states[b]
+                bp = unit_poses(vehicle, st[None, :3], st[None, 3:])[0]
+                if dock_candidate(bp, st[3:]):
+                    shots += 1
+                    segs = try_dock(b)
+                    if segs is not None:
+                        return done(SearchStatus.FOUND, f"found after {expansions} expansions "
+                                    "(reversing dock shot)", path_to(b, segs))
+                    break
+        src = np.array([states[b] for b in batch])
+        start_states = np.repeat(src, n_prim, axis=0)
+        rk = np.tile(prim_k, len(batch))
+        rd = np.tile(prim_d, len(batch))
+        out = rollout(model, grid, start_states, rk, rd, length, step, world=world, obstacle_margin=margin,
+                      joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=every)
+        rollouts += len(rk)
+        exact_checks += out.exact_checks
+        good = np.flatnonzero(out.ok)
+        if not good.size:
+            continue
+        owner = np.array(batch)[good // n_prim]
+        j = good % n_prim
+        parent_dir = np.array([prim_d[prim[b]] if prim[b] >= 0 else 0.0 for b in owner])
+        g_new = np.array([g_cost[b] for b in owner]) + prim_cost[j] + \
+            np.where((parent_dir != 0) & (parent_dir != prim_d[j]), o.switch_cost, 0.0)
+        ends = out.end[good]
+        unit_end = out.end_poses[good, gu]
+        goal_hit = at_goal(unit_end, ends[:, 3:])
+        if goal_hit.any():
+            first = int(np.flatnonzero(goal_hit)[np.argmin(g_new[goal_hit])])
+            states.append(ends[first])
+            parent.append(int(owner[first]))
+            prim.append(int(j[first]))
+            g_cost.append(float(g_new[first]))
+            return done(SearchStatus.FOUND, f"found after {expansions} expansions", path_to(len(states) - 1))
+        keys = key_of(ends)
+        fresh = [i for i, k in enumerate(keys) if k not in closed and best_g.get(k, math.inf) > g_new[i]]
+        if not fresh:
+            continue
+        fresh_arr = np.array(fresh)
+        h = heuristic(unit_end[fresh_arr])
+        kbest = int(np.argmin(h))
+        if h[kbest] < closest[0]:
+            closest[0], closest[1] = float(h[kbest]), unit_end[fresh_arr[kbest]]
+        for i, hv in zip(fresh, h.tolist()):
+            if not math.isfinite(hv):
+                continue
+            k = keys[i]
+            best_g[k] = float(g_new[i])
+            states.append(ends[i])
+            parent.append(int(owner[i]))
+            prim.append(int(j[i]))
+            g_cost.append(float(g_new[i]))
+            heapq.heappush(heap, (float(g_new[i]) + hv, seq, len(states) - 1, k))
+            seq += 1
+    return done(SearchStatus.EXHAUSTED, f"no path at {res_text}: the search exhausted every reachable "
+                f"state after {expansions} expansions")

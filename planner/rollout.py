@@ -1,0 +1,357 @@
+"""Batched chain rollouts: many motion primitives simulated and checked in one numpy call.
+
+The chain-state search (:mod:`planner.chainsearch`) expands each node by a few
+short constant-curvature tractor motions. Simulating them one by one with
+:func:`planner.kinematics.simulate` costs 0.2-0.5 ms each, almost all of it
+per-call overhead, so here every primitive of a batch of nodes is simulated
+at once over arrays shaped ``(primitives, steps, units)``:
+
+* the tractor's poses are closed-form arcs;
+* each joint angle uses the same two-term Magnus step as ``simulate``
+  (:func:`planner.kinematics.magnus_steps`), composed over the steps by a
+  parallel prefix product along the step axis. With the node spacing of
+  verification this reproduces ``simulate`` to rounding, which matters in
+  reverse, where the chain amplifies any difference;
+* checks, cheapest first, and a primitive fails at its first failing node:
+  the effective joint limits (stop or body contact, from
+  :mod:`planner.steering` / :mod:`planner.interunit`), every unit's
+  distance-field clearance bound with tight covering circles, a certain-
+  collision test (an obstacle inside a circle inscribed in the body), exact
+  fcl distances only for the nodes the bound leaves undecided, leaving the
+  map (the distance field and fcl's walls count the outside as an obstacle),
+  and non-adjacent units' overlap (circumcircles, then exact rectangles).
+
+The checks are the search's own; whatever the search returns is verified
+again, independently, by :func:`planner.verification.verify`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import box_corners, rect_rect_distance
+from .interunit import joint_contacts
+from .kinematics import _arc_points, _hillis_steele, magnus_steps
+from .maps import OccupancyGrid
+from .steering import steering_limit
+from .vehicle import Vehicle
+
+__all__ = ["ChainModel", "chain_model", "RolloutResult", "rollout", "check_chain", "unit_poses"]
+
+_ROUNDING_SLACK = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class ChainModel:
+    """What the rollout needs of a vehicle, as arrays (m, rad).
+
+    Attributes
+    ----------
+    vehicle : Vehicle
+    joint_limits : ndarray (n,)
+        Effective limits (rad): the stop or the adjacent bodies' contact angle.
+    circle_unit, circle_offset, circle_radius, circle_inscribed : ndarray (C,)
+        Covering circles of every unit: their unit, centre ahead of the unit's
+        axle (m), covering radius (m), and the radius of the disc around the
+        centre that lies inside the body (m).
+    unit_slices : ndarray (units,)
+        Start index of each unit's circles (for ``np.minimum.reduceat``).
+    """
+
+    vehicle: Vehicle
+    joint_limits: np.ndarray
+    circle_unit: np.ndarray
+    circle_offset: np.ndarray
+    circle_radius: np.ndarray
+    circle_inscribed: np.ndarray
+    unit_slices: np.ndarray
+    circumradii: np.ndarray
+    pairs: tuple[tuple[int, int], ...]
+    resolution: float
+
+
+def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
+    """Precompute the rollout's arrays; covering circles loose by at most half a cell (m).
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> m = chain_model(load_vehicle("tugger-train"), 0.05)
+    >>> int(m.unit_slices.size), bool(m.circle_radius.max() - 0.5 <= 0.025 + 1e-12)
+    (5, True)
+    """
+    limits = np.array([j.effective_joint_limit for j in steering_limit(vehicle).joints])
+    units, offsets, radii, inscribed, starts = [], [], [], [], []
+    slack = 0.5 * float(resolution)
+    for u, body in enumerate(vehicle.bodies):
+        hl, hw = body.half_length, body.half_width
+        along = math.sqrt((hw + slack) ** 2 - hw * hw)
+        k = max(1, math.ceil(hl / along - 1e-12))
+        step = hl / k
+        local = -hl + step * (2.0 * np.arange(k) + 1.0)
+        starts.append(len(units))
+        units.extend([u] * k)
+        offsets.extend(local + body.center_offset)
+        radii.extend([math.hypot(step, hw)] * k)
+        inscribed.extend(np.minimum(hw, hl - np.abs(local)))
+    n_units = vehicle.n_units
+    pairs = tuple((a, b) for a in range(n_units) for b in range(a + 2, n_units))
+    return ChainModel(
+        vehicle=vehicle,
+        joint_limits=limits,
+        circle_unit=np.array(units, dtype=np.intp),
+        circle_offset=np.array(offsets, float),
+        circle_radius=np.array(radii, float),
+        circle_inscribed=np.array(inscribed, float),
+        unit_slices=np.array(starts, dtype=np.intp),
+        circumradii=np.array([math.hypot(b.half_length, b.half_width) for b in vehicle.bodies]),
+        pairs=pairs,
+        resolution=float(resolution),
+    )
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """Outcome of :func:`rollout` for ``P`` primitives.
+
+    Attributes
+    ----------
+    ok : ndarray (P,) bool
+    end : ndarray (P, 3 + n)
+        Final chain state ``x, y, phi_0, theta_1..theta_n`` (m, rad; phi_0 unwrapped).
+    end_poses : ndarray (P, n + 1, 3)
+        Final axle pose of every unit.
+    fail_node : ndarray (P,) int
+        First failing node (1..K), K + 1 where the primitive passed.
+    exact_checks : int
+        Boxes handed to fcl.
+    """
+
+    ok: np.ndarray
+    end: np.ndarray
+    end_poses: np.ndarray
+    fail_node: np.ndarray
+    exact_checks: int
+
+
+def _joint_chain(vehicle: Vehicle, a, b, h, theta0):
+    """Joint angles (P, K+1, n) and unit headings' increments for tractor motion (a, b) (P, K+1)."""
+    n = vehicle.n_trailers
+    P, N = a.shape
+    joints = np.empty((P, N, n))
+    lbs, lfs = vehicle.hitch_offsets, vehicle.tongues
+    for i in range(n):
+        p, q, _ = magnus_steps(a, b, h, lbs[i], lfs[i])
+        _hillis_steele(p, q, normalise=False)
+        z0 = np.exp(1j * theta0[:, i])[:, None]
+        zeta = (p * z0 + q) / (np.conj(q) * z0 + np.conj(p))
+        theta = np.empty((P, N))
+        theta[:, 0] = theta0[:, i]
+        theta[:, 1:] = np.angle(zeta)
+        joints[:, :, i] = theta
+        cos_t, sin_t = np.cos(theta), np.sin(theta)
+        # deck eqs. (2) and (3, corrected), per unit of tractor arc length
+        a, b = a * cos_t - lbs[i] * b * sin_t, -(a * sin_t + lbs[i] * b * cos_t) / lfs[i]
+    return joints
+
+
+def unit_poses(vehicle: Vehicle, tractor: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """Axle poses (..., n+1, 3) of every unit from tractor poses (..., 3) and joint angles (..., n)."""
+    n = vehicle.n_trailers
+    out = np.empty(tractor.shape[:-1] + (n + 1, 3))
+    out[..., 0, :] = tractor
+    out[..., 1:, 2] = tractor[..., 2:3] + np.cumsum(joints, axis=-1)
+    c, s = np.cos(out[..., 2]), np.sin(out[..., 2])
+    lbs, lfs = vehicle.hitch_offsets, vehicle.tongues
+    for i in range(n):
+        out[..., i + 1, 0] = out[..., i, 0] - lbs[i] * c[..., i] - lfs[i] * c[..., i + 1]
+        out[..., i + 1, 1] = out[..., i, 1] - lbs[i] * s[..., i] - lfs[i] * s[..., i + 1]
+    return out
+
+
+def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray, joints: np.ndarray,
+                *, obstacle_margin: float = 0.0, joint_margin: float = 0.0,
+                unit_clearance: float = 0.0, every: int = 1) -> tuple[np.ndarray, int]:
+    """First failing node of each of ``P`` chain motions.
+
+    Parameters
+    ----------
+    model : ChainModel
+    grid : OccupancyGrid
+    world : ObstacleWorld or None
+        Exact fcl distances where the distance-field bound cannot decide;
+        without it an undecided node fails (conservative).
+    poses : ndarray (P, K, n+1, 3)
+        Axle poses of every unit at the nodes to check.
+    joints : ndarray (P, K, n)
+        Joint angles at those nodes (rad).
+    obstacle_margin : float
+        Clearance every unit must keep (m); > 0 also covers the motion between nodes.
+    joint_margin : float
+        Kept below each effective joint limit (rad).
+    unit_clearance : float
+        Clearance between adjacent units outside the hitch region (m); 0 uses
+        the contact angle folded into the effective limit.
+    every : int
+        Joint limits are checked at every node, obstacles and non-adjacent
+        units at every ``every``-th node and the last (``obstacle_margin`` must
+        cover the motion in between).
+
+    Returns
+    -------
+    first_fail : ndarray (P,) int
+        Index of the first failing node, ``K`` where every node passes.
+    exact_checks : int
+        Number of boxes checked with fcl.
+    """
+    vehicle = model.vehicle
+    P, K = poses.shape[:2]
+    fail = np.full(P, K, dtype=np.intp)
+
+    def first(bad: np.ndarray) -> np.ndarray:  # (P, k) -> first True index or k
+        return np.where(bad.any(axis=1), np.argmax(bad, axis=1), bad.shape[1])
+
+    if vehicle.n_trailers:
+        bad = (np.abs(joints) > model.joint_limits - joint_margin).any(axis=-1)
+        if unit_clearance > 0:
+            for contact in joint_contacts(vehicle):
+                bad |= contact.clearance(joints[..., contact.joint - 1]) < unit_clearance
+        fail = np.minimum(fail, first(bad))
+    sub = np.unique(np.concatenate([np.arange(0, K, max(1, int(every))), [K - 1]]))
+    fail_full = fail
+    fail = np.searchsorted(sub, fail_full)  # in terms of the sub-sampled nodes
+    Ks = len(sub)
+    alive = np.flatnonzero(fail > 0)
+    if not alive.size:
+        return fail_full, 0
+    pa = poses[alive][:, sub]
+    # covering circles of every unit, all at once
+    cu = model.circle_unit
+    yaw = pa[..., cu, 2]
+    cx = pa[..., cu, 0] + model.circle_offset * np.cos(yaw)
+    cy = pa[..., cu, 1] + model.circle_offset * np.sin(yaw)
+    field = grid.distance_at(np.stack([cx, cy], axis=-1))  # (A, K, C)
+    res = grid.resolution
+    diag = res * math.sqrt(2.0)
+    margin_c = field - (model.circle_radius + diag + obstacle_margin + _ROUNDING_SLACK)
+    bound = np.minimum.reduceat(margin_c, model.unit_slices, axis=-1)  # (A, K, units)
+    # an obstacle certainly within the disc inscribed in the body around a circle centre:
+    # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
+    certain_c = field - 0.5 * res + 0.5 * diag < model.circle_inscribed
+    certain = np.logical_or.reduceat(certain_c, model.unit_slices, axis=-1)
+    bad_obstacle = certain.any(axis=-1)
+    undecided = (bound <= 0.0) & ~certain
+    if len(model.pairs):
+        centres = _body_centres(vehicle, pa)
+        for a, b in model.pairs:
+            gap = np.linalg.norm(centres[..., a, :] - centres[..., b, :], axis=-1)
+            doubt = gap - model.circumradii[a] - model.circumradii[b] <= unit_clearance
+            if doubt.any():
+                ka = np.nonzero(doubt)
+                ba, bb = vehicle.bodies[a], vehicle.bodies[b]
+                ca = box_corners(centres[ka][:, a], pa[ka][:, a, 2], ba.half_length, ba.half_width)
+                cb = box_corners(centres[ka][:, b], pa[ka][:, b, 2], bb.half_length, bb.half_width)
+                d = rect_rect_distance(ca, cb)
+                hit = d < unit_clearance if unit_clearance > 0 else d <= 0.0
+                bad_obstacle[ka[0][hit], ka[1][hit]] = True
+    fail_alive = np.minimum(fail[alive], first(bad_obstacle))
+    exact_checks = 0
+    # exact distances only where the bound is undecided, before the first certain failure
+    und = undecided & (np.arange(Ks)[None, :, None] < fail_alive[:, None, None])
+    if und.any():
+        if world is None:
+            fail_alive = np.minimum(fail_alive, first(und.any(axis=-1)))
+        else:
+            idx = np.nonzero(und)
+            centres = _body_centres(vehicle, pa)
+            exact_bad = np.zeros(und.shape[:2], bool)
+            for u in range(vehicle.n_units):
+                sel = idx[2] == u
+                if not sel.any():
+                    continue
+                i, k = idx[0][sel], idx[1][sel]
+                body = vehicle.bodies[u]
+                d = world.distance(centres[i, k, u], pa[i, k, u, 2], body.half_length, body.half_width,
+                                   signed=False).distance
+                exact_checks += int(sel.sum())
+                bad = d <= obstacle_margin
+                exact_bad[i[bad], k[bad]] = True
+            fail_alive = np.minimum(fail_alive, first(exact_bad))
+    # back to full node indices: a failure at sub-node j is at node sub[j]
+    fail_sub = np.where(fail_alive < Ks, sub[np.minimum(fail_alive, Ks - 1)], K)
+    fail_full = fail_full.copy()
+    fail_full[alive] = np.minimum(fail_full[alive], fail_sub)
+    return fail_full, exact_checks
+
+
+def _body_centres(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
+    offsets = np.array([b.center_offset for b in vehicle.bodies])
+    yaw = poses[..., 2]
+    return poses[..., :2] + np.stack([offsets * np.cos(yaw), offsets * np.sin(yaw)], -1)
+
+
+def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvature: np.ndarray,
+            direction: np.ndarray, length: float, step: float, *, world=None,
+            obstacle_margin: float = 0.0, joint_margin: float = 0.0, unit_clearance: float = 0.0,
+            check_every: int = 1) -> RolloutResult:
+    """Simulate and check ``P`` constant-curvature primitives from ``P`` chain states.
+
+    Parameters
+    ----------
+    model : ChainModel
+    grid : OccupancyGrid
+    states : ndarray (P, 3 + n)
+        ``x, y, phi_0, theta_1..theta_n`` at the start of each primitive (m, rad).
+    curvature, direction : ndarray (P,)
+        Tractor steering curvature (1/m, positive left) and direction (+1 / -1).
+    length : float
+        Arc length of every primitive (m); it is cut into ``ceil(length / step)``
+        equal steps, the node spacing :func:`planner.kinematics.simulate` uses
+        for a segment of that length.
+    step : float
+        Largest node spacing (m).
+    world : ObstacleWorld, optional
+        For exact distances where the bound is undecided.
+    obstacle_margin, joint_margin, unit_clearance : float
+        See :func:`check_chain`.
+    check_every : int
+        Check obstacles at every k-th node (and the last); joints at every node.
+
+    Returns
+    -------
+    RolloutResult
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> from planner.maps import OccupancyGrid
+    >>> v = load_vehicle("auriga-alpha-like")
+    >>> grid = OccupancyGrid(np.zeros((200, 200), dtype=np.int8), 0.1)
+    >>> r = rollout(chain_model(v, 0.1), grid, np.array([[10.0, 10.0, 0.0, 0.0, 0.0]]),
+    ...             np.array([0.0]), np.array([1.0]), 1.0, 0.05)
+    >>> bool(r.ok[0]), np.round(r.end[0, :3], 9).tolist()
+    (True, [11.0, 10.0, 0.0])
+    """
+    vehicle = model.vehicle
+    states = np.asarray(states, float)
+    P = states.shape[0]
+    K = max(1, math.ceil(length / step - 1e-9))
+    h = length / K
+    u = h * np.arange(K + 1)
+    kappa = np.asarray(curvature, float)[:, None]
+    d = np.asarray(direction, float)[:, None]
+    tractor = _arc_points(states[:, None, :3], kappa, d, u[None, :])  # (P, K+1, 3)
+    a = np.broadcast_to(d, (P, K + 1))
+    b = np.broadcast_to(d * kappa, (P, K + 1))
+    joints = _joint_chain(vehicle, a, b, h, states[:, 3:])
+    poses = unit_poses(vehicle, tractor, joints)
+    first_fail, exact = check_chain(model, grid, world, poses[:, 1:], joints[:, 1:],
+                                    obstacle_margin=obstacle_margin, joint_margin=joint_margin,
+                                    unit_clearance=unit_clearance, every=check_every)
+    ok = first_fail == K
+    fail_node = np.where(ok, K + 1, first_fail + 1)
+    end = np.concatenate([tractor[:, -1], joints[:, -1]], axis=1)
+    return RolloutResult(ok=ok, end=end, end_poses=poses[:, -1], fail_node=fail_node, exact_checks=exact)
