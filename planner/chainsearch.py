@@ -260,7 +260,8 @@ def _speed_ratio_bound(vehicle: Vehicle, unit: int, gamma: float) -> float:
 
 
 def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *, gamma: float, step: float,
-                      max_length: float, lookahead: float | None = None) -> tuple[Segment, ...] | None:
+                      max_length: float, lookahead: float | None = None,
+                      stop_unit: int = 1) -> tuple[Segment, ...] | None:
     """Reverse a one-trailer chain onto the line of ``trailer_goal`` by steering the trailer.
 
     The passive trailer is unstable in reverse, so an open-loop tractor curve
@@ -290,14 +291,17 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
     x, y, phi, theta = (float(v) for v in state[:4])
     ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
     gx, gy = trailer_goal.x, trailer_goal.y
+    # where the stopping unit's axle is on the line when the chain is straight at the goal
+    ahead = lb + lf if stop_unit == 0 else 0.0
+    sx, sy = gx - ahead * ux, gy - ahead * uy
     segs: list[Segment] = []
     h = float(step)
     for _ in range(int(max_length / h) + 1):
         phi1 = phi + theta
         hx, hy = x - lb * math.cos(phi), y - lb * math.sin(phi)
         px, py = hx - lf * math.cos(phi1), hy - lf * math.sin(phi1)
-        remaining = (gx - px) * ux + (gy - py) * uy
-        if remaining <= 0.5 * h:
+        qx, qy = (x, y) if stop_unit == 0 else (px, py)
+        if (sx - qx) * ux + (sy - qy) * uy <= 0.5 * h:
             return tuple(segs) if segs else None
         # the trailer as a car driven backwards along the line: e' = sin(psi), psi' = kappa_t
         e = ux * (py - gy) - uy * (px - gx)
@@ -461,19 +465,22 @@ def search_chain(
         dock = Pose(tractor_goal.x - behind * math.cos(gpose.yaw), tractor_goal.y - behind * math.sin(gpose.yaw),
                     gpose.yaw)
 
-    def dock_candidate(node_poses: np.ndarray, joints: np.ndarray) -> bool:
-        """A chain roughly lined up in front of the dock, in the cone a reversing trailer can steer from."""
-        px, py, pyaw = node_poses[-1]
+    def dock_candidates(last: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """Chains roughly lined up in front of the dock, in the cone a reversing trailer steers from.
+
+        ``last`` (N, 3) the last trailer's poses, ``joints`` (N, n).
+        """
         ux, uy = -math.cos(dock.yaw), -math.sin(dock.yaw)
-        along = (dock.x - px) * ux + (dock.y - py) * uy
-        across = abs(-(dock.x - px) * uy + (dock.y - py) * ux)
-        return (0.0 < along <= shot_range and across <= 0.5 * along + 0.5
-                and abs(float(_wrap(pyaw - dock.yaw))) <= math.radians(45.0)
-                and abs(float(joints[-1])) <= math.radians(30.0))
+        along = (dock.x - last[:, 0]) * ux + (dock.y - last[:, 1]) * uy
+        across = np.abs(-(dock.x - last[:, 0]) * uy + (dock.y - last[:, 1]) * ux)
+        return ((along > 0.0) & (along <= shot_range) & (across <= 0.5 * along + 0.5)
+                & (np.abs(_wrap(last[:, 2] - dock.yaw)) <= math.radians(45.0))
+                & (np.abs(joints[:, -1]) <= math.radians(30.0)))
 
     def try_dock(node: int):
         st = states[node]
-        segs = reverse_dock_shot(vehicle, st, dock, gamma=gamma, step=step, max_length=2.0 * shot_range)
+        segs = reverse_dock_shot(vehicle, st, dock, gamma=gamma, step=step, max_length=2.0 * shot_range,
+                                 stop_unit=gu)
         if segs is None:
             return None
         return _accept(st, segs)
@@ -581,17 +588,6 @@ def search_chain(
             if segs is not None:
                 return done(SearchStatus.FOUND, f"found after {expansions} expansions (analytic shot)",
                             path_to(best, segs))
-        if dock is not None:
-            for b in batch:
-                st = states[b]
-                bp = unit_poses(vehicle, st[None, :3], st[None, 3:])[0]
-                if dock_candidate(bp, st[3:]):
-                    shots += 1
-                    segs = try_dock(b)
-                    if segs is not None:
-                        return done(SearchStatus.FOUND, f"found after {expansions} expansions "
-                                    "(reversing dock shot)", path_to(b, segs))
-                    break
         src = np.array([states[b] for b in batch])
         start_states = np.repeat(src, n_prim, axis=0)
         rk = np.tile(prim_k, len(batch))
@@ -627,6 +623,23 @@ def search_chain(
         kbest = int(np.argmin(h))
         if h[kbest] < closest[0]:
             closest[0], closest[1] = float(h[kbest]), unit_end[fresh_arr[kbest]]
+        if dock is not None:
+            cand = np.flatnonzero(dock_candidates(out.end_poses[good[fresh_arr], -1], ends[fresh_arr, 3:])
+                                  & np.isfinite(h))
+            if cand.size:
+                # the candidate child the heuristic likes best
+                c = int(cand[np.argmin(h[cand])])
+                i = fresh[c]
+                shots += 1
+                segs = reverse_dock_shot(vehicle, ends[i], dock, gamma=gamma, step=step,
+                                         max_length=2.0 * shot_range, stop_unit=gu)
+                if segs is not None and _accept(ends[i], segs) is not None:
+                    states.append(ends[i])
+                    parent.append(int(owner[i]))
+                    prim.append(int(j[i]))
+                    g_cost.append(float(g_new[i]))
+                    return done(SearchStatus.FOUND, f"found after {expansions} expansions (reversing dock shot)",
+                                path_to(len(states) - 1, segs))
         for i, hv in zip(fresh, h.tolist()):
             if not math.isfinite(hv):
                 continue
