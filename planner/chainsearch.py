@@ -52,19 +52,28 @@ from __future__ import annotations
 import enum
 import heapq
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from .errors import ConfigError
-from .kinematics import Pose, Segment, TractorPath, simulate, steady_curvatures
+from .kinematics import simulate, steady_curvatures
 from .maps import OccupancyGrid
+from .path import Pose, Segment, TractorPath
 from .rollout import ChainModel, chain_model, check_chain, rollout
 from .vehicle import Vehicle
 
-__all__ = ["SearchOptions", "SearchStatus", "SearchResult", "GoalSpec", "search_chain",
-           "passable_distance", "straight_chain_tractor_pose", "goal_unit_pose"]
+__all__ = [
+    "GoalSpec",
+    "SearchOptions",
+    "SearchResult",
+    "SearchStatus",
+    "goal_unit_pose",
+    "passable_distance",
+    "search_chain",
+    "straight_chain_tractor_pose",
+]
 
 
 @dataclass(frozen=True)
@@ -208,7 +217,7 @@ def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
     from scipy.sparse.csgraph import dijkstra
 
     res = grid.resolution
-    f = max(1, int(round(cell / res)))
+    f = max(1, round(cell / res))
     field = grid.distance_field()
     upper = field - 0.5 * res + 0.5 * math.sqrt(2.0) * res
     ok = upper >= radius
@@ -419,7 +428,7 @@ def search_chain(
                                                      o.yaw_resolution / gamma)) / step - 1e-9))
     length = K * step
     # obstacles are checked every ~cell; the margin covers a body point's motion in between
-    every = max(1, int(math.floor(grid.resolution / step + 1e-9)))
+    every = max(1, math.floor(grid.resolution / step + 1e-9))
     spacing = every * step
     margin = obstacle_clearance + 0.75 * spacing + 0.01
     joint_margin = 1e-3
@@ -513,7 +522,7 @@ def search_chain(
     parent = [-1]
     prim = [-1]
     g_cost = [0.0]
-    yaw_bins = max(1, int(round(2 * math.pi / o.yaw_resolution)))
+    yaw_bins = max(1, round(2 * math.pi / o.yaw_resolution))
 
     def key_of(st: np.ndarray):
         xb = np.floor(st[:, 0] / o.xy_resolution).astype(np.int64)
@@ -571,7 +580,7 @@ def search_chain(
             return done(SearchStatus.TIME, f"the budget ran out after {expansions} expansions at {res_text}")
         batch = []
         while heap and len(batch) < o.batch:
-            f, _, node, key = heapq.heappop(heap)
+            _f, _, node, key = heapq.heappop(heap)
             if key in closed:
                 continue
             closed.add(key)

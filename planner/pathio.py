@@ -32,8 +32,9 @@ from typing import Any
 import numpy as np
 
 from .errors import PathError
-from .kinematics import ChainTrajectory, Pose, SampledPath, Segment, TractorPath
-from .report import to_jsonable, write_atomic
+from .kinematics import ChainTrajectory
+from .path import Pose, SampledPath, Segment, TractorPath
+from .outputs import to_jsonable, write_atomic
 
 __all__ = ["load_path", "path_from_dict", "path_to_dict", "chain_to_dict", "samples_csv", "FORMAT"]
 

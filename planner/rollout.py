@@ -13,8 +13,8 @@ at once over arrays shaped ``(primitives, steps, units)``:
   verification this reproduces ``simulate`` to rounding, which matters in
   reverse, where the chain amplifies any difference;
 * checks, cheapest first, and a primitive fails at its first failing node:
-  the effective joint limits (stop or body contact, from
-  :mod:`planner.steering` / :mod:`planner.interunit`), every unit's
+  the effective joint limits (stop or body contact,
+  :func:`planner.interunit.effective_joint_limits`), every unit's
   distance-field clearance bound with tight covering circles, a certain-
   collision test (an obstacle inside a circle inscribed in the body), exact
   fcl distances only for the nodes the bound leaves undecided, leaving the
@@ -33,13 +33,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import box_corners, rect_rect_distance
-from .interunit import joint_contacts
-from .kinematics import _arc_points, _hillis_steele, magnus_steps
+from .interunit import effective_joint_limits, joint_contacts
+from .kinematics import _hillis_steele, magnus_steps
 from .maps import OccupancyGrid
-from .steering import steering_limit
+from .path import arc_points
 from .vehicle import Vehicle
 
-__all__ = ["ChainModel", "chain_model", "RolloutResult", "rollout", "check_chain", "unit_poses"]
+__all__ = ["ChainModel", "RolloutResult", "chain_model", "check_chain", "rollout", "unit_poses"]
 
 _ROUNDING_SLACK = 1e-9
 
@@ -83,7 +83,7 @@ def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
     >>> int(m.unit_slices.size), bool(m.circle_radius.max() - 0.5 <= 0.025 + 1e-12)
     (5, True)
     """
-    limits = np.array([j.effective_joint_limit for j in steering_limit(vehicle).joints])
+    limits = effective_joint_limits(vehicle)
     units, offsets, radii, inscribed, starts = [], [], [], [], []
     slack = 0.5 * float(resolution)
     for u, body in enumerate(vehicle.bodies):
@@ -343,7 +343,7 @@ def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvatur
     u = h * np.arange(K + 1)
     kappa = np.asarray(curvature, float)[:, None]
     d = np.asarray(direction, float)[:, None]
-    tractor = _arc_points(states[:, None, :3], kappa, d, u[None, :])  # (P, K+1, 3)
+    tractor = arc_points(states[:, None, :3], kappa, d, u[None, :])  # (P, K+1, 3)
     a = np.broadcast_to(d, (P, K + 1))
     b = np.broadcast_to(d * kappa, (P, K + 1))
     joints = _joint_chain(vehicle, a, b, h, states[:, 3:])
