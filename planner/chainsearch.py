@@ -69,7 +69,8 @@ __all__ = [
     "SearchOptions",
     "SearchResult",
     "SearchStatus",
-    "goal_unit_pose",
+    "Reachability",
+    "goal_reachability",
     "passable_distance",
     "search_chain",
     "straight_chain_tractor_pose",
@@ -180,10 +181,6 @@ class SearchResult:
     resolution: str
     closest: tuple[float, float, float] | None = None
     closest_distance: float = math.inf
-
-
-def goal_unit_pose(vehicle: Vehicle, unit_poses: np.ndarray, unit: int) -> np.ndarray:
-    return unit_poses[..., unit, :]
 
 
 def straight_chain_tractor_pose(vehicle: Vehicle, unit: int, pose: Pose) -> Pose:
@@ -353,6 +350,59 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
     return None
 
 
+@dataclass(frozen=True)
+class Reachability:
+    """Whether the goal unit's body centre can reach its goal at all (a necessary condition).
+
+    ``distance`` maps body-centre positions (N, 2) to lower bounds on the
+    remaining travel (m, ``inf`` where cut off), for the search to reuse.
+    """
+
+    reachable: bool
+    reason: str
+    distance: Callable[[np.ndarray], np.ndarray]
+
+
+def _unit_name(unit: int) -> str:
+    return "tractor" if unit == 0 else f"trailer {unit}"
+
+
+def goal_reachability(grid: OccupancyGrid, vehicle: Vehicle, start: Pose, start_joints, unit: int, goal: Pose,
+                      cell: float) -> Reachability:
+    """The 2-D necessary condition of :func:`search_chain`, computed once per query.
+
+    Every collision-free placement of a unit keeps its body centre at least
+    its inscribed radius (half its width) from every obstacle, so the centre
+    moves within :func:`passable_distance`'s free cells; if those cut the
+    start off from the goal no resolution can find a path.
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> cells = np.zeros((100, 100), dtype=np.int8); cells[40:60, 40:60] = 100; cells[45:55, 45:55] = 0
+    >>> grid = OccupancyGrid(cells, 0.1)
+    >>> r = goal_reachability(grid, load_vehicle("auriga-alpha-like"), Pose(2, 2, 0), None, 0, Pose(5, 5, 0), 0.5)
+    >>> r.reachable
+    False
+    """
+    from .rollout import unit_poses
+
+    n = vehicle.n_trailers
+    theta0 = np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n)
+    body = vehicle.bodies[unit]
+    inscribed = min(body.half_width, body.half_length)
+    centre = np.array([goal.x + body.center_offset * math.cos(goal.yaw),
+                       goal.y + body.center_offset * math.sin(goal.yaw)])
+    lookup = passable_distance(grid, centre, inscribed, cell)
+    now = unit_poses(vehicle, np.array([start.x, start.y, start.yaw]), theta0)[unit]
+    here = now[:2] + body.center_offset * np.array([math.cos(now[2]), math.sin(now[2])])
+    if math.isfinite(float(lookup(here[None])[0])):
+        return Reachability(True, "", lookup)
+    return Reachability(False, f"no path: the {_unit_name(unit)}'s body ({2 * inscribed:.2f} m wide) cannot get "
+                        f"from its start to its goal at any resolution: obstacles cut them apart (2-D distance "
+                        f"field at {cell:g} m cells)", lookup)
+
+
 # -------------------------------------------------------------------- search
 
 
@@ -374,6 +424,7 @@ def search_chain(
     remaining: Callable[[], float] | None = None,
     clock: Callable[[], float] | None = None,
     model: ChainModel | None = None,
+    distance_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> SearchResult:
     """Search a tractor path in the chain's state (module docstring).
 
@@ -406,6 +457,9 @@ def search_chain(
         For ``elapsed``; default :func:`time.perf_counter`.
     model : ChainModel, optional
         Reuse the rollout's precomputed arrays.
+    distance_to_goal : callable, optional
+        The goal unit's 2-D distance lookup, if already computed
+        (:func:`goal_reachability` with the same cell size).
 
     Returns
     -------
@@ -453,7 +507,7 @@ def search_chain(
     inscribed = min(body.half_width, body.half_length)
     g_centre = np.array([gpose.x + body.center_offset * math.cos(gpose.yaw),
                          gpose.y + body.center_offset * math.sin(gpose.yaw)])
-    dijkstra = passable_distance(grid, g_centre, inscribed, o.xy_resolution)
+    dijkstra = distance_to_goal or passable_distance(grid, g_centre, inscribed, o.xy_resolution)
 
     def centres_of(poses_u):
         return poses_u[:, :2] + body.center_offset * np.stack([np.cos(poses_u[:, 2]), np.sin(poses_u[:, 2])], -1)
@@ -511,7 +565,7 @@ def search_chain(
     h0 = heuristic(root_poses[None, gu])[0]
     if not math.isfinite(h0):
         return done(SearchStatus.UNREACHABLE,
-                    f"no path: the {'tractor' if gu == 0 else f'trailer {gu}'} cannot reach its goal even as a "
+                    f"no path: the {_unit_name(gu)} cannot reach its goal even as a "
                     f"{2 * inscribed:.2f} m disc (obstacle-aware 2-D distance at {o.xy_resolution:g} m cells)")
     if at_goal(root_poses[None, gu], theta0[None])[0]:
         return done(SearchStatus.FOUND, "the start is already at the goal",

@@ -16,6 +16,15 @@ places where a trailer hit something become forbidden discs for the tractor
 (pushing it wider round a corner), the tractor's clearance grows, and on joint
 or inter-unit violations the turning radius grows. A path that has not passed
 verification is never returned as a success.
+
+Stage 2 (:mod:`planner.chainsearch`): when stage 1 has not delivered within
+its share of the budget (``stage1_share``), a deterministic Hybrid A* in the
+whole chain's state takes the rest of the same :class:`~planner.budget.Budget`:
+it reverses chains into docks, passes rack ends that trailers clip, and when
+its open set empties answers ``search_exhausted`` ("no path at this
+resolution"), distinct from ``no_path`` (the budget ran out). Goals may be
+set for any unit (``goal_unit``). A stage-2 path goes through the same
+independent verification as every other.
 """
 
 from __future__ import annotations
@@ -24,9 +33,11 @@ import enum
 import math
 import time
 from dataclasses import dataclass, field, replace
+from typing import Union
 
 import numpy as np
 
+from .budget import Budget
 from .errors import ConfigError
 from .path import Pose, Segment, TractorPath
 from .repair import RepairPolicy, RepairState, repair
@@ -47,6 +58,7 @@ class PlanStatus(str, enum.Enum):
     START_OUTSIDE_MAP = "start_outside_map"
     GOAL_OUTSIDE_MAP = "goal_outside_map"
     VERIFICATION_FAILED = "verification_failed"  # candidates found, none passed after repair
+    SEARCH_EXHAUSTED = "search_exhausted"  # the chain search emptied its open set: no path at its resolution
 
 
 @dataclass(frozen=True)
@@ -88,6 +100,21 @@ class PlanRequest:
         For the trajectory handed to a path tracker.
     repair : RepairPolicy
         The constants of the repair rules (:mod:`planner.repair`).
+    goal_unit : "tractor", "last" or int
+        Which unit's axle reference pose ``goal`` is (0 = tractor). For a
+        trailer, stage 1 plans the tractor to the pose that puts it there with
+        the chain straight (arriving aligned); stage 2 searches for the unit itself.
+    goal_position_tolerance, goal_heading_tolerance : float
+        How close (m, rad) the goal unit must end to ``goal`` when it is not
+        reached exactly (stage 2, trailer goals).
+    chain_search : bool
+        Run stage 2 (the chain-state search) when stage 1 has not delivered.
+    stage1_share : float
+        Fraction of ``time_limit`` stage 1 may use when stage 2 can follow.
+    max_expansions : int or None
+        Stop stage 2 after this many node expansions (a deterministic budget).
+    search_resolution, search_heading_resolution, search_joint_resolution : float
+        Stage 2's closed-set bins: tractor position (m), heading (rad), joints (rad).
     """
 
     start: Pose
@@ -109,8 +136,38 @@ class PlanRequest:
     verify_step: float | None = None
     speed: SpeedLimits = field(default_factory=SpeedLimits)
     repair: RepairPolicy = field(default_factory=RepairPolicy)
+    goal_unit: Union[str, int] = "tractor"
+    goal_position_tolerance: float = 0.15
+    goal_heading_tolerance: float = math.radians(3.0)
+    chain_search: bool = True
+    stage1_share: float = 0.5
+    max_expansions: int | None = None
+    search_resolution: float = 0.5
+    search_heading_resolution: float = math.radians(7.5)
+    search_joint_resolution: float = math.radians(15.0)
 
     def __post_init__(self):
+        unit = self.goal_unit
+        if not (unit in ("tractor", "last") or (isinstance(unit, int) and not isinstance(unit, bool) and unit >= 0)):
+            raise ConfigError("goal_unit", unit, "must be 'tractor', 'last' or a unit index >= 0 (0 = tractor)")
+        for name in ("goal_position_tolerance", "search_resolution"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(name, value, "must be a positive number of metres")
+        for name in ("goal_heading_tolerance", "search_heading_resolution", "search_joint_resolution"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and 0 < value < math.pi):
+                raise ConfigError(name, value, "must be in (0, pi) rad")
+        if not (isinstance(self.stage1_share, (int, float)) and 0 < self.stage1_share <= 1):
+            raise ConfigError("stage1_share", self.stage1_share, "must be in (0, 1]")
+        if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
+                                                    and not isinstance(self.max_expansions, bool)
+                                                    and self.max_expansions > 0):
+            raise ConfigError("max_expansions", self.max_expansions, "must be a positive integer")
+        if self.initial_joint_angles is not None:
+            angles = tuple(self.initial_joint_angles)
+            if not all(isinstance(a, (int, float)) and math.isfinite(a) for a in angles):
+                raise ConfigError("initial_joint_angles", angles, "must be finite numbers (rad)")
         if not (isinstance(self.time_limit, (int, float)) and self.time_limit > 0 and math.isfinite(self.time_limit)):
             raise ConfigError("time_limit", self.time_limit, "must be a positive number of seconds")
         if not (self.radius_margin >= 1.0 and math.isfinite(self.radius_margin)):
@@ -149,7 +206,21 @@ class PlanRequest:
             "speed": {"max_speed": self.speed.max_speed, "max_acceleration": self.speed.max_acceleration,
                       "max_lateral_acceleration": self.speed.max_lateral_acceleration},
             "repair": self.repair.to_dict(),
+            "goal_unit": self.goal_unit, "goal_position_tolerance": self.goal_position_tolerance,
+            "goal_heading_tolerance_deg": math.degrees(self.goal_heading_tolerance),
+            "chain_search": self.chain_search, "stage1_share": self.stage1_share,
+            "max_expansions": self.max_expansions, "search_resolution": self.search_resolution,
+            "search_heading_resolution_deg": math.degrees(self.search_heading_resolution),
+            "search_joint_resolution_deg": math.degrees(self.search_joint_resolution),
         }
+
+    def goal_unit_index(self, vehicle: Vehicle) -> int:
+        """``goal_unit`` as a unit index of ``vehicle`` (0 = tractor)."""
+        unit = self.goal_unit
+        index = 0 if unit == "tractor" else vehicle.n_trailers if unit == "last" else int(unit)
+        if index > vehicle.n_trailers:
+            raise ConfigError("goal_unit", unit, f"the vehicle has units 0..{vehicle.n_trailers}")
+        return index
 
 
 @dataclass(frozen=True)
@@ -175,7 +246,14 @@ class Attempt:
 
 @dataclass(frozen=True)
 class PlanStatistics:
-    """Times in s from the start of :func:`plan`."""
+    """Times in s from the start of :func:`plan`.
+
+    ``stage`` says which stage produced the returned path: ``"tractor"``
+    (stage 1, OMPL + repair), ``"chain"`` (stage 2, the chain-state search),
+    or None. ``expansions``, ``analytic_shots``, ``rollouts`` (primitives
+    simulated) and ``search_time`` describe stage 2 when it ran;
+    ``budget_overrun`` is how far past ``time_limit`` the plan returned.
+    """
 
     time_to_first_solution: float | None
     time_to_first_verified: float | None
@@ -183,6 +261,24 @@ class PlanStatistics:
     attempts: int
     planner: str
     seed: int
+    stage: str | None = None
+    expansions: int = 0
+    analytic_shots: int = 0
+    rollouts: int = 0
+    search_time: float | None = None
+    budget_overrun: float = 0.0
+
+    @property
+    def expansions_per_second(self) -> float | None:
+        if not self.search_time:
+            return None
+        return self.expansions / self.search_time
+
+    @property
+    def rollouts_per_second(self) -> float | None:
+        if not self.search_time:
+            return None
+        return self.rollouts / self.search_time
 
 
 @dataclass(frozen=True)
@@ -285,13 +381,18 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
     -------
     PlanResult
         ``status`` SUCCESS only with a path that passed :func:`verify`.
-        Wall time stays within ``request.time_limit`` plus one verification
-        and the final speed profile.
+        Wall time stays within ``request.time_limit`` plus the overrun stated
+        in :class:`~planner.budget.Budget`.
+
+    Notes
+    -----
+    The map's collision world, distance field and planning buffers are built
+    once per grid object and reused by later calls with the same grid.
     """
-    from .collision import ObstacleWorld
     from .planning import PlannerName, TractorQuery, TractorStatus, plan_tractor
 
-    t0 = time.perf_counter()
+    budget = Budget(request.time_limit)
+    t0 = budget.started
     try:
         planner_name = PlannerName(request.planner)
     except ValueError:
@@ -302,12 +403,16 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         raise ConfigError("tractor.max_curvature", None,
                           "the vehicle has no curvature limit: give the tractor a steering lock")
     radius = request.radius_margin / limit.gamma_max
+    unit = request.goal_unit_index(vehicle)
+    search_stats: dict = {}
 
-    def finish(status, reason, path=None, report=None, attempts=(), first=None, first_verified=None):
+    def finish(status, reason, path=None, report=None, attempts=(), first=None, first_verified=None, stage=None):
         trajectory = speed_profile(report.trajectory, request.speed) if (report is not None and path is not None
                                                                          and status is PlanStatus.SUCCESS) else None
         stats = PlanStatistics(first, first_verified, time.perf_counter() - t0, len(attempts),
-                               planner_name.value, request.seed)
+                               planner_name.value, request.seed,
+                               stage=stage if status is PlanStatus.SUCCESS else None,
+                               budget_overrun=budget.overrun(), **search_stats)
         return PlanResult(status, reason, path if status is PlanStatus.SUCCESS else None,
                           report, trajectory, tuple(attempts), stats, request, limit, radius, vehicle)
 
@@ -318,7 +423,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         return finish(PlanStatus.GOAL_OUTSIDE_MAP,
                       f"goal ({request.goal.x:.2f}, {request.goal.y:.2f}) is outside the map {grid.bounds()}")
 
-    world = ObstacleWorld(grid)
+    world = _world(grid)
     options = VerifyOptions(step=request.verify_step, obstacle_clearance=request.obstacle_clearance,
                             unit_clearance=request.unit_clearance,
                             initial_joint_angles=request.initial_joint_angles)
@@ -331,41 +436,77 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         return finish(PlanStatus.INVALID_START, "at the start: " + v.describe(standing.unit_names),
                       report=standing)
 
-    run_in = run_in_length(vehicle, request.align_tolerance) if request.align else 0.0
-    target = _pre_goal(request.goal, run_in) if run_in > 0 else request.goal
-    if run_in > 0 and _outside(grid, target):
-        return finish(PlanStatus.INVALID_GOAL,
-                      f"no room for the {run_in:.2f} m straight run-in that aligns the chain before the goal")
+    from .chainsearch import goal_reachability, straight_chain_tractor_pose
 
+    # the goal unit's own body at the goal
+    gbody = vehicle.bodies[unit]
+    g_centre = np.array([[request.goal.x + gbody.center_offset * math.cos(request.goal.yaw),
+                          request.goal.y + gbody.center_offset * math.sin(request.goal.yaw)]])
+    g_clear = float(world.distance(g_centre, np.array([request.goal.yaw]), gbody.half_length, gbody.half_width,
+                                   signed=True).distance[0])
+    if g_clear <= request.obstacle_clearance and (g_clear <= 0 or request.obstacle_clearance > 0):
+        name = "tractor" if unit == 0 else f"trailer {unit}"
+        return finish(PlanStatus.INVALID_GOAL, f"the {name}'s body at the goal ({request.goal.x:.2f}, "
+                      f"{request.goal.y:.2f}) has clearance {g_clear:.3f} m to obstacles "
+                      f"(needs > {request.obstacle_clearance:.3f} m)")
+    # a goal the goal unit cannot reach even as a disc (walled in) is answered before any planning
+    reach = goal_reachability(grid, vehicle, request.start, request.initial_joint_angles, unit, request.goal,
+                              request.search_resolution) if request.chain_search else None
+    if reach is not None and not reach.reachable:
+        return finish(PlanStatus.SEARCH_EXHAUSTED, reach.reason)
+    stage2 = request.chain_search
+
+    # stage 1 plans the tractor; a trailer goal becomes the tractor pose of a straight chain, arriving aligned
+    tractor_goal = request.goal if unit == 0 else straight_chain_tractor_pose(vehicle, unit, request.goal)
+    align = request.align or unit > 0
+    stage1_budget = budget.share(request.stage1_share) if stage2 else budget.remaining()
     attempts: list[Attempt] = []
-    reverse = request.allow_reverse
-    clearance = request.tractor_clearance
-    forbidden: list[tuple[float, float, float]] = []
     first_solution = first_verified = None
     best_failed: VerificationReport | None = None
     found_any = False
-    for k in range(request.max_attempts):
-        remaining = request.time_limit - (time.perf_counter() - t0)
+    stage1_note = ""
+
+    run_in = run_in_length(vehicle, request.align_tolerance) if align else 0.0
+    target = _pre_goal(tractor_goal, run_in) if run_in > 0 else tractor_goal
+    skip_stage1 = _outside(grid, tractor_goal) or (run_in > 0 and _outside(grid, target))
+    if skip_stage1:
+        stage1_note = (f"no room for the {run_in:.2f} m straight run-in that aligns the chain before the goal"
+                       if run_in > 0 else "the straight chain's tractor pose is outside the map")
+        if not stage2:
+            return finish(PlanStatus.INVALID_GOAL, stage1_note)
+
+    reverse = request.allow_reverse
+    clearance = request.tractor_clearance
+    forbidden: list[tuple[float, float, float]] = []
+    for k in range(0 if skip_stage1 else request.max_attempts):
+        remaining = stage1_budget - budget.elapsed()
         if remaining <= 0.01:
             break
         # an attempt that finds a path stops soon after (improve_time); one that cannot
         # would burn all it is given, so no attempt may take more than a quarter of the budget
-        share = remaining if k == request.max_attempts - 1 else min(remaining, max(0.5, request.time_limit / 4.0))
+        share = remaining if k == request.max_attempts - 1 else min(remaining, max(0.5, stage1_budget / 4.0))
+        # the improvement window is worth its cost once, on the first attempt, and only with
+        # budget to spare; repairs stop at their first solution
+        improve = request.improve_time if (k == 0 and request.improve_time is not None
+                                           and remaining > 4.0 * request.improve_time) else 0.0
         query = TractorQuery(
             start=request.start, goal=target, turning_radius=radius, allow_reverse=reverse,
             planner=planner_name, time_limit=share, seed=request.seed + k, footprint=vehicle.tractor.body,
             clearance=clearance, max_iterations=request.max_iterations, forbidden=tuple(forbidden),
-            improve_time=request.improve_time,
+            improve_time=improve,
         )
         tractor = plan_tractor(grid, query, exact_valid=_exact_tractor_check(world, vehicle, clearance))
         status = tractor.status
         if status is TractorStatus.INVALID_START:
             return finish(PlanStatus.INVALID_START, tractor.reason, attempts=attempts)
         if status is TractorStatus.INVALID_GOAL:
-            if run_in > 0:
-                return finish(PlanStatus.INVALID_GOAL, f"the pre-goal of the {run_in:.2f} m aligning run-in "
-                              f"is blocked: {tractor.reason}", attempts=attempts)
-            return finish(PlanStatus.INVALID_GOAL, tractor.reason, attempts=attempts)
+            why = (f"the pre-goal of the {run_in:.2f} m aligning run-in is blocked: {tractor.reason}"
+                   if run_in > 0 else tractor.reason)
+            if unit == 0 and run_in == 0 or not stage2:
+                return finish(PlanStatus.INVALID_GOAL, why, attempts=attempts)
+            # a bent chain or another arrival may still fit: the chain search decides
+            stage1_note = why
+            break
         if status is TractorStatus.START_OUTSIDE_MAP:
             return finish(PlanStatus.START_OUTSIDE_MAP, tractor.reason, attempts=attempts)
         if status is TractorStatus.GOAL_OUTSIDE_MAP:
@@ -393,20 +534,29 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
                 k_pre = int(np.searchsorted(report.trajectory.s, path.length - run_in))
                 needed = run_in_length(vehicle, request.align_tolerance, report.trajectory.joint_angles[k_pre])
                 run_in = max(needed, run_in * 1.2)
-                target = _pre_goal(request.goal, run_in)
+                target = _pre_goal(tractor_goal, run_in)
                 note = f"not aligned at the goal ({np.degrees(final.max()):.1f} deg): run-in -> {run_in:.2f} m"
                 attempts.append(Attempt(k, status.value, path, replace(report, passed=False), radius, clearance,
                                         tuple(forbidden), request.seed + k, tractor.planning_time, note))
                 if _outside(grid, target):
-                    return finish(PlanStatus.INVALID_GOAL, f"no room for the {run_in:.2f} m straight run-in that "
-                                  "aligns the chain before the goal", report=report, attempts=attempts)
+                    stage1_note = f"no room for the {run_in:.2f} m straight run-in that aligns the chain before the goal"
+                    if not stage2:
+                        return finish(PlanStatus.INVALID_GOAL, stage1_note, report=report, attempts=attempts)
+                    break
                 continue
+        if report.passed and unit > 0:
+            miss = _goal_miss(report, unit, request)
+            if miss:
+                attempts.append(Attempt(k, status.value, path, replace(report, passed=False), radius, clearance,
+                                        tuple(forbidden), request.seed + k, tractor.planning_time, miss))
+                stage1_note = miss
+                break
         if report.passed:
             attempts.append(Attempt(k, status.value, path, report, radius, clearance, tuple(forbidden),
                                     request.seed + k, tractor.planning_time, ""))
             first_verified = time.perf_counter() - t0
             return finish(PlanStatus.SUCCESS, f"verified on attempt {k + 1}", path, report, attempts,
-                          first_solution, first_verified)
+                          first_solution, first_verified, stage="tractor")
         best_failed = report
         state, note = repair(report, RepairState(radius, clearance, tuple(forbidden), reverse), request.repair)
         radius, clearance, reverse = state.turning_radius, state.tractor_clearance, state.allow_reverse
@@ -414,12 +564,88 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         attempts.append(Attempt(k, status.value, path, report, query.turning_radius, query.clearance,
                                 query.forbidden, request.seed + k, tractor.planning_time, note))
 
-    if not found_any:
-        return finish(PlanStatus.NO_PATH,
-                      f"no tractor path found in {request.time_limit:.2f} s ({len(attempts)} attempt(s))",
-                      attempts=attempts)
-    v = best_failed.first_violation() if best_failed is not None else None
-    why = v.describe(best_failed.unit_names) if v is not None else "no verified path"
-    return finish(PlanStatus.VERIFICATION_FAILED,
-                  f"{len(attempts)} attempt(s), none passed verification; last: {why}",
-                  report=best_failed, attempts=attempts, first=first_solution)
+    def stage1_summary() -> tuple[PlanStatus, str]:
+        if stage1_note:
+            return (PlanStatus.VERIFICATION_FAILED if found_any else PlanStatus.NO_PATH), stage1_note
+        if not found_any:
+            return PlanStatus.NO_PATH, (f"no tractor path found in {budget.elapsed():.2f} s "
+                                        f"({len(attempts)} attempt(s))")
+        v = best_failed.first_violation() if best_failed is not None else None
+        why = v.describe(best_failed.unit_names) if v is not None else "no verified path"
+        return PlanStatus.VERIFICATION_FAILED, f"{len(attempts)} attempt(s), none passed verification; last: {why}"
+
+    status1, reason1 = stage1_summary()
+    if not stage2 or budget.expired():
+        return finish(status1, reason1, report=best_failed, attempts=attempts, first=first_solution)
+
+    # ---- stage 2: the chain-state search, in what is left of the same budget
+    from .chainsearch import GoalSpec, SearchOptions, SearchStatus, search_chain
+
+    step = options.resolved_step(grid)
+    search = search_chain(
+        grid, vehicle, request.start, request.initial_joint_angles,
+        GoalSpec(unit, request.goal, request.goal_position_tolerance, request.goal_heading_tolerance,
+                 request.align_tolerance if request.align else None),
+        gamma=limit.gamma_max, allow_reverse=request.allow_reverse, step=step,
+        options=SearchOptions(xy_resolution=request.search_resolution,
+                              yaw_resolution=request.search_heading_resolution,
+                              joint_resolution=request.search_joint_resolution,
+                              max_expansions=request.max_expansions),
+        world=world, shot_radius=radius, obstacle_clearance=request.obstacle_clearance,
+        unit_clearance=request.unit_clearance, remaining=budget.remaining,
+        distance_to_goal=reach.distance if reach is not None else None)
+    search_stats.update(expansions=search.expansions, analytic_shots=search.analytic_shots,
+                        rollouts=search.rollouts, search_time=search.elapsed)
+    stage1_text = f"stage 1: {reason1}"
+    if search.status in (SearchStatus.EXHAUSTED, SearchStatus.UNREACHABLE):
+        return finish(PlanStatus.SEARCH_EXHAUSTED, f"{search.reason} ({stage1_text})", report=best_failed,
+                      attempts=attempts, first=first_solution)
+    if search.path is None:
+        return finish(status1, f"{stage1_text}; stage 2: {search.reason}", report=best_failed,
+                      attempts=attempts, first=first_solution)
+    if first_solution is None:
+        first_solution = budget.elapsed()
+    report = verify(vehicle, grid, search.path, options, world=world)
+    miss = _goal_miss(report, unit, request) if report.passed else ""
+    if report.passed and not miss:
+        return finish(PlanStatus.SUCCESS, f"stage 2 (chain search) {search.reason}; {stage1_text}", search.path,
+                      report, attempts, first_solution, budget.elapsed(), stage="chain")
+    why = miss or report.first_violation().describe(report.unit_names)
+    return finish(PlanStatus.VERIFICATION_FAILED, f"the chain search's path failed verification: {why} "
+                  f"({stage1_text})", report=report, attempts=attempts, first=first_solution)
+
+
+def _goal_miss(report: VerificationReport, unit: int, request: PlanRequest) -> str:
+    """Why the goal unit did not end within the goal tolerances (empty when it did)."""
+    from .path import wrap_angle
+
+    pose = report.trajectory.poses[-1, unit]
+    goal = request.goal
+    off = math.hypot(pose[0] - goal.x, pose[1] - goal.y)
+    turn = abs(float(wrap_angle(pose[2] - goal.yaw)))
+    name = report.unit_names[unit]
+    if off > request.goal_position_tolerance or turn > request.goal_heading_tolerance:
+        return (f"{name} ends {off:.2f} m and {math.degrees(turn):.1f} deg from its goal "
+                f"(tolerance {request.goal_position_tolerance:.2f} m, "
+                f"{math.degrees(request.goal_heading_tolerance):.1f} deg)")
+    if request.align and report.trajectory.n_trailers:
+        worst = float(np.max(np.abs(report.trajectory.joint_angles[-1])))
+        if worst > request.align_tolerance:
+            return f"not aligned at the goal ({math.degrees(worst):.1f} deg)"
+    return ""
+
+
+def _world(grid: OccupancyGrid):
+    """The grid's fcl collision world, built once per grid object and kept with it.
+
+    Stored on the grid itself, so it lives exactly as long as the grid (grids
+    compare by identity, and a weak-keyed cache would be kept alive by the
+    world's own reference to its grid).
+    """
+    from .collision import ObstacleWorld
+
+    world = grid.__dict__.get("_obstacle_world")
+    if world is None:
+        world = ObstacleWorld(grid)
+        grid.__dict__["_obstacle_world"] = world
+    return world

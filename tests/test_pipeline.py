@@ -60,13 +60,24 @@ def test_bad_start_and_goal_statuses(auriga, start, goal, status):
 
 
 def test_unreachable_goal_gives_no_path_within_budget(auriga):
+    # without the chain search, a walled-in goal is only "not found in the budget"
     grid = yard(walled_goal=True)
     t = time.perf_counter()
-    result = plan(grid, auriga, PlanRequest(start=START, goal=Pose(36.0, 26.0, 0.0), time_limit=1.0))
+    result = plan(grid, auriga, PlanRequest(start=START, goal=Pose(36.0, 26.0, 0.0), time_limit=1.0,
+                                            chain_search=False))
     elapsed = time.perf_counter() - t
     assert result.status is PlanStatus.NO_PATH, result.reason
     assert result.path is None
     assert elapsed < 1.0 + 3.0  # a sanity bound against hangs, not a timing assertion
+
+
+def test_walled_in_goal_is_search_exhausted_before_any_planning(auriga):
+    # with it, the goal's unit cannot get out even as a disc: a real "no", with no attempt spent
+    result = plan(yard(walled_goal=True), auriga, PlanRequest(start=START, goal=Pose(36.0, 26.0, 0.0),
+                                                              time_limit=30.0))
+    assert result.status is PlanStatus.SEARCH_EXHAUSTED, result.reason
+    assert "cannot get from its start to its goal" in result.reason
+    assert result.attempts == () and result.path is None
 
 
 @pytest.mark.parametrize("kwargs,field", [

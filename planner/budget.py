@@ -1,0 +1,85 @@
+"""One wall-clock budget that every stage of :func:`planner.pipeline.plan` draws from.
+
+Before this, the time limit was passed on four times under four names (the
+request's ``time_limit``, each attempt's ``share``, OMPL's ``time_limit``,
+the simplifier's allowance); now each stage asks one :class:`Budget` how much
+is left.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+from .errors import ConfigError
+
+__all__ = ["Budget"]
+
+
+class Budget:
+    """Seconds of wall time shared by the steering limit, stage 1 (OMPL + repairs) and stage 2 (chain search).
+
+    The clock starts when the budget is made. Stages check :meth:`remaining`
+    between units of work and start none once it is spent; a unit of work
+    that has started runs to its end. So :func:`planner.pipeline.plan`
+    returns at most this much after ``time_limit``:
+
+    * the steering limit (computed first, cached per vehicle: 0.03-0.4 s cold
+      for the presets, ~0 warm);
+    * stage 1: each OMPL solve is handed at most what is left, then pays its
+      set-up, its simplification (at most a quarter of what it was handed
+      plus 0.02 s; unbounded but deterministic with ``max_iterations``),
+      segment recovery and one whole-chain verification (10-150 ms);
+    * stage 2: one batch of expansions (``SearchOptions.batch`` nodes, their
+      primitives rolled out together, plus at most two analytic shots):
+      typically 5-40 ms;
+    * the final verification of the path and its speed profile.
+
+    Measured overrun figures are in ``benchmarks/bench_chainsearch.py``'s
+    table and the closing note of issue 11.
+
+    Parameters
+    ----------
+    time_limit : float
+        Seconds, > 0.
+    clock : callable, optional
+        Monotonic clock in seconds; default :func:`time.perf_counter`.
+
+    Examples
+    --------
+    >>> b = Budget(2.0)
+    >>> 0.0 < b.remaining() <= 2.0, b.expired()
+    (True, False)
+    >>> b.share(0.25) <= 0.5
+    True
+    """
+
+    __slots__ = ("time_limit", "clock", "started")
+
+    def __init__(self, time_limit: float, clock: Callable[[], float] | None = None):
+        if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not (
+                math.isfinite(time_limit) and time_limit > 0):
+            raise ConfigError("time_limit", time_limit, "must be a positive number of seconds")
+        self.time_limit = float(time_limit)
+        self.clock = clock or time.perf_counter
+        self.started = self.clock()
+
+    def elapsed(self) -> float:
+        """Seconds since the budget was made."""
+        return self.clock() - self.started
+
+    def remaining(self) -> float:
+        """Seconds left (negative once overrun)."""
+        return self.time_limit - self.elapsed()
+
+    def expired(self) -> bool:
+        return self.remaining() <= 0.0
+
+    def share(self, fraction: float, *, minimum: float = 0.0) -> float:
+        """At most ``fraction`` of the whole budget (but ``minimum``), and never more than is left."""
+        return max(0.0, min(self.remaining(), max(minimum, fraction * self.time_limit)))
+
+    def overrun(self) -> float:
+        """Seconds past the limit so far (0 while within it)."""
+        return max(0.0, -self.remaining())
