@@ -164,6 +164,9 @@ def plan_payload(result, prov: dict, map_name: str) -> dict:
         "time_to_first_solution": s.time_to_first_solution, "time_to_first_verified": s.time_to_first_verified,
         "total_time": s.total_time, "attempts": s.attempts, "planner": s.planner, "seed": s.seed,
         "turning_radius": result.turning_radius,
+        "stage": s.stage, "expansions": s.expansions, "analytic_shots": s.analytic_shots, "rollouts": s.rollouts,
+        "search_time": s.search_time, "expansions_per_second": s.expansions_per_second,
+        "budget_overrun": s.budget_overrun,
         "attempt_log": [{"index": a.index, "tractor_status": a.tractor_status, "turning_radius": a.turning_radius,
                          "tractor_clearance": a.tractor_clearance, "forbidden": a.forbidden,
                          "passed": None if a.report is None else a.report.passed, "repair": a.repair,
@@ -198,6 +201,10 @@ def _format_plan(result) -> str:
     if s.time_to_first_solution is not None:
         lines.append(f"  first tractor path after {s.time_to_first_solution:.3f} s"
                      + (f", first verified after {s.time_to_first_verified:.3f} s" if s.time_to_first_verified else ""))
+    if s.search_time is not None:
+        lines.append(f"  chain search: {s.expansions} expansions, {s.analytic_shots} analytic shot(s), "
+                     f"{s.rollouts} rollouts in {s.search_time:.2f} s"
+                     + (f"; path from stage {s.stage}" if s.stage else ""))
     for a in result.attempts:
         verdict = "no path" if a.report is None else ("pass" if a.report.passed else "fail")
         lines.append(f"  attempt {a.index + 1}: {verdict}" + (f" -> {a.repair}" if a.repair else ""))
@@ -211,17 +218,53 @@ def _format_plan(result) -> str:
     return "\n".join(lines)
 
 
-def _request_from_args(args, start, goal):
+def _goal_unit_arg(text: str | None):
+    if text is None or text in ("tractor", "last"):
+        return text or "tractor"
+    try:
+        unit = int(text)
+    except ValueError:
+        raise InputError("--goal-unit", text, "must be tractor, last or a unit index N (0 = tractor)") from None
+    if unit < 0:
+        raise InputError("--goal-unit", text, "must be tractor, last or a unit index N >= 0")
+    return unit
+
+
+def _joints_arg(text: str | None, vehicle):
+    import math
+
+    if text is None:
+        return None
+    try:
+        degrees = [float(p) for p in text.split(",")]
+    except ValueError:
+        raise InputError("--start-joints", text, "must be DEG,DEG,... (one angle per trailer, degrees)") from None
+    if len(degrees) != vehicle.n_trailers or not all(math.isfinite(d) for d in degrees):
+        raise InputError("--start-joints", text, f"needs {vehicle.n_trailers} finite angle(s) in degrees, "
+                         "one per trailer")
+    return tuple(math.radians(d) for d in degrees)
+
+
+def _request_from_args(args, start, goal, vehicle=None):
     from .pipeline import PlanRequest
 
     if not args.time > 0:
         raise InputError("--time", args.time, "must be a positive number of seconds")
     if args.seed < 0:
         raise InputError("--seed", args.seed, "must be an integer >= 0")
+    extra = {}
+    if vehicle is not None:
+        unit = _goal_unit_arg(getattr(args, "goal_unit", None))
+        if isinstance(unit, int) and unit > vehicle.n_trailers:
+            raise InputError("--goal-unit", unit, f"the vehicle has units 0..{vehicle.n_trailers}")
+        if getattr(args, "max_expansions", None) is not None and args.max_expansions < 1:
+            raise InputError("--max-expansions", args.max_expansions, "must be a positive integer")
+        extra = dict(goal_unit=unit, initial_joint_angles=_joints_arg(getattr(args, "start_joints", None), vehicle),
+                     max_expansions=getattr(args, "max_expansions", None))
     return PlanRequest(start=start, goal=goal, planner=args.planner, time_limit=args.time, seed=args.seed,
                        allow_reverse=args.allow_reverse, align=args.align,
                        tractor_clearance=args.tractor_clearance, obstacle_clearance=args.clearance,
-                       max_iterations=args.iterations)
+                       max_iterations=args.iterations, **extra)
 
 
 def _cmd_plan(args) -> int:
@@ -233,7 +276,7 @@ def _cmd_plan(args) -> int:
     goal = _pose_arg(args.goal, "--goal")
     vehicle = load_vehicle(args.vehicle)
     grid = _load_map_arg(args)
-    request = _request_from_args(args, start, goal)
+    request = _request_from_args(args, start, goal, vehicle)
     result = plan(grid, vehicle, request)
     prov = provenance(command="plan", map=args.map, vehicle=args.vehicle, request=request.to_dict())
     written = _write_plan_outputs(result, grid, args, prov)
@@ -338,7 +381,7 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_map_args(p)
     p.add_argument("--vehicle", required=True, help="a preset name or a vehicle YAML file")
     p.add_argument("--start", required=True, metavar="X,Y,YAW_DEG", help="tractor start pose (m, m, deg)")
-    p.add_argument("--goal", required=True, metavar="X,Y,YAW_DEG", help="tractor goal pose (m, m, deg)")
+    p.add_argument("--goal", required=True, metavar="X,Y,YAW_DEG", help="goal pose of the --goal-unit (m, m, deg)")
     p.add_argument("--planner", default="bitstar", help="bitstar (default), rrtconnect, rrtstar, informedrrtstar")
     p.add_argument("--time", type=float, default=5.0, help="time budget in s, repairs included (default 5)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -347,6 +390,10 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--align", action="store_true", help="arrive with every joint straight (a run-in)")
     p.add_argument("--clearance", type=float, default=0.0, help="obstacle clearance every unit must keep (m)")
     p.add_argument("--tractor-clearance", type=float, default=0.1, help="planning margin of the tractor (m)")
+    p.add_argument("--goal-unit", metavar="tractor|last|N", default="tractor",
+                   help="the unit whose axle pose --goal is (default tractor; last: the last trailer)")
+    p.add_argument("--start-joints", metavar="DEG,DEG,...", help="joint angles at the start, one per trailer (deg)")
+    p.add_argument("--max-expansions", type=int, help="stop the chain search after N expansions (deterministic)")
     _add_plan_outputs(p)
     p.set_defaults(func=_cmd_plan)
 
