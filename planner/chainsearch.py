@@ -61,15 +61,23 @@ from .errors import ConfigError
 from .kinematics import simulate, steady_curvatures
 from .maps import OccupancyGrid
 from .path import Pose, Segment, TractorPath
-from .rollout import ChainModel, chain_model, check_chain, rollout
+from .rollout import (
+    ChainModel,
+    chain_model,
+    check_chain,
+    max_trailer_curvature,
+    rollout,
+    steered_rollout,
+    trailer_steering,
+)
 from .vehicle import Vehicle
 
 __all__ = [
     "GoalSpec",
+    "Reachability",
     "SearchOptions",
     "SearchResult",
     "SearchStatus",
-    "Reachability",
     "goal_reachability",
     "passable_distance",
     "search_chain",
@@ -101,6 +109,10 @@ class SearchOptions:
         default three vehicle lengths + 10 m.
     max_expansions : int or None
         Stop after this many expansions (a deterministic budget, for tests).
+    steer_reverse : bool
+        For a one-trailer chain, reverse primitives steer the trailer at
+        ``curvatures`` evenly spaced trailer curvatures
+        (:func:`planner.rollout.steered_rollout`) instead of holding a tractor curvature.
     """
 
     xy_resolution: float = 0.5
@@ -115,6 +127,7 @@ class SearchOptions:
     batch: int = 8
     shot_range: float | None = None
     max_expansions: int | None = None
+    steer_reverse: bool = True
 
     def __post_init__(self):
         for name in ("xy_resolution", "yaw_resolution", "joint_resolution"):
@@ -293,7 +306,6 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
     limit = float(vehicle.trailers[0].joint_limit)
     clip = min(0.6 * limit, math.radians(40.0))
     omega = 1.0 / (lookahead or 0.75 * max(lf, 3.0))
-    gain = 4.0 * omega
     x, y, phi, theta = (float(v) for v in state[:4])
     ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
     gx, gy = trailer_goal.x, trailer_goal.y
@@ -313,11 +325,7 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
         e = ux * (py - gy) - uy * (px - gx)
         psi = (phi1 + math.pi - math.atan2(uy, ux) + math.pi) % (2.0 * math.pi) - math.pi
         kappa_t = -(omega * omega * e + 2.0 * omega * math.sin(psi))
-        theta_ref = max(-clip, min(clip, math.atan(kappa_t * lf)))
-        # reverse (d = -1): dtheta/ds = (sin theta + k0 L_b cos theta) / L_f + k0
-        denom = 1.0 + lb * math.cos(theta) / lf
-        k0 = (-gain * (theta - theta_ref) - math.sin(theta) / lf) / denom if abs(denom) > 1e-9 else 0.0
-        k0 = max(-gamma, min(gamma, k0))
+        k0 = float(trailer_steering(vehicle, theta, kappa_t, gamma, clip=clip))
         # one step of constant curvature, exact for constant coefficients (magnus_steps)
         a, b = -1.0, -k0
         alpha_s = h * (a - 1j * lb * b) / (2.0 * lf)
@@ -487,11 +495,21 @@ def search_chain(
     margin = obstacle_clearance + 0.75 * spacing + 0.01
     joint_margin = 1e-3
     kappas = np.linspace(-gamma, gamma, o.curvatures)
-    dirs = (1.0, -1.0) if allow_reverse else (1.0,)
+    # reversing a single trailer: primitives steer the trailer (stable), not the tractor (it jack-knifes)
+    steered = allow_reverse and n == 1 and o.steer_reverse
+    dirs = (1.0, -1.0) if allow_reverse and not steered else (1.0,)
     prim_k = np.concatenate([kappas for _ in dirs])
     prim_d = np.repeat(np.array(dirs), len(kappas))
     n_prim = len(prim_k)
     prim_cost = length * np.where(prim_d < 0, o.reverse_cost, 1.0) * (1.0 + o.steer_cost * np.abs(prim_k) / gamma)
+    if steered:
+        kt_max = max_trailer_curvature(vehicle)
+        steer_kt = np.linspace(-kt_max, kt_max, o.curvatures)
+        steer_cost = length * o.reverse_cost * (1.0 + o.steer_cost * np.abs(steer_kt) / kt_max)
+    else:
+        steer_kt = np.zeros(0)
+        steer_cost = np.zeros(0)
+    n_steer = len(steer_kt)
 
     expansions = rollouts = shots = exact_checks = 0
 
@@ -514,6 +532,9 @@ def search_chain(
 
     g_unit = steady_curvatures(vehicle, gamma)[gu]
     unit_radius = 1.0 / g_unit if (math.isfinite(g_unit) and g_unit > 0) else 0.05
+    if gu > 0 and allow_reverse and n == 1 and o.steer_reverse:
+        # a reversing trailer is steered at |kappa_t| <= kt_max: arriving reversed needs that radius
+        unit_radius = max(unit_radius, 1.0 / max_trailer_curvature(vehicle))
     metric = CurveMetric(max(unit_radius, 0.05), allow_reverse)
     scale = _speed_ratio_bound(vehicle, gu, gamma)
     shot_metric = CurveMetric(shot_radius or 1.0 / gamma, allow_reverse)
@@ -574,7 +595,8 @@ def search_chain(
     # node storage: parallel arrays grown in chunks would be faster; lists keep it simple
     states = [root_state]
     parent = [-1]
-    prim = [-1]
+    motion: list[tuple] = [()]  # the tractor segments (curvature, direction, length) that led to each node
+    node_dir = [0.0]
     g_cost = [0.0]
     yaw_bins = max(1, round(2 * math.pi / o.yaw_resolution))
 
@@ -594,8 +616,7 @@ def search_chain(
     def path_to(node: int, extra=()) -> TractorPath:
         segs = []
         while node > 0:
-            j = prim[node]
-            segs.append((float(prim_k[j]), int(prim_d[j]), length))
+            segs.extend(reversed(motion[node]))
             node = parent[node]
         segs.reverse()
         segs.extend((s.curvature, s.direction, s.length) for s in extra)
@@ -652,29 +673,56 @@ def search_chain(
                 return done(SearchStatus.FOUND, f"found after {expansions} expansions (analytic shot)",
                             path_to(best, segs))
         src = np.array([states[b] for b in batch])
-        start_states = np.repeat(src, n_prim, axis=0)
-        rk = np.tile(prim_k, len(batch))
-        rd = np.tile(prim_d, len(batch))
-        out = rollout(model, grid, start_states, rk, rd, length, step, world=world, obstacle_margin=margin,
-                      joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=every)
-        rollouts += len(rk)
+        B = len(batch)
+        out = rollout(model, grid, np.repeat(src, n_prim, axis=0), np.tile(prim_k, B), np.tile(prim_d, B),
+                      length, step, world=world, obstacle_margin=margin, joint_margin=joint_margin,
+                      unit_clearance=unit_clearance, check_every=every)
+        rollouts += B * n_prim
         exact_checks += out.exact_checks
-        good = np.flatnonzero(out.ok)
+        ok_all, end_all, poses_all = out.ok, out.end, out.end_poses
+        owner_all = np.repeat(np.arange(B), n_prim)
+        dir_all = np.tile(prim_d, B)
+        cost_all = np.tile(prim_cost, B)
+        segs_all: list = [((float(k), int(d), length),) for k, d in zip(np.tile(prim_k, B), dir_all)]
+        if n_steer:
+            sout, curv = steered_rollout(model, grid, np.repeat(src, n_steer, axis=0), np.tile(steer_kt, B),
+                                         length, step, gamma, world=world, obstacle_margin=margin,
+                                         joint_margin=joint_margin, unit_clearance=unit_clearance,
+                                         check_every=every)
+            rollouts += B * n_steer
+            exact_checks += sout.exact_checks
+            ok_all = np.concatenate([ok_all, sout.ok])
+            end_all = np.concatenate([end_all, sout.end])
+            poses_all = np.concatenate([poses_all, sout.end_poses])
+            owner_all = np.concatenate([owner_all, np.repeat(np.arange(B), n_steer)])
+            dir_all = np.concatenate([dir_all, np.full(B * n_steer, -1.0)])
+            cost_all = np.concatenate([cost_all, np.tile(steer_cost, B)])
+            hstep = length / curv.shape[1]
+            for row in curv:
+                merged: list[list] = []
+                for c in row.tolist():
+                    if merged and merged[-1][0] == c:
+                        merged[-1][2] += hstep
+                    else:
+                        merged.append([c, -1, hstep])
+                segs_all.append(tuple((c, d, u) for c, d, u in merged))
+        good = np.flatnonzero(ok_all)
         if not good.size:
             continue
-        owner = np.array(batch)[good // n_prim]
-        j = good % n_prim
-        parent_dir = np.array([prim_d[prim[b]] if prim[b] >= 0 else 0.0 for b in owner])
-        g_new = np.array([g_cost[b] for b in owner]) + prim_cost[j] + \
-            np.where((parent_dir != 0) & (parent_dir != prim_d[j]), o.switch_cost, 0.0)
-        ends = out.end[good]
-        unit_end = out.end_poses[good, gu]
+        owner = np.array(batch)[owner_all[good]]
+        dirs_good = dir_all[good]
+        parent_dir = np.array([node_dir[b] for b in owner])
+        g_new = np.array([g_cost[b] for b in owner]) + cost_all[good] + \
+            np.where((parent_dir != 0) & (parent_dir != dirs_good), o.switch_cost, 0.0)
+        ends = end_all[good]
+        unit_end = poses_all[good, gu]
         goal_hit = at_goal(unit_end, ends[:, 3:])
         if goal_hit.any():
             first = int(np.flatnonzero(goal_hit)[np.argmin(g_new[goal_hit])])
             states.append(ends[first])
             parent.append(int(owner[first]))
-            prim.append(int(j[first]))
+            motion.append(segs_all[good[first]])
+            node_dir.append(float(dirs_good[first]))
             g_cost.append(float(g_new[first]))
             return done(SearchStatus.FOUND, f"found after {expansions} expansions", path_to(len(states) - 1))
         keys = key_of(ends)
@@ -687,7 +735,7 @@ def search_chain(
         if h[kbest] < closest[0]:
             closest[0], closest[1] = float(h[kbest]), unit_end[fresh_arr[kbest]]
         if dock is not None:
-            cand = np.flatnonzero(dock_candidates(out.end_poses[good[fresh_arr], -1], ends[fresh_arr, 3:])
+            cand = np.flatnonzero(dock_candidates(poses_all[good[fresh_arr], -1], ends[fresh_arr, 3:])
                                   & np.isfinite(h))
             if cand.size:
                 # the candidate child the heuristic likes best
@@ -699,7 +747,8 @@ def search_chain(
                 if segs is not None and _accept(ends[i], segs) is not None:
                     states.append(ends[i])
                     parent.append(int(owner[i]))
-                    prim.append(int(j[i]))
+                    motion.append(segs_all[good[i]])
+                    node_dir.append(float(dirs_good[i]))
                     g_cost.append(float(g_new[i]))
                     return done(SearchStatus.FOUND, f"found after {expansions} expansions (reversing dock shot)",
                                 path_to(len(states) - 1, segs))
@@ -710,7 +759,8 @@ def search_chain(
             best_g[k] = float(g_new[i])
             states.append(ends[i])
             parent.append(int(owner[i]))
-            prim.append(int(j[i]))
+            motion.append(segs_all[good[i]])
+            node_dir.append(float(dirs_good[i]))
             g_cost.append(float(g_new[i]))
             heapq.heappush(heap, (float(g_new[i]) + hv, seq, len(states) - 1, k))
             seq += 1

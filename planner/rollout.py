@@ -39,7 +39,8 @@ from .maps import OccupancyGrid
 from .path import arc_points
 from .vehicle import Vehicle
 
-__all__ = ["ChainModel", "RolloutResult", "chain_model", "check_chain", "rollout", "unit_poses"]
+__all__ = ["ChainModel", "RolloutResult", "chain_model", "check_chain", "max_trailer_curvature", "rollout",
+           "steered_rollout", "trailer_steering", "unit_poses"]
 
 _ROUNDING_SLACK = 1e-9
 
@@ -355,3 +356,83 @@ def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvatur
     fail_node = np.where(ok, K + 1, first_fail + 1)
     end = np.concatenate([tractor[:, -1], joints[:, -1]], axis=1)
     return RolloutResult(ok=ok, end=end, end_poses=poses[:, -1], fail_node=fail_node, exact_checks=exact)
+
+
+def trailer_steering(vehicle: Vehicle, theta, kappa_t, gamma: float, *, clip: float | None = None):
+    """Tractor curvature (1/m) that steers a one-trailer chain's trailer at curvature ``kappa_t`` in reverse.
+
+    The reversing trailer behaves like a car driven backwards whose steering
+    is the joint angle: its curvature is tan(theta) / L_1f, so the reference
+    is ``theta_ref = atan(kappa_t L_1f)``, clipped to ``clip`` (default 0.6 of
+    the joint limit, at most 40°). Deck eq. (3, corrected) in reverse,
+    ``dtheta/ds = (sin theta + gamma_0 L_0b cos theta) / L_1f + gamma_0``, is
+    solved for the gamma_0 that gives ``dtheta/ds = -g (theta - theta_ref)``
+    with g = 4 / (0.75 max(L_1f, 3 m)), then clipped to |gamma_0| <= ``gamma``.
+    Works on scalars and arrays alike.
+    """
+    lb, lf = float(vehicle.hitch_offsets[0]), float(vehicle.tongues[0])
+    if clip is None:
+        clip = min(0.6 * float(vehicle.trailers[0].joint_limit), math.radians(40.0))
+    gain = 4.0 / (0.75 * max(lf, 3.0))
+    theta_ref = np.clip(np.arctan(np.asarray(kappa_t) * lf), -clip, clip)
+    denom = 1.0 + lb * np.cos(theta) / lf
+    k0 = (-gain * (theta - theta_ref) - np.sin(theta) / lf) / np.where(np.abs(denom) > 1e-9, denom, 1.0)
+    return np.clip(k0, -gamma, gamma)
+
+
+def max_trailer_curvature(vehicle: Vehicle) -> float:
+    """The largest |kappa_t| (1/m) :func:`trailer_steering` can hold: tan(clip) / L_1f."""
+    clip = min(0.6 * float(vehicle.trailers[0].joint_limit), math.radians(40.0))
+    return math.tan(clip) / float(vehicle.tongues[0])
+
+
+def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, kappa_t: np.ndarray,
+                    length: float, step: float, gamma: float, *, world=None, obstacle_margin: float = 0.0,
+                    joint_margin: float = 0.0, unit_clearance: float = 0.0,
+                    check_every: int = 1) -> tuple[RolloutResult, np.ndarray]:
+    """Reverse primitives that steer the trailer of a one-trailer chain (:func:`trailer_steering`).
+
+    Each of the ``K = ceil(length / step)`` steps drives the tractor at the
+    constant curvature the feedback law gives at the step's start, so the
+    primitive is K constant-curvature segments; the joint angle over a step
+    is the exact solution for constant coefficients (the Magnus step of
+    :func:`planner.kinematics.magnus_steps` with a = -1, b = -gamma_0), so
+    :func:`planner.kinematics.simulate` replays the segments to rounding.
+    Sequential over steps, vectorised over the ``P`` primitives.
+
+    Returns the :class:`RolloutResult` and the tractor curvatures (P, K).
+    """
+    vehicle = model.vehicle
+    if vehicle.n_trailers != 1:
+        raise ValueError("steered_rollout needs a chain of one trailer")
+    states = np.asarray(states, float)
+    P = states.shape[0]
+    K = max(1, math.ceil(length / step - 1e-9))
+    h = length / K
+    lb, lf = float(vehicle.hitch_offsets[0]), float(vehicle.tongues[0])
+    tractor = np.empty((P, K + 1, 3))
+    joints = np.empty((P, K + 1, 1))
+    curv = np.empty((P, K))
+    tractor[:, 0] = states[:, :3]
+    theta = states[:, 3].copy()
+    joints[:, 0, 0] = theta
+    kt = np.asarray(kappa_t, float)
+    for k in range(K):
+        k0 = trailer_steering(vehicle, theta, kt, gamma)
+        curv[:, k] = k0
+        a = np.full((P, 2), -1.0)
+        b = np.repeat((-k0)[:, None], 2, axis=1)
+        p, q, _ = magnus_steps(a, b, h, lb, lf)
+        z = np.exp(1j * theta)
+        z = (p[:, 0] * z + q[:, 0]) / (np.conj(q[:, 0]) * z + np.conj(p[:, 0]))
+        theta = np.angle(z)
+        joints[:, k + 1, 0] = theta
+        tractor[:, k + 1] = arc_points(tractor[:, k], k0, -1.0, h)
+    poses = unit_poses(vehicle, tractor, joints)
+    first_fail, exact = check_chain(model, grid, world, poses[:, 1:], joints[:, 1:],
+                                    obstacle_margin=obstacle_margin, joint_margin=joint_margin,
+                                    unit_clearance=unit_clearance, every=check_every)
+    ok = first_fail == K
+    fail_node = np.where(ok, K + 1, first_fail + 1)
+    end = np.concatenate([tractor[:, -1], joints[:, -1]], axis=1)
+    return RolloutResult(ok=ok, end=end, end_poses=poses[:, -1], fail_node=fail_node, exact_checks=exact), curv

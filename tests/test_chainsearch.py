@@ -1,0 +1,187 @@
+"""Stage 2, the chain-state search: docking, rack ends, a real "no", determinism.
+
+No wall-clock budget decides any outcome here: stage 1 runs on OMPL iteration
+counts (``max_iterations``), stage 2 on ``max_expansions``, and the time limits
+are generous caps that these cases never reach.
+"""
+
+import math
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from planner.chainsearch import GoalSpec, SearchOptions, SearchStatus, search_chain
+from planner.maps import OccupancyGrid
+from planner.path import Pose
+from planner.pipeline import PlanRequest, PlanStatus, plan
+from planner.vehicle import Body, Tractor, Trailer, Vehicle, load_vehicle
+from planner.verification import VerifyOptions, verify
+
+RES = 0.05
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def agv_with_cart() -> Vehicle:
+    """A small tug (0.7 m wide, steering lock 1/m) towing one 0.7 m wide cart on a 1 m drawbar."""
+    return Vehicle("agv-cart", Tractor(Body(0.8, 0.3, 0.7), 0.3, 1.0),
+                   (Trailer(1.0, math.radians(80), Body(0.3, 0.6, 0.7), 0.0),))
+
+
+def _cells(m: float) -> int:
+    return int(round(m / RES))
+
+
+def dock_map(slot: float = 1.3) -> OccupancyGrid:
+    """20 m x 14 m hall; north wall from y = 12.5 m with a bay ``slot`` wide and 1.1 m deep at x = 10 m."""
+    v = np.zeros((280, 400), np.int8)
+    v[:4, :] = v[-4:, :] = 100
+    v[:, :4] = v[:, -4:] = 100
+    v[250:, :] = 100
+    v[250:272, _cells(10 - slot / 2):_cells(10 + slot / 2)] = 0
+    return OccupancyGrid(v, RES)
+
+
+def rack_map(width: float = 2.4) -> OccupancyGrid:
+    """Racks everywhere but an L of aisles ``width`` wide: east along y = 2 m, then north at x = 20 m."""
+    v = np.full((400, 500), 100, np.int8)
+    v[_cells(2):_cells(2 + width), _cells(0.5):_cells(20)] = 0
+    v[_cells(2):_cells(19.5), _cells(20 - width):_cells(20)] = 0
+    v[_cells(2):_cells(5 + width), _cells(20):_cells(24.5)] = 0
+    return OccupancyGrid(v, RES)
+
+
+DOCK_TRAILER_GOAL = Pose(10.0, 12.6, -math.pi / 2)  # the cart's axle 0.1 m into the bay, facing out
+DOCK_TRACTOR_GOAL = Pose(10.0, 11.3, -math.pi / 2)  # the tug in front of it with the chain straight
+
+
+def _reverified(vehicle, grid, result):
+    fine = verify(vehicle, grid, result.path, VerifyOptions(step=0.01))
+    assert fine.passed, fine.summary()
+    return fine
+
+
+def test_cart_reverses_into_a_bay_with_the_goal_on_the_cart():
+    vehicle, grid = agv_with_cart(), dock_map()
+    request = PlanRequest(start=Pose(5.0, 6.0, 0.0), goal=DOCK_TRAILER_GOAL, goal_unit="last", allow_reverse=True,
+                          time_limit=120.0, max_iterations=3000, max_attempts=3, max_expansions=5000)
+    result = plan(grid, vehicle, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain"
+    assert result.statistics.expansions > 0 and result.statistics.rollouts > 0
+    assert result.report.passed
+    fine = _reverified(vehicle, grid, result)
+    cart = fine.trajectory.poses[-1, 1]
+    assert math.hypot(cart[0] - 10.0, cart[1] - 12.6) <= request.goal_position_tolerance + 0.01
+    assert abs(math.remainder(cart[2] + math.pi / 2, 2 * math.pi)) <= request.goal_heading_tolerance + 1e-3
+    # it docks backwards: the last stretch is driven in reverse
+    assert result.path.segments[-1].direction == -1
+
+
+def test_dock_bay_stage1_fails_and_the_chain_search_delivers():
+    # the tug's own goal in front of the bay: stage 1's Reeds-Shepp paths jack-knife the cart
+    vehicle, grid = agv_with_cart(), dock_map()
+    request = PlanRequest(start=Pose(5.0, 6.0, 0.0), goal=DOCK_TRACTOR_GOAL, allow_reverse=True, time_limit=300.0,
+                          max_iterations=3000, max_attempts=3, max_expansions=20000)
+    result = plan(grid, vehicle, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain"
+    assert len(result.attempts) == 3 and all(a.report is None or not a.report.passed for a in result.attempts)
+    fine = _reverified(vehicle, grid, result)
+    tug = fine.trajectory.poses[-1, 0]
+    assert math.hypot(tug[0] - DOCK_TRACTOR_GOAL.x, tug[1] - DOCK_TRACTOR_GOAL.y) <= 0.15 + 0.01
+    # the cart's body really is in the bay (its rear beyond the wall line y = 12.5 m)
+    cart = fine.trajectory.poses[-1, 1]
+    assert cart[1] - 0.6 * math.sin(cart[2]) > 12.5 + 0.5
+
+
+def test_rack_end_that_stage1_clips_is_passed_by_the_chain_search():
+    vehicle, grid = load_vehicle("auriga-alpha-like"), rack_map(2.4)
+    request = PlanRequest(start=Pose(6.0, 3.2, 0.0), goal=Pose(18.8, 16.0, math.pi / 2), time_limit=300.0,
+                          max_iterations=2000, max_attempts=1, max_expansions=20000, seed=1)
+    result = plan(grid, vehicle, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain"
+    (attempt,) = result.attempts
+    clipped = [v for v in attempt.report.violations if v.kind.value == "unit_obstacle" and v.unit > 0]
+    assert clipped, "stage 1 was meant to clip the rack end with a trailer"
+    _reverified(vehicle, grid, result)
+    end = result.path.end_pose()
+    assert (end.x, end.y) == pytest.approx((18.8, 16.0), abs=1e-6)  # an analytic shot reaches it exactly
+
+
+def test_gap_one_cell_narrower_than_the_narrowest_unit_is_search_exhausted():
+    vehicle = agv_with_cart()  # both units 0.7 m wide
+    v = np.full((120, 400), 100, np.int8)  # 20 m x 6 m of wall
+    v[_cells(2):_cells(3.4), _cells(0.5):_cells(19.5)] = 0  # a 1.4 m corridor along y = 2.7 m
+    gap = 0.7 - RES
+    v[_cells(2):_cells(3.4), _cells(12):_cells(12.2)] = 100
+    v[_cells(2.7 - gap / 2):_cells(2.7 + gap / 2), _cells(12):_cells(12.2)] = 0
+    grid = OccupancyGrid(v, RES)
+    request = PlanRequest(start=Pose(4.0, 2.7, 0.0), goal=Pose(17.0, 2.7, 0.0), time_limit=300.0,
+                          max_iterations=500, max_attempts=2, max_expansions=50000)
+    result = plan(grid, vehicle, request)
+    assert result.status is PlanStatus.SEARCH_EXHAUSTED, result.reason
+    assert "no path at 0.5 m / 7.5° resolution" in result.reason
+    assert result.statistics.expansions < 50000  # the open set emptied; the limit did not decide
+    assert result.path is None
+
+
+def test_walled_in_goal_is_exhausted_at_once_with_the_reason():
+    vehicle = agv_with_cart()
+    grid = dock_map()
+    v = grid.values.copy()
+    v[_cells(8):_cells(10), _cells(14):_cells(16.5)] = 100
+    v[_cells(8.3):_cells(9.7), _cells(14.3):_cells(16.2)] = 0  # a closed room
+    grid = OccupancyGrid(v, RES)
+    result = plan(grid, vehicle, PlanRequest(start=Pose(5.0, 6.0, 0.0), goal=Pose(15.2, 9.0, 0.0),
+                                             time_limit=300.0, max_iterations=500))
+    assert result.status is PlanStatus.SEARCH_EXHAUSTED, result.reason
+    assert result.attempts == ()  # answered before any planning
+    assert result.statistics.total_time < 30.0  # a sanity bound against hangs, not a timing assertion
+
+
+def test_plan_request_contract():
+    with pytest.raises(Exception) as info:
+        PlanRequest(start=Pose(0, 0, 0), goal=Pose(1, 0, 0), goal_unit="middle")
+    assert info.value.field == "goal_unit"
+    with pytest.raises(Exception) as info:
+        plan(dock_map(), agv_with_cart(), PlanRequest(start=Pose(5, 6, 0), goal=Pose(8, 6, 0), goal_unit=2))
+    assert info.value.field == "goal_unit"
+    with pytest.raises(Exception) as info:
+        PlanRequest(start=Pose(0, 0, 0), goal=Pose(1, 0, 0), max_expansions=0)
+    assert info.value.field == "max_expansions"
+    assert PlanStatus.SEARCH_EXHAUSTED.value == "search_exhausted"
+
+
+_DETERMINISM = textwrap.dedent("""
+    import math, sys
+    sys.path.insert(0, {root!r}); sys.path.insert(0, {tests!r})
+    from test_chainsearch import agv_with_cart, dock_map, DOCK_TRAILER_GOAL
+    from planner.chainsearch import GoalSpec, SearchOptions, search_chain
+    from planner.path import Pose
+    r = search_chain(dock_map(), agv_with_cart(), Pose(5.0, 6.0, 0.0), None,
+                     GoalSpec(1, DOCK_TRAILER_GOAL, 0.15, math.radians(3)), gamma=1.0, allow_reverse=True,
+                     step=0.025, options=SearchOptions(max_expansions=5000))
+    print(r.status.value, r.expansions, [(s.curvature.hex(), s.direction, s.length.hex()) for s in r.path.segments])
+""")
+
+
+def test_chain_search_is_deterministic_across_processes():
+    code = _DETERMINISM.format(root=str(ROOT), tests=str(ROOT / "tests"))
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True).stdout
+            for _ in range(2)]
+    assert runs[0].startswith("found")
+    assert runs[0] == runs[1]
+
+
+def test_search_alone_reports_the_expansion_limit_as_not_exhausted():
+    vehicle, grid = agv_with_cart(), dock_map()
+    r = search_chain(grid, vehicle, Pose(5.0, 6.0, 0.0), None,
+                     GoalSpec(0, DOCK_TRACTOR_GOAL, 0.15, math.radians(3)), gamma=1.0, allow_reverse=True,
+                     step=0.025, options=SearchOptions(max_expansions=16))
+    assert r.status is SearchStatus.EXPANSION_LIMIT and r.path is None
+    assert r.expansions >= 16 and r.rollouts == 10 * r.expansions
