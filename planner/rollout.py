@@ -231,10 +231,11 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     pa = poses[alive][:, sub]
     # covering circles of every unit, all at once
     cu = model.circle_unit
-    yaw = pa[..., cu, 2]
-    cx = pa[..., cu, 0] + model.circle_offset * np.cos(yaw)
-    cy = pa[..., cu, 1] + model.circle_offset * np.sin(yaw)
-    field = grid.distance_at(np.stack([cx, cy], axis=-1))  # (A, K, C)
+    cos_u, sin_u = np.cos(pa[..., 2]), np.sin(pa[..., 2])  # per unit, then spread to its circles
+    points = np.empty(pa.shape[:2] + (len(cu), 2))
+    points[..., 0] = pa[..., cu, 0] + model.circle_offset * cos_u[..., cu]
+    points[..., 1] = pa[..., cu, 1] + model.circle_offset * sin_u[..., cu]
+    field = grid.distance_at(points)  # (A, K, C)
     res = grid.resolution
     diag = res * math.sqrt(2.0)
     margin_c = field - (model.circle_radius + diag + obstacle_margin + _ROUNDING_SLACK)
