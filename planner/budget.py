@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable
+from collections.abc import Callable
 
 from .errors import ConfigError
 
@@ -55,7 +55,7 @@ class Budget:
     True
     """
 
-    __slots__ = ("time_limit", "clock", "started")
+    __slots__ = ("clock", "started", "time_limit")
 
     def __init__(self, time_limit: float, clock: Callable[[], float] | None = None):
         if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not (

@@ -14,7 +14,12 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   ``curvatures`` evenly spaced values in [-gamma_0m, gamma_0m], forward and
   (with ``allow_reverse``) reverse, simulated and checked together for a
   batch of nodes by :func:`planner.rollout.rollout`. In reverse the
-  curvature limit guarantees nothing: the simulation decides.
+  curvature limit guarantees nothing: the simulation decides. A passive
+  trailer folds up in reverse within about a tongue length, so for one-
+  trailer chains the reverse primitives instead steer the trailer at fixed
+  trailer curvatures, the tractor's curvature coming from feedback on the
+  joint angle (:func:`planner.rollout.steered_rollout`); longer chains keep
+  constant-curvature reverse arcs.
 * Cost: tractor arc length, times ``reverse_cost`` in reverse, times
   ``1 + steer_cost |kappa| / gamma_0m``, plus ``switch_cost`` per change of
   direction.
@@ -23,7 +28,12 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   radius under gamma_0m (deck eq. 5), divided by the largest ratio of that
   unit's speed to the tractor's in steady turns (1 for on-axle hitches; off-
   axle hitches can exceed 1; transients are not bounded, so this part is
-  approximately admissible), and (b) the obstacle-aware 2-D distance of the
+  approximately admissible). For a trailer goal with steered reverse
+  primitives the radius is instead the steered trailer's smallest,
+  1 / kappa_t,max: a trailer that may turn tighter forwards (a semitrailer
+  at gamma_0m turns on the spot) makes this part inadmissible, but a zero
+  radius would ignore the goal heading altogether, and the search found
+  docks only with it. And (b) the obstacle-aware 2-D distance of the
   goal unit's body centre to its goal position, by Dijkstra over a grid of
   ``xy_resolution`` cells, computed once per query. With a weight > 1 the
   search is not optimal (bounded suboptimality); it stays complete.
@@ -31,7 +41,10 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   the goal, OMPL's Dubins / Reeds-Shepp curve to the goal (for a trailer
   goal: to the tractor pose with the chain straight behind it) is simulated
   from that node's joint angles and accepted if the whole chain passes and
-  the goal unit ends within the tolerances.
+  the goal unit ends within the tolerances. For a one-trailer chain that may
+  reverse, the best new child lined up in front of the goal (the trailer
+  within 45° of the goal heading, inside a cone ahead of it) also tries a
+  reversing dock shot (:func:`reverse_dock_shot`).
 
 Completeness for the resolution
 -------------------------------
@@ -285,13 +298,13 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
 
     The passive trailer is unstable in reverse, so an open-loop tractor curve
     from a slightly bent chain misses a dock. Here the trailer is steered
-    instead, as a car driven backwards: pure pursuit on the goal line (look-
-    ahead ``lookahead``, default 0.75 max(L_1f, 3 m)) gives the trailer a
-    curvature kappa_t, hence a joint angle reference atan(kappa_t L_1f)
-    (clipped to 0.6 of the joint limit and 40°), and the tractor curvature
-    that drives theta_1 towards it comes from deck eq. (3, corrected) solved
-    for gamma_0, clipped to |gamma_0| <= ``gamma``. It stops when the
-    trailer's axle reaches the goal along the line.
+    instead, as a car driven backwards. A critically damped line follower,
+    ``kappa_t = -(w^2 e + 2 w sin psi)`` with the trailer's lateral error e
+    and heading error psi to the goal line and w = 1 / ``lookahead``
+    (default 0.75 max(L_1f, 3 m)), gives the trailer a curvature, and
+    :func:`planner.rollout.trailer_steering` the tractor curvature that
+    holds it (clipped to |gamma_0| <= ``gamma``). It stops when unit
+    ``stop_unit`` (0 the tractor, 1 the trailer) reaches its goal along the line.
 
     Each step is a constant-curvature tractor segment of length ``step``,
     integrated exactly (constant coefficients), so :func:`simulate` replays
@@ -560,14 +573,6 @@ def search_chain(
         return ((along > 0.0) & (along <= shot_range) & (across <= 0.5 * along + 0.5)
                 & (np.abs(_wrap(last[:, 2] - dock.yaw)) <= math.radians(45.0))
                 & (np.abs(joints[:, -1]) <= math.radians(30.0)))
-
-    def try_dock(node: int):
-        st = states[node]
-        segs = reverse_dock_shot(vehicle, st, dock, gamma=gamma, step=step, max_length=2.0 * shot_range,
-                                 stop_unit=gu)
-        if segs is None:
-            return None
-        return _accept(st, segs)
 
     def heuristic(poses_u: np.ndarray) -> np.ndarray:
         return o.heuristic_weight * np.maximum(metric.distances(poses_u, gpose) / scale,
