@@ -151,7 +151,7 @@ def section_search(args):
 def _bundled(map_name):
     from planner.scenarios import QUERIES
 
-    return QUERIES[map_name]
+    return [(Pose(*a), Pose(*b)) for a, b in QUERIES[map_name]]
 
 
 def _plan_rows(label, grid, vehicle, queries, seeds, **kw):

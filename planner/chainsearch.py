@@ -136,7 +136,7 @@ class SearchOptions:
     reverse_cost: float = 1.5
     steer_cost: float = 0.05
     switch_cost: float = 2.0
-    heuristic_weight: float = 1.5
+    heuristic_weight: float = 2.0
     batch: int = 8
     shot_range: float | None = None
     max_expansions: int | None = None

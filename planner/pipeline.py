@@ -111,6 +111,9 @@ class PlanRequest:
         Run stage 2 (the chain-state search) when stage 1 has not delivered.
     stage1_share : float
         Fraction of ``time_limit`` stage 1 may use when stage 2 can follow.
+    stage1_attempts : int
+        Attempts (the first and its repairs) stage 1 makes before handing
+        over to stage 2, when stage 2 can follow; ``max_attempts`` otherwise.
     max_expansions : int or None
         Stop stage 2 after this many node expansions (a deterministic budget).
     search_resolution, search_heading_resolution, search_joint_resolution : float
@@ -141,6 +144,7 @@ class PlanRequest:
     goal_heading_tolerance: float = math.radians(3.0)
     chain_search: bool = True
     stage1_share: float = 0.5
+    stage1_attempts: int = 4
     max_expansions: int | None = None
     search_resolution: float = 0.5
     search_heading_resolution: float = math.radians(7.5)
@@ -158,6 +162,8 @@ class PlanRequest:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0 < value < math.pi):
                 raise ConfigError(name, value, "must be in (0, pi) rad")
+        if not (isinstance(self.stage1_attempts, int) and self.stage1_attempts >= 1):
+            raise ConfigError("stage1_attempts", self.stage1_attempts, "must be an integer >= 1")
         if not (isinstance(self.stage1_share, (int, float)) and 0 < self.stage1_share <= 1):
             raise ConfigError("stage1_share", self.stage1_share, "must be in (0, 1]")
         if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
@@ -209,6 +215,7 @@ class PlanRequest:
             "goal_unit": self.goal_unit, "goal_position_tolerance": self.goal_position_tolerance,
             "goal_heading_tolerance_deg": math.degrees(self.goal_heading_tolerance),
             "chain_search": self.chain_search, "stage1_share": self.stage1_share,
+            "stage1_attempts": self.stage1_attempts,
             "max_expansions": self.max_expansions, "search_resolution": self.search_resolution,
             "search_heading_resolution_deg": math.degrees(self.search_heading_resolution),
             "search_joint_resolution_deg": math.degrees(self.search_joint_resolution),
@@ -478,13 +485,15 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
     reverse = request.allow_reverse
     clearance = request.tractor_clearance
     forbidden: list[tuple[float, float, float]] = []
-    for k in range(0 if skip_stage1 else request.max_attempts):
+    # with stage 2 behind it, stage 1 is the fast path: a few attempts, then the chain search
+    n_attempts = min(request.max_attempts, request.stage1_attempts) if stage2 else request.max_attempts
+    for k in range(0 if skip_stage1 else n_attempts):
         remaining = stage1_budget - budget.elapsed()
         if remaining <= 0.01:
             break
         # an attempt that finds a path stops soon after (improve_time); one that cannot
         # would burn all it is given, so no attempt may take more than a quarter of the budget
-        share = remaining if k == request.max_attempts - 1 else min(remaining, max(0.5, stage1_budget / 4.0))
+        share = remaining if k == n_attempts - 1 else min(remaining, max(0.5, stage1_budget / 4.0))
         # the improvement window is worth its cost once, on the first attempt, and only with
         # budget to spare; repairs stop at their first solution
         improve = request.improve_time if (k == 0 and request.improve_time is not None
