@@ -236,8 +236,8 @@ def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
     Returns a function ``xy (N, 2) -> (N,)`` of lower bounds on the distance
     (m, the graph distance less one coarse diagonal; ``inf`` where unreachable).
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
+    from scipy.sparse import coo_matrix  # type: ignore[import-untyped]
+    from scipy.sparse.csgraph import dijkstra  # type: ignore[import-untyped]
 
     res = grid.resolution
     f = max(1, round(cell / res))
@@ -247,7 +247,7 @@ def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
     R, C = -(-grid.rows // f), -(-grid.cols // f)
     pad = np.zeros((R * f, C * f), bool)
     pad[:grid.rows, :grid.cols] = ok
-    coarse = pad.reshape(R, f, C, f).any(axis=(1, 3))
+    coarse = np.asarray(pad.reshape(R, f, C, f).any(axis=(1, 3)))
     size = f * res
     ids = np.arange(R * C).reshape(R, C)
     rows, cols, weights = [], [], []
@@ -567,6 +567,7 @@ def search_chain(
 
         ``last`` (N, 3) the last trailer's poses, ``joints`` (N, n).
         """
+        assert dock is not None
         ux, uy = -math.cos(dock.yaw), -math.sin(dock.yaw)
         along = (dock.x - last[:, 0]) * ux + (dock.y - last[:, 1]) * uy
         across = np.abs(-(dock.x - last[:, 0]) * uy + (dock.y - last[:, 1]) * ux)
@@ -658,7 +659,7 @@ def search_chain(
                         f"no path within {o.max_expansions} expansions at {res_text}")
         if remaining is not None and remaining() <= 0:
             return done(SearchStatus.TIME, f"the budget ran out after {expansions} expansions at {res_text}")
-        batch = []
+        batch: list[int] = []
         while heap and len(batch) < o.batch:
             _f, _, node, key = heapq.heappop(heap)
             if key in closed:

@@ -580,7 +580,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
             return PlanStatus.NO_PATH, (f"no tractor path found in {budget.elapsed():.2f} s "
                                         f"({len(attempts)} attempt(s))")
         v = best_failed.first_violation() if best_failed is not None else None
-        why = v.describe(best_failed.unit_names) if v is not None else "no verified path"
+        why = v.describe(best_failed.unit_names) if v is not None and best_failed is not None else "no verified path"
         return PlanStatus.VERIFICATION_FAILED, f"{len(attempts)} attempt(s), none passed verification; last: {why}"
 
     status1, reason1 = stage1_summary()
@@ -619,7 +619,8 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
     if report.passed and not miss:
         return finish(PlanStatus.SUCCESS, f"stage 2 (chain search) {search.reason}; {stage1_text}", search.path,
                       report, attempts, first_solution, budget.elapsed(), stage="chain")
-    why = miss or report.first_violation().describe(report.unit_names)
+    first_bad = report.first_violation()
+    why = miss or (first_bad.describe(report.unit_names) if first_bad is not None else "failed")
     return finish(PlanStatus.VERIFICATION_FAILED, f"the chain search's path failed verification: {why} "
                   f"({stage1_text})", report=report, attempts=attempts, first=first_solution)
 

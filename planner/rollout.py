@@ -85,7 +85,11 @@ def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
     (5, True)
     """
     limits = effective_joint_limits(vehicle)
-    units, offsets, radii, inscribed, starts = [], [], [], [], []
+    units: list[int] = []
+    offsets: list[float] = []
+    radii: list[float] = []
+    inscribed: list[float] = []
+    starts: list[int] = []
     slack = 0.5 * float(resolution)
     for u, body in enumerate(vehicle.bodies):
         hl, hw = body.half_length, body.half_width
@@ -244,7 +248,7 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
     certain_c = field - 0.5 * res + 0.5 * diag < model.circle_inscribed
     certain = np.logical_or.reduceat(certain_c, model.unit_slices, axis=-1)
-    bad_obstacle = certain.any(axis=-1)
+    bad_obstacle = np.asarray(certain.any(axis=-1))
     undecided = (bound <= 0.0) & ~certain
     if len(model.pairs):
         centres = _body_centres(vehicle, pa)
@@ -265,7 +269,7 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     und = undecided & (np.arange(Ks)[None, :, None] < fail_alive[:, None, None])
     if und.any():
         if world is None:
-            fail_alive = np.minimum(fail_alive, first(und.any(axis=-1)))
+            fail_alive = np.minimum(fail_alive, first(np.asarray(und.any(axis=-1))))
         else:
             idx = np.nonzero(und)
             centres = _body_centres(vehicle, pa)
