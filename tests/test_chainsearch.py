@@ -185,3 +185,51 @@ def test_search_alone_reports_the_expansion_limit_as_not_exhausted():
                      step=0.025, options=SearchOptions(max_expansions=16))
     assert r.status is SearchStatus.EXPANSION_LIMIT and r.path is None
     assert r.expansions >= 16 and r.rollouts == 10 * r.expansions
+
+
+AGV_YAML = """name: agv-cart
+tractor: {front: 0.8, rear: 0.3, width: 0.7, hitch_offset: 0.3, max_curvature: 1.0}
+trailers:
+  - {tongue: 1.0, hitch_offset: 0.0, joint_limit_deg: 80, front: 0.3, rear: 0.6, width: 0.7}
+"""
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--goal-unit", "middle"], "--goal-unit"),
+    (["--goal-unit", "3"], "--goal-unit"),
+    (["--start-joints", "5,5"], "--start-joints"),
+    (["--start-joints", "five"], "--start-joints"),
+    (["--max-expansions", "0"], "--max-expansions"),
+])
+def test_cli_rejects_bad_chain_options_with_one_line(tmp_path, capsys, args, needle):
+    from planner.cli import main
+    from planner.maps import save_map
+
+    save_map(dock_map(), tmp_path / "dock.yaml")
+    (tmp_path / "agv.yaml").write_text(AGV_YAML)
+    code = main(["plan", "--map", str(tmp_path / "dock.yaml"), "--vehicle", str(tmp_path / "agv.yaml"),
+                 "--start", "5,6,0", "--goal", "10,12.6,-90", *args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and needle in err[0]
+
+
+def test_cli_docks_the_cart_with_goal_unit_last_and_start_joints(tmp_path, capsys):
+    import json
+
+    from planner.cli import main
+    from planner.maps import save_map
+
+    save_map(dock_map(), tmp_path / "dock.yaml")
+    (tmp_path / "agv.yaml").write_text(AGV_YAML)
+    out = tmp_path / "plan.json"
+    code = main(["plan", "--map", str(tmp_path / "dock.yaml"), "--vehicle", str(tmp_path / "agv.yaml"),
+                 "--start", "5,6,0", "--start-joints", "4", "--goal", "10,12.6,-90", "--goal-unit", "last",
+                 "--allow-reverse", "--time", "120", "--iterations", "2000", "--max-expansions", "5000",
+                 "--out", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    assert "chain search:" in text
+    data = json.loads(out.read_text())
+    assert data["status"] == "success" and data["statistics"]["stage"] == "chain"
+    assert data["statistics"]["expansions"] > 0
+    assert data["chain"]["joint_angles"][0][0] == pytest.approx(math.radians(4), abs=1e-9)
