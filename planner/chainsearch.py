@@ -38,7 +38,7 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   ``xy_resolution`` cells, computed once per query. With a weight > 1 the
   search is not optimal (bounded suboptimality); it stays complete.
 * Analytic expansion: from the best node of a batch within ``shot_range`` of
-  the goal, OMPL's Dubins / Reeds-Shepp curve to the goal (for a trailer
+  the goal (every batch near the goal, every fifth at the edge of the range), OMPL's Dubins / Reeds-Shepp curve to the goal (for a trailer
   goal: to the tractor pose with the chain straight behind it) is simulated
   from that node's joint angles and accepted if the whole chain passes and
   the goal unit ends within the tolerances. For a one-trailer chain that may
@@ -524,7 +524,7 @@ def search_chain(
         steer_cost = np.zeros(0)
     n_steer = len(steer_kt)
 
-    expansions = rollouts = shots = exact_checks = 0
+    expansions = rollouts = shots = exact_checks = batches = 0
 
     closest = [math.inf, None]
 
@@ -672,7 +672,10 @@ def search_chain(
         # analytic shot from the batch's best node when it is near
         best = batch[0]
         sb = states[best]
-        if shot_metric.distances(sb[None, :3], shot_target)[0] <= shot_range:
+        batches += 1
+        to_goal = shot_metric.distances(sb[None, :3], shot_target)[0]
+        # shots cost ~4 ms each: every batch near the goal, every fifth at the edge of the range
+        if to_goal <= shot_range and batches % (1 + int(4.0 * to_goal / shot_range)) == 0:
             shots += 1
             segs = try_shot(best)
             if segs is not None:
