@@ -595,7 +595,8 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         grid, vehicle, request.start, request.initial_joint_angles,
         GoalSpec(unit, request.goal, request.goal_position_tolerance, request.goal_heading_tolerance,
                  request.align_tolerance if request.align else None),
-        gamma=limit.gamma_max, allow_reverse=request.allow_reverse, step=step,
+        # the same turning radius as stage 1 (radius_margin / gamma_0m), so |kappa| <= gamma_0m with the margin
+        gamma=1.0 / radius, allow_reverse=request.allow_reverse, step=step,
         options=SearchOptions(xy_resolution=request.search_resolution,
                               yaw_resolution=request.search_heading_resolution,
                               joint_resolution=request.search_joint_resolution,
