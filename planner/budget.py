@@ -36,8 +36,9 @@ class Budget:
       typically 5-40 ms;
     * the final verification of the path and its speed profile.
 
-    Measured overrun figures are in ``benchmarks/bench_chainsearch.py``'s
-    table and the closing note of issue 11.
+    Measured (``benchmarks/bench_chainsearch.py --section budget,dock,tugger``,
+    2-core VM, load 1-6): at most 0.09 s over 30 runs with limits of
+    0.5-20 s, typically 0.005-0.03 s.
 
     Parameters
     ----------
