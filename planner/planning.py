@@ -69,9 +69,9 @@ import enum
 import math
 import numbers
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
-from typing import Callable, Sequence
 
 import numpy as np
 from ompl import base as ob
@@ -80,17 +80,23 @@ from ompl import util as ou
 
 from . import validate as v
 from .errors import ConfigError
-from .footprint import clearance_lower_bound, covering_circles, field_buffer, scalar_validity
-from .path import Pose, TractorPath, wrap_angle
-from .segments import SegmentRecovery, path_from_states
+from .footprint import (
+    clearance_lower_bound,
+    covering_circles,
+    field_buffer,
+    scalar_validity,
+)
 from .maps import OccupancyGrid
+from .path import Pose, Segment, TractorPath, wrap_angle
+from .segments import SegmentRecovery, path_from_states
 from .vehicle import Body
 
 __all__ = [
+    "CurveMetric",
     "PlannerName",
+    "TractorPlan",
     "TractorQuery",
     "TractorStatus",
-    "TractorPlan",
     "plan_tractor",
     "tractor_path_valid",
     "tractor_validity_checker",
@@ -499,7 +505,7 @@ class _Stop:
     condition).
     """
 
-    __slots__ = ("planner", "t0", "limit", "max_iterations", "count", "first", "improve")
+    __slots__ = ("count", "first", "improve", "limit", "max_iterations", "planner", "t0")
 
     def __init__(self, planner, limit: float, max_iterations: int | None, improve: float | None = None):
         self.planner = planner if hasattr(planner, "bestCost") else None
@@ -655,7 +661,7 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
         solve_time = time.perf_counter() - stop.t0
         kind = solved.getStatus()
         iterations = int(planner.numIterations()) if hasattr(planner, "numIterations") else stop.count
-        common = dict(iterations=iterations)
+        common = {"iterations": iterations}
         T = ob.PlannerStatus.PlannerStatusType
         if kind != T.EXACT_SOLUTION:
             if kind == T.APPROXIMATE_SOLUTION:
@@ -702,3 +708,56 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
             ss.clear()
         del ss
         ou.setLogLevel(previous_level)
+
+
+# ------------------------------------------------------- curves between poses
+
+
+class CurveMetric:
+    """OMPL's Dubins (forward) or Reeds-Shepp curves of one radius, for the chain search.
+
+    Parameters
+    ----------
+    turning_radius : float
+        Radius r (m) of the curves' arcs.
+    allow_reverse : bool
+        Reeds-Shepp (shortest with reverse segments) instead of forward Dubins.
+
+    Examples
+    --------
+    >>> m = CurveMetric(2.0, allow_reverse=False)
+    >>> round(float(m.distances(np.array([[0.0, 0.0, 0.0]]), Pose(5.0, 0.0, 0.0))[0]), 9)
+    5.0
+    >>> [(s.curvature, s.direction, round(s.length, 6)) for s in m.segments(Pose(0, 0, 0), Pose(5, 0, 0))]
+    [(0.0, 1, 5.0)]
+    """
+
+    def __init__(self, turning_radius: float, allow_reverse: bool):
+        if not (_finite(turning_radius) and turning_radius > 0):
+            raise ConfigError("turning_radius", turning_radius, "must be a positive number of metres")
+        self.turning_radius = float(turning_radius)
+        self.allow_reverse = bool(allow_reverse)
+        r = self.turning_radius
+        self._space = ob.ReedsSheppStateSpace(r) if allow_reverse else ob.DubinsStateSpace(r, isSymmetric=False)
+        self._a, self._b = self._space.allocState(), self._space.allocState()
+
+    def distances(self, starts: np.ndarray, goal: Pose) -> np.ndarray:
+        """Length (m) of the shortest curve from each pose ``starts`` (N, 3) to ``goal``."""
+        a, b, dist = self._a, self._b, self._space.distance
+        b.setX(float(goal.x))
+        b.setY(float(goal.y))
+        b.setYaw(float(wrap_angle(goal.yaw)))
+        starts = np.asarray(starts, float).reshape(-1, 3)
+        out = np.empty(len(starts))
+        for k, (x, y, yaw) in enumerate(starts.tolist()):
+            a.setX(x)
+            a.setY(y)
+            a.setYaw(float(wrap_angle(yaw)))
+            out[k] = dist(a, b)
+        return out
+
+    def segments(self, start: Pose, goal: Pose) -> tuple[Segment, ...]:
+        """The shortest curve from ``start`` to ``goal`` as exact constant-curvature segments."""
+        path = path_from_states(_recovery(self._space, self.turning_radius), start,
+                                [(float(p.x), float(p.y), float(wrap_angle(p.yaw))) for p in (start, goal)])
+        return tuple(s for s in path.segments if s.length > 0.0)
