@@ -30,9 +30,10 @@ class Progress:
     Attributes
     ----------
     stage : str
-        ``"check start"``, ``"plan tractor"``, ``"verify chain"``, ``"repair"`` or ``"done"``.
+        ``"check start"``, ``"plan tractor"``, ``"verify chain"``, ``"repair"`` (stage 1, per
+        attempt) or ``"chain search"`` (stage 2).
     attempt : int
-        1-based attempt number (0 before the first attempt).
+        1-based attempt number of stage 1 (0 outside its attempts).
     max_attempts : int
     elapsed, time_left : float
         Since :func:`plan` began, and what remains of the budget.

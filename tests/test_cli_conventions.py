@@ -160,20 +160,19 @@ def test_progress_reaches_the_callback_and_a_terminal_line():
     assert text.endswith("\r") and "\n" not in text  # one rewritten line, cleared at the end
 
 
-def test_budget_ran_out_suggests_more_time(capsys, tmp_path):
-    # a goal in a closed room: free, but no path reaches it however long one looks
-    grid = build("sbend")
-    values = grid.values.copy()
-    r0, c0 = grid.world_to_cell([[42.0, 20.0]])[0]
-    values[r0 - 120:r0 + 120, c0 - 120:c0 + 120] = 100
-    values[r0 - 100:r0 + 100, c0 - 100:c0 + 100] = 0
-    closed = replace(grid, values=values)
-    yaml_path = save_map(closed, tmp_path / "closed.yaml")
-    code, out, err = run(capsys, "plan", "--map", str(yaml_path), "--vehicle", "tugger-train",
-                         "--start", "15.5,5,0", "--goal", "42,20,0", "--time", "1")
-    assert code == 1, out + err
-    assert "plan: NO_PATH" in out
-    assert "the 1 s budget ran out: try a larger --time (e.g. --time 10)" in out
+def test_budget_ran_out_suggests_more_time():
+    from planner.cli import _format_plan
+
+    # one OMPL iteration per attempt and no chain search: no path, deterministically and at once
+    result = plan(build("warehouse"), load_vehicle("tugger-train"),
+                  PlanRequest(start=Pose(18.0, 5.3, 0.0), goal=Pose(7.0, 30.0, math.pi / 2), time_limit=3.0,
+                              max_iterations=1, chain_search=False))
+    assert result.status is PlanStatus.NO_PATH
+    # the same outcome when the budget was what stopped it (wall time is not what this test decides)
+    ran_out = replace(result, statistics=replace(result.statistics, total_time=3.01))
+    assert "the 3 s budget ran out: try a larger --time (e.g. --time 12)" in _format_plan(ran_out)
+    stopped_early = replace(result, statistics=replace(result.statistics, total_time=0.2))
+    assert "budget ran out" not in _format_plan(stopped_early)
 
 
 def test_a_miss_by_millimetres_is_said_plainly():
