@@ -108,7 +108,9 @@ class Violation:
         # (a little more clearance, a margin) from that of a real collision
         short = self.limit - self.value
         if 0.0 < short < _NEAR_MISS:
-            return f"{name} misses by {1000.0 * short:.0f} mm at {where}; "
+            mm = 1000.0 * short
+            return f"{name} misses by {mm:.0f} mm at {where}; " if mm >= 1.0 else \
+                f"{name} misses by {mm:.2f} mm at {where}; "
         return ""
 
 

@@ -9,7 +9,8 @@ name: docking-parking-agv
 description: "tow robot reversing a cart into 8 parking slots (goal on the cart)"
 map: parking
 vehicle: agv-cart
-request: {allow_reverse: true}
+# the bays were laid out for touching clearance; the default 0.10 m leaves a parked AGV 0.1 mm short
+request: {allow_reverse: true, obstacle_clearance: 0.05}
 queries:
   - {label: north slot 1, goal_unit: last, start: {x: 7, y: 10, yaw_deg: 0}, goal: {x: 4.75, y: 13.4, yaw_deg: -90}}
   - {label: north slot 3, goal_unit: last, start: {x: 10, y: 9.5, yaw_deg: 0}, goal: {x: 7.75, y: 13.4, yaw_deg: -90}}

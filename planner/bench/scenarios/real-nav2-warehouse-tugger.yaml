@@ -7,6 +7,8 @@ name: real-nav2-warehouse-tugger
 description: "real map: Nav2 warehouse, tugger train (dock to aisle end, aisle to aisle)"
 map: ../maps/nav2_bringup/warehouse.yaml
 vehicle: tugger-train
+# the north-corridor goal leaves the last cart 8 cm from a column: below the default 0.10 m
+request: {obstacle_clearance: 0.05}
 queries:
   - {label: cross aisle to the far end of aisle 2, start: {x: -2, y: 1.5, yaw_deg: 0}, goal: {x: 2, y: -18, yaw_deg: -90}}
   - {label: aisle 1 to aisle 2, start: {x: -5.5, y: -6, yaw_deg: 90}, goal: {x: 2, y: -16, yaw_deg: -90}}

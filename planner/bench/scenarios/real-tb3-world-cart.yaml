@@ -6,7 +6,8 @@ name: real-tb3-world-cart
 description: "real map: TurtleBot3 world, a TurtleBot3-sized robot with a small cart, between pillars"
 map: ../maps/turtlebot3/map.yaml
 vehicle: ../vehicles/tb3-cart.yaml
-request: {tractor_clearance: 0.03}
+# pillars 1.1 m apart: the cart passes them at 3 cm, below the default 0.10 m obstacle clearance
+request: {tractor_clearance: 0.03, obstacle_clearance: 0.03}
 queries:
   - {label: west to east between the pillars, start: {x: -2.0, y: -0.55, yaw_deg: 0}, goal: {x: 2.0, y: 0.55, yaw_deg: 0}}
   - {label: south to north between the pillars, start: {x: -0.55, y: -1.9, yaw_deg: 90}, goal: {x: 0.55, y: 1.9, yaw_deg: 90}}
