@@ -1,0 +1,670 @@
+"""Feasibility matrices: one plan per (vehicle, from station, to station), on worker processes or Dask.
+
+:func:`matrix` answers "which vehicle can drive from which station to which,
+how far, how long, with what clearance" by running :func:`planner.plan` for
+every ordered pair of stations and every vehicle::
+
+    import planner
+    table = planner.matrix(planner.load_map("maps/warehouse.yaml"),
+                           [planner.load_vehicle("tugger-train")],
+                           planner.load_stations("site.stations.yaml"),
+                           request={"time_limit": 5.0, "seed": 0})
+    table.to_csv(); table.row("tugger-train", "bay", "dock-1").travel_time
+
+Execution
+---------
+* ``client``: a ``dask.distributed.Client`` (an existing cluster); otherwise
+  ``backend="auto"`` starts a local Dask cluster of ``workers`` single-thread
+  processes when ``dask[distributed]`` is installed (the ``cluster`` extra),
+  else a pool of ``workers`` local processes (``concurrent.futures``);
+  ``backend="inline"`` plans in this process.
+* The map, vehicles, stations and request template reach each worker once: a
+  Dask worker plugin (registered with the scheduler, so a replacement worker
+  gets it too) or the process pool's initializer. A task carries only the
+  job's token and its (vehicle, from, to, seed) tuples.
+* Tasks are grouped into chunks, large first and shrinking towards the end
+  (guided scheduling), so per-task overhead is paid rarely while the last
+  chunks still balance the workers.
+* A worker that dies takes its chunk with it: Dask runs it again elsewhere (up
+  to the scheduler's ``allowed-failures``); a chunk that still kills its
+  workers is split and each pair run alone, so only the pair that kills a
+  worker becomes an error row. The process pool is rebuilt likewise.
+* Rows are appended to a journal (JSON lines, fsynced) as chunks complete;
+  ``resume=True`` reads it back and plans only what is missing. Rows with
+  status ``error`` (a task failed) are planned again on resume.
+
+Determinism
+-----------
+Each pair's seed is derived from (base seed, vehicle, from, to), never from
+the order in which workers pick tasks, and every plan stands alone (OMPL is
+re-seeded per run, see :mod:`planner.planning`). With ``max_iterations`` set
+(and a ``time_limit`` that is only a safety cap) the matrix is identical
+whatever the number of workers or the backend; time-limited plans vary with
+load, as single plans do.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import io
+import json
+import math
+import os
+import socket
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+from .errors import ConfigError, OptionalDependencyError
+from .kinematics import Pose
+from .maps import OccupancyGrid
+from .pipeline import PlanRequest, plan
+from .stations import Station, StationSet, resolve_unit, tractor_pose_for
+from .vehicle import Vehicle, vehicle_to_dict
+
+__all__ = ["MatrixRow", "MatrixTable", "matrix", "pair_seed", "chunk_sizes", "ERROR", "CLUSTER_HINT"]
+
+ERROR = "error"  # the status of a row whose task failed (the reason holds the exception)
+CLUSTER_HINT = "pip install 'trailer-planner[cluster]' (dask[distributed])"
+_CSV_COLUMNS = ("vehicle", "from", "to", "status", "reason", "length_m", "cusps", "travel_time_s",
+                "min_clearance_m", "clearance_unit", "peak_joint_ratio", "stage", "seed", "attempts",
+                "plan_time_s", "worker")
+
+
+@dataclass(frozen=True)
+class MatrixRow:
+    """One (vehicle, from, to) plan of a matrix. Lengths in m, times in s.
+
+    Attributes
+    ----------
+    vehicle, from_station, to_station : str
+    status : str
+        A :class:`planner.PlanStatus` value, or ``"error"`` when the task failed
+        (``reason`` then holds the exception).
+    reason : str
+    seed : int
+        The pair's seed (:func:`pair_seed`).
+    length, cusps, travel_time : float, int, float or None
+        Path length, changes of direction, duration of the speed profile (success only).
+    min_clearance, clearance_unit : float, str or None
+        Smallest obstacle clearance of any unit along the path, and which unit.
+    peak_joint_ratio : float or None
+        Largest |theta_i| / theta_i,limit along the path (< 1 means inside every limit).
+    stage : str or None
+        Which stage of the planner solved it (``tractor``/``chain``) when the planner says.
+    attempts : int
+    plan_time : float
+        Wall time of the plan on its worker (not part of :meth:`outcome`).
+    worker : str
+        ``host:pid`` of the process that planned it (not part of :meth:`outcome`).
+    path : TractorPath or None
+        Only with ``keep_paths=True``.
+    """
+
+    vehicle: str
+    from_station: str
+    to_station: str
+    status: str
+    reason: str
+    seed: int
+    length: float | None = None
+    cusps: int | None = None
+    travel_time: float | None = None
+    min_clearance: float | None = None
+    clearance_unit: str | None = None
+    peak_joint_ratio: float | None = None
+    stage: str | None = None
+    attempts: int = 0
+    plan_time: float = 0.0
+    worker: str = ""
+    path: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def key(self) -> tuple[str, str, str]:
+        return (self.vehicle, self.from_station, self.to_station)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "success"
+
+    def outcome(self) -> tuple:
+        """Every field that the inputs and seed determine (no timing, no worker, no path object)."""
+        return tuple(getattr(self, f.name) for f in fields(self) if f.name not in ("plan_time", "worker", "path"))
+
+    def to_dict(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "path"}
+        if self.path is not None:
+            from .pathio import path_to_dict
+
+            out["path"] = path_to_dict(self.path)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> MatrixRow:
+        values = {f.name: data.get(f.name, f.default) for f in fields(cls) if f.name != "path"}
+        path = data.get("path")
+        if path is not None:
+            from .pathio import path_from_dict
+
+            path = path_from_dict(path)
+        return cls(**values, path=path)
+
+
+def _csv_cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(round(value, 6)) if math.isfinite(value) else ""
+    return str(value)
+
+
+@dataclass(frozen=True)
+class MatrixTable:
+    """The rows of a matrix in a fixed order (vehicles, then pairs in the stations' order).
+
+    ``planned`` rows were planned by this call, ``resumed`` read back from the
+    journal; ``wall_time`` (s) covers this call's planning, ``workers`` and
+    ``backend`` say how it ran.
+    """
+
+    rows: tuple[MatrixRow, ...]
+    vehicles: tuple[str, ...]
+    stations: StationSet
+    request: dict
+    planned: int = 0
+    resumed: int = 0
+    wall_time: float = 0.0
+    workers: int = 1
+    backend: str = "inline"
+    chunks: int = 0
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def __iter__(self):
+        return iter(self.rows)
+
+    @property
+    def errors(self) -> tuple[MatrixRow, ...]:
+        return tuple(r for r in self.rows if r.status == ERROR)
+
+    @property
+    def complete(self) -> bool:
+        """True when every row is a planning outcome (no task failed)."""
+        return not self.errors
+
+    def row(self, vehicle: str, from_station: str, to_station: str) -> MatrixRow:
+        for r in self.rows:
+            if r.key == (vehicle, from_station, to_station):
+                return r
+        raise KeyError((vehicle, from_station, to_station))
+
+    def for_vehicle(self, vehicle: str) -> tuple[MatrixRow, ...]:
+        return tuple(r for r in self.rows if r.vehicle == vehicle)
+
+    def plan_time_sum(self) -> float:
+        """Sum of the planned rows' own plan times (s): the work, without scheduling."""
+        return float(sum(r.plan_time for r in self.rows))
+
+    def to_csv(self) -> str:
+        """Long form: one line per (vehicle, from, to); empty cells where a value does not apply."""
+        buf = io.StringIO()
+        import csv
+
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(_CSV_COLUMNS)
+        for r in self.rows:
+            w.writerow([_csv_cell(v) for v in (
+                r.vehicle, r.from_station, r.to_station, r.status, r.reason, r.length, r.cusps, r.travel_time,
+                r.min_clearance, r.clearance_unit, r.peak_joint_ratio, r.stage, r.seed, r.attempts, r.plan_time,
+                r.worker)])
+        return buf.getvalue()
+
+    def to_dict(self) -> dict:
+        return {
+            "vehicles": list(self.vehicles),
+            "stations": self.stations.to_dict()["stations"],
+            "request": self.request,
+            "run": {"planned": self.planned, "resumed": self.resumed, "wall_time": self.wall_time,
+                    "workers": self.workers, "backend": self.backend, "chunks": self.chunks,
+                    "plan_time_sum": self.plan_time_sum()},
+            "rows": [r.to_dict() for r in self.rows],
+        }
+
+
+def pair_seed(base_seed: int, vehicle: str, from_station: str, to_station: str) -> int:
+    """A seed in [0, 2**31) that depends only on the pair, the vehicle and the base seed.
+
+    Examples
+    --------
+    >>> pair_seed(0, "tugger-train", "a", "b") == pair_seed(0, "tugger-train", "a", "b")
+    True
+    >>> pair_seed(0, "tugger-train", "a", "b") != pair_seed(0, "tugger-train", "b", "a")
+    True
+    """
+    text = json.dumps([int(base_seed), vehicle, from_station, to_station])
+    return int.from_bytes(hashlib.blake2b(text.encode(), digest_size=8).digest(), "big") & 0x7FFFFFFF
+
+
+def chunk_sizes(n_tasks: int, workers: int, max_chunk: int = 8, per_worker: int = 4) -> list[int]:
+    """Guided chunking: each chunk takes 1/(per_worker * workers) of what remains, at most ``max_chunk``.
+
+    Few, large chunks while much work remains (scheduling overhead paid
+    rarely), single tasks at the end (the last worker to finish waits for at
+    most one plan).
+
+    Examples
+    --------
+    >>> chunk_sizes(20, 2)
+    [2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+    >>> sum(chunk_sizes(264, 2)), max(chunk_sizes(264, 2))
+    (264, 8)
+    """
+    out = []
+    remaining = n_tasks
+    while remaining > 0:
+        size = max(1, min(max_chunk, remaining // (per_worker * max(1, workers))))
+        out.append(size)
+        remaining -= size
+    return out
+
+
+# ------------------------------------------------------------------ worker side
+
+@dataclass(frozen=True)
+class _Context:
+    """What every task of one matrix needs, sent to each worker once."""
+
+    token: str
+    grid: OccupancyGrid
+    vehicles: dict[str, Vehicle]
+    stations: dict[str, Station]
+    template: PlanRequest
+    keep_paths: bool
+    pass_goal_unit: bool
+
+
+# Per worker process: the contexts installed by the pool initializer or the Dask plugin, by token.
+_CONTEXTS: dict[str, _Context] = {}
+
+
+def _install(context: _Context) -> None:
+    _CONTEXTS[context.token] = context
+
+
+def _plugin_name(token: str) -> str:
+    return f"trailer-planner-matrix-{token[:16]}"
+
+
+def _context(token: str) -> _Context:
+    ctx = _CONTEXTS.get(token)
+    if ctx is None:
+        # a Dask worker whose plugin has not put it in the registry (e.g. another import path)
+        from distributed import get_worker
+
+        ctx = get_worker().plugins[_plugin_name(token)].context
+        _install(ctx)
+    return ctx
+
+
+def _worker_name() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _error_row(task: tuple, message: str, plan_time: float = 0.0) -> dict:
+    vehicle, a, b, seed = task
+    return {"vehicle": vehicle, "from_station": a, "to_station": b, "status": ERROR, "reason": message,
+            "seed": seed, "plan_time": plan_time, "worker": _worker_name()}
+
+
+def _plan_one(ctx: _Context, task: tuple) -> dict:
+    vehicle_name, a, b, seed = task
+    t0 = time.perf_counter()
+    try:
+        vehicle = ctx.vehicles[vehicle_name]
+        start_station, goal_station = ctx.stations[a], ctx.stations[b]
+        extra: dict[str, Any] = {}
+        if ctx.pass_goal_unit:
+            extra["goal_unit"] = goal_station.goal_unit
+        request = replace(ctx.template, start=tractor_pose_for(vehicle, start_station), goal=goal_station.pose,
+                          seed=seed, **extra)
+        result = plan(ctx.grid, vehicle, request)
+    except Exception as exc:  # a failed task is a row with its error, never a lost matrix
+        return _error_row(task, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+    row: dict[str, Any] = {
+        "vehicle": vehicle_name, "from_station": a, "to_station": b, "status": result.status.value,
+        "reason": result.reason, "seed": seed, "attempts": result.statistics.attempts,
+        "stage": getattr(result.statistics, "stage", None), "worker": _worker_name(),
+    }
+    report = result.report
+    if result.ok and result.path is not None and report is not None:
+        row["length"] = float(result.path.length)
+        row["cusps"] = int(result.path.cusps)
+        row["travel_time"] = float(result.trajectory.duration) if result.trajectory is not None else None
+        worst = min(report.obstacle_clearance, key=lambda c: c.clearance, default=None)
+        if worst is not None and math.isfinite(worst.clearance):
+            row["min_clearance"] = float(worst.clearance)
+            row["clearance_unit"] = report.unit_names[worst.unit]
+        limits = report.joint_limits
+        if len(limits):
+            row["peak_joint_ratio"] = float(max(p / lim for p, lim in zip(report.peak_joint_angles, limits)))
+        if ctx.keep_paths:
+            from .pathio import path_to_dict
+
+            row["path"] = path_to_dict(result.path)
+    row["plan_time"] = time.perf_counter() - t0
+    return row
+
+
+def _run_chunk(token: str, tasks: list[tuple]) -> list[dict]:
+    """Plan a chunk of (vehicle, from, to, seed) tasks with the context installed on this worker."""
+    ctx = _context(token)
+    return [_plan_one(ctx, t) for t in tasks]
+
+
+# ------------------------------------------------------------------ backends
+
+Chunk = list[tuple]
+
+
+def _inline_results(ctx: _Context, chunks: Sequence[Chunk]) -> Iterator[list[dict]]:
+    for chunk in chunks:
+        yield [_plan_one(ctx, t) for t in chunk]
+
+
+def _process_results(ctx: _Context, chunks: Sequence[Chunk], workers: int,
+                     allowed_failures: int) -> Iterator[list[dict]]:
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    pending: dict[int, Chunk] = dict(enumerate(chunks))
+    failures: dict[int, int] = {}
+    new_ids = itertools.count(len(chunks))
+    # spawn: no fork of a process that may hold threads (a Dask client, OMPL's)
+    mp = multiprocessing.get_context("spawn")
+    while pending:
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=mp,
+                                   initializer=_install, initargs=(ctx,))
+        broken = False
+        try:
+            futures = {pool.submit(_run_chunk, ctx.token, chunk): i for i, chunk in pending.items()}
+            waiting = set(futures)
+            while waiting:
+                done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    i = futures[fut]
+                    try:
+                        rows = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        continue
+                    del pending[i]
+                    yield rows
+                if broken:
+                    break
+        finally:
+            pool.shutdown(wait=not broken, cancel_futures=True)
+        if broken:
+            # a worker process died: any unfinished chunk may have been the one, so each counts a failure;
+            # a chunk that keeps failing is split, and a single pair that keeps killing workers is an error row
+            for i in list(pending):
+                failures[i] = failures.get(i, 0) + 1
+                if failures[i] <= allowed_failures:
+                    continue
+                chunk = pending.pop(i)
+                if len(chunk) == 1:
+                    yield [_error_row(chunk[0], f"the worker process died {failures[i]} times running this plan")]
+                    continue
+                for task in chunk:
+                    j = next(new_ids)
+                    pending[j] = [task]
+
+
+def _have_dask() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("distributed") is not None
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+# ------------------------------------------------------------------ the API
+
+def _grid_digest(grid: OccupancyGrid) -> str:
+    h = hashlib.sha256()
+    h.update(grid.values.tobytes())
+    h.update(json.dumps([grid.values.shape, grid.resolution, list(grid.origin), grid.unknown_is_occupied]).encode())
+    return h.hexdigest()
+
+
+def _template(request: PlanRequest | Mapping | None) -> PlanRequest:
+    if isinstance(request, PlanRequest):
+        return request
+    placeholder = {"start": Pose(0.0, 0.0, 0.0), "goal": Pose(0.0, 0.0, 0.0)}
+    if request is None:
+        return PlanRequest(**placeholder)
+    if not isinstance(request, Mapping):
+        raise ConfigError("request", type(request).__name__, "must be a PlanRequest or a mapping of its fields")
+    known = {f.name for f in fields(PlanRequest)} - {"start", "goal"}
+    for key in request:
+        if key not in known:
+            raise ConfigError(f"request.{key}", request[key], f"unknown PlanRequest field (known: "
+                              f"{', '.join(sorted(known))})")
+    return PlanRequest(**placeholder, **dict(request))
+
+
+def _vehicles(vehicles) -> tuple[Vehicle, ...]:
+    from .vehicle import load_vehicle
+
+    if isinstance(vehicles, (Vehicle, str)):
+        vehicles = [vehicles]
+    out = tuple(load_vehicle(v) for v in vehicles)
+    if not out:
+        raise ConfigError("vehicles", [], "needs at least one vehicle")
+    seen: set[str] = set()
+    for v in out:
+        if v.name in seen:
+            raise ConfigError("vehicles", v.name, "two vehicles share this name (rows are keyed by vehicle name)")
+        seen.add(v.name)
+    return out
+
+
+def _pairs(stations: StationSet, pairs) -> tuple[tuple[str, str], ...]:
+    if pairs is None:
+        return stations.ordered_pairs()
+    names = set(stations.names)
+    out = []
+    for k, pair in enumerate(pairs):
+        try:
+            a, b = pair
+        except (TypeError, ValueError):
+            raise ConfigError(f"pairs[{k}]", pair, "must be a (from, to) pair of station names") from None
+        for end, value in (("from", a), ("to", b)):
+            if value not in names:
+                raise ConfigError(f"pairs[{k}].{end}", value, "no such station")
+        if a == b:
+            raise ConfigError(f"pairs[{k}]", pair, "a pair needs two different stations")
+        out.append((a, b))
+    if len(set(out)) != len(out):
+        raise ConfigError("pairs", pairs, "a pair is listed twice")
+    return tuple(out)
+
+
+def _check_goal_units(stations: StationSet, vehicles: Sequence[Vehicle], supported: bool) -> None:
+    for st in stations:
+        where = f"stations[{st.name}].goal_unit"
+        if st.goal_unit != "tractor" and not supported:
+            raise ConfigError(where, st.goal_unit, "this planner does not support a goal unit other than the "
+                              "tractor yet")
+        for v in vehicles:
+            try:
+                resolve_unit(st.goal_unit, v.n_units, where)
+            except ConfigError:
+                raise ConfigError(where, st.goal_unit, f"vehicle {v.name} has units 0..{v.n_units - 1} only "
+                                  "(0 is the tractor)") from None
+
+
+def matrix(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanRequest | Mapping | None = None,
+           pairs: Sequence[tuple[str, str]] | None = None, client=None, *, workers: int | None = None,
+           backend: str = "auto", journal: str | os.PathLike | None = None, resume: bool = False,
+           keep_paths: bool = False, on_rows: Callable[[Sequence[MatrixRow]], None] | None = None,
+           progress: bool = False, max_chunk: int = 8, allowed_failures: int = 3) -> MatrixTable:
+    """Plan every (vehicle, from, to) of a station set and tabulate the outcomes.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+    vehicles : Vehicle, str or sequence of them
+        Vehicles (or preset names / YAML paths), with distinct names.
+    stations : StationSet
+        From :func:`planner.stations.load_stations`.
+    request : PlanRequest or mapping, optional
+        The template of every plan: its ``start``/``goal`` are ignored and its
+        ``seed`` is the base of every pair's seed (:func:`pair_seed`). A mapping
+        gives PlanRequest fields by name.
+    pairs : sequence of (from, to), optional
+        Overrides the stations' pairs.
+    client : dask.distributed.Client, optional
+        Run on this cluster (left open).
+    workers : int, optional
+        Processes for a local run (default: the usable cores).
+    backend : {"auto", "dask", "processes", "inline"}
+        Ignored when ``client`` is given.
+    journal : path, optional
+        Append-only JSON-lines record of finished rows; must not exist unless ``resume``.
+    resume : bool
+        Read ``journal`` back and plan only the rows it lacks (and its error rows).
+    keep_paths : bool
+        Keep each successful row's :class:`TractorPath` (also in the journal).
+    on_rows : callable, optional
+        Called with each batch of new rows once they are in the journal.
+    progress : bool
+        A progress bar on stderr.
+    max_chunk, allowed_failures : int
+        Largest chunk of plans in one task; how often the process pool may lose
+        a chunk's worker before the chunk is split / the pair is an error row
+        (Dask uses its scheduler's ``allowed-failures``).
+
+    Returns
+    -------
+    MatrixTable
+
+    Raises
+    ------
+    ConfigError
+        Unknown request fields, unknown pair stations, duplicate vehicle names,
+        a goal unit a vehicle does not have, a journal for other inputs.
+    """
+    from .stations import check_inside
+
+    t0 = time.perf_counter()
+    if not isinstance(stations, StationSet):
+        raise ConfigError("stations", type(stations).__name__, "must be a StationSet (see load_stations)")
+    vehicle_list = _vehicles(vehicles)
+    template = _template(request)
+    pair_list = _pairs(stations, pairs)
+    supported = "goal_unit" in {f.name for f in fields(PlanRequest)}
+    _check_goal_units(stations, vehicle_list, supported)
+    check_inside(grid, stations)
+    if backend not in ("auto", "dask", "processes", "inline"):
+        raise ConfigError("backend", backend, "must be auto, dask, processes or inline")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise ConfigError("workers", workers, "must be an integer >= 1")
+    if not (isinstance(max_chunk, int) and max_chunk >= 1):
+        raise ConfigError("max_chunk", max_chunk, "must be an integer >= 1")
+    if resume and journal is None:
+        raise ConfigError("resume", resume, "needs a journal to resume from")
+
+    request_dict = template.to_dict()
+    for key in ("start", "goal"):
+        request_dict.pop(key)
+    identity = {"map": _grid_digest(grid), "vehicles": [vehicle_to_dict(v) for v in vehicle_list],
+                "stations": [s.to_dict() for s in stations], "pairs": [list(p) for p in pair_list],
+                "request": request_dict, "keep_paths": keep_paths, "goal_unit_supported": supported}
+    token = hashlib.sha256(json.dumps(identity, sort_keys=True, default=str).encode()).hexdigest()
+
+    tasks = [(v.name, a, b, pair_seed(template.seed, v.name, a, b)) for v in vehicle_list for a, b in pair_list]
+    done: dict[tuple, MatrixRow] = {}
+    jr = None
+    if journal is not None:
+        from .journal import Journal
+
+        jr = Journal(journal, token, resume=resume, meta={"vehicles": [v.name for v in vehicle_list],
+                                                          "rows": len(tasks)})
+        for rec in jr.records:
+            row = MatrixRow.from_dict(rec)
+            if row.status != ERROR:
+                done[row.key] = row
+    resumed = len(done)
+    todo = [t for t in tasks if t[:3] not in done]
+
+    ctx = _Context(token, grid, {v.name: v for v in vehicle_list}, {s.name: s for s in stations}, template,
+                   keep_paths, supported)
+    own_cluster = None
+    if client is not None:
+        kind = "dask"
+        n_workers = max(1, len(client.nthreads()))
+    else:
+        n_workers = workers or default_workers()
+        kind = backend
+        if kind == "auto":
+            kind = "dask" if _have_dask() else "processes"
+        if not todo:
+            kind = "inline"
+    sizes = chunk_sizes(len(todo), n_workers if kind != "inline" else 1, max_chunk=max_chunk)
+    chunks: list[Chunk] = []
+    pos = 0
+    for s in sizes:
+        chunks.append(todo[pos:pos + s])
+        pos += s
+
+    bar = None
+    if progress:
+        from .progress import ProgressBar
+
+        bar = ProgressBar(len(tasks), label="plans", done=resumed)
+    planned = 0
+    try:
+        if kind == "dask":
+            if not _have_dask():
+                raise OptionalDependencyError("dask[distributed]", "backend='dask'")
+            from .cluster import local_cluster, run_chunks
+
+            if client is None:
+                own_cluster, client = local_cluster(n_workers)
+            results = run_chunks(client, ctx, chunks)
+        elif kind == "processes":
+            results = _process_results(ctx, chunks, n_workers, allowed_failures)
+        else:
+            results = _inline_results(ctx, chunks)
+        for batch in results:
+            if jr is not None:
+                jr.append(batch)
+            rows = [MatrixRow.from_dict(r) for r in batch]
+            for r in rows:
+                done[r.key] = r
+            planned += len(rows)
+            if bar is not None:
+                bar.update(len(rows), errors=sum(r.status == ERROR for r in rows))
+            if on_rows is not None:
+                on_rows(rows)
+    finally:
+        if bar is not None:
+            bar.close()
+        if jr is not None:
+            jr.close()
+        if own_cluster is not None:
+            client.close()
+            own_cluster.close()
+    ordered = tuple(done[t[:3]] for t in tasks)
+    return MatrixTable(ordered, tuple(v.name for v in vehicle_list), stations, request_dict, planned, resumed,
+                       time.perf_counter() - t0, n_workers if kind != "inline" else 1, kind, len(chunks))
