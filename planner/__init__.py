@@ -39,6 +39,10 @@ _EXPORTS = {
     "PlanStatus": "pipeline",
     "SpeedLimits": "trajectory",
     "load_path": "pathio",
+    "matrix": "matrices",
+    "MatrixTable": "matrices",
+    "MatrixRow": "matrices",
+    "load_stations": "stations",
 }
 
 __all__ = sorted(_EXPORTS)

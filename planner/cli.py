@@ -12,6 +12,7 @@ from typing import Sequence
 
 from .bench_cli import register as register_bench
 from .errors import InputError, OptionalDependencyError, TrailerPlannerError
+from .matrix_cli import register as register_matrix
 
 __all__ = ["main"]
 
@@ -357,6 +358,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
 
     register_bench(sub)  # the suite itself lives in benchmarks/ and is imported only when it runs
+    register_matrix(sub)
     return parser
 
 

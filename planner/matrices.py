@@ -64,7 +64,7 @@ from .pipeline import PlanRequest, plan
 from .stations import Station, StationSet, resolve_unit, tractor_pose_for
 from .vehicle import Vehicle, vehicle_to_dict
 
-__all__ = ["MatrixRow", "MatrixTable", "matrix", "pair_seed", "chunk_sizes", "ERROR", "CLUSTER_HINT"]
+__all__ = ["MatrixRow", "MatrixTable", "matrix", "check_inputs", "pair_seed", "chunk_sizes", "ERROR", "CLUSTER_HINT"]
 
 ERROR = "error"  # the status of a row whose task failed (the reason holds the exception)
 CLUSTER_HINT = "pip install 'trailer-planner[cluster]' (dask[distributed])"
@@ -513,6 +513,28 @@ def _check_goal_units(stations: StationSet, vehicles: Sequence[Vehicle], support
                                   "(0 is the tractor)") from None
 
 
+def check_inputs(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanRequest | Mapping | None = None,
+                 pairs: Sequence[tuple[str, str]] | None = None):
+    """Validate a matrix's inputs before anything runs (what :func:`matrix` checks first).
+
+    Returns ``(vehicles, template request, pairs, goal_unit supported)``; raises
+    ConfigError naming the station or field: an unknown request field or pair
+    station, duplicate vehicle names, a goal unit a vehicle lacks (or that the
+    planner does not support yet), a station outside the map.
+    """
+    from .stations import check_inside
+
+    if not isinstance(stations, StationSet):
+        raise ConfigError("stations", type(stations).__name__, "must be a StationSet (see load_stations)")
+    vehicle_list = _vehicles(vehicles)
+    template = _template(request)
+    pair_list = _pairs(stations, pairs)
+    supported = "goal_unit" in {f.name for f in fields(PlanRequest)}
+    _check_goal_units(stations, vehicle_list, supported)
+    check_inside(grid, stations)
+    return vehicle_list, template, pair_list, supported
+
+
 def matrix(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanRequest | Mapping | None = None,
            pairs: Sequence[tuple[str, str]] | None = None, client=None, *, workers: int | None = None,
            backend: str = "auto", journal: str | os.PathLike | None = None, resume: bool = False,
@@ -564,17 +586,8 @@ def matrix(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanReq
         Unknown request fields, unknown pair stations, duplicate vehicle names,
         a goal unit a vehicle does not have, a journal for other inputs.
     """
-    from .stations import check_inside
-
     t0 = time.perf_counter()
-    if not isinstance(stations, StationSet):
-        raise ConfigError("stations", type(stations).__name__, "must be a StationSet (see load_stations)")
-    vehicle_list = _vehicles(vehicles)
-    template = _template(request)
-    pair_list = _pairs(stations, pairs)
-    supported = "goal_unit" in {f.name for f in fields(PlanRequest)}
-    _check_goal_units(stations, vehicle_list, supported)
-    check_inside(grid, stations)
+    vehicle_list, template, pair_list, supported = check_inputs(grid, vehicles, stations, request, pairs)
     if backend not in ("auto", "dask", "processes", "inline"):
         raise ConfigError("backend", backend, "must be auto, dask, processes or inline")
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
