@@ -528,6 +528,11 @@ def check_inputs(grid: OccupancyGrid, vehicles, stations: StationSet, request: P
         raise ConfigError("stations", type(stations).__name__, "must be a StationSet (see load_stations)")
     vehicle_list = _vehicles(vehicles)
     template = _template(request)
+    from .planning import PlannerName
+
+    if template.planner not in {p.value for p in PlannerName}:
+        raise ConfigError("planner", template.planner,
+                          f"unknown planner (choose from {', '.join(p.value for p in PlannerName)})")
     pair_list = _pairs(stations, pairs)
     supported = "goal_unit" in {f.name for f in fields(PlanRequest)}
     _check_goal_units(stations, vehicle_list, supported)

@@ -1,0 +1,329 @@
+"""Feasibility matrices on a real dask.distributed LocalCluster (2 worker processes started here).
+
+Every plan is bounded by ``max_iterations`` with a time limit that is only a
+safety cap, and each pair's seed comes from the pair, so every outcome
+compared here is deterministic; nothing is decided by a clock.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import signal
+from pathlib import Path
+
+import pytest
+
+import planner
+from planner.cli import main
+from planner.errors import ConfigError
+from planner.journal import Journal
+from planner.matrices import ERROR, chunk_sizes, matrix, pair_seed
+from planner.pipeline import PlanRequest, PlanStatus
+from planner.stations import load_stations, stations_from_dict, tractor_pose_for
+
+distributed = pytest.importorskip("distributed")
+
+ROOT = Path(__file__).resolve().parents[1]
+MAP = ROOT / "maps" / "warehouse.yaml"
+VEHICLE = "auriga-alpha-like"
+REQUEST = {"max_iterations": 400, "time_limit": 60.0, "seed": 0}
+STATIONS = {"stations": [
+    {"name": "west", "x": 8.0, "y": 5.0, "yaw_deg": 0},
+    {"name": "middle", "x": 26.0, "y": 6.0, "yaw_deg": 0, "tags": ["staging"]},
+    {"name": "east", "x": 46.0, "y": 5.0, "yaw_deg": 180, "tags": ["staging"]},
+    {"name": "aisle", "x": 25.7, "y": 18.0, "yaw_deg": 90, "tags": ["aisle"]},
+]}
+STATUSES = {s.value for s in PlanStatus}
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return planner.load_map(MAP)
+
+
+@pytest.fixture(scope="module")
+def stations():
+    return stations_from_dict(STATIONS)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from planner.cluster import local_cluster
+
+    lc, client = local_cluster(2)
+    try:
+        client.wait_for_workers(2, timeout=60)
+        yield client
+    finally:
+        client.close()
+        lc.close()
+
+
+@pytest.fixture(scope="module")
+def reference(grid, stations):
+    """The matrix planned serially in this process: what every distributed run must reproduce."""
+    return matrix(grid, [VEHICLE], stations, request=REQUEST, backend="inline")
+
+
+def _write_stations(path: Path, data: dict) -> Path:
+    import yaml
+
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+# ------------------------------------------------------------------ the matrix itself
+
+def test_small_matrix_on_a_local_cluster(grid, stations, cluster, reference, tmp_path):
+    table = matrix(grid, [VEHICLE], stations, request=REQUEST, client=cluster, journal=tmp_path / "j.jsonl")
+    assert table.backend == "dask" and table.workers == 2
+    assert len(table) == 12 and table.planned == 12 and table.resumed == 0
+    assert [r.key[1:] for r in table] == list(stations.ordered_pairs())
+    for r in table:
+        assert r.status in STATUSES, r
+        assert r.seed == pair_seed(0, VEHICLE, r.from_station, r.to_station)
+        if r.ok:
+            assert r.length > 0 and r.travel_time > 0 and r.cusps == 0
+            assert r.min_clearance >= 0.0 and r.clearance_unit in ("tractor", "trailer 1", "trailer 2")
+            assert 0.0 < r.peak_joint_ratio <= 1.0 + 1e-9
+        else:
+            assert r.length is None and r.reason
+    # these four stations in the open staging area and an aisle are all mutually reachable
+    assert sum(r.ok for r in table) == 12
+    # the CSV is the long form, one line per row, and the JSON carries every row
+    lines = list(csv.DictReader(io.StringIO(table.to_csv())))
+    assert len(lines) == 12 and lines[0]["vehicle"] == VEHICLE
+    assert abs(float(lines[0]["travel_time_s"]) - table.rows[0].travel_time) < 1e-5
+    assert json.loads(json.dumps(table.to_dict()))["run"]["planned"] == 12
+    # every row is in the journal, after its header
+    assert len((tmp_path / "j.jsonl").read_text().splitlines()) == 13
+    assert [r.outcome() for r in table] == [r.outcome() for r in reference]
+
+
+def test_same_matrix_with_one_process_and_two_dask_workers(grid, stations, cluster):
+    one = matrix(grid, [VEHICLE], stations, request=REQUEST, backend="processes", workers=1)
+    two = matrix(grid, [VEHICLE], stations, request=REQUEST, client=cluster, max_chunk=1)
+    assert one.backend == "processes" and one.workers == 1 and two.workers == 2
+    assert len({r.worker for r in one}) == 1
+    assert [r.outcome() for r in one] == [r.outcome() for r in two]
+
+
+def test_a_worker_killed_mid_run_leaves_a_complete_matrix(grid, stations, cluster, reference):
+    seen = {}
+
+    def kill_one(rows):
+        if seen:
+            return
+        busy = {addr: keys for addr, keys in cluster.processing().items() if keys}
+        assert busy, "no worker is planning after the first rows came back"
+        addr = sorted(busy)[0]
+        pid = cluster.run(os.getpid, workers=[addr])[addr]
+        name = next(r.worker for r in rows).split(":")[0] + f":{pid}"
+        seen.update(pid=pid, name=name, before=sum(r.worker == name for r in rows))
+        os.kill(pid, signal.SIGKILL)
+
+    table = matrix(grid, [VEHICLE], stations, request=REQUEST, client=cluster, max_chunk=1, on_rows=kill_one)
+    assert seen, "the worker was never killed"
+    assert table.complete and len(table) == 12
+    # the killed worker produced nothing after it died: its task ran again elsewhere
+    assert sum(r.worker == seen["name"] for r in table) == seen["before"]
+    assert [r.outcome() for r in table] == [r.outcome() for r in reference]
+    cluster.wait_for_workers(2, timeout=60)  # the nanny has replaced it
+
+
+class _Interrupt(Exception):
+    pass
+
+
+def test_resume_after_an_interrupted_run_plans_only_what_is_missing(grid, stations, cluster, reference, tmp_path):
+    journal = tmp_path / "m.journal.jsonl"
+    first: list = []
+
+    def stop(rows):
+        first.extend(rows)
+        if len(first) >= 3:
+            raise _Interrupt
+
+    with pytest.raises(_Interrupt):
+        matrix(grid, [VEHICLE], stations, request=REQUEST, client=cluster, journal=journal, max_chunk=1,
+               on_rows=stop)
+    kept = {r.key: r for r in first}
+    assert 3 <= len(kept) < 12
+    # a crash in the middle of writing leaves a torn last line: it is dropped, not an error
+    with open(journal, "a") as fh:
+        fh.write('{"vehicle": "auriga-al')
+    again: list = []
+    table = matrix(grid, [VEHICLE], stations, request=REQUEST, client=cluster, journal=journal, resume=True,
+                   on_rows=again.extend)
+    assert table.resumed == len(kept) and table.planned == 12 - len(kept)
+    assert {r.key for r in again} == {r.key for r in reference} - set(kept)
+    for key, row in kept.items():  # read back, not planned again: same worker, same timing
+        got = table.row(*key)
+        assert (got.worker, got.plan_time) == (row.worker, row.plan_time)
+    assert [r.outcome() for r in table] == [r.outcome() for r in reference]
+    # the journal is whole again: header + 12 rows
+    assert len(journal.read_text().splitlines()) == 13
+    with pytest.raises(ConfigError, match="other inputs"):
+        matrix(grid, [VEHICLE], stations, request=dict(REQUEST, seed=1), client=cluster, journal=journal,
+               resume=True)
+
+
+def test_cli_matrix_writes_every_output_and_resumes_a_finished_run(cluster, tmp_path, capsys):
+    st = _write_stations(tmp_path / "st.yaml", {"stations": STATIONS["stations"][1:],
+                                                "pairs": {"from_tags": ["staging"], "to_tags": ["aisle"]}})
+    out = tmp_path / "m.csv"
+    args = ["matrix", "--map", str(MAP), "--vehicle", VEHICLE, "--stations", str(st), "--iterations", "400",
+            "--time", "60", "--scheduler", cluster.scheduler.address, "--out", str(out),
+            "--json", str(tmp_path / "m.json"), "--png", str(tmp_path / "m.png"), "--no-progress"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "2 planned, 0 from the journal" in printed
+    rows = list(csv.DictReader(out.open()))
+    assert [(r["from"], r["to"]) for r in rows] == [("middle", "aisle"), ("east", "aisle")]
+    payload = json.loads((tmp_path / "m.json").read_text())
+    assert payload["provenance"]["config"]["command"] == "matrix" and len(payload["rows"]) == 2
+    for name in ("m-auriga-alpha-like.png", "m-map.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the journal exists: running again needs --resume, which then plans nothing
+    assert main(args) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(args + ["--resume"]) == 0
+    assert "0 planned, 2 from the journal" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------ bad input: exit 2, one line
+
+def _bad(tmp_path, capsys, stations: dict, *extra: str) -> str:
+    st = _write_stations(tmp_path / "bad.yaml", stations)
+    rc = main(["matrix", "--map", str(MAP), "--vehicle", VEHICLE, "--stations", str(st),
+               "--out", str(tmp_path / "m.csv"), "--no-progress", *extra])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert not (tmp_path / "m.csv").exists()
+    return err
+
+
+def test_duplicate_station_names_are_bad_input(tmp_path, capsys):
+    data = {"stations": STATIONS["stations"][:2] + [dict(STATIONS["stations"][2], name="west")]}
+    err = _bad(tmp_path, capsys, data)
+    assert "stations[2].name" in err and "'west'" in err and "duplicate" in err
+
+
+def test_unknown_goal_unit_is_bad_input(tmp_path, capsys):
+    data = {"stations": [STATIONS["stations"][0], dict(STATIONS["stations"][1], goal_unit="caboose")]}
+    err = _bad(tmp_path, capsys, data)
+    assert "stations[middle].goal_unit" in err and "'caboose'" in err
+
+
+def test_a_goal_unit_the_vehicle_lacks_is_bad_input(tmp_path, capsys):
+    data = {"stations": [STATIONS["stations"][0], dict(STATIONS["stations"][1], goal_unit=5)]}
+    err = _bad(tmp_path, capsys, data)
+    assert "stations[middle].goal_unit" in err
+
+
+def test_a_trailer_goal_unit_reaches_the_planner_or_is_refused_by_name(tmp_path, capsys, grid):
+    data = {"stations": [STATIONS["stations"][0], dict(STATIONS["stations"][1], goal_unit="last")]}
+    if "goal_unit" in PlanRequest.__dataclass_fields__:
+        stations = stations_from_dict(data)
+        table = matrix(grid, [VEHICLE], stations, request=REQUEST, backend="inline")
+        assert all(r.status in STATUSES for r in table)
+    else:
+        err = _bad(tmp_path, capsys, data)
+        assert "stations[middle].goal_unit" in err and "not support" in err
+
+
+def test_a_station_outside_the_map_is_bad_input(tmp_path, capsys):
+    data = {"stations": [STATIONS["stations"][0], dict(STATIONS["stations"][1], x=75.0)]}
+    err = _bad(tmp_path, capsys, data)
+    assert "stations[middle]" in err and "outside the map" in err
+
+
+def test_an_unreachable_scheduler_is_bad_input(tmp_path, capsys):
+    err = _bad(tmp_path, capsys, STATIONS, "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1")
+    assert "--scheduler" in err and "tcp://127.0.0.1:9" in err
+
+
+def test_pairs_naming_unknown_stations_are_bad_input(tmp_path, capsys):
+    err = _bad(tmp_path, capsys, dict(STATIONS, pairs=[["west", "nowhere"]]))
+    assert "pairs[0].to" in err and "nowhere" in err
+
+
+# ------------------------------------------------------------------ the pieces
+
+def test_stations_pairs_all_listed_and_by_tags():
+    assert len(stations_from_dict(STATIONS).ordered_pairs()) == 12
+    listed = stations_from_dict(dict(STATIONS, pairs=[["west", "east"], {"from": "east", "to": "aisle"}]))
+    assert listed.ordered_pairs() == (("west", "east"), ("east", "aisle"))
+    tagged = stations_from_dict(dict(STATIONS, pairs={"from_tags": ["staging"]}))
+    assert tagged.ordered_pairs() == tuple((a, b) for a in ("middle", "east")
+                                           for b in ("west", "middle", "east", "aisle") if a != b)
+    with pytest.raises(ConfigError, match="speed"):
+        stations_from_dict({"stations": [dict(STATIONS["stations"][0], speed=1)]})
+
+
+def test_a_trailer_station_puts_the_straight_chain_with_that_unit_on_the_pose():
+    vehicle = planner.load_vehicle("tugger-train")
+    st = stations_from_dict({"stations": [{"name": "dock", "x": 10, "y": 5, "yaw_deg": 90, "goal_unit": "last"}]})
+    pose = tractor_pose_for(vehicle, st.stations[0])
+    ahead = float(sum(vehicle.hitch_offsets) + sum(vehicle.tongues))
+    assert abs(pose.x - 10.0) < 1e-9 and abs(pose.y - (5.0 + ahead)) < 1e-9 and abs(pose.yaw - math.pi / 2) < 1e-12
+    # simulate the chain standing there: its last axle is on the station
+    from planner.kinematics import Segment, TractorPath, simulate
+
+    traj = simulate(vehicle, TractorPath(pose, (Segment(0.0, 1, 0.0),)))
+    assert abs(traj.poses[0, -1, 0] - 10.0) < 1e-9 and abs(traj.poses[0, -1, 1] - 5.0) < 1e-9
+
+
+def test_chunks_shrink_towards_the_end_and_cover_every_task():
+    sizes = chunk_sizes(264, 2)
+    assert sum(sizes) == 264 and max(sizes) == 8 and sizes[-1] == 1
+    assert all(a >= b for a, b in zip(sizes, sizes[1:]))
+    assert chunk_sizes(0, 2) == []
+
+
+def test_pair_seeds_depend_on_the_pair_only():
+    seeds = {pair_seed(0, VEHICLE, a, b) for a in "abcd" for b in "abcd" if a != b}
+    assert len(seeds) == 12 and all(0 <= s < 2**31 for s in seeds)
+    assert pair_seed(0, VEHICLE, "a", "b") != pair_seed(1, VEHICLE, "a", "b")
+
+
+def test_a_failed_task_is_an_error_row_not_a_lost_matrix(grid, stations, monkeypatch):
+    import planner.matrices as m
+
+    real = m.plan
+
+    def fragile(grid_, vehicle, request):
+        if abs(request.goal.x - 46.0) < 1e-9:  # every plan to "east" breaks
+            raise RuntimeError("simulated failure inside the planner")
+        return real(grid_, vehicle, request)
+
+    monkeypatch.setattr(m, "plan", fragile)
+    table = matrix(grid, [VEHICLE], stations, request=REQUEST, backend="inline",
+                   pairs=[("west", "east"), ("west", "middle")])
+    bad, good = table.rows
+    assert bad.status == ERROR and bad.reason == "RuntimeError: simulated failure inside the planner"
+    assert good.status == "success" and not table.complete and table.errors == (bad,)
+
+
+def test_an_unknown_planner_is_refused_before_anything_runs(grid, stations):
+    with pytest.raises(ConfigError, match="nonesuch"):
+        matrix(grid, [VEHICLE], stations, request=dict(REQUEST, planner="nonesuch"), backend="inline")
+
+
+def test_journal_refuses_to_overwrite_and_reads_back(tmp_path):
+    path = tmp_path / "j.jsonl"
+    with Journal(path, "f1") as j:
+        j.append([{"a": 1}, {"a": 2}])
+    with pytest.raises(ConfigError, match="exists"):
+        Journal(path, "f1")
+    assert Journal(path, "f1", resume=True).records == [{"a": 1}, {"a": 2}]
+
+
+def test_stations_file_round_trip(tmp_path):
+    st = load_stations(_write_stations(tmp_path / "s.yaml", STATIONS))
+    assert st.names == ("west", "middle", "east", "aisle")
+    assert abs(st.by_name("east").pose.yaw - math.pi) < 1e-12
