@@ -35,9 +35,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-import planner  # noqa: E402
-from planner.matrices import matrix  # noqa: E402
-from planner.stations import stations_from_dict  # noqa: E402
+import planner
+from planner.matrices import matrix
+from planner.stations import stations_from_dict
 
 VEHICLES = ("auriga-alpha-like", "tugger-train")
 # Tractor poses (x m, y m, heading deg) with room for the 11.6 m tugger train standing straight behind.

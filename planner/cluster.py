@@ -19,7 +19,7 @@ from distributed.scheduler import KilledWorker
 from . import matrices
 from .errors import ConfigError
 
-__all__ = ["MatrixPlugin", "local_cluster", "connect", "run_chunks"]
+__all__ = ["MatrixPlugin", "connect", "local_cluster", "run_chunks"]
 
 
 class MatrixPlugin(WorkerPlugin):

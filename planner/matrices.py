@@ -46,8 +46,8 @@ load, as single plans do.
 from __future__ import annotations
 
 import hashlib
-import itertools
 import io
+import itertools
 import json
 import math
 import os
@@ -64,7 +64,7 @@ from .pipeline import PlanRequest, plan
 from .stations import Station, StationSet, resolve_unit, tractor_pose_for
 from .vehicle import Vehicle, vehicle_to_dict
 
-__all__ = ["MatrixRow", "MatrixTable", "matrix", "check_inputs", "pair_seed", "chunk_sizes", "ERROR", "CLUSTER_HINT"]
+__all__ = ["CLUSTER_HINT", "ERROR", "MatrixRow", "MatrixTable", "check_inputs", "chunk_sizes", "matrix", "pair_seed"]
 
 ERROR = "error"  # the status of a row whose task failed (the reason holds the exception)
 CLUSTER_HINT = "pip install 'trailer-planner[cluster]' (dask[distributed])"
@@ -304,7 +304,8 @@ def _context(token: str) -> _Context:
         # a Dask worker whose plugin has not put it in the registry (e.g. another import path)
         from distributed import get_worker
 
-        ctx = get_worker().plugins[_plugin_name(token)].context
+        plugin = get_worker().plugins[_plugin_name(token)]
+        ctx = plugin.context  # type: ignore[attr-defined]  # a planner.cluster.MatrixPlugin
         _install(ctx)
     return ctx
 
@@ -449,9 +450,9 @@ def _grid_digest(grid: OccupancyGrid) -> str:
 def _template(request: PlanRequest | Mapping | None) -> PlanRequest:
     if isinstance(request, PlanRequest):
         return request
-    placeholder = {"start": Pose(0.0, 0.0, 0.0), "goal": Pose(0.0, 0.0, 0.0)}
+    origin = Pose(0.0, 0.0, 0.0)  # every pair replaces start and goal
     if request is None:
-        return PlanRequest(**placeholder)
+        return PlanRequest(start=origin, goal=origin)
     if not isinstance(request, Mapping):
         raise ConfigError("request", type(request).__name__, "must be a PlanRequest or a mapping of its fields")
     known = {f.name for f in fields(PlanRequest)} - {"start", "goal"}
@@ -459,7 +460,7 @@ def _template(request: PlanRequest | Mapping | None) -> PlanRequest:
         if key not in known:
             raise ConfigError(f"request.{key}", request[key], f"unknown PlanRequest field (known: "
                               f"{', '.join(sorted(known))})")
-    return PlanRequest(**placeholder, **dict(request))
+    return PlanRequest(start=origin, goal=origin, **dict(request))
 
 
 def _vehicles(vehicles) -> tuple[Vehicle, ...]:

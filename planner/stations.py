@@ -29,8 +29,15 @@ from typing import Any
 from .errors import ConfigError
 from .kinematics import Pose
 
-__all__ = ["Station", "StationSet", "load_stations", "stations_from_dict", "check_goal_unit",
-           "tractor_pose_for", "check_inside"]
+__all__ = [
+    "Station",
+    "StationSet",
+    "check_goal_unit",
+    "check_inside",
+    "load_stations",
+    "stations_from_dict",
+    "tractor_pose_for",
+]
 
 GoalUnit = str | int
 
@@ -168,7 +175,7 @@ def _pairs(raw: Any, stations: Sequence[Station], source) -> tuple[str, tuple[tu
         if unknown:
             raise ConfigError(f"pairs.{unknown[0]}", raw[unknown[0]],
                               f"unknown key (allowed: {', '.join(sorted(_TAG_KEYS))})", source)
-        wanted = {}
+        wanted: dict[str, set[str] | None] = {}
         for key in ("from_tags", "to_tags"):
             tags = raw.get(key)
             if tags is None:
@@ -185,7 +192,8 @@ def _pairs(raw: Any, stations: Sequence[Station], source) -> tuple[str, tuple[tu
             wanted[key] = set(tags)
 
         def match(st: Station, key: str) -> bool:
-            return wanted[key] is None or bool(wanted[key] & set(st.tags))
+            chosen = wanted[key]
+            return chosen is None or bool(chosen & set(st.tags))
 
         pairs = tuple((a.name, b.name) for a in stations if match(a, "from_tags")
                       for b in stations if match(b, "to_tags") and a.name != b.name)
@@ -212,7 +220,7 @@ def _pairs(raw: Any, stations: Sequence[Station], source) -> tuple[str, tuple[tu
                 raise ConfigError(f"pairs[{k}]", [a, b], "a pair needs two different stations", source)
             if (a, b) in out:
                 raise ConfigError(f"pairs[{k}]", [a, b], "listed twice", source)
-            out.append((a, b))
+            out.append((str(a), str(b)))
         if not out:
             raise ConfigError("pairs", raw, "lists no pair", source)
         return "listed", tuple(out)

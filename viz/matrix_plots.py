@@ -17,7 +17,7 @@ import numpy as np
 
 from planner.errors import OptionalDependencyError
 
-__all__ = ["plot_matrix", "plot_heatmap", "plot_stations", "picture_paths"]
+__all__ = ["picture_paths", "plot_heatmap", "plot_matrix", "plot_stations"]
 
 _DPI = 130
 # outcome -> (colour, legend label); anything else (a new planner status) is drawn as "other"
@@ -170,12 +170,12 @@ def plot_stations(table, grid, png_path: str | os.PathLike) -> Path:
         colour = cmap(share) if math.isfinite(share) else (0.4, 0.4, 0.9, 1.0)
         x, y, yaw = st.pose.x, st.pose.y, st.pose.yaw
         ax.annotate("", xy=(x + arrow * math.cos(yaw), y + arrow * math.sin(yaw)), xytext=(x, y),
-                    arrowprops=dict(arrowstyle="-|>", color=colour, lw=2.0), zorder=5)
+                    arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 2.0}, zorder=5)
         marker = "s" if st.goal_unit != "tractor" else "o"
         ax.plot([x], [y], marker, color=colour, mec="black", mew=0.6, ms=7, zorder=6)
         label = st.name + ("" if not total else f" {ok}/{total}")
         ax.annotate(label, (x, y), xytext=(5, 5), textcoords="offset points", fontsize=7, zorder=7,
-                    bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.75))
+                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.75})
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
