@@ -135,6 +135,25 @@ def test_a_worker_killed_mid_run_leaves_a_complete_matrix(grid, stations, cluste
     cluster.wait_for_workers(2, timeout=60)  # the nanny has replaced it
 
 
+def test_without_dask_a_dead_worker_process_is_replaced_and_its_plans_run_again(grid, stations, reference):
+    import multiprocessing
+
+    killed = []
+
+    def kill_one(rows):
+        if killed:
+            return
+        children = multiprocessing.active_children()
+        assert children, "the pool has no worker process to kill"
+        killed.append(children[0].pid)
+        os.kill(children[0].pid, signal.SIGKILL)
+
+    table = matrix(grid, [VEHICLE], stations, request=REQUEST, backend="processes", workers=2, max_chunk=1,
+                   on_rows=kill_one)
+    assert killed and table.complete and len(table) == 12
+    assert [r.outcome() for r in table] == [r.outcome() for r in reference]
+
+
 class _Interrupt(Exception):
     pass
 
