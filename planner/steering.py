@@ -26,15 +26,9 @@ from functools import lru_cache
 import numpy as np
 
 from .errors import ConfigError
-from .interunit import joint_contacts, nonadjacent_clearance
-from .kinematics import (
-    Pose,
-    Segment,
-    TractorPath,
-    simulate,
-    steady_curvatures,
-    steady_joint_angles,
-)
+from .interunit import effective_joint_limits, nonadjacent_clearance
+from .kinematics import simulate, steady_curvatures, steady_joint_angles
+from .path import Pose, Segment, TractorPath
 from .vehicle import Vehicle
 
 __all__ = [
@@ -83,6 +77,10 @@ def back_propagated_limit(lb: float, lf: float, gamma_i_max: float) -> float:
     if radicand <= 0:
         return math.inf
     return gamma_i_max / math.sqrt(radicand)
+
+
+def _fmt(x: float | None, digits: int = 4) -> str:
+    return "none" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
 
 @dataclass(frozen=True)
@@ -172,6 +170,37 @@ class SteeringLimit:
     steady_radii: np.ndarray
     off_tracking: np.ndarray
 
+    def summary(self) -> str:
+        """A readable table: the limit, what binds it, and every joint's bounds (eqs. (6)-(9))."""
+        lines = [
+            f"vehicle            {self.vehicle}",
+            f"gamma_max          {_fmt(self.gamma_max)} 1/m   (min turning radius {_fmt(self.min_turning_radius, 3)} m)",
+            f"bound by           {self.binding}",
+            f"steady analysis    {_fmt(self.steady_gamma_max)} 1/m   ({self.steady_binding})",
+            f"steering lock      {_fmt(self.steering_lock)} 1/m",
+            "dynamic analysis   "
+            + (f"lowered it by {_fmt(self.dynamic_reduction)} 1/m (tolerance {self.tolerance:g})"
+               if self.dynamic_analysis and self.dynamic_reduction > 0
+               else ("ran, no reduction" if self.dynamic_analysis else "not needed (inner hitches on-axle)")),
+            "",
+            "joint  eq.(6)    mech.(7)  back.(8)  limit(9)  binding               joint limit      "
+            "steady angle  step peak  off-tracking",
+        ]
+        peaks = None if self.step is None else np.degrees(self.step.peaks)
+        for k, j in enumerate(self.joints):
+            peak = "-" if peaks is None else f"{peaks[k]:.2f} deg"
+            lines.append(
+                f"{j.joint:>5}  {_fmt(j.equilibrium):>8}  {_fmt(j.mechanical):>8}  {_fmt(j.back_propagated):>8}"
+                f"  {_fmt(j.limit):>8}  {j.binding:<20}  {math.degrees(j.effective_joint_limit):6.2f} deg "
+                f"{'(' + j.joint_limit_source + ')':<8} {math.degrees(self.steady_joint_angles[k]):8.2f} deg"
+                f"  {peak:>9}  {_fmt(self.off_tracking[k], 3):>8} m"
+            )
+        if not self.joints:
+            lines.append("  (no trailers)")
+        lines.append("")
+        lines.append("curvature in 1/m of the towing unit; joint angles at +gamma_max (a left turn is negative)")
+        return "\n".join(lines)
+
     def to_dict(self) -> dict:
         """A JSON-ready mapping (degrees in fields whose names say so)."""
 
@@ -211,15 +240,14 @@ class SteeringLimit:
 
 
 def _steady_bounds(vehicle: Vehicle) -> tuple[JointBounds, ...]:
-    contacts = joint_contacts(vehicle)
+    effective = effective_joint_limits(vehicle)
     bounds: list[JointBounds] = []
     gamma_next = math.inf  # gamma_im of the unit behind the joint being processed
     for i in range(vehicle.n_trailers, 0, -1):
         lb = float(vehicle.hitch_offsets[i - 1])
         lf = float(vehicle.tongues[i - 1])
-        stop = float(vehicle.joint_limits[i - 1])
-        contact = contacts[i - 1].contact_angle
-        theta_m, source = (stop, "stop") if stop <= contact else (contact, "body contact")
+        theta_m = float(effective[i - 1])
+        source = "stop" if theta_m == float(vehicle.joint_limits[i - 1]) else "body contact"
         m1 = equilibrium_limit(lb, lf)
         m2 = mechanical_limit(lb, lf, theta_m)
         m3 = back_propagated_limit(lb, lf, gamma_next) if i < vehicle.n_trailers else math.inf
@@ -267,7 +295,7 @@ def step_response(vehicle: Vehicle, gamma: float, *, step: float | None = None) 
         path = TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),))
         traj = simulate(vehicle, path, step=step, initial_joint_angles=theta_start)
     peaks = np.max(np.abs(traj.joint_angles), axis=0)
-    limits = _effective_limits(vehicle)
+    limits = effective_joint_limits(vehicle)
     every = max(1, int(round(0.05 / step)))  # bodies are checked every 5 cm of tractor travel
     nonadjacent = nonadjacent_clearance(vehicle, traj.poses[::every], exact=False)[0]
     margin = peaks - limits
@@ -283,10 +311,6 @@ def step_response(vehicle: Vehicle, gamma: float, *, step: float | None = None) 
     return StepResponse(gamma, traj.s, traj.joint_angles, peaks, nonadjacent, feasible, reason)
 
 
-def _effective_limits(vehicle: Vehicle) -> np.ndarray:
-    return np.array([b.effective_joint_limit for b in _steady_bounds_cached(vehicle)])
-
-
 @lru_cache(maxsize=256)
 def _steady_bounds_cached(vehicle: Vehicle) -> tuple[JointBounds, ...]:
     return _steady_bounds(vehicle)
@@ -300,7 +324,7 @@ def _dynamic_threshold(vehicle: Vehicle, first_failure: StepResponse, tolerance:
     whenever the margin is not informative (e.g. body overlap decided).
     Returns (gamma, its StepResponse, the failing StepResponse at the bracket top).
     """
-    limits = _effective_limits(vehicle)
+    limits = effective_joint_limits(vehicle)
 
     def margin(r: StepResponse) -> float:
         if not np.all(np.isfinite(r.peaks)):
