@@ -58,7 +58,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from .errors import ConfigError, OptionalDependencyError
-from .kinematics import Pose
+from .path import Pose
 from .maps import OccupancyGrid
 from .pipeline import PlanRequest, plan
 from .stations import Station, StationSet, resolve_unit, tractor_pose_for

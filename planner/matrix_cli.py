@@ -82,7 +82,7 @@ def _summary(table) -> list[str]:
 def _cmd_matrix(args) -> int:
     from . import matrices
     from .cli import _load_map_arg
-    from .report import provenance, write_atomic, write_json
+    from .outputs import provenance, write_atomic, write_json
     from .stations import load_stations
 
     if args.workers is not None and args.workers < 1:

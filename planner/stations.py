@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError
-from .kinematics import Pose
+from .path import Pose
 
 __all__ = [
     "Station",

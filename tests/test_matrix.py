@@ -291,7 +291,8 @@ def test_a_trailer_station_puts_the_straight_chain_with_that_unit_on_the_pose():
     ahead = float(sum(vehicle.hitch_offsets) + sum(vehicle.tongues))
     assert abs(pose.x - 10.0) < 1e-9 and abs(pose.y - (5.0 + ahead)) < 1e-9 and abs(pose.yaw - math.pi / 2) < 1e-12
     # simulate the chain standing there: its last axle is on the station
-    from planner.kinematics import Segment, TractorPath, simulate
+    from planner.kinematics import simulate
+    from planner.path import Segment, TractorPath
 
     traj = simulate(vehicle, TractorPath(pose, (Segment(0.0, 1, 0.0),)))
     assert abs(traj.poses[0, -1, 0] - 10.0) < 1e-9 and abs(traj.poses[0, -1, 1] - 5.0) < 1e-9
@@ -331,6 +332,19 @@ def test_a_failed_task_is_an_error_row_not_a_lost_matrix(grid, stations, monkeyp
 def test_an_unknown_planner_is_refused_before_anything_runs(grid, stations):
     with pytest.raises(ConfigError, match="nonesuch"):
         matrix(grid, [VEHICLE], stations, request=dict(REQUEST, planner="nonesuch"), backend="inline")
+
+
+def test_kept_paths_come_back_from_the_journal(grid, stations, tmp_path):
+    pairs = [("west", "east"), ("east", "aisle")]
+    journal = tmp_path / "p.jsonl"
+    table = matrix(grid, [VEHICLE], stations, request=REQUEST, backend="inline", pairs=pairs, keep_paths=True,
+                   journal=journal)
+    again = matrix(grid, [VEHICLE], stations, request=REQUEST, backend="inline", pairs=pairs, keep_paths=True,
+                   journal=journal, resume=True)
+    assert again.planned == 0 and again.resumed == 2
+    for a, b in zip(table, again):
+        assert a.ok and abs(a.path.length - a.length) < 1e-9
+        assert a.path.segments == b.path.segments and a.path.start == b.path.start
 
 
 def test_journal_refuses_to_overwrite_and_reads_back(tmp_path):

@@ -45,7 +45,7 @@ def _mpl():
 
 
 def _save(fig, canvas_cls, path) -> Path:
-    from planner.report import write_atomic
+    from planner.outputs import write_atomic
 
     canvas_cls(fig)
     buf = io.BytesIO()
