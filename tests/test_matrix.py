@@ -266,6 +266,14 @@ def test_an_unreachable_scheduler_is_bad_input(tmp_path, capsys):
     assert "--scheduler" in err and "tcp://127.0.0.1:9" in err
 
 
+def test_without_dask_scheduler_says_how_to_install_the_extra(tmp_path, capsys, monkeypatch):
+    import planner.matrices as m
+
+    monkeypatch.setattr(m, "_have_dask", lambda: False)
+    err = _bad(tmp_path, capsys, STATIONS, "--scheduler", "tcp://127.0.0.1:8786")
+    assert "trailer-planner[cluster]" in err and "--scheduler" in err
+
+
 def test_pairs_naming_unknown_stations_are_bad_input(tmp_path, capsys):
     err = _bad(tmp_path, capsys, dict(STATIONS, pairs=[["west", "nowhere"]]))
     assert "pairs[0].to" in err and "nowhere" in err
