@@ -10,7 +10,8 @@ once and no task carries it.
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator, Sequence
+import uuid
+from collections.abc import Generator, Sequence
 
 from distributed import Client, LocalCluster, as_completed
 from distributed.diagnostics.plugin import WorkerPlugin
@@ -51,7 +52,7 @@ def connect(address: str, timeout: float) -> Client:
                           f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'no answer'})") from None
 
 
-def run_chunks(client: Client, ctx, chunks: Sequence[list]) -> Iterator[list[dict]]:
+def run_chunks(client: Client, ctx, chunks: Sequence[list]) -> Generator[list[dict], None, None]:
     """Submit every chunk, and yield each chunk's rows as it completes (in completion order).
 
     A chunk whose workers died more often than the scheduler allows
@@ -60,11 +61,12 @@ def run_chunks(client: Client, ctx, chunks: Sequence[list]) -> Iterator[list[dic
     """
     name = matrices._plugin_name(ctx.token)
     client.register_plugin(MatrixPlugin(ctx), name=name)
+    run = f"{name}-{uuid.uuid4().hex[:8]}"  # task keys unique to this call: a resumed run's chunks differ
     futures = []
     try:
         index = {}
         for i, chunk in enumerate(chunks):
-            fut = client.submit(matrices._run_chunk, ctx.token, chunk, key=f"{name}-{i}", pure=False)
+            fut = client.submit(matrices._run_chunk, ctx.token, chunk, key=f"{run}-{i}", pure=False)
             index[fut.key] = chunk
             futures.append(fut)
         ac = as_completed(futures)

@@ -53,7 +53,7 @@ import math
 import os
 import socket
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Generator, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -370,13 +370,13 @@ def _run_chunk(token: str, tasks: list[tuple]) -> list[dict]:
 Chunk = list[tuple]
 
 
-def _inline_results(ctx: _Context, chunks: Sequence[Chunk]) -> Iterator[list[dict]]:
+def _inline_results(ctx: _Context, chunks: Sequence[Chunk]) -> Generator[list[dict], None, None]:
     for chunk in chunks:
         yield [_plan_one(ctx, t) for t in chunk]
 
 
 def _process_results(ctx: _Context, chunks: Sequence[Chunk], workers: int,
-                     allowed_failures: int) -> Iterator[list[dict]]:
+                     allowed_failures: int) -> Generator[list[dict], None, None]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
@@ -652,6 +652,7 @@ def matrix(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanReq
 
         bar = ProgressBar(len(tasks), label="plans", done=resumed)
     planned = 0
+    results: Generator[list[dict], None, None] | None = None
     try:
         if kind == "dask":
             if not _have_dask():
@@ -677,6 +678,9 @@ def matrix(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanReq
             if on_rows is not None:
                 on_rows(rows)
     finally:
+        if results is not None:
+            # at once, not when an exception's traceback lets go: cancels what still runs, frees the workers
+            results.close()
         if bar is not None:
             bar.close()
         if jr is not None:
