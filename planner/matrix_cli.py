@@ -10,6 +10,7 @@ failed (an ``error`` row), 2 on bad input, 130 when interrupted.
 
 from __future__ import annotations
 
+import signal
 import sys
 
 from .errors import ConfigError, InputError, OptionalDependencyError
@@ -79,6 +80,19 @@ def _summary(table) -> list[str]:
     return lines
 
 
+def _stop_on_sigterm():
+    """Let SIGTERM (a batch system, ``kill``) stop a run like Ctrl-C: journal closed, cluster shut down."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, stop)
+
+
 def _cmd_matrix(args) -> int:
     from . import matrices
     from .cli import _load_map_arg
@@ -112,6 +126,7 @@ def _cmd_matrix(args) -> int:
         print(f"trailer-planner: running on local worker processes; for --scheduler (a Dask cluster) "
               f"{matrices.CLUSTER_HINT}", file=sys.stderr)
         backend = "processes"
+    previous = _stop_on_sigterm()
     try:
         try:
             table = matrices.matrix(grid, vehicles, stations, request=request, client=client, workers=args.workers,
@@ -127,6 +142,8 @@ def _cmd_matrix(args) -> int:
                   "--resume to continue", file=sys.stderr)
             return 130
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         if client is not None:
             client.close()
 

@@ -214,6 +214,40 @@ def test_cli_matrix_writes_every_output_and_resumes_a_finished_run(cluster, tmp_
     assert "0 planned, 2 from the journal" in capsys.readouterr().out
 
 
+def test_cli_stopped_by_sigterm_keeps_its_rows_and_resumes(cluster, tmp_path, capsys, reference):
+    import subprocess
+    import sys
+    import time
+
+    st = _write_stations(tmp_path / "st.yaml", STATIONS)
+    out = tmp_path / "m.csv"
+    journal = Path(f"{out}.journal.jsonl")
+    args = ["matrix", "--map", str(MAP), "--vehicle", VEHICLE, "--stations", str(st), "--iterations", "400",
+            "--time", "60", "--out", str(out), "--no-progress"]
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen([sys.executable, "-m", "planner.cli", *args, "--workers", "1"], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # stop it as soon as the first row is in the journal (header + 1 line), whatever the clock says
+        while proc.poll() is None and not (journal.exists() and len(journal.read_text().splitlines()) >= 2):
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "--resume" in err.strip().splitlines()[-1]
+    kept = len(journal.read_text().splitlines()) - 1
+    assert 1 <= kept < 12 and not out.exists()
+    # resumed on the test's cluster: the journal does not depend on where it runs
+    assert main([*args, "--resume", "--scheduler", cluster.scheduler.address]) == 0
+    assert f"{12 - kept} planned, {kept} from the journal" in capsys.readouterr().out
+    rows = list(csv.DictReader(out.open()))
+    assert [(r["from"], r["to"], r["status"]) for r in rows] == [
+        (r.from_station, r.to_station, r.status) for r in reference]
+
+
 # ------------------------------------------------------------------ bad input: exit 2, one line
 
 def _bad(tmp_path, capsys, stations: dict, *extra: str) -> str:
