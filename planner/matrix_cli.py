@@ -46,6 +46,8 @@ def register(sub) -> None:
     p.add_argument("--align", action="store_true", help="arrive with every joint straight (a run-in)")
     p.add_argument("--clearance", type=float, default=0.0, help="obstacle clearance every unit must keep (m)")
     p.add_argument("--tractor-clearance", type=float, default=0.1, help="planning margin of the tractor (m)")
+    p.add_argument("--max-chunk", type=int, default=8, metavar="N",
+                   help="at most N plans per task (default 8; larger for very large matrices on many workers)")
     p.add_argument("--keep-paths", action="store_true", help="keep every feasible path (in --json and the journal)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_cmd_matrix)
@@ -101,6 +103,8 @@ def _cmd_matrix(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers", args.workers, "must be an integer >= 1")
+    if args.max_chunk < 1:
+        raise InputError("--max-chunk", args.max_chunk, "must be an integer >= 1")
     if not args.connect_timeout > 0:
         raise InputError("--connect-timeout", args.connect_timeout, "must be a positive number of seconds")
     request = _request(args)
@@ -131,7 +135,7 @@ def _cmd_matrix(args) -> int:
         try:
             table = matrices.matrix(grid, vehicles, stations, request=request, client=client, workers=args.workers,
                                     backend=backend, journal=journal, resume=args.resume, keep_paths=args.keep_paths,
-                                    progress=not args.no_progress)
+                                    progress=not args.no_progress, max_chunk=args.max_chunk)
         except ConfigError as exc:
             if exc.field == "journal" and not args.resume:
                 raise ConfigError("--out", args.out, f"its journal {journal} exists from an earlier run: --resume "
