@@ -107,6 +107,11 @@ def _cmd_matrix(args) -> int:
         raise InputError("--max-chunk", args.max_chunk, "must be an integer >= 1")
     if not args.connect_timeout > 0:
         raise InputError("--connect-timeout", args.connect_timeout, "must be a positive number of seconds")
+    from .files import check_output_path
+
+    for name in ("out", "json", "png", "journal"):
+        if getattr(args, name):
+            check_output_path(getattr(args, name), f"--{name}")
     request = _request(args)
     stations = load_stations(args.stations)
     grid = _load_map_arg(args)

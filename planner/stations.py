@@ -256,19 +256,10 @@ def load_stations(path: str | Path) -> StationSet:
     >>> load_stations(f).ordered_pairs()
     (('a', 'b'), ('b', 'a'))
     """
-    import yaml
+    from .validate import read_yaml
 
     source = str(path)
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise ConfigError("--stations", source, f"cannot be read ({exc.strerror or exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "file"
-        raise ConfigError(where, source, f"is not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    data = read_yaml(path, ConfigError, field="--stations")
     return stations_from_dict(data, source)
 
 

@@ -135,6 +135,7 @@ def test_a_worker_killed_mid_run_leaves_a_complete_matrix(grid, stations, cluste
     cluster.wait_for_workers(2, timeout=60)  # the nanny has replaced it
 
 
+@pytest.mark.slow  # its own worker processes start (imports): long on a loaded machine
 def test_without_dask_a_dead_worker_process_is_replaced_and_its_plans_run_again(grid, stations, reference):
     import multiprocessing
 
@@ -214,6 +215,7 @@ def test_cli_matrix_writes_every_output_and_resumes_a_finished_run(cluster, tmp_
     assert "0 planned, 2 from the journal" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # its own worker processes start (imports): long on a loaded machine
 def test_cli_stopped_by_sigterm_keeps_its_rows_and_resumes(cluster, tmp_path, capsys, reference):
     import subprocess
     import sys
