@@ -404,3 +404,13 @@ def test_stations_file_round_trip(tmp_path):
     st = load_stations(_write_stations(tmp_path / "s.yaml", STATIONS))
     assert st.names == ("west", "middle", "east", "aisle")
     assert abs(st.by_name("east").pose.yaw - math.pi) < 1e-12
+
+
+def test_the_example_stations_file_matches_the_benchmark():
+    from benchmarks.bench_matrix import STATIONS as BENCH
+
+    st = load_stations(ROOT / "examples" / "warehouse.stations.yaml")
+    assert len(st.ordered_pairs()) == 132
+    assert [(s.name, s.pose.x, s.pose.y) for s in st] == [(n, x, y) for n, x, y, _ in BENCH]
+    assert all(abs(s.pose.yaw - math.atan2(math.sin(math.radians(a)), math.cos(math.radians(a)))) < 1e-12
+               for s, (_, _, _, a) in zip(st, BENCH))
