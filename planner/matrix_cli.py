@@ -82,6 +82,15 @@ def _summary(table) -> list[str]:
     return lines
 
 
+def _dask_version() -> str | None:
+    from importlib import metadata
+
+    try:
+        return metadata.version("distributed")
+    except metadata.PackageNotFoundError:
+        return None
+
+
 def _stop_on_sigterm():
     """Let SIGTERM (a batch system, ``kill``) stop a run like Ctrl-C: journal closed, cluster shut down."""
     import threading
@@ -158,7 +167,7 @@ def _cmd_matrix(args) -> int:
 
     prov = provenance(command="matrix", map=args.map, vehicles=list(args.vehicle), stations=args.stations,
                       request=table.request, workers=table.workers, backend=table.backend,
-                      scheduler=args.scheduler, journal=journal)
+                      scheduler=args.scheduler, journal=journal, dask_distributed=_dask_version())
     written = [write_atomic(args.out, table.to_csv())]
     if args.json:
         payload = table.to_dict()

@@ -206,6 +206,7 @@ def test_cli_matrix_writes_every_output_and_resumes_a_finished_run(cluster, tmp_
     assert [(r["from"], r["to"]) for r in rows] == [("middle", "aisle"), ("east", "aisle")]
     payload = json.loads((tmp_path / "m.json").read_text())
     assert payload["provenance"]["config"]["command"] == "matrix" and len(payload["rows"]) == 2
+    assert payload["provenance"]["config"]["dask_distributed"] == distributed.__version__
     for name in ("m-auriga-alpha-like.png", "m-map.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the journal exists: running again needs --resume, which then plans nothing
