@@ -104,12 +104,20 @@ def test_small_matrix_on_a_local_cluster(grid, stations, cluster, reference, tmp
     assert [r.outcome() for r in table] == [r.outcome() for r in reference]
 
 
-def test_same_matrix_with_one_process_and_two_dask_workers(grid, stations, cluster):
-    one = matrix(grid, [VEHICLE], stations, request=REQUEST, backend="processes", workers=1)
+def test_same_matrix_with_one_worker_and_two(grid, stations, cluster, reference):
+    # one worker: the serial reference, planned in this process; two: the cluster, one pair per task so that
+    # both workers take pairs in whatever order they come free
     two = matrix(grid, [VEHICLE], stations, request=REQUEST, client=cluster, max_chunk=1)
-    assert one.backend == "processes" and one.workers == 1 and two.workers == 2
-    assert len({r.worker for r in one}) == 1
-    assert [r.outcome() for r in one] == [r.outcome() for r in two]
+    assert reference.workers == 1 and len({r.worker for r in reference}) == 1 and two.workers == 2
+    assert two.chunks == 12
+    assert [r.outcome() for r in reference] == [r.outcome() for r in two]
+
+
+@pytest.mark.slow  # its own worker process starts (imports): long on a loaded machine
+def test_same_matrix_in_one_worker_process_without_dask(grid, stations, reference):
+    one = matrix(grid, [VEHICLE], stations, request=REQUEST, backend="processes", workers=1)
+    assert one.backend == "processes" and one.workers == 1 and len({r.worker for r in one}) == 1
+    assert [r.outcome() for r in one] == [r.outcome() for r in reference]
 
 
 def test_a_worker_killed_mid_run_leaves_a_complete_matrix(grid, stations, cluster, reference):
