@@ -130,8 +130,13 @@ class MatrixRow:
         return self.status == "success"
 
     def outcome(self) -> tuple:
-        """Every field that the inputs and seed determine (no timing, no worker, no path object)."""
-        return tuple(getattr(self, f.name) for f in fields(self) if f.name not in ("plan_time", "worker", "path"))
+        """Every field that the inputs and seed determine.
+
+        Not the timing, the worker, the path object, nor ``reason``: the
+        planner's reasons quote how long a stage took.
+        """
+        return tuple(getattr(self, f.name) for f in fields(self)
+                     if f.name not in ("plan_time", "worker", "path", "reason"))
 
     def to_dict(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "path"}
@@ -626,7 +631,10 @@ def matrix(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanReq
     resumed = len(done)
     todo = [t for t in tasks if t[:3] not in done]
 
-    ctx = _Context(token, grid, {v.name: v for v in vehicle_list}, {s.name: s for s in stations}, template,
+    # a fresh copy of the grid without what planning caches on it (the fcl world cannot be pickled, and the
+    # distance field would only make the message bigger: each worker rebuilds both once)
+    shipped = replace(grid)
+    ctx = _Context(token, shipped, {v.name: v for v in vehicle_list}, {s.name: s for s in stations}, template,
                    keep_paths, supported)
     own_cluster = None
     if client is not None:
