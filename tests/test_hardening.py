@@ -455,7 +455,8 @@ def test_fuzz_vehicle_numbers(key, value):
     try:
         vehicle = vehicle_from_dict(data)
     except VehicleError as exc:
-        assert exc.field == f"trailers[0].{key}" or exc.field == "trailers", exc
+        # the field itself, or the body length it makes impossible (named at rear), or the chain
+        assert exc.field in (f"trailers[0].{key}", "trailers[0].rear", "trailers"), exc
         return
     assert all(LIMITS.min_length <= t <= LIMITS.max_length for t in vehicle.tongues)
 
