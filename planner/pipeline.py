@@ -338,7 +338,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
                           report, trajectory, tuple(attempts), stats, request, limit, radius, vehicle)
 
     spent = time.perf_counter() - t0
-    if spent >= request.time_limit:  # the steering analysis is part of the budget
+    if spent >= request.time_limit - 0.01:  # the steering analysis counts against the budget
         return finish(PlanStatus.NO_PATH, f"the steering-limit analysis took {spent:.2f} s, the whole "
                                           f"{request.time_limit:g} s budget")
     if _outside(grid, request.start):
