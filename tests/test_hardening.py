@@ -532,3 +532,48 @@ def test_subprocess_cli_has_no_traceback_on_a_binary_vehicle(files):
     done = subprocess.run([sys.executable, "-m", "planner.cli", "limits", str(files / "bin.yaml")],
                           capture_output=True, text=True, timeout=60, cwd=files, env=env)
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and "NUL" in done.stderr
+
+
+_KILLED = textwrap.dedent("""
+    import os, signal, sys
+    import planner.files as files
+    when = sys.argv[1]
+    real_replace, real_write = os.replace, files._write_temp
+    count = {"renames": 0, "staged": 0}
+
+    def replace(src, dst):
+        if ".tmp" in str(src) and when == "mid-publish":
+            count["renames"] += 1
+            if count["renames"] == 2:  # one file of the new run is in place, the others are not
+                os.kill(os.getpid(), signal.SIGKILL)
+        real_replace(src, dst)
+
+    def write_temp(path, data, tag):
+        count["staged"] += 1
+        if when == "staging" and count["staged"] == 2:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real_write(path, data, tag)
+
+    os.replace, files._write_temp = replace, write_temp
+    from planner.cli import main
+    sys.exit(main(sys.argv[2:]))
+""")
+
+
+@pytest.mark.parametrize("when", ["staging", "mid-publish"])
+def test_kill_9_during_the_writes_never_leaves_an_undetectable_mix(files, when):
+    out = files / "o"
+    argv = ["verify", "--map", str(files / "m.yaml"), "--vehicle", "auriga-alpha-like", str(files / "p.json"),
+            "--out", str(out / "v.json"), "--geojson", str(out / "v.geojson")]
+    assert main(argv) == 0
+    first = {p: json.loads((out / p).read_text()) for p in ("v.json", "v.geojson")}
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    done = subprocess.run([sys.executable, "-c", _KILLED, when, *argv], capture_output=True, text=True,
+                          timeout=120, cwd=files, env=env)
+    assert done.returncode == -9, done.stderr[-2000:]
+    now = {p: json.loads((out / p).read_text()) for p in ("v.json", "v.geojson")}
+    ids = {now["v.json"]["provenance"]["run_id"], now["v.geojson"]["run_id"]}
+    if when == "staging":  # killed before any rename: the previous run's set, whole
+        assert now == first
+    else:  # killed between two renames: the mix is there, and the two run ids say so
+        assert len(ids) == 2
