@@ -17,13 +17,21 @@ from __future__ import annotations
 import os
 import secrets
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["write_atomic", "atomic_path", "temporary_beside", "publish_temporary", "check_output_path",
-           "OutputSet", "new_run_id"]
+__all__ = [
+    "OutputSet",
+    "atomic_path",
+    "check_output_path",
+    "new_run_id",
+    "publish_temporary",
+    "temporary_beside",
+    "write_atomic",
+]
 
 
 def new_run_id() -> str:
@@ -209,7 +217,7 @@ class OutputSet:
             tmp.unlink(missing_ok=True)
         self._staged = []
 
-    def __enter__(self) -> "OutputSet":
+    def __enter__(self) -> OutputSet:
         return self
 
     def __exit__(self, *exc) -> None:

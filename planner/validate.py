@@ -30,27 +30,28 @@ import json
 import math
 import numbers
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
 from .errors import InputError
 
 __all__ = [
-    "Limits",
     "LIMITS",
-    "real",
-    "integer",
+    "Limits",
     "boolean",
     "choice",
-    "text",
-    "read_text",
-    "read_yaml",
+    "integer",
+    "parse_json",
     "parse_yaml",
     "read_json",
-    "parse_json",
+    "read_text",
+    "read_yaml",
+    "real",
+    "text",
 ]
 
 

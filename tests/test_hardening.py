@@ -23,8 +23,8 @@ from hypothesis import strategies as st
 from planner.cli import main
 from planner.errors import ConfigError, InputError, MapError, PathError, VehicleError
 from planner.files import OutputSet, check_output_path
-from planner.path import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid, load_map, save_map
+from planner.path import Pose, Segment, TractorPath
 from planner.pathio import load_path, path_to_dict
 from planner.pipeline import PlanRequest, plan
 from planner.validate import LIMITS, parse_json, parse_yaml, read_yaml
@@ -250,11 +250,10 @@ def test_an_error_while_staging_leaves_the_previous_run_untouched(tmp_path):
     def fail(tmp):
         raise OSError(28, "No space left on device")
 
-    with pytest.raises(OSError):
-        with OutputSet("r2") as outputs:
-            outputs.add(tmp_path / "plan.json", "new")
-            outputs.add_file(tmp_path / "plan.png", fail)
-            outputs.publish()
+    with pytest.raises(OSError), OutputSet("r2") as outputs:
+        outputs.add(tmp_path / "plan.json", "new")
+        outputs.add_file(tmp_path / "plan.png", fail)
+        outputs.publish()
     assert (tmp_path / "plan.json").read_text() == "old"
     assert not list(tmp_path.glob(".*"))
 
