@@ -9,13 +9,18 @@ from planner.errors import VehicleError
 from planner.vehicle import Body, Tractor, Trailer, Vehicle
 
 # The default run is deterministic: the same examples on every machine and every run, no example
-# database. Exploration (new random examples, more of them) is opt-in:
-#   HYPOTHESIS_PROFILE=explore python -m pytest -m slow ...
+# database. Exploration (new random examples, more of them) comes with the slow runs,
+# `python -m pytest -m slow`, or on request: HYPOTHESIS_PROFILE=explore python -m pytest ...
 settings.register_profile("default", derandomize=True, database=None, print_blob=True, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile("explore", derandomize=False, max_examples=500, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+def pytest_configure(config):
+    if config.getoption("markexpr", "").strip() == "slow" and "HYPOTHESIS_PROFILE" not in os.environ:
+        settings.load_profile("explore")
 
 
 @st.composite
