@@ -65,9 +65,10 @@ class Limits:
     Attributes
     ----------
     max_trailers : int
-        12. The steering-limit analysis (:func:`planner.steering.steering_limit`)
-        takes 0.45 s for a 12-cart tugger train and 28 s for 16 on one core
-        (measured); the README's benchmarks go to 10.
+        12. The steering-limit analysis (:func:`planner.steering.steering_limit`),
+        which every plan runs first, took 0.45 s for a 12-cart tugger train on
+        a quiet core and at most 2.2 s over random 12-trailer chains (measured);
+        it took 28 s for 16 carts and 44 s for 20. The README's benchmarks go to 10.
     min_length, max_length : float
         1 mm and 100 m: every body dimension, tongue and hitch offset. Below a
         millimetre the map cannot resolve the body; above 100 m no road or yard
