@@ -8,12 +8,12 @@ usual forward/backward passes over the nodes: ``v_(k+1)^2 <= v_k^2 + 2 a ds``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import ConfigError
+from .validate import real
 from .kinematics import ChainTrajectory
 
 __all__ = ["SpeedLimits", "Trajectory", "speed_profile"]
@@ -28,10 +28,11 @@ class SpeedLimits:
     max_lateral_acceleration: float = 0.5
 
     def __post_init__(self):
-        for name in ("max_speed", "max_acceleration", "max_lateral_acceleration"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and value > 0 and math.isfinite(value)):
-                raise ConfigError(name, value, "must be a positive number")
+        # 100 m/s and 100 m/s^2 are far beyond any towing vehicle; the bound keeps times finite
+        for name, unit in (("max_speed", "m/s"), ("max_acceleration", "m/s^2"),
+                           ("max_lateral_acceleration", "m/s^2")):
+            object.__setattr__(self, name, real(getattr(self, name), name, ConfigError, low=0.0, low_open=True,
+                                                high=100.0, unit=unit))
 
 
 @dataclass(frozen=True)
