@@ -27,8 +27,11 @@ import fcl
 import numpy as np
 
 from planner.errors import ConfigError, VehicleError
+from planner.validate import real
 from planner.footprint import clearance_lower_bound, covering_circles
-from planner.geometry import box_corners  # re-exported: one definition of a box's corners
+from planner.geometry import (
+    box_corners,  # re-exported: one definition of a box's corners
+)
 from planner.maps import OccupancyGrid
 
 __all__ = [
@@ -429,9 +432,5 @@ def _transforms(centers: np.ndarray, yaws: np.ndarray) -> tuple[np.ndarray, np.n
 def _box_object(half_length: float, half_width: float, thickness: float) -> fcl.CollisionObject:
     sizes = []
     for name, value in (("half_length", half_length), ("half_width", half_width)):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise VehicleError(name, value, "must be a number [m]")
-        if not math.isfinite(value) or value <= 0:
-            raise VehicleError(name, value, "must be a finite length > 0 [m]")
-        sizes.append(float(value))
+        sizes.append(real(value, name, VehicleError, low=0.0, low_open=True, unit="m"))
     return fcl.CollisionObject(fcl.Box(2.0 * sizes[0], 2.0 * sizes[1], thickness))

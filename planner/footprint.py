@@ -16,6 +16,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from planner.errors import VehicleError
+from planner.validate import real
 from planner.maps import OccupancyGrid
 
 __all__ = ["covering_circles", "clearance_lower_bound", "FieldBuffer", "field_buffer", "scalar_validity"]
@@ -27,12 +28,7 @@ _ROUNDING_SLACK = 1e-9
 
 
 def _half_size(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise VehicleError(name, value, "must be a number [m]")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise VehicleError(name, value, "must be a finite length > 0 [m]")
-    return value
+    return real(value, name, VehicleError, low=0.0, low_open=True, unit="m")
 
 
 def covering_circles(half_length: float, half_width: float, n: int | None = None) -> tuple[np.ndarray, float]:
