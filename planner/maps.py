@@ -389,11 +389,13 @@ def load_map(yaml_path: str | os.PathLike, *, unknown_is_occupied: bool = True) 
     Raises
     ------
     MapError
-        Naming the field and value: unreadable or invalid YAML, a missing or
-        unknown key, an origin without exactly 3 numbers, a non-number, a
-        resolution <= 0, thresholds outside [0, 1] or ``free_thresh >=
-        occupied_thresh``, an unknown mode, and a missing, unreadable or non-image
-        image file.
+        Naming the field and value: unreadable or invalid YAML (read under
+        :func:`planner.validate.read_yaml`: at most 1 MiB, no anchors, aliases
+        or duplicate keys), a missing or unknown key, an origin without exactly
+        3 numbers, a non-number, a resolution outside [0.001, 10] m per cell,
+        thresholds outside [0, 1] or ``free_thresh >= occupied_thresh``, an
+        unknown mode, an image of more than :attr:`planner.validate.Limits.max_cells`
+        cells, and a missing, unreadable or non-image image file.
     """
     if not isinstance(yaml_path, (str, os.PathLike)) or not str(yaml_path):
         raise MapError("yaml_path", yaml_path, "must be the path of a map YAML file")
