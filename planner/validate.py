@@ -26,6 +26,7 @@ tongue = True: must be a number
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import numbers
@@ -304,6 +305,7 @@ def read_text(path: Any, field: str, error: type[InputError], *, max_bytes: int)
         _fail(error, field, src, f"is not UTF-8 text (byte {exc.start}; a binary file?)", None)
 
 
+@functools.lru_cache(maxsize=1)
 def _yaml_loader():
     import yaml
 
@@ -359,22 +361,17 @@ def _yaml_loader():
     return _Loader
 
 
-_LOADER: list = []
-
-
 def parse_yaml(source_text: str, error: type[InputError], source: str) -> Any:
     """Parse YAML text under the reading policy; errors are one line naming the line number."""
     import yaml
 
-    if not _LOADER:
-        _LOADER.append(_yaml_loader())
     if len(source_text.encode("utf-8", "surrogatepass")) > LIMITS.max_yaml_bytes:
         _fail(error, "yaml", source, f"is larger than {LIMITS.max_yaml_bytes} bytes", None)
     if "\0" in source_text:
         _fail(error, "yaml", source, "contains a NUL byte (a binary file?)", None)
     loader = None
     try:
-        loader = _LOADER[0](source_text)  # the reader refuses unprintable characters here
+        loader = _yaml_loader()(source_text)  # the reader refuses unprintable characters here
         return loader.get_single_data()
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
