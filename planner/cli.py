@@ -202,8 +202,9 @@ class _cli_names:
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None and issubclass(exc_type, InputError) and exc.field in self.flags:
-            raise type(exc)(self.flags[exc.field], exc.value, exc.reason, exc.source) from None
+        name = exc.field.split("[")[0] if exc_type is not None and issubclass(exc_type, InputError) else None
+        if name in self.flags:  # initial_joint_angles[1] -> --start-joints
+            raise type(exc)(self.flags[name], exc.value, exc.reason, exc.source) from None
         return False
 
 

@@ -156,26 +156,6 @@ class PlanRequest:
         unit = self.goal_unit
         if not (unit in ("tractor", "last") or (isinstance(unit, int) and not isinstance(unit, bool) and unit >= 0)):
             raise ConfigError("goal_unit", unit, "must be 'tractor', 'last' or a unit index >= 0 (0 = tractor)")
-        for name in ("goal_position_tolerance", "search_resolution"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(name, value, "must be a positive number of metres")
-        for name in ("goal_heading_tolerance", "search_heading_resolution", "search_joint_resolution"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and 0 < value < math.pi):
-                raise ConfigError(name, value, "must be in (0, pi) rad")
-        if not (isinstance(self.stage1_attempts, int) and self.stage1_attempts >= 1):
-            raise ConfigError("stage1_attempts", self.stage1_attempts, "must be an integer >= 1")
-        if not (isinstance(self.stage1_share, (int, float)) and 0 < self.stage1_share <= 1):
-            raise ConfigError("stage1_share", self.stage1_share, "must be in (0, 1]")
-        if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
-                                                    and not isinstance(self.max_expansions, bool)
-                                                    and self.max_expansions > 0):
-            raise ConfigError("max_expansions", self.max_expansions, "must be a positive integer")
-        if self.initial_joint_angles is not None:
-            angles = tuple(self.initial_joint_angles)
-            if not all(isinstance(a, (int, float)) and math.isfinite(a) for a in angles):
-                raise ConfigError("initial_joint_angles", angles, "must be finite numbers (rad)")
 
     def to_dict(self) -> dict:
         return {
@@ -250,6 +230,21 @@ def _check_request(request: "PlanRequest") -> None:
                                   unit="m"))
     if not isinstance(request.speed, SpeedLimits):
         raise err("speed", request.speed, "must be a SpeedLimits")
+    if not isinstance(request.repair, RepairPolicy):
+        raise err("repair", request.repair, "must be a RepairPolicy")
+    # stage 2 (the chain-state search)
+    for name in ("goal_position_tolerance", "search_resolution"):
+        fix(name, val.length(getattr(request, name), name, err))
+    for name in ("goal_heading_tolerance", "search_heading_resolution", "search_joint_resolution"):
+        fix(name, val.real(getattr(request, name), name, err, low=0.0, high=math.pi, low_open=True,
+                           high_open=True, unit="rad"))
+    fix("chain_search", val.boolean(request.chain_search, "chain_search", err))
+    fix("stage1_attempts", val.integer(request.stage1_attempts, "stage1_attempts", err, low=1,
+                                       high=val.LIMITS.max_attempts))
+    fix("stage1_share", val.real(request.stage1_share, "stage1_share", err, low=0.0, low_open=True, high=1.0))
+    if request.max_expansions is not None:
+        fix("max_expansions", val.integer(request.max_expansions, "max_expansions", err, low=1,
+                                          high=val.LIMITS.max_iterations))
 
 
 @dataclass(frozen=True)
