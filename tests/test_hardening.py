@@ -300,12 +300,14 @@ def test_vehicle_whose_nonadjacent_bodies_overlap_is_refused(files, capsys):
 
 @pytest.mark.parametrize("field", ["radius_margin", "tractor_clearance", "improve_time", "align_tolerance",
                                    "obstacle_clearance", "unit_clearance", "time_limit", "max_attempts",
-                                   "max_iterations", "seed", "verify_step", "allow_reverse", "align"])
+                                   "max_iterations", "seed", "verify_step", "allow_reverse", "align",
+                                   "stage1_attempts", "stage1_share", "max_expansions", "goal_position_tolerance",
+                                   "search_resolution", "goal_heading_tolerance", "chain_search"])
 @pytest.mark.parametrize("value", [None, "1", True, float("nan"), float("inf"), -1, 1e300])
 def test_plan_request_fields_raise_typed_errors(field, value):
-    if field in ("improve_time", "max_iterations", "verify_step") and value is None:
-        return  # None is the documented default of these three
-    if field in ("allow_reverse", "align") and value is True:
+    if field in ("improve_time", "max_iterations", "verify_step", "max_expansions") and value is None:
+        return  # None is the documented default of these
+    if field in ("allow_reverse", "align", "chain_search") and value is True:
         return
     with pytest.raises(ConfigError) as info:
         PlanRequest(start=Pose(0, 0, 0), goal=Pose(1, 0, 0), **{field: value})
