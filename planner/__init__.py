@@ -39,6 +39,10 @@ _EXPORTS = {
     "PlanStatus": "pipeline",
     "SpeedLimits": "trajectory",
     "load_path": "pathio",
+    "matrix": "matrices",
+    "MatrixTable": "matrices",
+    "MatrixRow": "matrices",
+    "load_stations": "stations",
     # issue 12: what other tools read and write
     "check_pose": "posecheck",
     "PoseCheck": "posecheck",

@@ -12,6 +12,7 @@ from typing import Sequence
 
 from .bench.command import register as register_bench
 from .errors import ConfigError, InputError, OptionalDependencyError, TrailerPlannerError
+from .matrix_cli import register as register_matrix
 
 __all__ = ["main"]
 
@@ -254,8 +255,9 @@ class _cli_names:
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None and issubclass(exc_type, InputError) and exc.field in self.flags:
-            raise type(exc)(self.flags[exc.field], exc.value, exc.reason, exc.source) from None
+        name = exc.field.split("[")[0] if exc_type is not None and issubclass(exc_type, InputError) else None
+        if name in self.flags:  # initial_joint_angles[1] -> --start-joints
+            raise type(exc)(self.flags[name], exc.value, exc.reason, exc.source) from None
         return False
 
 
@@ -717,6 +719,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
 
     register_bench(sub)  # the suite, in planner/bench/ with its scenarios, is imported only when it runs
+    register_matrix(sub)
     return parser
 
 

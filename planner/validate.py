@@ -26,31 +26,33 @@ tongue = True: must be a number
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import numbers
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
 from .errors import InputError
 
 __all__ = [
-    "Limits",
     "LIMITS",
-    "real",
-    "integer",
+    "Limits",
     "boolean",
     "choice",
-    "text",
-    "read_text",
-    "read_yaml",
+    "integer",
+    "parse_json",
     "parse_yaml",
     "read_json",
-    "parse_json",
+    "read_text",
+    "read_yaml",
+    "real",
+    "text",
 ]
 
 
@@ -64,9 +66,10 @@ class Limits:
     Attributes
     ----------
     max_trailers : int
-        12. The steering-limit analysis (:func:`planner.steering.steering_limit`)
-        takes 0.45 s for a 12-cart tugger train and 28 s for 16 on one core
-        (measured); the README's benchmarks go to 10.
+        12. The steering-limit analysis (:func:`planner.steering.steering_limit`),
+        which every plan runs first, took 0.45 s for a 12-cart tugger train on
+        a quiet core and at most 2.2 s over random 12-trailer chains (measured);
+        it took 28 s for 16 carts and 44 s for 20. The README's benchmarks go to 10.
     min_length, max_length : float
         1 mm and 100 m: every body dimension, tongue and hitch offset. Below a
         millimetre the map cannot resolve the body; above 100 m no road or yard
@@ -302,6 +305,7 @@ def read_text(path: Any, field: str, error: type[InputError], *, max_bytes: int)
         _fail(error, field, src, f"is not UTF-8 text (byte {exc.start}; a binary file?)", None)
 
 
+@functools.lru_cache(maxsize=1)
 def _yaml_loader():
     import yaml
 
@@ -357,9 +361,6 @@ def _yaml_loader():
     return _Loader
 
 
-_LOADER: list = []
-
-
 def parse_yaml(source_text: str, error: type[InputError], source: str, *, max_bytes: int | None = None) -> Any:
     """Parse YAML text under the reading policy; errors are one line naming the line number.
 
@@ -368,8 +369,6 @@ def parse_yaml(source_text: str, error: type[InputError], source: str, *, max_by
     """
     import yaml
 
-    if not _LOADER:
-        _LOADER.append(_yaml_loader())
     limit = LIMITS.max_yaml_bytes if max_bytes is None else int(max_bytes)
     if len(source_text.encode("utf-8", "surrogatepass")) > limit:
         _fail(error, "yaml", source, f"is larger than {limit} bytes", None)
@@ -377,7 +376,7 @@ def parse_yaml(source_text: str, error: type[InputError], source: str, *, max_by
         _fail(error, "yaml", source, "contains a NUL byte (a binary file?)", None)
     loader = None
     try:
-        loader = _LOADER[0](source_text)  # the reader refuses unprintable characters here
+        loader = _yaml_loader()(source_text)  # the reader refuses unprintable characters here
         return loader.get_single_data()
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
