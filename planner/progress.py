@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, TextIO
+from typing import TextIO
 
 __all__ = ["Progress", "ProgressBar", "ProgressCallback", "TerminalProgress"]
 
