@@ -1,50 +1,77 @@
 """trailer-planner: steering-feasible paths for a tractor pulling passive trailers.
 
 The names below are imported lazily, so ``import planner`` stays cheap and
-never pulls in OMPL, fcl or rerun until they are used.
+never pulls in OMPL, fcl or rerun until they are used. Type checkers see them
+through the ``TYPE_CHECKING`` imports, which never run.
 
 Examples
 --------
 >>> import planner
 >>> round(planner.steering_limit(planner.load_vehicle("auriga-alpha-like")).gamma_max, 2)
 0.41
+>>> issubclass(planner.errors.ConfigError, planner.errors.InputError)
+True
 """
 
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING, Any
+
+from . import errors
 
 __version__ = "0.1.0"
+
+if TYPE_CHECKING:
+    from .kinematics import ChainTrajectory, simulate
+    from .maps import OccupancyGrid, load_any, load_map, save_map
+    from .path import Pose, SampledPath, Segment, TractorPath
+    from .pathio import load_path
+    from .pipeline import PlanRequest, PlanResult, PlanStatus, plan
+    from .repair import RepairPolicy
+    from .steering import SteeringLimit, steering_limit
+    from .trajectory import SpeedLimits, Trajectory
+    from .vehicle import Body, Tractor, Trailer, Vehicle, load_vehicle, preset_names
+    from .verification import VerificationReport, VerifyOptions, Violation, ViolationKind, verify
 
 _EXPORTS = {
     "load_vehicle": "vehicle",
     "Vehicle": "vehicle",
+    "Body": "vehicle",
+    "Tractor": "vehicle",
+    "Trailer": "vehicle",
     "preset_names": "vehicle",
     "Pose": "path",
     "Segment": "path",
     "TractorPath": "path",
     "SampledPath": "path",
     "simulate": "kinematics",
+    "ChainTrajectory": "kinematics",
     "steering_limit": "steering",
     "SteeringLimit": "steering",
     "load_map": "maps",
     "load_any": "maps",
+    "save_map": "maps",
     "OccupancyGrid": "maps",
     "verify": "verification",
     "VerifyOptions": "verification",
     "VerificationReport": "verification",
+    "Violation": "verification",
+    "ViolationKind": "verification",
     "plan": "pipeline",
     "PlanRequest": "pipeline",
     "PlanResult": "pipeline",
     "PlanStatus": "pipeline",
+    "RepairPolicy": "repair",
     "SpeedLimits": "trajectory",
+    "Trajectory": "trajectory",
     "load_path": "pathio",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = sorted([*_EXPORTS, "errors"])
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     module = _EXPORTS.get(name)
     if module is None:
         raise AttributeError(f"module 'planner' has no attribute {name!r}")
@@ -53,5 +80,5 @@ def __getattr__(name: str):
     return value
 
 
-def __dir__():
+def __dir__() -> list[str]:
     return sorted(list(globals()) + __all__)
