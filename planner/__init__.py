@@ -68,7 +68,40 @@ _EXPORTS = {
     "load_path": "pathio",
 }
 
-__all__ = sorted([*_EXPORTS, "errors"])
+__all__ = [
+    "Body",
+    "ChainTrajectory",
+    "OccupancyGrid",
+    "PlanRequest",
+    "PlanResult",
+    "PlanStatus",
+    "Pose",
+    "RepairPolicy",
+    "SampledPath",
+    "Segment",
+    "SpeedLimits",
+    "SteeringLimit",
+    "Tractor",
+    "TractorPath",
+    "Trailer",
+    "Trajectory",
+    "Vehicle",
+    "VerificationReport",
+    "VerifyOptions",
+    "Violation",
+    "ViolationKind",
+    "errors",
+    "load_any",
+    "load_map",
+    "load_path",
+    "load_vehicle",
+    "plan",
+    "preset_names",
+    "save_map",
+    "simulate",
+    "steering_limit",
+    "verify",
+]
 
 
 def __getattr__(name: str) -> Any:

@@ -27,7 +27,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .interunit import effective_joint_limits, nonadjacent_clearance
-from .kinematics import simulate, steady_curvatures, steady_joint_angles
+from .kinematics import ChainTrajectory, simulate, steady_curvatures, steady_joint_angles
 from .path import Pose, Segment, TractorPath
 from .vehicle import Vehicle
 
@@ -40,6 +40,8 @@ __all__ = [
     "back_propagated_limit",
     "steering_limit",
     "step_response",
+    "StepManoeuvre",
+    "step_manoeuvre",
 ]
 
 DEFAULT_TOLERANCE = 1e-4  # 1/m
@@ -368,6 +370,60 @@ def _dynamic_threshold(vehicle: Vehicle, first_failure: StepResponse, tolerance:
     if r_lo is None:
         r_lo = step_response(vehicle, lo)
     return lo, r_lo, r_hi
+
+
+@dataclass(frozen=True)
+class StepManoeuvre:
+    """The step behind a steering limit, with the chain's poses along it (for review).
+
+    Attributes
+    ----------
+    step : StepResponse or None
+        The response from the -gamma_0m equilibrium to +gamma_0m: the dynamic
+        analysis' own when it ran, else computed here; ``None`` without
+        trailers or without a finite limit.
+    trajectory : ChainTrajectory or None
+        The same manoeuvre simulated again for every unit's pose (the step
+        response keeps only joint angles).
+    """
+
+    step: StepResponse | None
+    trajectory: ChainTrajectory | None
+
+
+def step_manoeuvre(limit: SteeringLimit, vehicle: Vehicle) -> StepManoeuvre:
+    """The step response at ``limit.gamma_max`` and the chain driving it.
+
+    Parameters
+    ----------
+    limit : SteeringLimit
+        From :func:`steering_limit` for ``vehicle``.
+    vehicle : Vehicle
+
+    Returns
+    -------
+    StepManoeuvre
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> v = load_vehicle("auriga-alpha-like")
+    >>> m = step_manoeuvre(steering_limit(v), v)
+    >>> m.step.feasible, m.trajectory.poses.shape[1]
+    (True, 3)
+    """
+    gamma = float(limit.gamma_max)
+    step = limit.step
+    if vehicle.n_trailers and (step is None or len(step.s) < 2) and math.isfinite(gamma):
+        step = step_response(vehicle, gamma)  # no dynamic analysis ran: show the step all the same
+    traj = None
+    if step is not None and len(step.s) > 1 and math.isfinite(gamma):
+        theta0 = steady_joint_angles(vehicle, -gamma)
+        length = float(step.s[-1] - step.s[0])
+        ds = float(np.median(np.diff(step.s))) if len(step.s) > 2 else 0.02
+        traj = simulate(vehicle, TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),)),
+                        step=max(ds, 1e-3), initial_joint_angles=theta0)
+    return StepManoeuvre(step, traj)
 
 
 @lru_cache(maxsize=256)

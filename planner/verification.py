@@ -41,6 +41,7 @@ __all__ = [
     "VerifyOptions",
     "VerificationReport",
     "verify",
+    "clearance_series",
 ]
 
 
@@ -269,6 +270,41 @@ class VerificationReport:
 def _finite(x):
     x = float(x)
     return x if math.isfinite(x) else None
+
+
+def clearance_series(report: VerificationReport, grid: OccupancyGrid,
+                     idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Cheap obstacle clearance of every unit along the path: a lower bound, not the exact value.
+
+    Looks the distance field up at each unit's covering circles, minus their
+    radius (:func:`planner.footprint.clearance_lower_bound`), the bound that
+    :func:`verify` screens every node with; the exact minimum of each unit is
+    in ``report.obstacle_clearance``.
+
+    Parameters
+    ----------
+    report : VerificationReport
+    grid : OccupancyGrid
+        The map the report was made on.
+    idx : ndarray of int, optional
+        Nodes of ``report.trajectory`` to evaluate; default every node.
+
+    Returns
+    -------
+    s : ndarray (K,)
+        Tractor arc length (m) of the evaluated nodes.
+    clearance : ndarray (K, n+1)
+        Lower bound (m) of every unit's clearance; negative inside obstacles.
+    """
+    traj = report.trajectory
+    if idx is None:
+        idx = np.arange(len(traj.s))
+    poses = traj.poses[idx]
+    centres = unit_centres(report.vehicle, poses)
+    out = np.empty((len(idx), traj.poses.shape[1]))
+    for u, body in enumerate(report.vehicle.bodies):
+        out[:, u] = clearance_lower_bound(grid, centres[:, u], poses[:, u, 2], body.half_length, body.half_width)
+    return traj.s[idx], out
 
 
 def _runs(mask: np.ndarray):

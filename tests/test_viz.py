@@ -31,13 +31,12 @@ from rerun.chunk import RrdReader  # noqa: E402
 from viz.plots import plot_plan, plot_profiles, plot_verification  # noqa: E402
 from viz.recording import (  # noqa: E402
     S_TIMELINE,
-    SAMPLE_SPACING,
     TIME_TIMELINE,
     record_limits,
     record_plan,
     record_verification,
-    sample_indices,
 )
+from viz.style import SAMPLE_SPACING, sample_indices  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 RERUN_CLI = Path(sys.executable).with_name("rerun")
@@ -299,7 +298,7 @@ def test_pictures_have_content(tmp_path, report, grid):
         assert spread > 20.0, path  # not a blank page
         assert colours >= 12, path  # map, several units, markers: many distinct colours
     # every unit's colour appears in the swept-path picture
-    from viz.recording import unit_colour
+    from viz.style import unit_colour
 
     image, _, _ = _image_stats(swept)
     for u in range(report.vehicle.n_units):

@@ -2,9 +2,9 @@
 
 Figures are drawn on an Agg canvas directly (no pyplot), so nothing here
 depends on a display or changes matplotlib's global backend, and files are
-written atomically (:func:`viz.recording.write_file_atomic`).
+written atomically (:func:`planner.outputs.write_atomic`).
 
-Colours per unit are those of the rerun recordings (:data:`viz.recording.UNIT_COLOURS`).
+Colours per unit are those of the rerun recordings (:mod:`viz.style`).
 """
 
 from __future__ import annotations
@@ -18,14 +18,15 @@ import numpy as np
 
 from planner.errors import OptionalDependencyError
 
-from .recording import (
+from planner.outputs import write_atomic
+from planner.verification import clearance_series
+
+from .style import (
     ATTEMPT_COLOUR,
     FORBIDDEN_COLOUR,
     PATH_FORWARD,
     PATH_REVERSE,
     VIOLATION_COLOURS,
-    clearance_series,
-    write_file_atomic,
     sample_indices,
     unit_colour,
 )
@@ -55,7 +56,7 @@ def _save(fig, canvas_cls, png_path) -> Path:
     buf = io.BytesIO()
     # "tight" keeps the legends placed outside the axes inside the picture
     fig.savefig(buf, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15)
-    return write_file_atomic(png_path, buf.getvalue())
+    return write_atomic(png_path, buf.getvalue())
 
 
 def _unpack(result_or_report):
@@ -396,7 +397,7 @@ def plot_profiles(report, png_path: str | os.PathLike, *, grid=None) -> Path:
     _shade_reverse(ax2, s, traj.direction)
     top = 0.0
     if grid is not None:
-        s_lb, lower = clearance_series(report, grid)
+        s_lb, lower = clearance_series(report, grid, sample_indices(report.trajectory.s))
         for u, name in enumerate(names):
             ax2.plot(s_lb, lower[:, u], color=_rgb(unit_colour(u)), lw=1.2, label=f"{name} (lower bound)")
         top = float(np.nanmax(lower)) if lower.size else 0.0

@@ -41,47 +41,33 @@ from typing import Any, Sequence
 import numpy as np
 
 from planner.errors import OptionalDependencyError
-from planner.outputs import write_atomic
+from planner.verification import clearance_series
+
+from .style import (
+    ATTEMPT_COLOUR,
+    FORBIDDEN_COLOUR,
+    PATH_FORWARD,
+    PATH_REVERSE,
+    VIOLATION_COLOURS,
+    mm_keys,
+    sample_indices,
+    unit_colour,
+    unit_slug,
+)
 
 __all__ = [
     "APPLICATION_ID",
     "S_TIMELINE",
     "TIME_TIMELINE",
-    "SAMPLE_SPACING",
-    "UNIT_COLOURS",
     "RecordingSummary",
     "record_limits",
     "record_verification",
     "record_plan",
-    "sample_indices",
-    "clearance_series",
-    "unit_colour",
-    "unit_slug",
-    "write_file_atomic",
 ]
 
 APPLICATION_ID = "trailer-planner"
 S_TIMELINE = "s_mm"  # sequence: tractor arc length in millimetres
 TIME_TIMELINE = "time"  # duration: seconds along the speed profile
-SAMPLE_SPACING = 0.05  # m of tractor travel between logged steps
-
-# One colour per unit, shared with viz.plots so a unit looks the same everywhere
-# (tab10 without its grey, which the occupancy map already uses).
-UNIT_COLOURS = (
-    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-    (140, 86, 75), (227, 119, 194), (188, 189, 34), (23, 190, 207),
-)
-PATH_FORWARD = (20, 60, 220)
-PATH_REVERSE = (200, 0, 160)
-VIOLATION_COLOURS = {
-    "joint_limit": (230, 120, 0),
-    "unit_obstacle": (220, 0, 0),
-    "unit_unit": (160, 0, 200),
-    "outside_map": (120, 0, 0),
-}
-ATTEMPT_COLOUR = (110, 110, 110)
-FORBIDDEN_COLOUR = (230, 60, 60)
-
 # Layers: with every primitive in one plane, small z offsets decide what is
 # drawn over what in the top-down view.
 _Z_MAP = -0.02
@@ -89,16 +75,6 @@ _Z_ENVELOPE = 0.0
 _Z_PATH = 0.01
 _Z_BODY = 0.02
 _Z_MARK = 0.03
-
-
-def unit_colour(unit: int) -> tuple[int, int, int]:
-    """RGB (0-255) of unit ``unit`` (0: tractor), shared by recordings and plots."""
-    return UNIT_COLOURS[unit % len(UNIT_COLOURS)]
-
-
-def unit_slug(name: str) -> str:
-    """An entity-path part for a unit name (``"trailer 1"`` -> ``"trailer_1"``)."""
-    return "".join(c if c.isalnum() else "_" for c in name.strip().lower()) or "unit"
 
 
 @dataclass(frozen=True)
@@ -128,75 +104,6 @@ class RecordingSummary:
     log_seconds: float
 
 
-# ---------------------------------------------------------------- sampling
-
-
-def sample_indices(s: np.ndarray, spacing: float = SAMPLE_SPACING) -> np.ndarray:
-    """Indices of the nodes to log: the first node at or past every ``spacing`` of ``s``, and the last.
-
-    Parameters
-    ----------
-    s : ndarray (N,)
-        Non-decreasing arc length (m).
-    spacing : float
-        Distance between logged nodes (m).
-
-    Returns
-    -------
-    ndarray of int
-        Increasing indices with distinct millimetre keys ``round(1000 s)``.
-    """
-    s = np.asarray(s, float)
-    if len(s) == 0:
-        return np.zeros(0, int)
-    marks = np.arange(s[0], s[-1], spacing)
-    # a node within 1 µm below a mark counts as reaching it (s is a float sum)
-    idx = np.unique(np.concatenate([np.searchsorted(s, marks - 1e-6, side="left"), [len(s) - 1]]))
-    # two nodes closer than 1 mm would share a timeline key: keep the later one
-    keys = _mm(s[idx])
-    keep = np.concatenate([keys[1:] != keys[:-1], [True]])
-    return idx[keep]
-
-
-def _mm(s) -> np.ndarray:
-    return np.round(np.asarray(s, float) * 1000.0).astype(np.int64)
-
-
-def clearance_series(report, grid, idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Cheap obstacle clearance of every unit along the path: a lower bound, not the exact value.
-
-    Looks the distance field up at each unit's covering circles, minus their
-    radius (:func:`planner.footprint.clearance_lower_bound`); the exact minimum
-    of each unit is in ``report.obstacle_clearance``.
-
-    Parameters
-    ----------
-    report : VerificationReport
-    grid : OccupancyGrid
-    idx : ndarray of int, optional
-        Nodes of ``report.trajectory`` to evaluate; default :func:`sample_indices`.
-
-    Returns
-    -------
-    s : ndarray (K,)
-        Tractor arc length (m) of the evaluated nodes.
-    clearance : ndarray (K, n+1)
-        Lower bound (m) of every unit's clearance; negative inside obstacles.
-    """
-    from planner.footprint import clearance_lower_bound
-
-    traj = report.trajectory
-    if idx is None:
-        idx = sample_indices(traj.s)
-    poses = traj.poses[idx]
-    out = np.empty((len(idx), traj.poses.shape[1]))
-    for u, body in enumerate(report.vehicle.bodies):
-        yaw = poses[:, u, 2]
-        centres = poses[:, u, :2] + body.center_offset * np.stack([np.cos(yaw), np.sin(yaw)], -1)
-        out[:, u] = clearance_lower_bound(grid, centres, yaw, body.half_length, body.half_width)
-    return traj.s[idx], out
-
-
 # ---------------------------------------------------------------- plumbing
 
 
@@ -214,10 +121,6 @@ def _publish(tmp: Path, path: Path) -> Path:
     os.chmod(tmp, 0o666 & ~umask)
     os.replace(tmp, path)
     return path
-
-
-# Byte outputs (pictures) use the library's one atomic writer.
-write_file_atomic = write_atomic
 
 
 def _import_rerun():
@@ -319,7 +222,7 @@ class _Index:
 
     def columns(self, rows: np.ndarray | None = None):
         s = self.s if rows is None else self.s[rows]
-        cols = [self.rr.TimeColumn(S_TIMELINE, sequence=_mm(s))]
+        cols = [self.rr.TimeColumn(S_TIMELINE, sequence=mm_keys(s))]
         if self.t is not None:
             t = self.t if rows is None else self.t[rows]
             cols.append(self.rr.TimeColumn(TIME_TIMELINE, duration=np.asarray(t, float)))
@@ -328,7 +231,7 @@ class _Index:
     def at(self, s_values: Sequence[float]):
         """Timeline columns for arbitrary arc lengths (time interpolated along the profile)."""
         s_values = np.asarray(s_values, float)
-        cols = [self.rr.TimeColumn(S_TIMELINE, sequence=_mm(s_values))]
+        cols = [self.rr.TimeColumn(S_TIMELINE, sequence=mm_keys(s_values))]
         if self.t is not None:
             cols.append(self.rr.TimeColumn(TIME_TIMELINE, duration=np.interp(s_values, self.s, self.t)))
         return cols
@@ -798,24 +701,13 @@ def record_limits(limit, vehicle, path: str | os.PathLike) -> RecordingSummary:
         When rerun-sdk is not installed.
     """
     rr, rrb = _import_rerun()
-    from planner.kinematics import simulate, steady_joint_angles
-    from planner.path import Pose, Segment, TractorPath
-    from planner.steering import step_response
+    from planner.steering import step_manoeuvre
 
     started = time.perf_counter()
     gamma = float(limit.gamma_max)
-    step = limit.step
-    if vehicle.n_trailers and (step is None or len(step.s) < 2) and math.isfinite(gamma):
-        step = step_response(vehicle, gamma)  # no dynamic analysis ran: show the step all the same
+    manoeuvre = step_manoeuvre(limit, vehicle)
+    step, traj = manoeuvre.step, manoeuvre.trajectory
     limits = np.array([j.effective_joint_limit for j in limit.joints])
-    traj = None
-    if step is not None and len(step.s) > 1 and math.isfinite(gamma):
-        theta0 = steady_joint_angles(vehicle, -gamma)
-        length = float(step.s[-1] - step.s[0])
-        # the same manoeuvre as the step response, simulated again for the poses it does not keep
-        ds = float(np.median(np.diff(step.s))) if len(step.s) > 2 else 0.02
-        traj = simulate(vehicle, TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),)),
-                        step=max(ds, 1e-3), initial_joint_angles=theta0)
     rid = _digest("limits", vehicle.name, gamma, limits, step.joint_angles if step is not None else None)
     names = ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1))
     focus = traj.poses[:, :, :2].reshape(-1, 2) if traj is not None else np.zeros((1, 2))

@@ -1,0 +1,154 @@
+"""The house rules of the source tree, read from the imports (``ast``, nothing is imported).
+
+* One way: a planner module imports only modules earlier in :data:`ORDER`
+  (at module level or inside functions), so there is no cycle; the README's
+  Layout picture is this list.
+* One adapter per outside library: ompl only in ``planner/planning.py``, fcl
+  only in ``planner/collision.py``, rerun only in ``viz/recording.py``,
+  matplotlib only in ``viz/plots.py``.
+* ``viz`` depends on planner, never the reverse, except the CLI, which loads
+  it lazily for ``--rrd`` / ``--png``.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# the one-way order of the library: each module may import only modules before it
+ORDER = (
+    "errors", "geometry", "outputs",
+    "path", "vehicle", "maps",
+    "kinematics", "segments", "interunit", "footprint",
+    "collision", "offtracking", "steering", "trajectory", "planning",
+    "verification", "repair", "pathio", "pipeline",
+    "scenarios", "bench_cli", "cli",
+)
+
+ADAPTERS = {
+    "ompl": {"planner/planning.py"},
+    "fcl": {"planner/collision.py"},
+    "rerun": {"viz/recording.py"},
+    "matplotlib": {"viz/plots.py"},
+}
+
+# modules allowed to reach viz/ or benchmarks/ lazily (inside a function)
+LAZY_UPWARD = {"cli": {"viz"}, "bench_cli": {"benchmarks"}}
+
+
+def _sources(folder: str) -> list[Path]:
+    return sorted((ROOT / folder).glob("*.py"))
+
+
+def _type_checking_block(node: ast.AST) -> bool:
+    return isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+
+
+def _imports(path: Path) -> list[tuple[str, bool]]:
+    """``(absolute module name, at module level)`` for every import of a file.
+
+    Imports under ``if TYPE_CHECKING:`` never run and are skipped.
+    """
+    tree = ast.parse(path.read_text(), filename=str(path))
+    package = path.parent.name
+    skipped = {id(n) for block in ast.walk(tree) if _type_checking_block(block) for n in ast.walk(block)}
+    top_level = {id(n) for n in tree.body}
+    for block in tree.body:
+        if isinstance(block, (ast.If, ast.Try)) and not _type_checking_block(block):
+            top_level.update(id(n) for n in ast.walk(block))
+    out = []
+    for node in ast.walk(tree):
+        if id(node) in skipped:
+            continue
+        if isinstance(node, ast.Import):
+            out.extend((alias.name, id(node) in top_level) for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package if node.level == 1 else ""
+                if node.module:
+                    out.append((f"{base}.{node.module}", id(node) in top_level))
+                else:  # from . import x
+                    out.extend((f"{base}.{alias.name}", id(node) in top_level) for alias in node.names)
+            elif node.module:
+                out.append((node.module, id(node) in top_level))
+    return out
+
+
+def _planner_graph() -> dict[str, set[str]]:
+    graph: dict[str, set[str]] = {}
+    for path in _sources("planner"):
+        if path.stem == "__init__":
+            continue
+        deps = set()
+        for name, _ in _imports(path):
+            parts = name.split(".")
+            if parts[0] == "planner" and len(parts) > 1:
+                deps.add(parts[1])
+        graph[path.stem] = deps - {path.stem}
+    return graph
+
+
+def test_the_order_names_every_library_module_once():
+    assert len(set(ORDER)) == len(ORDER)
+    # a new module belongs somewhere in the picture (modules of other branches may be
+    # placed later: they are still held to having no cycle below)
+    missing = [m for m in ORDER if not (ROOT / "planner" / f"{m}.py").is_file()]
+    assert not missing, f"ORDER names modules that do not exist: {missing}"
+
+
+def test_planner_imports_point_one_way():
+    graph = _planner_graph()
+    rank = {m: k for k, m in enumerate(ORDER)}
+    wrong = [f"{m} imports {d}" for m, deps in graph.items() if m in rank
+             for d in deps if d in rank and rank[d] >= rank[m]]
+    assert not wrong, "imports against the one-way order: " + "; ".join(sorted(wrong))
+
+
+def test_planner_has_no_import_cycle():
+    graph = _planner_graph()
+    state: dict[str, int] = {}
+
+    def visit(node, trail):
+        state[node] = 1
+        for dep in sorted(graph.get(node, ())):
+            if state.get(dep) == 1:
+                pytest.fail("import cycle: " + " -> ".join(trail + [node, dep]))
+            if dep not in state:
+                visit(dep, trail + [node])
+        state[node] = 2
+
+    for module in sorted(graph):
+        if module not in state:
+            visit(module, [])
+
+
+@pytest.mark.parametrize("library", sorted(ADAPTERS))
+def test_each_outside_library_has_one_adapter(library):
+    users = set()
+    for folder in ("planner", "viz"):
+        for path in _sources(folder):
+            if any(name.split(".")[0] == library for name, _ in _imports(path)):
+                users.add(path.relative_to(ROOT).as_posix())
+    assert users == ADAPTERS[library]
+
+
+def test_planner_reaches_viz_and_benchmarks_only_lazily_from_the_cli():
+    wrong = []
+    for path in _sources("planner"):
+        for name, top in _imports(path):
+            head = name.split(".")[0]
+            if head in ("viz", "benchmarks") and (top or head not in LAZY_UPWARD.get(path.stem, ())):
+                wrong.append(f"{path.stem} imports {name}{' at import time' if top else ''}")
+    assert not wrong, wrong
+
+
+def test_viz_draws_and_the_library_computes():
+    # pictures and recordings share their style, not each other's code
+    deps = {name for name, _ in _imports(ROOT / "viz" / "plots.py")}
+    assert "viz.recording" not in deps
+    assert not any(name.startswith("planner.") and name.split(".")[1] in ("planning", "collision")
+                   for p in _sources("viz") for name, _ in _imports(p)), "viz must not plan or check collisions"
