@@ -11,7 +11,7 @@ import sys
 from typing import Sequence
 
 from .bench_cli import register as register_bench
-from .errors import InputError, OptionalDependencyError, TrailerPlannerError
+from .errors import InputError, TrailerPlannerError
 
 __all__ = ["main"]
 
@@ -148,41 +148,8 @@ def _write_plan_outputs(result, grid, args, prov) -> list[str]:
 
 
 def plan_payload(result, prov: dict, map_name: str) -> dict:
-    """The JSON written by ``plan --out``: path, chain, trajectory, report, vehicle, map, provenance."""
-    import math
-
-    from .pathio import chain_to_dict, path_to_dict
-    from .vehicle import vehicle_to_dict
-
-    payload = path_to_dict(result.path) if result.path is not None else {}
-    payload["status"] = result.status.value
-    payload["reason"] = result.reason
-    goal = result.request.goal
-    payload["goal"] = {"x": goal.x, "y": goal.y, "yaw": goal.yaw}
-    s = result.statistics
-    payload["statistics"] = {
-        "time_to_first_solution": s.time_to_first_solution, "time_to_first_verified": s.time_to_first_verified,
-        "total_time": s.total_time, "attempts": s.attempts, "planner": s.planner, "seed": s.seed,
-        "turning_radius": result.turning_radius,
-        "attempt_log": [{"index": a.index, "tractor_status": a.tractor_status, "turning_radius": a.turning_radius,
-                         "tractor_clearance": a.tractor_clearance, "forbidden": a.forbidden,
-                         "passed": None if a.report is None else a.report.passed, "repair": a.repair,
-                         "length": None if a.path is None else a.path.length}
-                        for a in result.attempts],
-    }
-    payload["steering_limit"] = result.steering.to_dict()
-    if result.joint_angles_at_goal is not None and result.path is not None:
-        payload["joint_angles_at_goal_deg"] = [math.degrees(t) for t in result.joint_angles_at_goal]
-    if result.report is not None:
-        payload["report"] = result.report.to_dict()
-        if result.path is not None:
-            payload["chain"] = chain_to_dict(result.report.trajectory)
-    if result.trajectory is not None:
-        payload["trajectory"] = {"s": result.report.trajectory.s, "speed": result.trajectory.speed,
-                                 "time": result.trajectory.time,
-                                 "curvature": result.report.trajectory.curvature,
-                                 "direction": result.report.trajectory.direction}
-    payload["vehicle"] = vehicle_to_dict(result.vehicle)
+    """The JSON written by ``plan --out``: :meth:`PlanResult.to_dict` plus the map and provenance."""
+    payload = result.to_dict()
     payload["map"] = map_name
     payload["provenance"] = prov
     return payload
@@ -370,13 +337,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _UsageError as exc:
         print(str(exc), file=sys.stderr)
         return 2
-    except OptionalDependencyError as exc:
-        print(f"trailer-planner: {exc}", file=sys.stderr)
-        return 2
-    except InputError as exc:
-        print(f"trailer-planner: {exc}", file=sys.stderr)
-        return 2
-    except TrailerPlannerError as exc:
+    except TrailerPlannerError as exc:  # bad input, a missing optional dependency, ...
         print(f"trailer-planner: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

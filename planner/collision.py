@@ -27,8 +27,6 @@ import fcl
 import numpy as np
 
 from planner.errors import ConfigError, VehicleError
-from planner.footprint import clearance_lower_bound, covering_circles
-from planner.geometry import box_corners  # re-exported: one definition of a box's corners
 from planner.maps import OccupancyGrid
 
 __all__ = [
@@ -37,9 +35,6 @@ __all__ = [
     "ObstacleWorld",
     "merge_rectangles",
     "box_distance",
-    "box_corners",
-    "covering_circles",
-    "clearance_lower_bound",
 ]
 
 # z thickness [m] of every obstacle box and query box.  Thicker boxes would
@@ -169,11 +164,9 @@ class ObstacleWorld:
             array.setflags(write=False)
 
         boxes = np.vstack([local, walls])
-        c, s = math.cos(yaw), math.sin(yaw)
         mid_u = 0.5 * (boxes[:, 0] + boxes[:, 2])
         mid_v = 0.5 * (boxes[:, 1] + boxes[:, 3])
-        centre_x = ox + c * mid_u - s * mid_v
-        centre_y = oy + s * mid_u + c * mid_v
+        centre_x, centre_y = grid.local_to_world(np.stack([mid_u, mid_v], axis=-1)).T
         quat = _yaw_quaternion(yaw)
         # The manager stores raw pointers: the Python objects must outlive it.
         self._objects = [
@@ -202,11 +195,10 @@ class ObstacleWorld:
         return self._world_corners(self.walls)
 
     def _world_corners(self, rects: np.ndarray) -> np.ndarray:
-        ox, oy, yaw = self.grid.origin
+        ox, oy, _ = self.grid.origin
         u = rects[:, [0, 2, 2, 0]] - ox
         v = rects[:, [1, 1, 3, 3]] - oy
-        c, s = math.cos(yaw), math.sin(yaw)
-        return np.stack([ox + c * u - s * v, oy + s * u + c * v], axis=-1)
+        return self.grid.local_to_world(np.stack([u, v], axis=-1))
 
     # ---------------------------------------------------------------- queries
     def distance(
@@ -314,12 +306,6 @@ class ObstacleWorld:
         # it is beyond the walls' reach.
         out |= ~self.grid.contains(centers)
         return out
-
-    def clearance_lower_bound(
-        self, centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float
-    ) -> np.ndarray:
-        """:func:`planner.footprint.clearance_lower_bound` on this world's grid."""
-        return clearance_lower_bound(self.grid, centers, yaws, half_length, half_width)
 
 
 def box_distance(

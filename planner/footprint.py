@@ -217,7 +217,8 @@ def scalar_validity(fld: FieldBuffer, offsets: np.ndarray, radius: float, cleara
             dx, dy = x - fx, y - fy
             if dx * dx + dy * dy < fr2:
                 return False
-        # axle point and heading in the map's frame, in cells
+        # axle point and heading in the map's frame, in cells: OccupancyGrid.world_to_local
+        # inlined, since this runs for every state OMPL checks
         rx, ry = x - ox, y - oy
         u0, v0 = (c0 * rx + s0 * ry) * inv, (c0 * ry - s0 * rx) * inv
         c, s = cos(yaw), sin(yaw)

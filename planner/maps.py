@@ -190,6 +190,59 @@ class OccupancyGrid:
         q += offset
         return q
 
+    def world_to_local(self, xy: Any) -> np.ndarray:
+        """World points in the map's own frame (m).
+
+        The map frame has its origin at the map's lower-left corner
+        (``origin[:2]``), ``u`` along the cell columns and ``v`` along the
+        rows, turned by ``origin[2]`` from the world axes; the map rectangle is
+        ``[0, width_m) x [0, height_m)`` in it. :meth:`local_to_world` is the
+        inverse. (The planner's scalar validity callback inlines this same
+        transform, :func:`planner.footprint.scalar_validity`.)
+
+        Parameters
+        ----------
+        xy : array_like, shape (..., 2)
+            World points (m).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(..., 2)`` ``(u, v)`` (m).
+
+        Examples
+        --------
+        >>> g = OccupancyGrid(np.zeros((10, 20), dtype=np.int8), 0.5, origin=(1.0, 2.0, math.pi / 2))
+        >>> g.world_to_local([[1.0, 3.0]]).round(12).tolist()
+        [[1.0, 0.0]]
+        >>> g.local_to_world(g.world_to_local([[4.0, -1.0]])).round(12).tolist()
+        [[4.0, -1.0]]
+        """
+        pts = _points(xy)
+        ox, oy, yaw = self.origin
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = pts[..., 0] - ox, pts[..., 1] - oy
+        return np.stack([c * dx + s * dy, c * dy - s * dx], axis=-1)
+
+    def local_to_world(self, uv: Any) -> np.ndarray:
+        """Points of the map's own frame (m, see :meth:`world_to_local`) in the world (m).
+
+        Parameters
+        ----------
+        uv : array_like, shape (..., 2)
+            ``(u, v)`` in the map frame (m).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(..., 2)`` world ``(x, y)`` (m).
+        """
+        pts = np.asarray(uv, dtype=float)
+        ox, oy, yaw = self.origin
+        c, s = math.cos(yaw), math.sin(yaw)
+        u, v = pts[..., 0], pts[..., 1]
+        return np.stack([ox + c * u - s * v, oy + s * u + c * v], axis=-1)
+
     def world_to_cell(self, xy: Any) -> np.ndarray:
         """Cells containing world points.
 
@@ -225,9 +278,7 @@ class OccupancyGrid:
             raise MapError("rc", f"array of shape {rc.shape}", "must have shape (N, 2)", self.source)
         u = (rc[..., 1] + 0.5) * self.resolution
         v = (rc[..., 0] + 0.5) * self.resolution
-        ox, oy, yaw = self.origin
-        c, s = math.cos(yaw), math.sin(yaw)
-        return np.stack([ox + c * u - s * v, oy + s * u + c * v], axis=-1)
+        return self.local_to_world(np.stack([u, v], axis=-1))
 
     def contains(self, xy: Any) -> np.ndarray:
         """Whether world points lie in the map rectangle (half-open, like cells).
@@ -248,12 +299,9 @@ class OccupancyGrid:
 
     def bounds(self) -> tuple[float, float, float, float]:
         """World axis-aligned bounds ``(x_min, y_min, x_max, y_max)`` [m] of the map rectangle."""
-        ox, oy, yaw = self.origin
-        c, s = math.cos(yaw), math.sin(yaw)
         u = np.array([0.0, self.width_m, self.width_m, 0.0])
         v = np.array([0.0, 0.0, self.height_m, self.height_m])
-        x = ox + c * u - s * v
-        y = oy + s * u + c * v
+        x, y = self.local_to_world(np.stack([u, v], axis=-1)).T
         return float(x.min()), float(y.min()), float(x.max()), float(y.max())
 
     def free_at(self, xy: Any) -> np.ndarray:

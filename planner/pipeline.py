@@ -205,6 +205,49 @@ class PlanResult:
     def ok(self) -> bool:
         return self.status is PlanStatus.SUCCESS
 
+    def to_dict(self) -> dict:
+        """Everything behind the result as JSON-ready values (the body of ``plan --out``).
+
+        The path (:func:`planner.pathio.path_to_dict`, when there is one),
+        status and reason, the goal, the statistics with every attempt, the
+        steering limit, the joint angles at the goal (deg), the verification
+        report, the chain and the trajectory, and the vehicle. The CLI adds the
+        map and the provenance.
+        """
+        from .pathio import chain_to_dict, path_to_dict
+        from .vehicle import vehicle_to_dict
+
+        payload = path_to_dict(self.path) if self.path is not None else {}
+        payload["status"] = self.status.value
+        payload["reason"] = self.reason
+        goal = self.request.goal
+        payload["goal"] = {"x": goal.x, "y": goal.y, "yaw": goal.yaw}
+        s = self.statistics
+        payload["statistics"] = {
+            "time_to_first_solution": s.time_to_first_solution, "time_to_first_verified": s.time_to_first_verified,
+            "total_time": s.total_time, "attempts": s.attempts, "planner": s.planner, "seed": s.seed,
+            "turning_radius": self.turning_radius,
+            "attempt_log": [{"index": a.index, "tractor_status": a.tractor_status, "turning_radius": a.turning_radius,
+                             "tractor_clearance": a.tractor_clearance, "forbidden": a.forbidden,
+                             "passed": None if a.report is None else a.report.passed, "repair": a.repair,
+                             "length": None if a.path is None else a.path.length}
+                            for a in self.attempts],
+        }
+        payload["steering_limit"] = self.steering.to_dict()
+        if self.joint_angles_at_goal is not None and self.path is not None:
+            payload["joint_angles_at_goal_deg"] = [math.degrees(t) for t in self.joint_angles_at_goal]
+        if self.report is not None:
+            payload["report"] = self.report.to_dict()
+            if self.path is not None:
+                payload["chain"] = chain_to_dict(self.report.trajectory)
+        if self.trajectory is not None:
+            payload["trajectory"] = {"s": self.report.trajectory.s, "speed": self.trajectory.speed,
+                                     "time": self.trajectory.time,
+                                     "curvature": self.report.trajectory.curvature,
+                                     "direction": self.report.trajectory.direction}
+        payload["vehicle"] = vehicle_to_dict(self.vehicle)
+        return payload
+
     @property
     def joint_angles_at_goal(self) -> np.ndarray | None:
         """theta_i at the end of the returned (or last candidate) path (rad)."""

@@ -142,7 +142,6 @@ class TractorStatus(str, enum.Enum):
     EXACT = "exact"
     APPROXIMATE = "approximate"  # OMPL got close to the goal only: not a success
     NO_SOLUTION = "no_solution"
-    TIMEOUT = "no_solution"  # alias: the budget ran out without a solution
     INVALID_START = "invalid_start"
     INVALID_GOAL = "invalid_goal"
     START_OUTSIDE_MAP = "start_outside_map"

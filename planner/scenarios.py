@@ -373,11 +373,6 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
-
 def write_map(name: str, outdir: str | Path) -> Path:
     """Write one example map (``NAME.yaml`` + ``NAME.pgm``) into ``outdir``; returns the YAML path."""
     out = Path(outdir)
@@ -393,3 +388,7 @@ DEMO = {
     "query": 0,
     "what": "staging area -> bay, round a rack corner the trailers cut",
 }
+
+
+if __name__ == "__main__":
+    sys.exit(main())

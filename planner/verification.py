@@ -21,11 +21,13 @@ import enum
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Sequence
 
 import numpy as np
 
-from .collision import ObstacleWorld, box_distance, clearance_lower_bound
+from .collision import ObstacleWorld, box_distance
 from .errors import ConfigError
+from .footprint import clearance_lower_bound
 from .interunit import effective_joint_limits, joint_contacts, nonadjacent_clearance, unit_centres, unit_corners
 from .kinematics import ChainTrajectory, simulate
 from .path import PathNodes, SampledPath, TractorPath
@@ -76,16 +78,44 @@ class Violation:
     side: str | None = None
     obstacle_xy: tuple[float, float] | None = None
 
-    def describe(self, unit_names) -> str:
+    def describe(self, unit_names: Sequence[str], *, short: bool = False) -> str:
+        """One line for people: which unit(s), what, by how much, where.
+
+        Parameters
+        ----------
+        unit_names : sequence of str
+            Name of every unit, tractor first (``VerificationReport.unit_names``).
+        short : bool
+            A label for a picture or a recording (units, what and by how much,
+            degrees as ``°``), without the place.
+
+        Examples
+        --------
+        >>> v = Violation(ViolationKind.JOINT_LIMIT, 1, 0, 2.0, 3.0, 2.5, 1.0, 0.5, 0.9, 0.8)
+        >>> v.describe(("tractor", "trailer 1"))
+        'trailer 1: joint angle 51.6 deg exceeds its limit 45.8 deg at s = 2.50 m (1.00, 0.50), from s = 2.00 to 3.00 m'
+        >>> v.describe(("tractor", "trailer 1"), short=True)
+        'trailer 1: joint 51.6° > 45.8°'
+        """
         name = unit_names[self.unit]
+        pair = f"{name} and {unit_names[self.other]}" if self.other is not None else name
+        if short:
+            if self.kind is ViolationKind.JOINT_LIMIT:
+                return f"{name}: joint {math.degrees(self.value):.1f}° > {math.degrees(self.limit):.1f}°"
+            if self.kind is ViolationKind.OUTSIDE_MAP:
+                return f"{name}: outside the map by {-self.value:.2f} m"
+            if self.kind is ViolationKind.UNIT_UNIT:
+                if self.limit <= 0:
+                    return f"{pair}: bodies touch"
+                return f"{pair}: clearance {self.value:.2f} m < {self.limit:.2f} m"
+            return f"{name}: obstacle clearance {self.value:.2f} m < {self.limit:.2f} m"
         where = f"s = {self.s:.2f} m ({self.x:.2f}, {self.y:.2f})"
         span = f"from s = {self.s_start:.2f} to {self.s_end:.2f} m"
         if self.kind is ViolationKind.JOINT_LIMIT:
             return (f"{name}: joint angle {math.degrees(self.value):.1f} deg exceeds its limit "
                     f"{math.degrees(self.limit):.1f} deg at {where}, {span}")
         if self.kind is ViolationKind.UNIT_UNIT:
-            return (f"{name} and {unit_names[self.other]}: clearance {self.value:.3f} m < {self.limit:.3f} m "
-                    f"at {where}, {span}")
+            return f"{pair}: clearance {self.value:.3f} m < {self.limit:.3f} m at {where}, {span}"
         if self.kind is ViolationKind.OUTSIDE_MAP:
             return f"{name}: leaves the map by {-self.value:.3f} m at {where}, {span}"
         return (f"{name}: obstacle on its {self.side}, clearance {self.value:.3f} m < {self.limit:.3f} m "
@@ -498,10 +528,7 @@ def verify(
 
 def _outside_depth(grid: OccupancyGrid, point: np.ndarray) -> float:
     """How far (m) a point lies outside the map rectangle (in the map's own frame)."""
-    ox, oy, oyaw = grid.origin
-    c, s = math.cos(-oyaw), math.sin(-oyaw)
-    dx, dy = point[0] - ox, point[1] - oy
-    u, v = c * dx - s * dy, s * dx + c * dy
+    u, v = grid.world_to_local(point)
     w, h = grid.cols * grid.resolution, grid.rows * grid.resolution
     return float(max(-u, u - w, -v, v - h, 0.0))
 

@@ -13,12 +13,12 @@ from hypothesis import strategies as st
 from planner.collision import (
     PENETRATION_CAP,
     ObstacleWorld,
-    box_corners,
     box_distance,
     merge_rectangles,
 )
 from planner.errors import ConfigError, VehicleError
 from planner.footprint import clearance_lower_bound, covering_circles
+from planner.geometry import box_corners
 from planner.maps import OccupancyGrid
 
 TOL = 1e-6
@@ -297,7 +297,6 @@ def test_lower_bound_is_useful_in_open_space():
     exact = world.distance(centre, [0.3], 1.0, 0.5).distance
     # Circles of radius hypot(0.5, 0.5) and one cell diagonal: within 0.5 m of exact.
     assert 0.0 < lb[0] <= exact[0] and exact[0] - lb[0] <= 0.5
-    assert np.allclose(world.clearance_lower_bound(centre, [0.3], 1.0, 0.5), lb, atol=0)
 
 
 def test_a_full_cell_diagonal_is_needed():

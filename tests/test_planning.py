@@ -204,7 +204,6 @@ def test_walled_off_goal_gives_no_solution_without_hanging():
     q = query(Pose(4.0, 8.0, 0.0), Pose(23.0, 8.0, 0.0), time_limit=limit, max_iterations=None)
     plan = plan_tractor(room, q)
     assert plan.status is TractorStatus.NO_SOLUTION and plan.path is None
-    assert TractorStatus.TIMEOUT is TractorStatus.NO_SOLUTION
     assert plan.planning_time < 5 * limit + 2.0  # sanity only, never a tight timing
     # an iteration budget ends it too
     plan = plan_tractor(room, query(Pose(4.0, 8.0, 0.0), Pose(23.0, 8.0, 0.0), max_iterations=300))

@@ -131,19 +131,6 @@ def _outline_indices(s: np.ndarray, vehicle) -> np.ndarray:
     return np.unique(np.concatenate([[0], idx, [len(s) - 1]]))
 
 
-def _short_label(v, names) -> str:
-    kind = v.kind.value
-    if kind == "joint_limit":
-        return f"{names[v.unit]}: θ {math.degrees(v.value):.1f}° > {math.degrees(v.limit):.1f}°"
-    if kind == "outside_map":
-        return f"{names[v.unit]}: leaves map by {-v.value:.2f} m"
-    who = names[v.unit] if v.other is None else f"{names[v.unit]} / {names[v.other]}"
-    if kind == "unit_unit" and v.limit <= 0:
-        return f"{who}: bodies touch"
-    what = "obstacle" if kind == "unit_obstacle" else "units"
-    return f"{who}: {what} clearance {v.value:.2f} m < {v.limit:.2f} m"
-
-
 def _view_limits(points: np.ndarray, grid, margin_fraction=0.08, min_margin=1.5):
     lo, hi = points.min(axis=0), points.max(axis=0)
     margin = max(min_margin, margin_fraction * float(max(hi - lo)))
@@ -269,7 +256,7 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
         for j, v in enumerate(ordered, start=1):
             colour = _rgb(VIOLATION_COLOURS.get(v.kind.value, (255, 0, 0)))
             listed = j <= _MAX_LISTED
-            label = f"{j}: {_short_label(v, names)} @ s = {v.s:.1f} m" if listed else None
+            label = f"{j}: {v.describe(names, short=True)} @ s = {v.s:.1f} m" if listed else None
             ax.plot([v.x], [v.y], marker="X", ms=10, color=colour, mec="white", mew=0.8, ls="none", zorder=9,
                     label=label)
             ax.annotate(str(j), (v.x, v.y), xytext=(5, 5), textcoords="offset points", fontsize=8,

@@ -413,20 +413,6 @@ def _log_joint_series(out: _Rrd, index: _Index, joint_angles: np.ndarray, limits
         _log_constant(out, f"{base}/limit_lower", index, -lim, f"θ{i + 1} limit -{lim:.1f} deg", pale)
 
 
-def _short_violation(v, names) -> str:
-    kind = v.kind.value
-    who = names[v.unit] if v.other is None or kind != "unit_unit" else f"{names[v.unit]}/{names[v.other]}"
-    if kind == "joint_limit":
-        what = f"joint {math.degrees(v.value):.1f}° > {math.degrees(v.limit):.1f}°"
-    elif kind == "outside_map":
-        what = f"outside map by {-v.value:.2f} m"
-    elif kind == "unit_unit" and v.limit <= 0:
-        what = "bodies touch"
-    else:
-        what = f"{kind.replace('_', '-')} clearance {v.value:.2f} m < {v.limit:.2f} m"
-    return f"{who}: {what} @ s={v.s:.1f} m"
-
-
 def _log_violations(out: _Rrd, entity: str, violations, names):
     rr = out.rr
     if not violations:
@@ -435,7 +421,7 @@ def _log_violations(out: _Rrd, entity: str, violations, names):
         [[v.x, v.y, _Z_MARK] for v in violations],
         colors=[VIOLATION_COLOURS.get(v.kind.value, (255, 0, 0)) for v in violations],
         radii=_ui(rr, 6.0),
-        labels=[_short_violation(v, names) for v in violations],
+        labels=[f"{v.describe(names, short=True)} @ s={v.s:.1f} m" for v in violations],
         show_labels=True,
     ))
 
