@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from .bench_cli import register as register_bench
 from .errors import InputError, TrailerPlannerError
@@ -64,8 +64,8 @@ def _load_map_arg(args):
 
 
 def _cmd_verify(args) -> int:
-    from .pathio import chain_to_dict, load_path, path_to_dict, samples_csv, write_path_json
     from .outputs import provenance, to_jsonable, write_atomic, write_json
+    from .pathio import chain_to_dict, load_path, path_to_dict, samples_csv, write_path_json
     from .vehicle import load_vehicle, vehicle_to_dict
     from .verification import VerifyOptions, verify
 
@@ -120,8 +120,8 @@ def _pose_arg(text: str, name: str):
 
 
 def _write_plan_outputs(result, grid, args, prov) -> list[str]:
-    from .pathio import samples_csv, write_path_json
     from .outputs import write_atomic, write_json
+    from .pathio import samples_csv, write_path_json
 
     written = []
     if args.out:
@@ -192,8 +192,8 @@ def _request_from_args(args, start, goal):
 
 
 def _cmd_plan(args) -> int:
-    from .pipeline import plan
     from .outputs import provenance
+    from .pipeline import plan
     from .vehicle import load_vehicle
 
     start = _pose_arg(args.start, "--start")
@@ -215,8 +215,8 @@ def _cmd_demo(args) -> int:
     from pathlib import Path
 
     from .maps import load_map
-    from .pipeline import PlanRequest, plan
     from .outputs import provenance
+    from .pipeline import PlanRequest, plan
     from .scenarios import DEMO, write_map
     from .vehicle import load_vehicle
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import fcl
 import numpy as np
@@ -363,7 +364,8 @@ def box_distance(
     p2 = np.full((n, 3), np.nan)
     request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=bool(signed))
     key1 = key2 = None
-    o1 = o2 = None
+    o1: Any = None
+    o2: Any = None
     for i in range(n):
         size1 = (sizes[0][i], sizes[1][i])
         size2 = (sizes[2][i], sizes[3][i])

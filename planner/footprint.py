@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import math
 import weakref
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -155,11 +155,11 @@ class FieldBuffer:
         self.ox, self.oy = float(ox), float(oy)
         self.cos0, self.sin0 = math.cos(oyaw), math.sin(oyaw)
         self.array = dist
-        self.flat = memoryview(dist.reshape(-1))
+        self.flat = dist.reshape(-1).data  # a memoryview: plain floats, fast to index
         self.cell_margin = math.sqrt(2.0) * self.res
 
 
-_FIELDS: "weakref.WeakKeyDictionary[OccupancyGrid, FieldBuffer]" = weakref.WeakKeyDictionary()
+_FIELDS: weakref.WeakKeyDictionary[OccupancyGrid, FieldBuffer] = weakref.WeakKeyDictionary()
 
 
 def field_buffer(grid: OccupancyGrid) -> FieldBuffer:
@@ -233,8 +233,8 @@ def scalar_validity(fld: FieldBuffer, offsets: np.ndarray, radius: float, cleara
                 if m <= floor:
                     return False
                 worst = m
-        if worst > 0.0:
-            return True
+        if worst > 0.0 or exact is None:  # without an exact check, worst > 0 here
+            return worst > 0.0
         return bool(exact(x, y, yaw))
 
     return valid

@@ -32,8 +32,8 @@ chains; halving h divides the error by ~4.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -246,7 +246,7 @@ class TractorPath:
             step,
         )
 
-    def then(self, *segments: Segment) -> "TractorPath":
+    def then(self, *segments: Segment) -> TractorPath:
         return TractorPath(self.start, self.segments + tuple(segments))
 
     @classmethod
@@ -258,7 +258,7 @@ class TractorPath:
         curvature: Sequence[float] | None = None,
         direction: Sequence[int] | None = None,
         s: Sequence[float] | None = None,
-    ) -> "SampledPath":
+    ) -> SampledPath:
         """A path known only as sampled poses; see :class:`SampledPath`."""
         return SampledPath.from_arrays(x, y, yaw, curvature, direction, s)
 
@@ -279,7 +279,7 @@ class SampledPath:
     direction: np.ndarray
 
     @classmethod
-    def from_arrays(cls, x, y, yaw, curvature=None, direction=None, s=None) -> "SampledPath":
+    def from_arrays(cls, x, y, yaw, curvature=None, direction=None, s=None) -> SampledPath:
         poses = np.stack([np.asarray(x, float), np.asarray(y, float), np.asarray(yaw, float)], -1)
         if poses.ndim != 2 or len(poses) < 2:
             raise PathError("samples", len(poses), "a sampled path needs at least 2 samples")

@@ -33,8 +33,8 @@ import numpy as np
 
 from .errors import PathError
 from .kinematics import ChainTrajectory
-from .path import Pose, SampledPath, Segment, TractorPath
 from .outputs import to_jsonable, write_atomic
+from .path import Pose, SampledPath, Segment, TractorPath
 
 __all__ = ["load_path", "path_from_dict", "path_to_dict", "chain_to_dict", "samples_csv", "FORMAT"]
 
@@ -116,7 +116,8 @@ def path_from_dict(data: Any, source: str | None = None) -> TractorPath | Sample
             if not cols[key]:
                 return None
             if len(cols[key]) != n:
-                raise PathError(f"samples[].{key}", len(cols[key]), f"must be given for all {n} samples or none", source)
+                raise PathError(f"samples[].{key}", len(cols[key]),
+                                f"must be given for all {n} samples or none", source)
             return cols[key]
 
         return SampledPath.from_arrays(cols["x"], cols["y"], cols["yaw"], column("curvature"),
@@ -181,15 +182,16 @@ def samples_csv(traj: ChainTrajectory, speed: np.ndarray | None = None, time: np
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
     head = ["s", "x", "y", "yaw", "curvature", "direction"]
-    if time is not None:
+    timed = time is not None and speed is not None
+    if timed:
         head += ["t", "speed"]
     for i in range(1, traj.n_trailers + 1):
         head += [f"trailer{i}_x", f"trailer{i}_y", f"trailer{i}_yaw", f"theta{i}_deg"]
     w.writerow(head)
     for k in idx:
         row = [traj.s[k], *traj.poses[k, 0], traj.curvature[k], int(traj.direction[k])]
-        if time is not None:
-            row += [time[k], speed[k]]
+        if timed:
+            row += [time[k], speed[k]]  # type: ignore[index]
         for i in range(traj.n_trailers):
             row += [*traj.poses[k, i + 1], math.degrees(traj.joint_angles[k, i])]
         w.writerow([f"{v:.6f}" if isinstance(v, float) else v for v in row])

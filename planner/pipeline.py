@@ -28,9 +28,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .errors import ConfigError
+from .maps import OccupancyGrid
 from .path import Pose, Segment, TractorPath
 from .repair import RepairPolicy, RepairState, repair
-from .maps import OccupancyGrid
 from .steering import SteeringLimit, steering_limit
 from .trajectory import SpeedLimits, Trajectory, speed_profile
 from .vehicle import Vehicle
@@ -240,7 +240,7 @@ class PlanResult:
             payload["report"] = self.report.to_dict()
             if self.path is not None:
                 payload["chain"] = chain_to_dict(self.report.trajectory)
-        if self.trajectory is not None:
+        if self.trajectory is not None and self.report is not None:
             payload["trajectory"] = {"s": self.report.trajectory.s, "speed": self.trajectory.speed,
                                      "time": self.trajectory.time,
                                      "curvature": self.report.trajectory.curvature,
@@ -461,8 +461,8 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         return finish(PlanStatus.NO_PATH,
                       f"no tractor path found in {request.time_limit:.2f} s ({len(attempts)} attempt(s))",
                       attempts=attempts)
-    v = best_failed.first_violation() if best_failed is not None else None
-    why = v.describe(best_failed.unit_names) if v is not None else "no verified path"
+    last = best_failed.first_violation() if best_failed is not None else None
+    why = last.describe(best_failed.unit_names) if last is not None and best_failed is not None else "no verified path"
     return finish(PlanStatus.VERIFICATION_FAILED,
                   f"{len(attempts)} attempt(s), none passed verification; last: {why}",
                   report=best_failed, attempts=attempts, first=first_solution)

@@ -69,8 +69,8 @@ import enum
 import math
 import numbers
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 from ompl import base as ob
@@ -79,9 +79,9 @@ from ompl import util as ou
 
 from .errors import ConfigError
 from .footprint import clearance_lower_bound, covering_circles, field_buffer, scalar_validity
+from .maps import OccupancyGrid
 from .path import Pose, TractorPath, wrap_angle
 from .segments import SegmentRecovery, path_from_states
-from .maps import OccupancyGrid
 from .vehicle import Body
 
 __all__ = [
@@ -505,7 +505,7 @@ class _Stop:
         self.max_iterations = max_iterations
         self.improve = improve if max_iterations is None else None
         self.count = 0
-        self.first = None
+        self.first: float | None = None
         self.t0 = time.perf_counter()
 
     def __call__(self) -> bool:

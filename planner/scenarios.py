@@ -15,8 +15,9 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
+from typing import Any
 
 import numpy as np
 import yaml
@@ -382,7 +383,7 @@ def write_map(name: str, outdir: str | Path) -> Path:
 
 #: The scenario ``trailer-planner demo`` plans: from the staging area up an aisle, round the
 #: inside rack corner into the cross aisle and into the bay, with the 4-cart tugger train.
-DEMO = {
+DEMO: dict[str, Any] = {
     "map": "warehouse",
     "vehicle": "tugger-train",
     "query": 0,

@@ -18,7 +18,7 @@ callables, so it is tested without OMPL (``tests/test_segments.py``) and
 from __future__ import annotations
 
 import math
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -185,7 +185,8 @@ class SegmentRecovery:
         total = self.distance(pa, pb)
         if not total > 0:
             return []
-        word = pieces = None
+        pieces: list[list] = []
+        rough: list[list] = []
         for sliver in (_COARSE_SLIVER, _FINE_SLIVER):
             pieces = self._bisect(pa, pb, total, sliver)
             rough = _merge([p for p in pieces if p[0] is not None])

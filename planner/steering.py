@@ -176,7 +176,8 @@ class SteeringLimit:
         """A readable table: the limit, what binds it, and every joint's bounds (eqs. (6)-(9))."""
         lines = [
             f"vehicle            {self.vehicle}",
-            f"gamma_max          {_fmt(self.gamma_max)} 1/m   (min turning radius {_fmt(self.min_turning_radius, 3)} m)",
+            f"gamma_max          {_fmt(self.gamma_max)} 1/m   "
+            f"(min turning radius {_fmt(self.min_turning_radius, 3)} m)",
             f"bound by           {self.binding}",
             f"steady analysis    {_fmt(self.steady_gamma_max)} 1/m   ({self.steady_binding})",
             f"steering lock      {_fmt(self.steering_lock)} 1/m",

@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Sequence
 
 import numpy as np
 
@@ -30,10 +30,10 @@ from .errors import ConfigError
 from .footprint import clearance_lower_bound
 from .interunit import effective_joint_limits, joint_contacts, nonadjacent_clearance, unit_centres, unit_corners
 from .kinematics import ChainTrajectory, simulate
-from .path import PathNodes, SampledPath, TractorPath
 from .maps import OccupancyGrid
 from .offtracking import off_tracking
 from .outputs import to_jsonable
+from .path import PathNodes, SampledPath, TractorPath
 from .vehicle import Vehicle
 
 __all__ = [
@@ -281,7 +281,8 @@ class VerificationReport:
                  f"path {self.trajectory.s[-1]:.2f} m)"]
         for v in sorted(self.violations, key=lambda v: v.s_start):
             lines.append("  violation  " + v.describe(self.unit_names))
-        lines.append("unit                 min obstacle clearance     at s      peak |theta|  limit    max off-tracking")
+        lines.append("unit                 min obstacle clearance     at s      peak |theta|  limit    "
+                     "max off-tracking")
         for u, c in enumerate(self.obstacle_clearance):
             if u == 0:
                 joint, offt = "", ""
@@ -454,7 +455,7 @@ def verify(
     inside = grid.contains(corners.reshape(-1, 2)).reshape(corners.shape[:-1])
     for u in range(vehicle.n_units):
         out = ~inside[:, u].all(axis=1)
-        for a, b in _runs(out):
+        for a, b in _runs(np.asarray(out)):
             k = a + int(np.argmax((~inside[a:b + 1, u]).sum(axis=1)))
             corner = corners[k, u][~inside[k, u]][0]
             depth = -_outside_depth(grid, corner)

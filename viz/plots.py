@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import OptionalDependencyError
-
 from planner.outputs import write_atomic
 from planner.verification import clearance_series
 
