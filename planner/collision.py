@@ -236,8 +236,6 @@ class ObstacleWorld:
         and both points at its centre.
         """
         centers, yaws = _poses(centers, yaws)
-        box = _box_object(half_length, half_width, PENETRATION_CAP)
-        quats, trans = _transforms(centers, yaws)
         n = centers.shape[0]
         dist = np.empty(n)
         p_body = np.full((n, 3), np.nan)
@@ -245,10 +243,7 @@ class ObstacleWorld:
         request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=bool(signed))
         manager = self._manager
         callback = fcl.defaultDistanceCallback
-        set_rotation, set_translation = box.setQuatRotation, box.setTranslation
-        for i in range(n):
-            set_rotation(quats[i])
-            set_translation(trans[i])
+        for i, box in _placed_box(centers, yaws, half_length, half_width):
             data = fcl.DistanceData(request, fcl.DistanceResult())
             manager.distance(box, data, callback)
             result = data.result
@@ -276,12 +271,8 @@ class ObstacleWorld:
 
         Parameters
         ----------
-        centers : array_like, shape (N, 2)
-            Box centres [m].
-        yaws : array_like, shape (N,)
-            Box headings [rad].
-        half_length, half_width : float
-            Box half sizes [m].
+        centers, yaws, half_length, half_width
+            The boxes, as for :meth:`distance` (m, rad).
 
         Returns
         -------
@@ -289,17 +280,11 @@ class ObstacleWorld:
             ``(N,)`` bool.
         """
         centers, yaws = _poses(centers, yaws)
-        box = _box_object(half_length, half_width, PENETRATION_CAP)
-        quats, trans = _transforms(centers, yaws)
-        n = centers.shape[0]
-        out = np.empty(n, dtype=bool)
+        out = np.empty(centers.shape[0], dtype=bool)
         request = fcl.CollisionRequest()
         manager = self._manager
         callback = fcl.defaultCollisionCallback
-        set_rotation, set_translation = box.setQuatRotation, box.setTranslation
-        for i in range(n):
-            set_rotation(quats[i])
-            set_translation(trans[i])
+        for i, box in _placed_box(centers, yaws, half_length, half_width):
             data = fcl.CollisionData(request, fcl.CollisionResult())
             manager.collide(box, data, callback)
             out[i] = data.result.is_collision
@@ -307,6 +292,17 @@ class ObstacleWorld:
         # it is beyond the walls' reach.
         out |= ~self.grid.contains(centers)
         return out
+
+
+def _placed_box(centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float):
+    """One fcl query box, placed at every pose in turn: yields ``(i, box)``."""
+    box = _box_object(half_length, half_width, PENETRATION_CAP)
+    quats, trans = _transforms(centers, yaws)
+    set_rotation, set_translation = box.setQuatRotation, box.setTranslation
+    for i in range(centers.shape[0]):
+        set_rotation(quats[i])
+        set_translation(trans[i])
+        yield i, box
 
 
 def box_distance(

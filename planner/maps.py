@@ -294,7 +294,9 @@ class OccupancyGrid:
         numpy.ndarray
             ``(N,)`` bool.
         """
-        q = self._cell_coords(_points(xy))
+        return self._inside(self._cell_coords(_points(xy)))
+
+    def _inside(self, q: np.ndarray) -> np.ndarray:
         u, v = q[..., 0], q[..., 1]
         return (u >= 0.0) & (u < self.cols) & (v >= 0.0) & (v < self.rows)
 
@@ -320,7 +322,7 @@ class OccupancyGrid:
         """
         q = self._cell_coords(_points(xy))
         u, v = q[..., 0], q[..., 1]
-        inside = (u >= 0.0) & (u < self.cols) & (v >= 0.0) & (v < self.rows)
+        inside = self._inside(q)
         col = np.where(inside, u, 0.0).astype(np.intp)
         row = np.where(inside, v, 0.0).astype(np.intp)
         return inside & ~self.occupied[row, col]
@@ -499,10 +501,12 @@ def load_image_map(
     negate : bool, default False
     mode : {"trinary", "scale", "raw"}, default "trinary"
     unknown_is_occupied : bool, default True
+        As for :func:`load_map`.
 
     Returns
     -------
     OccupancyGrid
+        The image's cells at ``resolution``, placed at ``origin``.
 
     Raises
     ------

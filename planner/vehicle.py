@@ -132,6 +132,11 @@ class Vehicle:
         return 1 + len(self.trailers)
 
     @property
+    def unit_names(self) -> tuple[str, ...]:
+        """How reports and pictures name the units: ``("tractor", "trailer 1", ...)``."""
+        return ("tractor",) + tuple(f"trailer {i}" for i in range(1, len(self.trailers) + 1))
+
+    @property
     def bodies(self) -> tuple[Body, ...]:
         return (self.tractor.body,) + tuple(t.body for t in self.trailers)
 

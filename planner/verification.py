@@ -48,6 +48,14 @@ __all__ = [
 
 
 class ViolationKind(str, enum.Enum):
+    """What a :class:`Violation` is about.
+
+    ``JOINT_LIMIT``: |theta_i| beyond the joint's effective limit (rad);
+    ``UNIT_OBSTACLE``: a unit's clearance to an obstacle below the required
+    one (m); ``UNIT_UNIT``: two units' clearance below the required one (m);
+    ``OUTSIDE_MAP``: a body corner outside the map (m outside).
+    """
+
     JOINT_LIMIT = "joint_limit"
     UNIT_OBSTACLE = "unit_obstacle"
     UNIT_UNIT = "unit_unit"
@@ -433,7 +441,7 @@ def verify(
     step = options.resolved_step(grid)
     world = world or ObstacleWorld(grid)
     traj = simulate(vehicle, path, step=step, initial_joint_angles=options.initial_joint_angles)
-    names = ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1))
+    names = vehicle.unit_names
     violations: list[Violation] = []
     s = traj.s
 

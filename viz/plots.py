@@ -208,7 +208,7 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
 
     vehicle = report.vehicle if report is not None else (result.vehicle if result is not None else None)
     names = tuple(report.unit_names) if report is not None else (
-        ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1)) if vehicle else ())
+        vehicle.unit_names if vehicle else ())
 
     if result is not None and len(result.attempts) > 1:
         step = report.step if report is not None else 0.05

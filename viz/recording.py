@@ -23,7 +23,9 @@ Choices that a reader of the files should know:
 * Per-step data (body outlines, hitches, joint angles, clearances) is sampled
   every ~5 cm of tractor travel and logged column-wise with ``send_columns``.
 
-rerun is imported inside the functions: ``planner`` and ``viz`` import without it.
+rerun is imported inside the functions: ``planner`` and ``viz`` import without it;
+every ``record_*`` function raises :class:`planner.errors.OptionalDependencyError`
+when rerun-sdk is not installed.
 """
 
 from __future__ import annotations
@@ -518,11 +520,6 @@ def record_verification(report, grid, path: str | os.PathLike, *, speed_trajecto
     Returns
     -------
     RecordingSummary
-
-    Raises
-    ------
-    OptionalDependencyError
-        When rerun-sdk is not installed.
     """
     rr, rrb = _import_rerun()
     started = time.perf_counter()
@@ -610,11 +607,6 @@ def record_plan(result, grid, path: str | os.PathLike) -> RecordingSummary:
     Returns
     -------
     RecordingSummary
-
-    Raises
-    ------
-    OptionalDependencyError
-        When rerun-sdk is not installed.
     """
     rr, rrb = _import_rerun()
     started = time.perf_counter()
@@ -640,8 +632,7 @@ def record_plan(result, grid, path: str | os.PathLike) -> RecordingSummary:
         views.append(_map_view(rrb, "attempts", focus))
     bp = _blueprint(rrb, views, _plot_views(grid is not None and report is not None, speed is not None),
                     "report")
-    names = tuple(report.unit_names) if report is not None else (
-        ("tractor",) + tuple(f"trailer {i}" for i in range(1, result.vehicle.n_trailers + 1)))
+    names = tuple(report.unit_names) if report is not None else result.vehicle.unit_names
     with _Rrd(rr, path, rid, f"plan {result.vehicle.name} ({result.status.value})", bp) as out:
         steps = 0
         if report is not None:
@@ -681,11 +672,7 @@ def record_limits(limit, vehicle, path: str | os.PathLike) -> RecordingSummary:
     Returns
     -------
     RecordingSummary
-
-    Raises
-    ------
-    OptionalDependencyError
-        When rerun-sdk is not installed.
+        ``steps`` counts the logged rows of the step response (0 without trailers).
     """
     rr, rrb = _import_rerun()
     from planner.steering import step_manoeuvre
@@ -696,7 +683,7 @@ def record_limits(limit, vehicle, path: str | os.PathLike) -> RecordingSummary:
     step, traj = manoeuvre.step, manoeuvre.trajectory
     limits = np.array([j.effective_joint_limit for j in limit.joints])
     rid = _digest("limits", vehicle.name, gamma, limits, step.joint_angles if step is not None else None)
-    names = ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1))
+    names = vehicle.unit_names
     focus = traj.poses[:, :, :2].reshape(-1, 2) if traj is not None else np.zeros((1, 2))
     bp = _blueprint(rrb, [_map_view(rrb, "step manoeuvre", focus)],
                     [("plots/joint_angles", "step response: joint angles (deg) and limits")], "report")
