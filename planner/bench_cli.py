@@ -18,7 +18,13 @@ __all__ = ["register", "add_arguments"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Declare the bench options on ``parser`` (also used by ``python -m benchmarks``)."""
+    """Declare the bench options on ``parser`` (also used by ``python -m benchmarks``).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The parser (or sub-parser) to add the options to.
+    """
     suite = parser.add_mutually_exclusive_group()
     suite.add_argument("--quick", action="store_true",
                        help="the quick suite (default): a few seeds and planners, about a minute on 2 cores")
@@ -54,7 +60,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return _import_runner().run_from_args(args)
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``bench`` command to the CLI's subparsers.
 
     Parameters

@@ -330,6 +330,19 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``trailer-planner`` command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 success, 1 a plan or verification that failed, 2 bad
+        input (one line on stderr), 130 interrupted.
+    """
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)

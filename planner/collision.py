@@ -308,12 +308,12 @@ def _placed_box(centers: np.ndarray, yaws: np.ndarray, half_length: float, half_
 def box_distance(
     c1: np.ndarray,
     yaw1: np.ndarray,
-    hl1,
-    hw1,
+    hl1: float | np.ndarray,
+    hw1: float | np.ndarray,
     c2: np.ndarray,
     yaw2: np.ndarray,
-    hl2,
-    hw2,
+    hl2: float | np.ndarray,
+    hw2: float | np.ndarray,
     *,
     signed: bool = True,
 ) -> DistanceResult:

@@ -163,8 +163,18 @@ _FIELDS: weakref.WeakKeyDictionary[OccupancyGrid, FieldBuffer] = weakref.WeakKey
 
 
 def field_buffer(grid: OccupancyGrid) -> FieldBuffer:
-    # grids compare by identity (eq=False), so they key a cache; the repair loop
-    # plans on the same grid several times
+    """The grid's distance field as a :class:`FieldBuffer`.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+
+    Returns
+    -------
+    FieldBuffer
+        Cached per grid (grids compare by identity), so the repair loop's
+        attempts on one map share it.
+    """
     fld = _FIELDS.get(grid)
     if fld is None:
         fld = _FIELDS[grid] = FieldBuffer(grid)

@@ -8,6 +8,7 @@ Every function accepts arrays and broadcasts over leading dimensions.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "heading_vectors",
@@ -16,17 +17,26 @@ __all__ = [
 ]
 
 
-def heading_vectors(yaw):
+def heading_vectors(yaw: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Unit tangent ``t = (cos, sin)`` and left normal ``n = (-sin, cos)`` of ``yaw``.
 
     Returns two ``(..., 2)`` arrays.
+
+    Parameters
+    ----------
+    yaw : float or array_like, shape (...)
+        Headings (rad).
+
+    Returns
+    -------
+    t, n : ndarray, shape (..., 2)
     """
     yaw = np.asarray(yaw, dtype=float)
     c, s = np.cos(yaw), np.sin(yaw)
     return np.stack([c, s], axis=-1), np.stack([-s, c], axis=-1)
 
 
-def box_corners(centers, yaws, half_length, half_width):
+def box_corners(centers: ArrayLike, yaws: ArrayLike, half_length: ArrayLike, half_width: ArrayLike) -> np.ndarray:
     """Corners of oriented rectangles, counter-clockwise from front-left.
 
     Parameters
@@ -78,7 +88,7 @@ def _separated_on_axes(ca, cb):
     )
 
 
-def rect_rect_distance(corners_a, corners_b):
+def rect_rect_distance(corners_a: ArrayLike, corners_b: ArrayLike) -> np.ndarray:
     """Euclidean distance between pairs of convex quadrilaterals; 0 where they overlap.
 
     An exact, vectorised separating-axis test followed by vertex-to-edge

@@ -27,6 +27,7 @@ from functools import lru_cache
 
 import numpy as np
 import shapely
+from numpy.typing import ArrayLike
 
 from .geometry import box_corners, rect_rect_distance
 from .vehicle import Body, Vehicle
@@ -65,7 +66,14 @@ def _relative_corners(vehicle: Vehicle, joint: int, theta):
 
 
 def hitch_region_radius(vehicle: Vehicle, joint: int) -> float:
-    """Radius (m) of the hitch region of ``joint`` (1-based); see the module docstring."""
+    """Radius (m) of the hitch region of ``joint`` (1-based); see the module docstring.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    joint : int
+        Joint i (1-based), between units i-1 and i.
+    """
     given = vehicle.trailers[joint - 1].hitch_region_radius
     if given is not None:
         return float(given)
@@ -111,8 +119,14 @@ class JointContact:
     table_angles: np.ndarray
     table_clearance: np.ndarray
 
-    def clearance(self, theta) -> np.ndarray:
-        """Clearance (m) between the two bodies at joint angles ``theta`` (rad), interpolated."""
+    def clearance(self, theta: ArrayLike) -> np.ndarray:
+        """Clearance (m) between the two bodies at joint angles ``theta`` (rad), interpolated.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angles theta_i (rad); only the magnitude matters.
+        """
         return np.interp(np.abs(theta), self.table_angles, self.table_clearance)
 
 
@@ -125,7 +139,17 @@ def _clearance_exact(vehicle, joint, theta, radius):
 
 @lru_cache(maxsize=256)
 def joint_contacts(vehicle: Vehicle) -> tuple[JointContact, ...]:
-    """Contact angle and clearance table of every joint (cached per vehicle)."""
+    """Contact angle and clearance table of every joint (cached per vehicle).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+
+    Returns
+    -------
+    tuple of JointContact
+        One per joint, i = 1..n.
+    """
     out = []
     angles = np.radians(np.arange(0.0, 180.0 + 1e-9, _TABLE_DEG))
     for joint in range(1, vehicle.n_trailers + 1):
@@ -179,7 +203,14 @@ def _effective_joint_limits(vehicle: Vehicle) -> tuple[float, ...]:
 
 
 def unit_centres(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
-    """Body-rectangle centres of every unit at axle poses ``(..., n+1, 3)``; returns ``(..., n+1, 2)`` (m)."""
+    """Body-rectangle centres of every unit at axle poses ``(..., n+1, 3)``; returns ``(..., n+1, 2)`` (m).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    poses : ndarray, shape (..., n+1, 3)
+        Axle reference pose ``x, y, yaw`` of every unit (m, rad).
+    """
     poses = np.asarray(poses, float)
     offsets = np.array([b.center_offset for b in vehicle.bodies])
     yaw = poses[..., 2]
@@ -187,7 +218,14 @@ def unit_centres(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
 
 
 def unit_corners(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
-    """Body corners of every unit at axle poses ``(..., n+1, 3)``; returns ``(..., n+1, 4, 2)``."""
+    """Body corners of every unit at axle poses ``(..., n+1, 3)``; returns ``(..., n+1, 4, 2)``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    poses : ndarray, shape (..., n+1, 3)
+        Axle reference pose ``x, y, yaw`` of every unit (m, rad).
+    """
     poses = np.asarray(poses, float)
     hl = np.array([b.half_length for b in vehicle.bodies])
     hw = np.array([b.half_width for b in vehicle.bodies])
@@ -205,7 +243,8 @@ def _closest(vehicle, poses, idx, a, b, best):
     return (float(d[k]), int(idx[k]), (a, b)) if d[k] < best[0] else best
 
 
-def nonadjacent_clearance(vehicle: Vehicle, poses: np.ndarray, *, exact: bool = True):
+def nonadjacent_clearance(vehicle: Vehicle, poses: np.ndarray, *,
+                          exact: bool = True) -> tuple[float, int, tuple[int, int]]:
     """Smallest distance (m) between non-adjacent unit bodies over a trajectory.
 
     A circle bound (centre distance minus circumradii) orders the poses; exact
@@ -214,6 +253,14 @@ def nonadjacent_clearance(vehicle: Vehicle, poses: np.ndarray, *, exact: bool = 
     are checked exactly, and a positive answer is a lower bound (enough to
     decide overlap). Returns ``(clearance, node index, (unit a, unit b))``;
     clearance is ``inf`` with fewer than three units.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    poses : ndarray, shape (N, n+1, 3)
+        Axle reference poses of every unit along the trajectory (m, rad).
+    exact : bool
+        The exact minimum (default) or only enough to decide overlap.
     """
     poses = np.asarray(poses, float)
     best = (math.inf, -1, (-1, -1))

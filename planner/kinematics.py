@@ -269,6 +269,12 @@ def steady_curvatures(vehicle: Vehicle, gamma0: float) -> np.ndarray:
     """Steady curvature of every unit for a constant tractor curvature, deck eq. (5).
 
     Returns shape (n+1,) (1/m); ``nan`` from the first unit with no equilibrium on.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    gamma0 : float
+        The tractor's constant curvature (1/m).
     """
     out = np.full(vehicle.n_units, np.nan)
     out[0] = gamma0
@@ -289,6 +295,16 @@ def steady_joint_angles(vehicle: Vehicle, gamma0: float) -> np.ndarray:
     theta_is = -atan(gamma_(i-1)s L_(i-1)b) - atan(gamma_is L_if) (deck, steady
     response); a left turn (gamma0 > 0) gives negative angles. ``nan`` where
     no equilibrium exists.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    gamma0 : float
+        The tractor's constant curvature (1/m), positive to the left.
+
+    Returns
+    -------
+    ndarray, shape (n,)
     """
     g = steady_curvatures(vehicle, gamma0)
     return -np.arctan(g[:-1] * vehicle.hitch_offsets) - np.arctan(g[1:] * vehicle.tongues)

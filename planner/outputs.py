@@ -41,7 +41,23 @@ def provenance(**config: Any) -> dict:
 
 
 def to_jsonable(value: Any) -> Any:
-    """Convert numpy values, tuples and non-finite floats into plain JSON values (inf/nan -> None)."""
+    """Convert numpy values, tuples and non-finite floats into plain JSON values (inf/nan -> None).
+
+    Parameters
+    ----------
+    value : object
+        Nested dicts, lists, tuples, numpy arrays and scalars, paths.
+
+    Returns
+    -------
+    object
+        The same structure as plain ``dict``/``list``/``float``/``int``/``bool``/``str``.
+
+    Examples
+    --------
+    >>> to_jsonable({"a": np.array([1.0, np.inf]), "b": (np.int64(2), np.bool_(True))})
+    {'a': [1.0, None], 'b': [2, True]}
+    """
     if isinstance(value, dict):
         return {str(k): to_jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -65,6 +81,18 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
 
     A reader never sees a half-written file, and an existing file is replaced
     only once the new content is complete.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write; its folder is created.
+    data : str or bytes
+        Text (written as UTF-8 by the platform's text mode) or bytes.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -90,4 +118,18 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
 
 
 def write_json(path: str | Path, payload: Any) -> Path:
+    """Write ``payload`` as indented JSON, atomically (:func:`write_atomic`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    payload : object
+        Anything :func:`to_jsonable` converts; non-finite numbers become ``null``.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     return write_atomic(path, json.dumps(to_jsonable(payload), indent=2, allow_nan=False) + "\n")

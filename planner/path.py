@@ -20,8 +20,10 @@ import math
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import PathError
 
@@ -37,11 +39,16 @@ __all__ = [
 ]
 
 
-def wrap_angle(angle):
+def wrap_angle(angle: ArrayLike) -> Any:
     """Wrap angles to the interval [-pi, pi) (rad).
 
     A Python number gives a float (cheap enough for scalar callbacks), anything
     else an ndarray.
+
+    Parameters
+    ----------
+    angle : float or array_like
+        Angles (rad).
 
     Examples
     --------
@@ -59,6 +66,17 @@ def arc_pose(x: float, y: float, th: float, k: float, d: int, u: float) -> tuple
     """Pose after ``u`` metres of curvature ``k`` (1/m) driven in direction ``d`` (+1/-1).
 
     The scalar twin of :func:`arc_points`, for callbacks that handle one pose.
+
+    Parameters
+    ----------
+    x, y, th : float
+        Start pose (m, m, rad).
+    k : float
+        Curvature (1/m), positive to the left whichever way the tractor drives.
+    d : int
+        +1 forward, -1 reverse.
+    u : float
+        Arc length driven (m).
 
     Examples
     --------
@@ -106,7 +124,8 @@ class Segment:
     length: float
 
 
-def arc_points(start: np.ndarray, curvature, direction, u) -> np.ndarray:
+def arc_points(start: np.ndarray, curvature: np.ndarray | float, direction: np.ndarray | float,
+               u: np.ndarray | float) -> np.ndarray:
     """Poses at arc lengths ``u`` (m) along arcs from ``start``, vectorised.
 
     Parameters
@@ -232,7 +251,18 @@ class TractorPath:
         return Pose(float(end[0]), float(end[1]), float(end[2]))
 
     def nodes(self, step: float) -> PathNodes:
-        """Sample the path at most ``step`` metres apart (exact poses on each arc)."""
+        """Sample the path at most ``step`` metres apart (exact poses on each arc).
+
+        Parameters
+        ----------
+        step : float
+            Largest spacing (m) between nodes, > 0.
+
+        Returns
+        -------
+        PathNodes
+            Segment boundaries appear as two nodes at the same ``s``.
+        """
         if not step > 0:
             raise PathError("step", step, "must be > 0 (m)")
         if not self.segments:
@@ -247,6 +277,17 @@ class TractorPath:
         )
 
     def then(self, *segments: Segment) -> TractorPath:
+        """This path followed by ``segments``.
+
+        Parameters
+        ----------
+        *segments : Segment
+            Segments to drive after this path's last one.
+
+        Returns
+        -------
+        TractorPath
+        """
         return TractorPath(self.start, self.segments + tuple(segments))
 
     @classmethod
@@ -259,7 +300,19 @@ class TractorPath:
         direction: Sequence[int] | None = None,
         s: Sequence[float] | None = None,
     ) -> SampledPath:
-        """A path known only as sampled poses; see :class:`SampledPath`."""
+        """A path known only as sampled poses; see :class:`SampledPath`.
+
+        Parameters
+        ----------
+        x, y, yaw : sequence of float
+            Sampled poses (m, m, rad).
+        curvature : sequence of float, optional
+            Curvature (1/m) driven from each sample; default from the headings.
+        direction : sequence of int, optional
+            +1 / -1 per sample; default forward.
+        s : sequence of float, optional
+            Arc length (m) at each sample; default the chord lengths summed.
+        """
         return SampledPath.from_arrays(x, y, yaw, curvature, direction, s)
 
 
@@ -279,7 +332,30 @@ class SampledPath:
     direction: np.ndarray
 
     @classmethod
-    def from_arrays(cls, x, y, yaw, curvature=None, direction=None, s=None) -> SampledPath:
+    def from_arrays(cls, x: ArrayLike, y: ArrayLike, yaw: ArrayLike, curvature: ArrayLike | None = None,
+                    direction: ArrayLike | None = None, s: ArrayLike | None = None) -> SampledPath:
+        """Validate and store sampled poses.
+
+        Parameters
+        ----------
+        x, y, yaw : array_like, shape (N,)
+            Sampled poses (m, m, rad), N >= 2, finite.
+        curvature : array_like, shape (N,), optional
+            Curvature (1/m) driven from each sample; default from consecutive headings.
+        direction : array_like, shape (N,), optional
+            +1 / -1 per sample; default forward.
+        s : array_like, shape (N,), optional
+            Arc length (m), non-decreasing; default the chord lengths summed.
+
+        Returns
+        -------
+        SampledPath
+
+        Raises
+        ------
+        PathError
+            Naming the sample and field of the first bad value.
+        """
         poses = np.stack([np.asarray(x, float), np.asarray(y, float), np.asarray(yaw, float)], -1)
         if poses.ndim != 2 or len(poses) < 2:
             raise PathError("samples", len(poses), "a sampled path needs at least 2 samples")
@@ -331,6 +407,17 @@ class SampledPath:
         return Pose(*map(float, self.poses[-1]))
 
     def nodes(self, step: float) -> PathNodes:
+        """Sample the path at most ``step`` metres apart, driving each sample's curvature from its pose.
+
+        Parameters
+        ----------
+        step : float
+            Largest spacing (m) between nodes, > 0.
+
+        Returns
+        -------
+        PathNodes
+        """
         if not step > 0:
             raise PathError("step", step, "must be > 0 (m)")
         lengths = np.diff(self.s)

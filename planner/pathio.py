@@ -52,7 +52,15 @@ def _num(value: Any, name: str, source) -> float:
 
 
 def path_from_dict(data: Any, source: str | None = None) -> TractorPath | SampledPath:
-    """Read a path mapping (see the module docstring); raises :class:`PathError`."""
+    """Read a path mapping (see the module docstring); raises :class:`PathError`.
+
+    Parameters
+    ----------
+    data : mapping
+        A parsed path file.
+    source : str, optional
+        Where it came from, for error messages.
+    """
     if not isinstance(data, dict):
         raise PathError("path", type(data).__name__, "must be a JSON object", source)
     unknown = sorted(set(data) - _INPUT_KEYS - _OUTPUT_KEYS)
@@ -126,7 +134,13 @@ def path_from_dict(data: Any, source: str | None = None) -> TractorPath | Sample
 
 
 def load_path(path: str | Path) -> TractorPath | SampledPath:
-    """Load a JSON path file; raises :class:`PathError` naming the field and value."""
+    """Load a JSON path file; raises :class:`PathError` naming the field and value.
+
+    Parameters
+    ----------
+    path : str or Path
+        A path JSON file (``format: trailer-planner/path``).
+    """
     text_path = str(path)
     try:
         text = Path(path).read_text()
@@ -140,7 +154,12 @@ def load_path(path: str | Path) -> TractorPath | SampledPath:
 
 
 def path_to_dict(path: TractorPath | SampledPath) -> dict:
-    """The JSON mapping of a path."""
+    """The JSON mapping of a path.
+
+    Parameters
+    ----------
+    path : TractorPath or SampledPath
+    """
     if isinstance(path, TractorPath):
         return {
             "format": FORMAT,
@@ -161,7 +180,14 @@ def path_to_dict(path: TractorPath | SampledPath) -> dict:
 
 
 def chain_to_dict(traj: ChainTrajectory, every: int = 1) -> dict:
-    """Sampled poses of every unit and joint angles (rad), column-wise."""
+    """Sampled poses of every unit and joint angles (rad), column-wise.
+
+    Parameters
+    ----------
+    traj : ChainTrajectory
+    every : int
+        Keep every ``every``-th node (and the last).
+    """
     idx = np.unique(np.concatenate([np.arange(0, len(traj.s), every), [len(traj.s) - 1]]))
     return to_jsonable({
         "s": traj.s[idx],
@@ -177,7 +203,16 @@ def chain_to_dict(traj: ChainTrajectory, every: int = 1) -> dict:
 
 def samples_csv(traj: ChainTrajectory, speed: np.ndarray | None = None, time: np.ndarray | None = None,
                 every: int = 1) -> str:
-    """CSV of the sampled path: s, tractor pose, curvature, direction, [t, speed], units, joint angles (deg)."""
+    """CSV of the sampled path: s, tractor pose, curvature, direction, [t, speed], units, joint angles (deg).
+
+    Parameters
+    ----------
+    traj : ChainTrajectory
+    speed, time : ndarray, shape (N,), optional
+        Speed (m/s) and time (s) at every node; both or neither.
+    every : int
+        Keep every ``every``-th node (and the last).
+    """
     idx = np.unique(np.concatenate([np.arange(0, len(traj.s), every), [len(traj.s) - 1]]))
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")

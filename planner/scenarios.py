@@ -361,7 +361,13 @@ def write_scenarios(outdir: str | Path, names: list[str] | None = None) -> list[
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line: ``python -m planner.scenarios OUTDIR [NAME ...]``."""
+    """Command line: ``python -m planner.scenarios OUTDIR [NAME ...]``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Default ``sys.argv[1:]``.
+    """
     parser = argparse.ArgumentParser(prog="python -m planner.scenarios", description=__doc__.splitlines()[0])
     parser.add_argument("outdir", type=Path, help="folder to write the maps into")
     parser.add_argument("names", nargs="*", metavar="NAME", help="maps to write: " + ", ".join(MAP_NAMES))

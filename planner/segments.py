@@ -180,6 +180,12 @@ class SegmentRecovery:
         the word is padded with a turn at either end and fitted, so the path
         still ends at ``pb`` exactly, and stays within twice that miss of
         OMPL's curve.
+
+        Parameters
+        ----------
+        pa, pb : tuple of float
+            Start and end pose ``(x, y, yaw)`` of the edge (m, rad); the same tuple
+            objects are passed to ``interpolate`` and ``distance``.
         """
         self.pa, self.pb = pa, pb
         total = self.distance(pa, pb)
@@ -261,6 +267,14 @@ def path_from_states(recovery: SegmentRecovery, start: Pose, states: Sequence[Po
 
     Adjacent segments of the same motion are merged and empty ones dropped;
     a path of no length keeps one empty segment.
+
+    Parameters
+    ----------
+    recovery : SegmentRecovery
+    start : Pose
+        The path's start (the first state).
+    states : sequence of (x, y, yaw)
+        The planner's states (m, rad), the start included.
     """
     pieces = []
     for pa, pb in zip(states, states[1:]):

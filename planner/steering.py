@@ -48,7 +48,15 @@ DEFAULT_TOLERANCE = 1e-4  # 1/m
 
 
 def equilibrium_limit(lb: float, lf: float) -> float:
-    """Eq. (6): largest gamma_(i-1) with a steady state, 1/sqrt(L_f^2 - L_b^2) if |L_b| < L_f, else inf."""
+    """Eq. (6): largest gamma_(i-1) with a steady state, 1/sqrt(L_f^2 - L_b^2) if |L_b| < L_f, else inf.
+
+    Parameters
+    ----------
+    lb : float
+        Hitch offset L_(i-1)b behind the towing axle (m).
+    lf : float
+        Tongue length L_if (m), > 0.
+    """
     return 1.0 / math.sqrt(lf * lf - lb * lb) if abs(lb) < lf else math.inf
 
 
@@ -58,6 +66,13 @@ def mechanical_limit(lb: float, lf: float, theta_m: float) -> float:
     Steady angles only reach up to the angle where (7) peaks (cos = -L_b/L_f);
     beyond it, and where the denominator is not positive, the stop is never
     reached in steady state: no limit (inf).
+
+    Parameters
+    ----------
+    lb, lf : float
+        Hitch offset and tongue length (m), as in :func:`equilibrium_limit`.
+    theta_m : float
+        The joint's effective limit (rad).
     """
     denominator = lf + lb * math.cos(theta_m)
     if denominator <= 0:
@@ -72,6 +87,13 @@ def back_propagated_limit(lb: float, lf: float, gamma_i_max: float) -> float:
 
     With gamma_im = inf it tends to eq. (6); a non-positive radicand means unit
     i can never reach gamma_im: no limit (inf).
+
+    Parameters
+    ----------
+    lb, lf : float
+        Hitch offset and tongue length (m), as in :func:`equilibrium_limit`.
+    gamma_i_max : float
+        Limit on the curvature of unit i (1/m).
     """
     if math.isinf(gamma_i_max):
         return equilibrium_limit(lb, lf)
@@ -279,6 +301,18 @@ def step_response(vehicle: Vehicle, gamma: float, *, step: float | None = None) 
     (:class:`JointBounds`) and non-adjacent bodies never overlap (adjacent
     body contact is part of the effective limit). The run is extended until
     the chain has settled to the +gamma equilibrium.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    gamma : float
+        Curvature step size (1/m): from -gamma to +gamma.
+    step : float, optional
+        Node spacing (m); default min(0.02, shortest tongue / 25).
+
+    Returns
+    -------
+    StepResponse
     """
     n = vehicle.n_trailers
     theta_start = steady_joint_angles(vehicle, -gamma)

@@ -51,6 +51,17 @@ class Trajectory:
 def speed_profile(chain: ChainTrajectory, limits: SpeedLimits | None = None) -> Trajectory:
     """Speed and time along the chain's tractor path.
 
+    Parameters
+    ----------
+    chain : ChainTrajectory
+        The chain along the tractor's path (its ``s``, curvature and direction).
+    limits : SpeedLimits, optional
+        Speed, acceleration and lateral acceleration limits; default :class:`SpeedLimits`.
+
+    Returns
+    -------
+    Trajectory
+
     Examples
     --------
     >>> from planner.vehicle import load_vehicle

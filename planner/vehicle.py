@@ -221,6 +221,13 @@ def _body(data: Mapping, where: str, source) -> Body:
 def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
     """Build a :class:`Vehicle` from the YAML mapping; unknown keys are errors.
 
+    Parameters
+    ----------
+    data : mapping
+        The parsed vehicle YAML (lengths in m, angles in degrees where the key says so).
+    source : str, optional
+        Where it came from, for error messages.
+
     Raises
     ------
     VehicleError
@@ -278,7 +285,12 @@ def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
 
 
 def vehicle_to_dict(vehicle: Vehicle) -> dict:
-    """The YAML/JSON mapping of a vehicle (degrees at this edge); inverse of :func:`vehicle_from_dict`."""
+    """The YAML/JSON mapping of a vehicle (degrees at this edge); inverse of :func:`vehicle_from_dict`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    """
     tr = vehicle.tractor
     out: dict[str, Any] = {
         "name": vehicle.name,

@@ -22,6 +22,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -175,6 +176,18 @@ class VerifyOptions:
                 raise ConfigError(name, value, "must be a number of metres >= 0")
 
     def resolved_step(self, grid: OccupancyGrid) -> float:
+        """The node spacing (m) verification uses on ``grid``.
+
+        Parameters
+        ----------
+        grid : OccupancyGrid
+            The map to verify on.
+
+        Returns
+        -------
+        float
+            ``step``, or half the cell size within [0.005, 0.05] m.
+        """
         if self.step is not None:
             return float(self.step)
         return float(min(0.05, max(0.005, 0.5 * grid.resolution)))
@@ -209,7 +222,7 @@ class VerificationReport:
         return min(self.violations, key=lambda v: v.s_start, default=None)
 
     @cached_property
-    def envelopes(self):
+    def envelopes(self) -> tuple[Any, ...]:
         """Each unit's swept envelope as a shapely polygon (world frame)."""
         import shapely
 
