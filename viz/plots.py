@@ -18,7 +18,6 @@ import numpy as np
 
 from planner.errors import OptionalDependencyError
 from planner.outputs import write_atomic
-from planner.verification import clearance_series
 
 from .style import (
     ATTEMPT_COLOUR,
@@ -383,6 +382,8 @@ def plot_profiles(report, png_path: str | os.PathLike, *, grid=None) -> Path:
     _shade_reverse(ax2, s, traj.direction)
     top = 0.0
     if grid is not None:
+        from planner.verification import clearance_series
+
         s_lb, lower = clearance_series(report, grid, sample_indices(report.trajectory.s))
         for u, name in enumerate(names):
             ax2.plot(s_lb, lower[:, u], color=_rgb(unit_colour(u)), lw=1.2, label=f"{name} (lower bound)")

@@ -44,7 +44,6 @@ from typing import Any
 import numpy as np
 
 from planner.errors import OptionalDependencyError
-from planner.verification import clearance_series
 
 from .style import (
     ATTEMPT_COLOUR,
@@ -465,6 +464,8 @@ def _log_verification_content(out: _Rrd, report, grid, speed_trajectory, *, star
     _log_chain(out, report.vehicle, traj, idx, index, names)
     _log_joint_series(out, index, traj.joint_angles[idx], report.joint_limits)
     if grid is not None:
+        from planner.verification import clearance_series
+
         _, lower = clearance_series(report, grid, idx)
         for u, name in enumerate(names):
             _log_series(out, f"plots/clearance/{unit_slug(name)}/lower_bound", index, lower[:, u],
