@@ -129,6 +129,8 @@ class PlanRequest:
             raise ConfigError("align_tolerance", self.align_tolerance, "must be in (0, pi) rad")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise ConfigError("seed", self.seed, "must be an integer >= 0")
+        if not isinstance(self.repair, RepairPolicy):
+            raise ConfigError("repair", self.repair, "must be a RepairPolicy")
         for name in ("start", "goal"):
             pose = getattr(self, name)
             if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):

@@ -159,3 +159,13 @@ def test_bad_policy_names_the_field(field, value):
     with pytest.raises(ConfigError) as err:
         RepairPolicy(**{field: value})
     assert err.value.field == f"repair.{field}"
+
+
+def test_plan_request_carries_the_policy_and_echoes_it():
+    from planner.pipeline import PlanRequest
+
+    req = PlanRequest(start=Pose(0, 0, 0), goal=Pose(5, 0, 0), repair=RepairPolicy(push=0.5))
+    assert req.to_dict()["repair"]["push"] == pytest.approx(0.5, abs=0)
+    with pytest.raises(ConfigError) as err:
+        PlanRequest(start=Pose(0, 0, 0), goal=Pose(5, 0, 0), repair={"push": 0.5})
+    assert err.value.field == "repair"
