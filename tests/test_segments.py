@@ -83,7 +83,7 @@ def _same_segments(got, want, tol=1e-9):
 
 @pytest.mark.parametrize("word", DUBINS)
 def test_dubins_words_are_recovered_exactly(word):
-    rng = random.Random(hash(word) % 1000)
+    rng = random.Random(sum(map(ord, word)))  # str hashes vary per process
     oracle = Oracle()
     rec = SegmentRecovery(oracle.interpolate, oracle.distance, R)
     for _ in range(20):
