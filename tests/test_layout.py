@@ -4,8 +4,8 @@
   (at module level or inside functions), so there is no cycle; the README's
   Layout picture is this list.
 * One adapter per outside library: ompl only in ``planner/planning.py``, fcl
-  only in ``planner/collision.py``, rerun only in ``viz/recording.py``,
-  matplotlib only in ``viz/plots.py``.
+  only in ``planner/collision.py``; rerun and matplotlib only in ``viz/``
+  (today rerun in ``viz/recording.py``, matplotlib in ``viz/plots.py``).
 * ``viz`` depends on planner, never the reverse, except the CLI, which loads
   it lazily for ``--rrd`` / ``--png``.
 """
@@ -29,11 +29,12 @@ ORDER = (
     "scenarios", "bench_cli", "cli",
 )
 
+# where each outside library may be imported ("viz/": any module of viz)
 ADAPTERS = {
     "ompl": {"planner/planning.py"},
     "fcl": {"planner/collision.py"},
-    "rerun": {"viz/recording.py"},
-    "matplotlib": {"viz/plots.py"},
+    "rerun": {"viz/"},
+    "matplotlib": {"viz/"},
 }
 
 # modules allowed to reach viz/ or benchmarks/ lazily (inside a function)
@@ -133,7 +134,9 @@ def test_each_outside_library_has_one_adapter(library):
         for path in _sources(folder):
             if any(name.split(".")[0] == library for name, _ in _imports(path)):
                 users.add(path.relative_to(ROOT).as_posix())
-    assert users == ADAPTERS[library]
+    allowed = ADAPTERS[library]
+    wrong = {u for u in users if u not in allowed and not any(a.endswith("/") and u.startswith(a) for a in allowed)}
+    assert users and not wrong, f"{library} imported outside its adapter: {sorted(wrong)}"
 
 
 def test_planner_reaches_viz_and_benchmarks_only_lazily_from_the_cli():
