@@ -222,9 +222,8 @@ def unit_corners(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    vehicle : Vehicle
-    poses : ndarray, shape (..., n+1, 3)
-        Axle reference pose ``x, y, yaw`` of every unit (m, rad).
+    vehicle, poses
+        As for :func:`unit_centres`.
     """
     poses = np.asarray(poses, float)
     hl = np.array([b.half_length for b in vehicle.bodies])

@@ -412,11 +412,12 @@ class SampledPath:
         Parameters
         ----------
         step : float
-            Largest spacing (m) between nodes, > 0.
+            As for :meth:`TractorPath.nodes`.
 
         Returns
         -------
         PathNodes
+            Every given sample is a node; the nodes between lie on its arc.
         """
         if not step > 0:
             raise PathError("step", step, "must be > 0 (m)")

@@ -438,6 +438,7 @@ def step_manoeuvre(limit: SteeringLimit, vehicle: Vehicle) -> StepManoeuvre:
     Returns
     -------
     StepManoeuvre
+        Both parts ``None`` for a vehicle without trailers.
 
     Examples
     --------
