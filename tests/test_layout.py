@@ -155,3 +155,20 @@ def test_viz_draws_and_the_library_computes():
     assert "viz.recording" not in deps
     assert not any(name.startswith("planner.") and name.split(".")[1] in ("planning", "collision")
                    for p in _sources("viz") for name, _ in _imports(p)), "viz must not plan or check collisions"
+
+
+def test_lazy_exports_resolve_and_type_checkers_see_each_of_them():
+    import planner
+
+    tree = ast.parse((ROOT / "planner" / "__init__.py").read_text())
+    seen = {}
+    for block in tree.body:
+        if _type_checking_block(block):
+            for node in ast.walk(block):
+                if isinstance(node, ast.ImportFrom):
+                    seen.update({alias.name: node.module for alias in node.names})
+    assert seen == planner._EXPORTS  # same names, from the same modules
+    assert sorted(planner.__all__) == sorted([*planner._EXPORTS, "errors"])
+    for name in planner.__all__:
+        assert getattr(planner, name) is not None
+    assert planner.errors.InputError.__module__ == "planner.errors"
