@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # the one-way order of the library: each module may import only modules before it
 ORDER = (
-    "errors", "geometry", "outputs",
+    "errors", "validate", "files", "geometry", "outputs",
     "path", "vehicle", "maps",
     "kinematics", "segments", "interunit", "footprint",
     "collision", "offtracking", "steering", "trajectory", "planning",

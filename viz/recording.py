@@ -33,7 +33,6 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import tempfile
 import time
 import uuid
 from collections.abc import Sequence
@@ -44,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from planner.errors import OptionalDependencyError
+from planner.files import publish_temporary, temporary_beside
 
 from .style import (
     ATTEMPT_COLOUR,
@@ -110,19 +110,11 @@ class RecordingSummary:
 
 
 def _temporary_beside(path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    return Path(tmp)
+    return temporary_beside(path)
 
 
 def _publish(tmp: Path, path: Path) -> Path:
-    """Give ``tmp`` the mode a new file would have (mkstemp makes it 0600), then rename it to ``path``."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
-    return path
+    return publish_temporary(tmp, path)
 
 
 def _import_rerun():
