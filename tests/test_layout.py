@@ -21,12 +21,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # the one-way order of the library: each module may import only modules before it
 ORDER = (
-    "errors", "validate", "files", "geometry", "outputs",
+    "errors", "validate", "files", "budget", "geometry", "outputs",
     "path", "vehicle", "maps",
     "kinematics", "segments", "interunit", "footprint",
-    "collision", "offtracking", "steering", "trajectory", "planning",
+    "collision", "offtracking", "steering", "trajectory", "planning", "rollout", "chainsearch",
     "verification", "repair", "pathio", "pipeline",
-    "scenarios", "bench_cli", "cli",
+    "scenarios", "bench", "cli",
 )
 
 # where each outside library may be imported ("viz/": any module of viz)
@@ -38,11 +38,18 @@ ADAPTERS = {
 }
 
 # modules allowed to reach viz/ or benchmarks/ lazily (inside a function)
-LAZY_UPWARD = {"cli": {"viz"}, "bench_cli": {"benchmarks"}}
+LAZY_UPWARD = {"cli": {"viz"}}
 
 
 def _sources(folder: str) -> list[Path]:
-    return sorted((ROOT / folder).glob("*.py"))
+    """Every source file of a package, its subpackages included."""
+    return sorted((ROOT / folder).rglob("*.py"))
+
+
+def _module(path: Path) -> str:
+    """The library module a file belongs to: ``planner/bench/suite.py`` is part of ``bench``."""
+    parts = path.relative_to(ROOT / "planner").with_suffix("").parts
+    return parts[0]
 
 
 def _type_checking_block(node: ast.AST) -> bool:
@@ -55,7 +62,7 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
     Imports under ``if TYPE_CHECKING:`` never run and are skipped.
     """
     tree = ast.parse(path.read_text(), filename=str(path))
-    package = path.parent.name
+    package_parts = list(path.relative_to(ROOT).parent.parts)
     skipped = {id(n) for block in ast.walk(tree) if _type_checking_block(block) for n in ast.walk(block)}
     top_level = {id(n) for n in tree.body}
     for block in tree.body:
@@ -69,7 +76,7 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
             out.extend((alias.name, id(node) in top_level) for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = package if node.level == 1 else ""
+                base = ".".join(package_parts[:len(package_parts) - node.level + 1])
                 if node.module:
                     out.append((f"{base}.{node.module}", id(node) in top_level))
                 else:  # from . import x
@@ -82,14 +89,14 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
 def _planner_graph() -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {}
     for path in _sources("planner"):
-        if path.stem == "__init__":
+        module = _module(path)
+        if module == "__init__":
             continue
-        deps = set()
+        deps = graph.setdefault(module, set())
         for name, _ in _imports(path):
             parts = name.split(".")
-            if parts[0] == "planner" and len(parts) > 1:
+            if parts[0] == "planner" and len(parts) > 1 and parts[1] != module:
                 deps.add(parts[1])
-        graph[path.stem] = deps - {path.stem}
     return graph
 
 
@@ -97,7 +104,8 @@ def test_the_order_names_every_library_module_once():
     assert len(set(ORDER)) == len(ORDER)
     # a new module belongs somewhere in the picture (modules of other branches may be
     # placed later: they are still held to having no cycle below)
-    missing = [m for m in ORDER if not (ROOT / "planner" / f"{m}.py").is_file()]
+    missing = [m for m in ORDER if not ((ROOT / "planner" / f"{m}.py").is_file()
+                                        or (ROOT / "planner" / m / "__init__.py").is_file())]
     assert not missing, f"ORDER names modules that do not exist: {missing}"
 
 
@@ -144,8 +152,8 @@ def test_planner_reaches_viz_and_benchmarks_only_lazily_from_the_cli():
     for path in _sources("planner"):
         for name, top in _imports(path):
             head = name.split(".")[0]
-            if head in ("viz", "benchmarks") and (top or head not in LAZY_UPWARD.get(path.stem, ())):
-                wrong.append(f"{path.stem} imports {name}{' at import time' if top else ''}")
+            if head in ("viz", "benchmarks") and (top or head not in LAZY_UPWARD.get(_module(path), ())):
+                wrong.append(f"{_module(path)} imports {name}{' at import time' if top else ''}")
     assert not wrong, wrong
 
 
