@@ -29,6 +29,7 @@ import numpy as np
 
 from planner.errors import ConfigError, VehicleError
 from planner.maps import OccupancyGrid
+from planner.validate import real
 
 __all__ = [
     "PENETRATION_CAP",
@@ -413,9 +414,5 @@ def _transforms(centers: np.ndarray, yaws: np.ndarray) -> tuple[np.ndarray, np.n
 def _box_object(half_length: float, half_width: float, thickness: float) -> fcl.CollisionObject:
     sizes = []
     for name, value in (("half_length", half_length), ("half_width", half_width)):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise VehicleError(name, value, "must be a number [m]")
-        if not math.isfinite(value) or value <= 0:
-            raise VehicleError(name, value, "must be a finite length > 0 [m]")
-        sizes.append(float(value))
+        sizes.append(real(value, name, VehicleError, low=0.0, low_open=True, unit="m"))
     return fcl.CollisionObject(fcl.Box(2.0 * sizes[0], 2.0 * sizes[1], thickness))

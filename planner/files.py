@@ -23,8 +23,15 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["write_atomic", "atomic_path", "temporary_beside", "publish_temporary", "check_output_path",
-           "OutputSet", "new_run_id"]
+__all__ = [
+    "OutputSet",
+    "atomic_path",
+    "check_output_path",
+    "new_run_id",
+    "publish_temporary",
+    "temporary_beside",
+    "write_atomic",
+]
 
 
 def new_run_id() -> str:
