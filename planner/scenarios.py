@@ -16,8 +16,9 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
+from typing import Any
 
 import numpy as np
 import yaml
@@ -403,7 +404,13 @@ def write_scenarios(outdir: str | Path, names: list[str] | None = None) -> list[
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line: ``python -m planner.scenarios OUTDIR [NAME ...]``."""
+    """Command line: ``python -m planner.scenarios OUTDIR [NAME ...]``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Default ``sys.argv[1:]``.
+    """
     parser = argparse.ArgumentParser(prog="python -m planner.scenarios", description=__doc__.splitlines()[0])
     parser.add_argument("outdir", type=Path, help="folder to write the maps into")
     parser.add_argument("names", nargs="*", metavar="NAME", help="maps to write: " + ", ".join(MAP_NAMES))
@@ -416,11 +423,6 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
-
 def write_map(name: str, outdir: str | Path) -> Path:
     """Write one example map (``NAME.yaml`` + ``NAME.pgm``) into ``outdir``; returns the YAML path."""
     out = Path(outdir)
@@ -430,9 +432,13 @@ def write_map(name: str, outdir: str | Path) -> Path:
 
 #: The scenario ``trailer-planner demo`` plans: from the staging area up an aisle, round the
 #: inside rack corner into the cross aisle and into the bay, with the 4-cart tugger train.
-DEMO = {
+DEMO: dict[str, Any] = {
     "map": "warehouse",
     "vehicle": "tugger-train",
     "query": 0,
     "what": "staging area -> bay, round a rack corner the trailers cut",
 }
+
+
+if __name__ == "__main__":
+    sys.exit(main())

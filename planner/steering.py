@@ -27,8 +27,8 @@ import numpy as np
 
 from .errors import ConfigError
 from .interunit import effective_joint_limits, nonadjacent_clearance
-from .kinematics import simulate, steady_curvatures, steady_joint_angles
-from .path import arc_nodes
+from .kinematics import ChainTrajectory, simulate, steady_curvatures, steady_joint_angles
+from .path import Pose, Segment, TractorPath, arc_nodes
 from .validate import LIMITS
 from .vehicle import Vehicle
 
@@ -41,13 +41,23 @@ __all__ = [
     "back_propagated_limit",
     "steering_limit",
     "step_response",
+    "StepManoeuvre",
+    "step_manoeuvre",
 ]
 
 DEFAULT_TOLERANCE = 1e-4  # 1/m
 
 
 def equilibrium_limit(lb: float, lf: float) -> float:
-    """Eq. (6): largest gamma_(i-1) with a steady state, 1/sqrt(L_f^2 - L_b^2) if |L_b| < L_f, else inf."""
+    """Eq. (6): largest gamma_(i-1) with a steady state, 1/sqrt(L_f^2 - L_b^2) if |L_b| < L_f, else inf.
+
+    Parameters
+    ----------
+    lb : float
+        Hitch offset L_(i-1)b behind the towing axle (m).
+    lf : float
+        Tongue length L_if (m), > 0.
+    """
     return 1.0 / math.sqrt(lf * lf - lb * lb) if abs(lb) < lf else math.inf
 
 
@@ -57,6 +67,13 @@ def mechanical_limit(lb: float, lf: float, theta_m: float) -> float:
     Steady angles only reach up to the angle where (7) peaks (cos = -L_b/L_f);
     beyond it, and where the denominator is not positive, the stop is never
     reached in steady state: no limit (inf).
+
+    Parameters
+    ----------
+    lb, lf : float
+        Hitch offset and tongue length (m), as in :func:`equilibrium_limit`.
+    theta_m : float
+        The joint's effective limit (rad).
     """
     denominator = lf + lb * math.cos(theta_m)
     if denominator <= 0:
@@ -71,6 +88,13 @@ def back_propagated_limit(lb: float, lf: float, gamma_i_max: float) -> float:
 
     With gamma_im = inf it tends to eq. (6); a non-positive radicand means unit
     i can never reach gamma_im: no limit (inf).
+
+    Parameters
+    ----------
+    lb, lf : float
+        Hitch offset and tongue length (m), as in :func:`equilibrium_limit`.
+    gamma_i_max : float
+        Limit on the curvature of unit i (1/m).
     """
     if math.isinf(gamma_i_max):
         return equilibrium_limit(lb, lf)
@@ -175,7 +199,8 @@ class SteeringLimit:
         """A readable table: the limit, what binds it, and every joint's bounds (eqs. (6)-(9))."""
         lines = [
             f"vehicle            {self.vehicle}",
-            f"gamma_max          {_fmt(self.gamma_max)} 1/m   (min turning radius {_fmt(self.min_turning_radius, 3)} m)",
+            f"gamma_max          {_fmt(self.gamma_max)} 1/m   "
+            f"(min turning radius {_fmt(self.min_turning_radius, 3)} m)",
             f"bound by           {self.binding}",
             f"steady analysis    {_fmt(self.steady_gamma_max)} 1/m   ({self.steady_binding})",
             f"steering lock      {_fmt(self.steering_lock)} 1/m",
@@ -280,6 +305,18 @@ def step_response(vehicle: Vehicle, gamma: float, *, step: float | None = None) 
     (:class:`JointBounds`) and non-adjacent bodies never overlap (adjacent
     body contact is part of the effective limit). The run is extended until
     the chain has settled to the +gamma equilibrium.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    gamma : float
+        Curvature step size (1/m): from -gamma to +gamma.
+    step : float, optional
+        Node spacing (m); default min(0.02, shortest tongue / 25).
+
+    Returns
+    -------
+    StepResponse
     """
     n = vehicle.n_trailers
     theta_start = steady_joint_angles(vehicle, -gamma)
@@ -374,6 +411,61 @@ def _dynamic_threshold(vehicle: Vehicle, first_failure: StepResponse, tolerance:
     if r_lo is None:
         r_lo = step_response(vehicle, lo)
     return lo, r_lo, r_hi
+
+
+@dataclass(frozen=True)
+class StepManoeuvre:
+    """The step behind a steering limit, with the chain's poses along it (for review).
+
+    Attributes
+    ----------
+    step : StepResponse or None
+        The response from the -gamma_0m equilibrium to +gamma_0m: the dynamic
+        analysis' own when it ran, else computed here; ``None`` without
+        trailers or without a finite limit.
+    trajectory : ChainTrajectory or None
+        The same manoeuvre simulated again for every unit's pose (the step
+        response keeps only joint angles).
+    """
+
+    step: StepResponse | None
+    trajectory: ChainTrajectory | None
+
+
+def step_manoeuvre(limit: SteeringLimit, vehicle: Vehicle) -> StepManoeuvre:
+    """The step response at ``limit.gamma_max`` and the chain driving it.
+
+    Parameters
+    ----------
+    limit : SteeringLimit
+        From :func:`steering_limit` for ``vehicle``.
+    vehicle : Vehicle
+
+    Returns
+    -------
+    StepManoeuvre
+        Both parts ``None`` for a vehicle without trailers.
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> v = load_vehicle("auriga-alpha-like")
+    >>> m = step_manoeuvre(steering_limit(v), v)
+    >>> m.step.feasible, m.trajectory.poses.shape[1]
+    (True, 3)
+    """
+    gamma = float(limit.gamma_max)
+    step = limit.step
+    if vehicle.n_trailers and (step is None or len(step.s) < 2) and math.isfinite(gamma):
+        step = step_response(vehicle, gamma)  # no dynamic analysis ran: show the step all the same
+    traj = None
+    if step is not None and len(step.s) > 1 and math.isfinite(gamma):
+        theta0 = steady_joint_angles(vehicle, -gamma)
+        length = float(step.s[-1] - step.s[0])
+        ds = float(np.median(np.diff(step.s))) if len(step.s) > 2 else 0.02
+        traj = simulate(vehicle, TractorPath(Pose(0.0, 0.0, 0.0), (Segment(gamma, 1, length),)),
+                        step=max(ds, 1e-3), initial_joint_angles=theta0)
+    return StepManoeuvre(step, traj)
 
 
 @lru_cache(maxsize=256)
