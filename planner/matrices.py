@@ -58,8 +58,8 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from .errors import ConfigError, OptionalDependencyError
-from .path import Pose
 from .maps import OccupancyGrid
+from .path import Pose
 from .pipeline import PlanRequest, plan
 from .stations import Station, StationSet, resolve_unit, tractor_pose_for
 from .vehicle import Vehicle, vehicle_to_dict

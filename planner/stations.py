@@ -252,7 +252,8 @@ def load_stations(path: str | Path) -> StationSet:
     --------
     >>> import tempfile, os
     >>> f = os.path.join(tempfile.mkdtemp(), "s.yaml")
-    >>> _ = open(f, "w").write("stations:\\n- {name: a, x: 1, y: 2, yaw_deg: 0}\\n- {name: b, x: 5, y: 2, yaw_deg: 90}\\n")
+    >>> _ = open(f, "w").write("stations:\\n- {name: a, x: 1, y: 2, yaw_deg: 0}\\n"
+    ...                        "- {name: b, x: 5, y: 2, yaw_deg: 90}\\n")
     >>> load_stations(f).ordered_pairs()
     (('a', 'b'), ('b', 'a'))
     """
