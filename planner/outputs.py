@@ -4,7 +4,8 @@ Every machine-readable output carries the versions and the configuration it
 was made with (see :func:`provenance`). Results render themselves
 (``VerificationReport.summary`` / ``to_dict``, ``SteeringLimit.summary`` /
 ``to_dict``); this module only turns their values into files. It imports
-nothing else of the package, so any module may write through it.
+only :mod:`planner.files` (the atomic writer), so any module may write
+through it.
 """
 
 from __future__ import annotations
@@ -47,7 +48,23 @@ def provenance(**config: Any) -> dict:
 
 
 def to_jsonable(value: Any) -> Any:
-    """Convert numpy values, tuples and non-finite floats into plain JSON values (inf/nan -> None)."""
+    """Convert numpy values, tuples and non-finite floats into plain JSON values (inf/nan -> None).
+
+    Parameters
+    ----------
+    value : object
+        Nested dicts, lists, tuples, numpy arrays and scalars, paths.
+
+    Returns
+    -------
+    object
+        The same structure as plain ``dict``/``list``/``float``/``int``/``bool``/``str``.
+
+    Examples
+    --------
+    >>> to_jsonable({"a": np.array([1.0, np.inf]), "b": (np.int64(2), np.bool_(True))})
+    {'a': [1.0, None], 'b': [2, True]}
+    """
     if isinstance(value, dict):
         return {str(k): to_jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -67,4 +84,18 @@ def to_jsonable(value: Any) -> Any:
 
 
 def write_json(path: str | Path, payload: Any) -> Path:
+    """Write ``payload`` as indented JSON, atomically (:func:`write_atomic`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    payload : object
+        Anything :func:`to_jsonable` converts; non-finite numbers become ``null``.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     return write_atomic(path, json.dumps(to_jsonable(payload), indent=2, allow_nan=False) + "\n")

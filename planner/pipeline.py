@@ -41,9 +41,9 @@ from . import validate as val
 from .budget import Budget
 from .choices import planner_name as canonical_planner
 from .errors import ConfigError
+from .maps import OccupancyGrid
 from .path import Pose, Segment, TractorPath
 from .repair import RepairPolicy, RepairState, repair
-from .maps import OccupancyGrid
 from .progress import Progress, ProgressCallback
 from .steering import SteeringLimit, steering_limit
 from .trajectory import SpeedLimits, Trajectory, speed_profile
@@ -214,7 +214,7 @@ def _check_arguments(**given) -> None:
             raise ConfigError(name, value, f"must be a {kind.__name__}")
 
 
-def _check_request(request: "PlanRequest") -> None:
+def _check_request(request: PlanRequest) -> None:
     """Every field's type and range, with the helpers and bounds of :mod:`planner.validate`."""
     err = ConfigError
     for name in ("start", "goal"):
@@ -345,6 +345,52 @@ class PlanResult:
     @property
     def ok(self) -> bool:
         return self.status is PlanStatus.SUCCESS
+
+    def to_dict(self) -> dict:
+        """Everything behind the result as JSON-ready values (the body of ``plan --out``).
+
+        The path (:func:`planner.pathio.path_to_dict`, when there is one),
+        status and reason, the goal, the statistics with every attempt, the
+        steering limit, the joint angles at the goal (deg), the verification
+        report, the chain and the trajectory, and the vehicle. The CLI adds the
+        map and the provenance.
+        """
+        from .pathio import chain_to_dict, path_to_dict
+        from .vehicle import vehicle_to_dict
+
+        payload = path_to_dict(self.path) if self.path is not None else {}
+        payload["status"] = self.status.value
+        payload["reason"] = self.reason
+        goal = self.request.goal
+        payload["goal"] = {"x": goal.x, "y": goal.y, "yaw": goal.yaw}
+        s = self.statistics
+        payload["statistics"] = {
+            "time_to_first_solution": s.time_to_first_solution, "time_to_first_verified": s.time_to_first_verified,
+            "total_time": s.total_time, "attempts": s.attempts, "planner": s.planner, "seed": s.seed,
+            "turning_radius": self.turning_radius,
+            "stage": s.stage, "expansions": s.expansions, "analytic_shots": s.analytic_shots, "rollouts": s.rollouts,
+            "search_time": s.search_time, "expansions_per_second": s.expansions_per_second,
+            "budget_overrun": s.budget_overrun,
+            "attempt_log": [{"index": a.index, "tractor_status": a.tractor_status, "turning_radius": a.turning_radius,
+                             "tractor_clearance": a.tractor_clearance, "forbidden": a.forbidden,
+                             "passed": None if a.report is None else a.report.passed, "repair": a.repair,
+                             "length": None if a.path is None else a.path.length}
+                            for a in self.attempts],
+        }
+        payload["steering_limit"] = self.steering.to_dict()
+        if self.joint_angles_at_goal is not None and self.path is not None:
+            payload["joint_angles_at_goal_deg"] = [math.degrees(t) for t in self.joint_angles_at_goal]
+        if self.report is not None:
+            payload["report"] = self.report.to_dict()
+            if self.path is not None:
+                payload["chain"] = chain_to_dict(self.report.trajectory)
+        if self.trajectory is not None and self.report is not None:
+            payload["trajectory"] = {"s": self.report.trajectory.s, "speed": self.trajectory.speed,
+                                     "time": self.trajectory.time,
+                                     "curvature": self.report.trajectory.curvature,
+                                     "direction": self.report.trajectory.direction}
+        payload["vehicle"] = vehicle_to_dict(self.vehicle)
+        return payload
 
     @property
     def joint_angles_at_goal(self) -> np.ndarray | None:
@@ -601,7 +647,8 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
                 attempts.append(Attempt(k, status.value, path, replace(report, passed=False), radius, clearance,
                                         tuple(forbidden), request.seed + k, tractor.planning_time, note))
                 if _outside(grid, target):
-                    stage1_note = f"no room for the {run_in:.2f} m straight run-in that aligns the chain before the goal"
+                    stage1_note = (f"no room for the {run_in:.2f} m straight run-in that aligns the chain "
+                                   "before the goal")
                     if not stage2:
                         return finish(PlanStatus.INVALID_GOAL, stage1_note, report=report, attempts=attempts)
                     break

@@ -150,7 +150,6 @@ class TractorStatus(str, enum.Enum):
     EXACT = "exact"
     APPROXIMATE = "approximate"  # OMPL got close to the goal only: not a success
     NO_SOLUTION = "no_solution"
-    TIMEOUT = "no_solution"  # alias: the budget ran out without a solution
     INVALID_START = "invalid_start"
     INVALID_GOAL = "invalid_goal"
     START_OUTSIDE_MAP = "start_outside_map"
@@ -513,7 +512,7 @@ class _Stop:
         self.max_iterations = max_iterations
         self.improve = improve if max_iterations is None else None
         self.count = 0
-        self.first = None
+        self.first: float | None = None
         self.t0 = time.perf_counter()
 
     def __call__(self) -> bool:

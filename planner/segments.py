@@ -18,7 +18,7 @@ callables, so it is tested without OMPL (``tests/test_segments.py``) and
 from __future__ import annotations
 
 import math
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -180,12 +180,19 @@ class SegmentRecovery:
         the word is padded with a turn at either end and fitted, so the path
         still ends at ``pb`` exactly, and stays within twice that miss of
         OMPL's curve.
+
+        Parameters
+        ----------
+        pa, pb : tuple of float
+            Start and end pose ``(x, y, yaw)`` of the edge (m, rad); the same tuple
+            objects are passed to ``interpolate`` and ``distance``.
         """
         self.pa, self.pb = pa, pb
         total = self.distance(pa, pb)
         if not total > 0:
             return []
-        word = pieces = None
+        pieces: list[list] = []
+        rough: list[list] = []
         for sliver in (_COARSE_SLIVER, _FINE_SLIVER):
             pieces = self._bisect(pa, pb, total, sliver)
             rough = _merge([p for p in pieces if p[0] is not None])
@@ -260,6 +267,14 @@ def path_from_states(recovery: SegmentRecovery, start: Pose, states: Sequence[Po
 
     Adjacent segments of the same motion are merged and empty ones dropped;
     a path of no length keeps one empty segment.
+
+    Parameters
+    ----------
+    recovery : SegmentRecovery
+    start : Pose
+        The path's start (the first state).
+    states : sequence of (x, y, yaw)
+        The planner's states (m, rad), the start included.
     """
     pieces = []
     for pa, pb in zip(states, states[1:]):

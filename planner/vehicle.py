@@ -16,11 +16,12 @@ counter-clockwise positive, the deck's sign. In a steady left turn (curvature
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -179,6 +180,11 @@ class Vehicle:
         return 1 + len(self.trailers)
 
     @property
+    def unit_names(self) -> tuple[str, ...]:
+        """How reports and pictures name the units: ``("tractor", "trailer 1", ...)``."""
+        return ("tractor",) + tuple(f"trailer {i}" for i in range(1, len(self.trailers) + 1))
+
+    @property
     def bodies(self) -> tuple[Body, ...]:
         return (self.tractor.body,) + tuple(t.body for t in self.trailers)
 
@@ -245,7 +251,7 @@ def unit_name(i: int) -> str:
     return "tractor" if i == 0 else f"trailer {i}"
 
 
-def _check_straight_chain(vehicle: "Vehicle", source: str | None = None) -> None:
+def _check_straight_chain(vehicle: Vehicle, source: str | None = None) -> None:
     """Refuse a vehicle whose non-adjacent bodies overlap with the chain straight.
 
     Adjacent units may overlap near their shared hitch (a fifth wheel, a
@@ -256,7 +262,7 @@ def _check_straight_chain(vehicle: "Vehicle", source: str | None = None) -> None
     overlapping spans mean overlapping rectangles.
     """
     x, spans = 0.0, [(-vehicle.tractor.body.rear, vehicle.tractor.body.front)]
-    ahead = vehicle.tractor
+    ahead: Tractor | Trailer = vehicle.tractor
     for trailer in vehicle.trailers:
         x = x - ahead.hitch_offset - trailer.tongue
         spans.append((x - trailer.body.rear, x + trailer.body.front))
@@ -309,6 +315,13 @@ def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
 
     Every number is checked against the supported ranges of
     :data:`planner.validate.LIMITS` (lengths 1 mm..100 m, at most 12 trailers).
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed vehicle YAML (lengths in m, angles in degrees where the key says so).
+    source : str, optional
+        Where it came from, for error messages.
 
     Raises
     ------
@@ -369,7 +382,12 @@ def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
 
 
 def vehicle_to_dict(vehicle: Vehicle) -> dict:
-    """The YAML/JSON mapping of a vehicle (degrees at this edge); inverse of :func:`vehicle_from_dict`."""
+    """The YAML/JSON mapping of a vehicle (degrees at this edge); inverse of :func:`vehicle_from_dict`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    """
     tr = vehicle.tractor
     out: dict[str, Any] = {
         "name": vehicle.name,
