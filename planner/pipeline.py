@@ -43,8 +43,8 @@ from .choices import planner_name as canonical_planner
 from .errors import ConfigError
 from .maps import OccupancyGrid
 from .path import Pose, Segment, TractorPath
-from .repair import RepairPolicy, RepairState, repair
 from .progress import Progress, ProgressCallback
+from .repair import RepairPolicy, RepairState, repair
 from .steering import SteeringLimit, steering_limit
 from .trajectory import SpeedLimits, Trajectory, speed_profile
 from .vehicle import Vehicle
