@@ -11,6 +11,7 @@ import sys
 from typing import Sequence
 
 from .bench_cli import register as register_bench
+from .cli_swept import register as register_swept
 from .errors import InputError, OptionalDependencyError, TrailerPlannerError
 
 __all__ = ["main"]
@@ -357,6 +358,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
 
     register_bench(sub)  # the suite itself lives in benchmarks/ and is imported only when it runs
+    register_swept(sub)  # turn-test, template, follow
     return parser
 
 

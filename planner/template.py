@@ -329,3 +329,61 @@ def turning_template(
         outer_front_corner=outer_corner, inner_rear_wheel=inner_wheel, swept_widths=widths,
         report=report, grid=grid,
     )
+
+
+def write_template_dxf(template: TurningTemplate, path) -> "object":
+    """Write the template as DXF (metres, one layer per item) through ezdxf, atomically.
+
+    Layers: ``ENVELOPE_<unit>`` (closed polylines of each unit's swept
+    envelope, holes included), ``TRACTOR_PATH``, ``OUTER_FRONT_CORNER``,
+    ``INNER_REAR_WHEEL``, ``ANNOTATION`` (the maximum swept width as a line,
+    the maximum off-tracking as a point, and their values as text).
+
+    Raises
+    ------
+    OptionalDependencyError
+        When ezdxf (the ``dxf`` extra) is not installed.
+    """
+    import io
+
+    from .errors import OptionalDependencyError
+    from .report import write_atomic
+
+    try:
+        import ezdxf
+    except ImportError as exc:
+        raise OptionalDependencyError("ezdxf", "--dxf templates") from exc
+    doc = ezdxf.new("R2010", setup=True)
+    doc.units = ezdxf.units.M
+    msp = doc.modelspace()
+    names = template.report.unit_names
+    for u, env in enumerate(template.envelopes):
+        layer = f"ENVELOPE_{names[u].upper().replace(' ', '_')}"
+        doc.layers.add(layer, color=1 + u % 6)
+        for poly in getattr(env, "geoms", [env]):
+            if poly.is_empty or not hasattr(poly, "exterior"):
+                continue
+            for ring in [poly.exterior, *poly.interiors]:
+                msp.add_lwpolyline(list(ring.coords)[:-1], close=True, dxfattribs={"layer": layer})
+    every = max(1, int(round(0.05 / template.report.step)))
+    lines = {"TRACTOR_PATH": template.report.trajectory.poses[::every, 0, :2],
+             "OUTER_FRONT_CORNER": template.outer_front_corner[::every],
+             "INNER_REAR_WHEEL": template.inner_rear_wheel[::every]}
+    for colour, (layer, xy) in enumerate(lines.items(), start=7):
+        doc.layers.add(layer, color=colour)
+        msp.add_lwpolyline(xy.tolist(), dxfattribs={"layer": layer})
+    doc.layers.add("ANNOTATION", color=2)
+    w = template.swept_width_at
+    msp.add_line(w.inner, w.outer, dxfattribs={"layer": "ANNOTATION"})
+    height = max(0.25, 0.04 * template.vehicle.total_length)
+    mid = (0.5 * (w.inner[0] + w.outer[0]), 0.5 * (w.inner[1] + w.outer[1]))
+    msp.add_text(f"max swept width {w.width:.2f} m", height=height,
+                 dxfattribs={"layer": "ANNOTATION", "insert": mid})
+    if template.vehicle.n_trailers:
+        point = template.off_tracking_point()
+        msp.add_point(point, dxfattribs={"layer": "ANNOTATION"})
+        msp.add_text(f"max off-tracking {template.max_off_tracking:.2f} m", height=height,
+                     dxfattribs={"layer": "ANNOTATION", "insert": point})
+    stream = io.StringIO()
+    doc.write(stream)
+    return write_atomic(path, stream.getvalue())
