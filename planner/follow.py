@@ -360,7 +360,8 @@ def follow_line(
     stations = line.stations
     corners = []
     for first, last, tightest in runs:
-        near = (station >= stations[first] - lookahead) & (station <= stations[last] + lookahead)
+        reach = lookahead + lock_radius  # the tractor rounds a corner within about this of it
+        near = (station >= stations[first] - reach) & (station <= stations[last] + reach)
         corners.append(Corner(
             index=tightest, x=float(line.points[tightest, 0]), y=float(line.points[tightest, 1]),
             station=float(stations[tightest]), station_start=float(stations[first]),

@@ -9,7 +9,7 @@ metres. Formats:
   as map metres (as this package writes its own GeoJSON), not as the RFC 7946
   longitude/latitude; a third coordinate is ignored.
 - **DXF**: exactly one ``LWPOLYLINE`` in the model space; arcs (bulges) are
-  flattened to within 1 mm. Needs ``ezdxf`` (the ``dxf`` extra).
+  sampled to within 1 mm. Needs ``ezdxf`` (the ``dxf`` extra).
 - **CSV**: two columns of numbers ``x,y``, optionally under a header row that
   names them ``x`` and ``y`` (then other columns are ignored); ``#`` comments
   and blank lines skipped.
@@ -22,6 +22,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -155,7 +156,7 @@ def _csv(text: str, source: str) -> DrawnLine:
 def _dxf(path: Path, source: str) -> DrawnLine:
     try:
         import ezdxf
-        from ezdxf import path as dxf_path
+        from ezdxf.math import bulge_to_arc
     except ImportError as exc:
         raise OptionalDependencyError("ezdxf", "reading DXF lines") from exc
     try:
@@ -166,7 +167,25 @@ def _dxf(path: Path, source: str) -> DrawnLine:
     if len(polylines) != 1:
         raise PathError("LWPOLYLINE", len(polylines), "a drawn line file needs exactly one LWPOLYLINE "
                         "in the model space", source)
-    pts = [(v.x, v.y) for v in dxf_path.make_path(polylines[0]).flattening(_FLATTEN)]
+    poly = polylines[0]
+    vertices = [(float(x), float(y), float(b)) for x, y, b in poly.get_points("xyb")]
+    if poly.closed and vertices:
+        vertices.append(vertices[0])
+    pts: list[tuple[float, float]] = []
+    for (x0, y0, bulge), (x1, y1, _) in zip(vertices, vertices[1:]):
+        pts.append((x0, y0))
+        if bulge != 0.0 and (x0, y0) != (x1, y1):
+            # the arc itself, sampled so that no chord strays more than _FLATTEN from it
+            centre, a0, a1, radius = bulge_to_arc((x0, y0), (x1, y1), bulge)
+            sweep = (a1 - a0) % (2 * math.pi)
+            step = 2 * math.acos(max(-1.0, 1 - _FLATTEN / radius)) if radius > _FLATTEN else sweep
+            n = max(1, math.ceil(sweep / step))
+            angles = a0 + sweep * np.arange(1, n) / n
+            if bulge < 0:  # clockwise: bulge_to_arc returns the arc counter-clockwise from end to start
+                angles = angles[::-1]
+            pts.extend(zip(centre.x + radius * np.cos(angles), centre.y + radius * np.sin(angles)))
+    if vertices:
+        pts.append(vertices[-1][:2])
     return line_from_points(pts, source)
 
 

@@ -1,0 +1,113 @@
+"""Turning templates: closed forms of a long turn, limits, outputs."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from planner.cli import main
+from planner.errors import ConfigError
+from planner.template import TemplateStatus, turning_template, write_template_dxf
+from planner.vehicle import load_vehicle
+
+
+@pytest.fixture(scope="module")
+def semitrailer():
+    return load_vehicle("semitrailer")
+
+
+@pytest.fixture(scope="module")
+def quarter(semitrailer):
+    return turning_template(semitrailer, math.radians(90), 12.0)
+
+
+def test_long_turn_reaches_the_closed_forms(semitrailer):
+    r0 = 12.0
+    t = turning_template(semitrailer, math.radians(720), r0)
+    r1 = math.sqrt(r0 ** 2 + 0.3 ** 2 - 7.7 ** 2)  # eq. (5)
+    corner = math.hypot(r0 + 1.275, 4.8)
+    assert t.status is TemplateStatus.OK
+    # two laps settle the chain: width and off-tracking to the 1 cm cell
+    assert t.max_swept_width == pytest.approx(corner - (r1 - 1.275), abs=0.01)
+    assert t.max_off_tracking == pytest.approx(r0 - r1, abs=0.01)
+    assert t.steady.swept_width == pytest.approx(corner - (r1 - 1.275), abs=1e-9)
+    # on the arc the outer front corner runs on its circle exactly
+    s = t.report.trajectory.s
+    on_arc = (s > t.turn_start_s + 1) & (s < t.turn_end_s - 1)
+    radius = np.hypot(t.outer_front_corner[on_arc, 0], t.outer_front_corner[on_arc, 1] - r0)
+    assert np.max(np.abs(radius - corner)) < 1e-6
+    # the inner rear wheel ends on R_1 - w/2 once settled
+    late = on_arc & (s > t.turn_end_s - 20)
+    wheel = np.hypot(t.inner_rear_wheel[late, 0], t.inner_rear_wheel[late, 1] - r0)
+    assert np.max(np.abs(wheel - (r1 - 1.275))) < 0.01
+
+
+def test_quarter_turn_template(quarter):
+    t = quarter
+    assert t.ok and t.report.passed
+    # a 90 deg turn does not reach steady state: both figures stay below it, above the straight chain's
+    assert 2.55 < t.max_swept_width < t.steady.swept_width
+    assert 0.0 < t.max_off_tracking < t.steady.off_tracking[0]
+    # the exit runs until the trailer axle is back within 1 cm of the exit line (x = 12 after a left turn)
+    assert abs(t.report.trajectory.poses[-1, 1, 0] - 12.0) < 0.01
+    w = t.swept_width_at
+    assert math.dist(w.inner, w.outer) == pytest.approx(w.width, abs=1e-9)
+
+
+def test_right_turn_mirrors_left(semitrailer, quarter):
+    t = turning_template(semitrailer, math.radians(90), 12.0, direction=-1)
+    assert t.max_swept_width == pytest.approx(quarter.max_swept_width, abs=1e-6)
+    assert t.max_off_tracking == pytest.approx(quarter.max_off_tracking, abs=1e-6)
+    assert np.allclose(t.outer_front_corner * [1, -1], quarter.outer_front_corner, atol=1e-9)
+
+
+def test_radius_below_the_limits_is_said(semitrailer):
+    below = turning_template(semitrailer, math.radians(45), 7.0)
+    assert below.status is TemplateStatus.BELOW_LIMIT and "1/gamma_0m = 7.694" in below.notes[0]
+    lock = turning_template(semitrailer, math.radians(45), 3.0)
+    assert lock.status is TemplateStatus.BELOW_LOCK and "steering lock" in lock.notes[0]
+
+
+@pytest.mark.parametrize("kwargs,field", [
+    (dict(angle=0.0, radius=12.0), "angle"),
+    (dict(angle=math.radians(800), radius=12.0), "angle"),
+    (dict(angle=1.0, radius=0.0), "radius"),
+    (dict(angle=1.0, radius=math.nan), "radius"),
+    (dict(angle=1.0, radius=12.0, direction=2), "direction"),
+])
+def test_bad_arguments(semitrailer, kwargs, field):
+    with pytest.raises(ConfigError) as err:
+        turning_template(semitrailer, **kwargs)
+    assert err.value.field == field
+
+
+def test_outputs(quarter, tmp_path):
+    import ezdxf
+
+    path = write_template_dxf(quarter, tmp_path / "t.dxf")
+    doc = ezdxf.readfile(str(path))
+    layers = {e.dxf.layer for e in doc.modelspace()}
+    assert {"ENVELOPE_TRACTOR", "ENVELOPE_TRAILER_1", "OUTER_FRONT_CORNER", "INNER_REAR_WHEEL",
+            "ANNOTATION"} <= layers
+    texts = [e.dxf.text for e in doc.modelspace().query("TEXT")]
+    assert f"max swept width {quarter.max_swept_width:.2f} m" in texts
+    gj = quarter.to_geojson()
+    names = {f["properties"].get("name") for f in gj["features"]}
+    assert {"outer front corner path", "inner rear wheel path", "maximum swept width"} <= names
+    d = json.loads(json.dumps(quarter.to_dict(), allow_nan=False))
+    assert d["status"] == "ok" and d["angle_deg"] == pytest.approx(90.0)
+
+
+def test_cli_template(tmp_path, capsys):
+    png, dxf, gj = tmp_path / "t.png", tmp_path / "t.dxf", tmp_path / "t.geojson"
+    code = main(["template", "tugger-train", "--angle", "90", "--radius", "6", "--png", str(png),
+                 "--dxf", str(dxf), "--geojson", str(gj)])
+    assert code == 0
+    assert png.stat().st_size > 10_000 and dxf.stat().st_size > 1000 and gj.stat().st_size > 1000
+    assert "maximum swept width" in capsys.readouterr().out
+    assert main(["template", "semitrailer", "--angle", "90", "--radius", "7", "--json"]) == 1
+    assert json.loads(capsys.readouterr().out)["status"] == "below_limit"
+    assert main(["template", "semitrailer", "--angle", "-5", "--radius", "12"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--angle" in err[0]
