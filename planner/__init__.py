@@ -39,6 +39,14 @@ _EXPORTS = {
     "PlanStatus": "pipeline",
     "SpeedLimits": "trajectory",
     "load_path": "pathio",
+    "turn_test": "turntest",
+    "TurnTestResult": "turntest",
+    "turning_template": "template",
+    "TurningTemplate": "template",
+    "follow_line": "follow",
+    "FollowOptions": "follow",
+    "FollowResult": "follow",
+    "load_line": "lineio",
 }
 
 __all__ = sorted(_EXPORTS)

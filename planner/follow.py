@@ -50,8 +50,16 @@ from .maps import OccupancyGrid
 from .vehicle import Vehicle
 from .verification import VerificationReport, VerifyOptions, verify
 
-__all__ = ["FollowStatus", "FollowOptions", "Corner", "FollowResult", "lookahead_distance", "line_corners",
-           "pure_pursuit", "follow_line"]
+__all__ = [
+    "Corner",
+    "FollowOptions",
+    "FollowResult",
+    "FollowStatus",
+    "follow_line",
+    "line_corners",
+    "lookahead_distance",
+    "pure_pursuit",
+]
 
 LOOKAHEAD_RULE = "L_d = half the tractor body length (front + rear) / 2, at least 10 controller steps"
 
@@ -180,10 +188,10 @@ class FollowResult:
 
     def summary(self) -> str:
         lines = [f"follow: {self.status.value.upper()}  {self.reason}",
-                 f"  line {self.line.length:.2f} m ({len(self.line.points)} points), look-ahead {self.lookahead:.2f} m "
-                 f"({self.lookahead_rule})",
-                 f"  tractor strays at most {self.max_deviation:.3f} m from the line, at s = {self.deviation_s:.2f} m "
-                 f"({self.deviation_xy[0]:.2f}, {self.deviation_xy[1]:.2f}), {self.deviation_station:.2f} m along it"]
+                 (f"  line {self.line.length:.2f} m ({len(self.line.points)} points), look-ahead {self.lookahead:.2f} m "
+                 f"({self.lookahead_rule})"),
+                 (f"  tractor strays at most {self.max_deviation:.3f} m from the line, at s = {self.deviation_s:.2f} m "
+                 f"({self.deviation_xy[0]:.2f}, {self.deviation_xy[1]:.2f}), {self.deviation_station:.2f} m along it")]
         lines += ["  " + c.describe() for c in self.corners]
         lines.append(self.report.summary())
         return "\n".join(lines)
@@ -377,7 +385,8 @@ def follow_line(
         reason = f"{len(corners)} untrackable corner(s); the first: " + corners[0].describe()
     elif not report.passed:
         status = FollowStatus.VERIFICATION_FAILED
-        reason = report.first_violation().describe(report.unit_names)
+        first = report.first_violation()
+        reason = first.describe(report.unit_names) if first is not None else "verification failed"
     elif options.tolerance is not None and dev > options.tolerance:
         status = FollowStatus.OFF_LINE
         reason = f"the tractor strays {dev:.3f} m from the line, more than the tolerance {options.tolerance:.3f} m"

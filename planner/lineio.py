@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import math
 from dataclasses import dataclass
@@ -30,7 +31,7 @@ import numpy as np
 
 from .errors import OptionalDependencyError, PathError
 
-__all__ = ["DrawnLine", "load_line", "line_from_points"]
+__all__ = ["DrawnLine", "line_from_points", "load_line"]
 
 _FLATTEN = 1e-3  # m: largest distance of a flattened DXF arc from the true arc
 
@@ -172,7 +173,7 @@ def _dxf(path: Path, source: str) -> DrawnLine:
     if poly.closed and vertices:
         vertices.append(vertices[0])
     pts: list[tuple[float, float]] = []
-    for (x0, y0, bulge), (x1, y1, _) in zip(vertices, vertices[1:]):
+    for (x0, y0, bulge), (x1, y1, _) in itertools.pairwise(vertices):
         pts.append((x0, y0))
         if bulge != 0.0 and (x0, y0) != (x1, y1):
             # the arc itself, sampled so that no chord strays more than _FLATTEN from it

@@ -30,7 +30,7 @@ def open_ground(points: np.ndarray, *, margin: float = _MARGIN, resolution: floa
     pts = np.asarray(points, float).reshape(-1, 2)
     lo = pts.min(axis=0) - margin
     hi = pts.max(axis=0) + margin
-    cols, rows = (int(math.ceil(v / resolution)) for v in (hi - lo))
+    cols, rows = (math.ceil(v / resolution) for v in (hi - lo))
     return OccupancyGrid(np.zeros((rows, cols), dtype=np.int8), resolution,
                          (float(lo[0]), float(lo[1]), 0.0), source="open ground")
 

@@ -29,11 +29,11 @@ from .vehicle import Body, Vehicle
 
 __all__ = [
     "SteadyTurn",
-    "steady_axle_radii",
-    "body_outer_radius",
-    "body_inner_radius",
-    "outer_front_corner_radius",
     "axle_radius_for_outer_front_corner",
+    "body_inner_radius",
+    "body_outer_radius",
+    "outer_front_corner_radius",
+    "steady_axle_radii",
     "steady_turn",
 ]
 

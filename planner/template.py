@@ -50,7 +50,7 @@ from .steering import steering_limit
 from .vehicle import Vehicle
 from .verification import VerificationReport
 
-__all__ = ["TemplateStatus", "SweptWidth", "TurningTemplate", "turning_template"]
+__all__ = ["SweptWidth", "TemplateStatus", "TurningTemplate", "turning_template"]
 
 _SETTLE = 0.01  # m: the chain has settled when every trailer axle is this close to the exit line
 
@@ -171,9 +171,9 @@ class TurningTemplate:
 
     def summary(self) -> str:
         w = self.swept_width_at
-        lines = [f"template: {self.vehicle.name}, {math.degrees(self.angle):.1f} deg "
+        lines = [(f"template: {self.vehicle.name}, {math.degrees(self.angle):.1f} deg "
                  f"{'left' if self.direction > 0 else 'right'} at tractor radius {self.radius:.3f} m: "
-                 f"{self.status.value.upper()}"]
+                 f"{self.status.value.upper()}")]
         lines += [f"  note: {n}" for n in self.notes]
         lines.append(f"  maximum swept width   {self.max_swept_width:7.3f} m at s = {w.s:.2f} m "
                      f"(steady turn: {self.steady.swept_width:.3f} m)")
@@ -228,7 +228,7 @@ def _swept_widths(outer_path: np.ndarray, inner_path: np.ndarray, s: np.ndarray,
     Returns an array (K, 6): tractor s, width, inner x, inner y, outer x, outer y
     (the outer corner's position and the nearest point of the inner path).
     """
-    every = max(1, int(round(spacing / step)))
+    every = max(1, round(spacing / step))
     idx = np.unique(np.concatenate([np.arange(0, len(s), every), [len(s) - 1]]))
     ps, p_out, p_in = s[idx], outer_path[idx], inner_path[idx]
     a, b = p_in[:-1], p_in[1:]  # inner path segments; segment j starts at ps[j]
@@ -331,7 +331,7 @@ def turning_template(
     )
 
 
-def write_template_dxf(template: TurningTemplate, path) -> "object":
+def write_template_dxf(template: TurningTemplate, path) -> object:
     """Write the template as DXF (metres, one layer per item) through ezdxf, atomically.
 
     Layers: ``ENVELOPE_<unit>`` (closed polylines of each unit's swept
@@ -365,7 +365,7 @@ def write_template_dxf(template: TurningTemplate, path) -> "object":
                 continue
             for ring in [poly.exterior, *poly.interiors]:
                 msp.add_lwpolyline(list(ring.coords)[:-1], close=True, dxfattribs={"layer": layer})
-    every = max(1, int(round(0.05 / template.report.step)))
+    every = max(1, round(0.05 / template.report.step))
     lines = {"TRACTOR_PATH": template.report.trajectory.poses[::every, 0, :2],
              "OUTER_FRONT_CORNER": template.outer_front_corner[::every],
              "INNER_REAR_WHEEL": template.inner_rear_wheel[::every]}

@@ -41,7 +41,7 @@ from .steering import steering_limit
 from .vehicle import Vehicle
 from .verification import VerificationReport
 
-__all__ = ["TurnStandard", "STANDARDS", "TurnStatus", "TurnCheck", "TurnRun", "TurnTestResult", "turn_test"]
+__all__ = ["STANDARDS", "TurnCheck", "TurnRun", "TurnStandard", "TurnStatus", "TurnTestResult", "turn_test"]
 
 
 @dataclass(frozen=True)
@@ -173,11 +173,11 @@ class TurnTestResult:
 
     def summary(self) -> str:
         s = self.standard
-        lines = [f"turn test ({s.name}, outer {s.outer_radius:.2f} m, inner {s.inner_radius:.2f} m): "
-                 f"{self.status.value.upper()}  {self.reason}",
-                 f"  tractor curvature {self.tractor_curvature:.4f} 1/m (axle radius {self.tractor_axle_radius:.3f} m); "
+        lines = [(f"turn test ({s.name}, outer {s.outer_radius:.2f} m, inner {s.inner_radius:.2f} m): "
+                 f"{self.status.value.upper()}  {self.reason}"),
+                 (f"  tractor curvature {self.tractor_curvature:.4f} 1/m (axle radius {self.tractor_axle_radius:.3f} m); "
                  f"steering lock {_fmt(self.steering_lock)} 1/m: {'within' if self.within_lock else 'BEYOND'}; "
-                 f"gamma_0m {self.gamma_max:.4f} 1/m: {'within' if self.within_gamma_max else 'BEYOND'}"]
+                 f"gamma_0m {self.gamma_max:.4f} 1/m: {'within' if self.within_gamma_max else 'BEYOND'}")]
         if self.runs:
             lines.append("  direction  unit         condition  radius (m)  closed form  limit (m)  margin (m)")
         for r in self.runs:
@@ -286,33 +286,38 @@ def turn_test(vehicle: Vehicle, standard: str | TurnStandard = "eu-annulus", *, 
     limit = steering_limit(vehicle)
     lock = vehicle.tractor.max_curvature
     steady = steady_turn(vehicle, r0)
-    common = dict(vehicle=vehicle, standard=standard, tractor_curvature=gamma, tractor_axle_radius=r0,
-                  steering_lock=lock, gamma_max=limit.gamma_max, within_lock=gamma <= lock,
-                  within_gamma_max=gamma <= limit.gamma_max, steady=steady)
+    within_lock, within_gamma = gamma <= lock, gamma <= limit.gamma_max
+
+    def result(status: TurnStatus, reason: str, runs: tuple[TurnRun, ...] = ()) -> TurnTestResult:
+        return TurnTestResult(vehicle=vehicle, standard=standard, status=status, reason=reason,
+                              tractor_curvature=gamma, tractor_axle_radius=r0, steering_lock=lock,
+                              gamma_max=limit.gamma_max, within_lock=within_lock, within_gamma_max=within_gamma,
+                              steady=steady, runs=runs)
+
     if gamma > lock:
-        return TurnTestResult(status=TurnStatus.CANNOT_STEER, runs=(), reason=(
+        return result(TurnStatus.CANNOT_STEER, (
             f"the outer front corner on {standard.outer_radius:.2f} m needs curvature {gamma:.4f} 1/m, "
-            f"beyond the steering lock {lock:.4f} 1/m"), **common)
+            f"beyond the steering lock {lock:.4f} 1/m"))
     if not steady.exists:
         i = int(np.argmax(~np.isfinite(steady.axle)))
-        return TurnTestResult(status=TurnStatus.NO_STEADY_STATE, runs=(), reason=(
-            f"trailer {i} has no steady state at curvature {gamma:.4f} 1/m (its axle would turn on the spot)"),
-            **common)
+        return result(TurnStatus.NO_STEADY_STATE, (
+            f"trailer {i} has no steady state at curvature {gamma:.4f} 1/m (its axle would turn on the spot)"))
     runs = tuple(_run(vehicle, standard, r0, sign, steady, step) for sign in (1, -1))
     failed = [c for r in runs for c in r.checks if c.required and not c.passed]
-    bad_runs = [r for r in runs if r.report is not None and not r.report.passed]
+    bad_reports = [(r.direction, r.report) for r in runs if r.report is not None and not r.report.passed]
     if failed:
         worst = min(failed, key=lambda c: c.margin)
         where = "leaves the outer circle" if worst.condition == "outer" else "enters the inner circle"
         reason = (f"{worst.unit_name} {where} by {-worst.margin:.3f} m ({worst.direction} turn, "
                   f"radius {worst.radius:.3f} m)")
         status = TurnStatus.FAIL
-    elif bad_runs:
-        r = bad_runs[0]
-        reason = f"{r.direction} turn: " + r.report.violations[0].describe(r.report.unit_names)
+    elif bad_reports:
+        direction, report = bad_reports[0]
+        reason = f"{direction} turn: " + report.violations[0].describe(report.unit_names)
         status = TurnStatus.FAIL
     else:
-        reason = (f"outer margin {min(c.margin for c in runs[0].checks + runs[1].checks if c.condition == 'outer' and c.required):.3f} m, "
-                  f"inner margin {min(c.margin for c in runs[0].checks + runs[1].checks if c.condition == 'inner' and c.required):.3f} m")
+        outer, inner = (min(c.margin for r in runs for c in r.checks if c.condition == k and c.required)
+                        for k in ("outer", "inner"))
+        reason = f"outer margin {outer:.3f} m, inner margin {inner:.3f} m"
         status = TurnStatus.PASS
-    return TurnTestResult(status=status, runs=runs, reason=reason, **common)
+    return result(status, reason, runs)

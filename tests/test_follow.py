@@ -9,7 +9,7 @@ import pytest
 from planner.cli import main
 from planner.errors import PathError
 from planner.follow import FollowOptions, FollowStatus, follow_line, lookahead_distance
-from planner.lineio import load_line, line_from_points
+from planner.lineio import line_from_points, load_line
 from planner.maps import OccupancyGrid, save_map
 from planner.steering import steering_limit
 from planner.vehicle import load_vehicle

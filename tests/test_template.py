@@ -70,11 +70,11 @@ def test_radius_below_the_limits_is_said(semitrailer):
 
 
 @pytest.mark.parametrize("kwargs,field", [
-    (dict(angle=0.0, radius=12.0), "angle"),
-    (dict(angle=math.radians(800), radius=12.0), "angle"),
-    (dict(angle=1.0, radius=0.0), "radius"),
-    (dict(angle=1.0, radius=math.nan), "radius"),
-    (dict(angle=1.0, radius=12.0, direction=2), "direction"),
+    ({"angle": 0.0, "radius": 12.0}, "angle"),
+    ({"angle": math.radians(800), "radius": 12.0}, "angle"),
+    ({"angle": 1.0, "radius": 0.0}, "radius"),
+    ({"angle": 1.0, "radius": math.nan}, "radius"),
+    ({"angle": 1.0, "radius": 12.0, "direction": 2}, "direction"),
 ])
 def test_bad_arguments(semitrailer, kwargs, field):
     with pytest.raises(ConfigError) as err:

@@ -15,7 +15,7 @@ import numpy as np
 from .plots import _draw_map, _import_matplotlib, _map_outline, _rgb, _save
 from .recording import unit_colour
 
-__all__ = ["plot_turn_test", "plot_template", "plot_follow"]
+__all__ = ["plot_follow", "plot_template", "plot_turn_test"]
 
 
 def _envelopes(ax, envelopes, names, alpha=0.25):
@@ -134,23 +134,23 @@ def plot_template(template, png_path: str | os.PathLike) -> Path:
         return tuple(sign * 40.0 * d)
 
     ax.annotate("", xy=w.outer, xytext=w.inner, zorder=9,
-                arrowprops=dict(arrowstyle="<->", color="k", lw=1.4, shrinkA=0, shrinkB=0))
+                arrowprops={"arrowstyle": "<->", "color": "k", "lw": 1.4, "shrinkA": 0, "shrinkB": 0})
     ax.annotate(f"max swept width {w.width:.2f} m", w.outer, xytext=away(w.outer, 1.0), textcoords="offset points",
                 fontsize=9, fontweight="bold", zorder=10, ha="center", va="center",
-                arrowprops=dict(arrowstyle="-", color="k", lw=0.6),
-                bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="k", alpha=0.9))
+                arrowprops={"arrowstyle": "-", "color": "k", "lw": 0.6},
+                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "k", "alpha": 0.9})
     if template.vehicle.n_trailers:
         px, py = template.off_tracking_point()
         # the foot on the tractor's path shows the off-tracking as a distance
         tractor = traj.poses[:, 0, :2]
         j = int(np.argmin(np.hypot(tractor[:, 0] - px, tractor[:, 1] - py)))
         ax.annotate("", xy=(px, py), xytext=tuple(tractor[j]), zorder=9,
-                    arrowprops=dict(arrowstyle="<->", color="tab:red", lw=1.4, shrinkA=0, shrinkB=0))
+                    arrowprops={"arrowstyle": "<->", "color": "tab:red", "lw": 1.4, "shrinkA": 0, "shrinkB": 0})
         ax.annotate(f"max off-tracking {template.max_off_tracking:.2f} m\n(last trailer axle)", (px, py),
                     xytext=away((px, py), -1.5), textcoords="offset points", fontsize=9, fontweight="bold",
                     color="tab:red", zorder=10, ha="center", va="center",
-                    arrowprops=dict(arrowstyle="-", color="tab:red", lw=0.6),
-                    bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="tab:red", alpha=0.9))
+                    arrowprops={"arrowstyle": "-", "color": "tab:red", "lw": 0.6},
+                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "tab:red", "alpha": 0.9})
     status = template.status.value.upper() + ("" if not template.notes else " — " + template.notes[0])
     title = (f"{template.vehicle.name}: {math.degrees(template.angle):.0f}° turn at tractor radius "
              f"{template.radius:.2f} m — {status}")
