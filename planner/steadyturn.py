@@ -13,7 +13,7 @@ Examples
 >>> from planner.vehicle import load_vehicle
 >>> v = load_vehicle("semitrailer")
 >>> r0 = axle_radius_for_outer_front_corner(v, 12.5)
->>> round(r0, 4), round(steady_turn(v, r0).inner[1], 4)
+>>> round(r0, 4), round(float(steady_turn(v, r0).inner[1]), 4)
 (10.2667, 5.5224)
 """
 

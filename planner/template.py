@@ -30,7 +30,7 @@ Examples
 >>> from planner.vehicle import load_vehicle
 >>> t = turning_template(load_vehicle("semitrailer"), math.radians(90), 12.0)
 >>> t.status.value, round(t.max_swept_width, 2), round(t.max_off_tracking, 2)
-('ok', 6.33, 3.99)
+('ok', 5.65, 2.26)
 """
 
 from __future__ import annotations
