@@ -15,6 +15,9 @@ on open ground (joint limits, contact between units) and gives:
   the corner, i.e. its nearest point is not an end); in a long turn it tends to the
   steady value ``hypot(R_0 + w/2, front) - (R_n - w_n/2)``
   (:mod:`planner.steadyturn`);
+- the largest radius of the outer front corner's path during the turn and
+  the smallest of the inner rear wheel's anywhere, about the turn centre (a
+  design template's "outside turning radius" and "minimum inside radius");
 - the maximum off-tracking of every trailer axle from the tractor's path
   (tending to ``R_0 - R_i``, eq. (5)).
 
@@ -90,6 +93,8 @@ class TurningTemplate:
     turn_end_s: float
     max_swept_width: float
     swept_width_at: SweptWidth
+    outer_radius: float
+    inner_radius: float
     off_tracking: np.ndarray
     off_tracking_s: np.ndarray
     steady: SteadyTurn
@@ -139,6 +144,8 @@ class TurningTemplate:
             "turn_start_s": self.turn_start_s,
             "turn_end_s": self.turn_end_s,
             "max_swept_width": self.max_swept_width,
+            "outer_radius": self.outer_radius,
+            "inner_radius": self.inner_radius,
             "swept_width_at": {"s": w.s, "inner": w.inner, "outer": w.outer},
             "max_off_tracking": self.max_off_tracking,
             "off_tracking": self.off_tracking,
@@ -175,6 +182,8 @@ class TurningTemplate:
                  f"{'left' if self.direction > 0 else 'right'} at tractor radius {self.radius:.3f} m: "
                  f"{self.status.value.upper()}")]
         lines += [f"  note: {n}" for n in self.notes]
+        lines.append(f"  outer front corner reaches {self.outer_radius:.3f} m from the turn centre, inner rear wheel "
+                     f"comes within {self.inner_radius:.3f} m of it")
         lines.append(f"  maximum swept width   {self.max_swept_width:7.3f} m at s = {w.s:.2f} m "
                      f"(steady turn: {self.steady.swept_width:.3f} m)")
         for i in range(self.vehicle.n_trailers):
@@ -316,6 +325,10 @@ def turning_template(
     outer_corner = _side_points(traj.poses[:, 0], body.front, -direction * body.half_width)
     last = vehicle.bodies[-1]
     inner_wheel = _side_points(traj.poses[:, -1], 0.0, direction * last.half_width)
+    centre = np.array([0.0, direction * radius])
+    in_turn = (traj.s >= approach) & (traj.s <= approach + angle * radius)
+    outer_radius = float(np.max(np.linalg.norm(outer_corner[in_turn] - centre, axis=1)))
+    inner_radius = float(np.min(np.linalg.norm(inner_wheel - centre, axis=1)))
     widths = _swept_widths(outer_corner, inner_wheel, traj.s, report.step, float(vehicle.total_length))
     k = int(np.argmax(widths[:, 1]))
     at = SweptWidth(float(widths[k, 1]), float(widths[k, 0]), (float(widths[k, 2]), float(widths[k, 3])),
@@ -324,7 +337,7 @@ def turning_template(
         vehicle=vehicle, angle=float(angle), radius=float(radius), direction=direction, status=status,
         notes=tuple(notes), gamma_max=limit.gamma_max, steering_lock=lock, approach_length=approach,
         exit_length=exit_length, turn_start_s=approach, turn_end_s=approach + angle * radius,
-        max_swept_width=at.width, swept_width_at=at, off_tracking=report.max_off_tracking.copy(),
+        max_swept_width=at.width, swept_width_at=at, outer_radius=outer_radius, inner_radius=inner_radius, off_tracking=report.max_off_tracking.copy(),
         off_tracking_s=report.max_off_tracking_s.copy(), steady=steady_turn(vehicle, radius), path=path,
         outer_front_corner=outer_corner, inner_rear_wheel=inner_wheel, swept_widths=widths,
         report=report, grid=grid,
