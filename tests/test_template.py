@@ -32,6 +32,8 @@ def test_long_turn_reaches_the_closed_forms(semitrailer):
     assert t.max_swept_width == pytest.approx(corner - (r1 - 1.275), abs=0.01)
     assert t.max_off_tracking == pytest.approx(r0 - r1, abs=0.01)
     assert t.steady.swept_width == pytest.approx(corner - (r1 - 1.275), abs=1e-9)
+    assert t.outer_radius == pytest.approx(corner, abs=1e-6)
+    assert t.inner_radius == pytest.approx(r1 - 1.275, abs=0.01)
     # on the arc the outer front corner runs on its circle exactly
     s = t.report.trajectory.s
     on_arc = (s > t.turn_start_s + 1) & (s < t.turn_end_s - 1)
