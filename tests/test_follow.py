@@ -163,10 +163,10 @@ def test_cli_follow(tmp_path, grid, capsys):
     map_yaml = save_map(grid, tmp_path / "open.yaml")
     line = tmp_path / "l.csv"
     line.write_text("x,y\n" + "\n".join(f"{x},{y}" for x, y in l_line(6.0)))
-    outs = {k: tmp_path / f"f.{k}" for k in ("png", "geojson", "json", "csv")}
+    outs = {k: tmp_path / f"f.{k}" for k in ("png", "geojson", "json", "csv", "rrd")}
     code = main(["follow", "--map", str(map_yaml), "--vehicle", "tugger-train", str(line),
                  "--png", str(outs["png"]), "--geojson", str(outs["geojson"]), "--out", str(outs["json"]),
-                 "--csv", str(outs["csv"])])
+                 "--csv", str(outs["csv"]), "--rrd", str(outs["rrd"])])
     assert code == 0, capsys.readouterr()
     assert all(p.stat().st_size > 500 for p in outs.values())
     saved = json.loads(outs["json"].read_text())

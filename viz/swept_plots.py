@@ -68,7 +68,7 @@ def plot_turn_test(result, png_path: str | os.PathLike) -> Path:
     from matplotlib.patches import Circle
 
     runs = result.runs or (None,)
-    fig = Figure(figsize=(7.0 * len(runs) + 2.5, 7.2), layout="constrained")
+    fig = Figure(figsize=(6.0 * len(runs), 7.6), layout="constrained")
     std = result.standard
     for n, run in enumerate(runs):
         ax = fig.add_subplot(1, len(runs), n + 1)
