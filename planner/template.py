@@ -2,8 +2,8 @@
 
 The chain comes in straight (one chain length), the tractor turns through
 ``angle`` at axle radius ``radius`` and leaves straight until the chain has
-settled: every trailer axle back within 1 cm of the exit line and past the
-end of the turn. The path is checked by :func:`planner.verification.verify`
+settled (every trailer axle back within 1 cm of the exit line and past the
+end of the turn), and for at least one chain length. The path is checked by :func:`planner.verification.verify`
 on open ground (joint limits, contact between units) and gives:
 
 - every unit's swept envelope;
@@ -315,7 +315,8 @@ def turning_template(
     start = Pose(-approach, 0.0, 0.0)
     turn = (Segment(0.0, 1, approach), Segment(direction / radius, 1, angle * radius))
     end = TractorPath(start, turn).end_pose().as_array()
-    exit_length = _settled_exit(vehicle, start, turn, end, max(step, 0.02))
+    # at least a chain length, so the inner wheel comes abreast of where the outer corner left the turn
+    exit_length = max(_settled_exit(vehicle, start, turn, end, max(step, 0.02)), float(vehicle.total_length))
     path = TractorPath(start, turn + (Segment(0.0, 1, exit_length),))
     report, grid = verify_on_open_ground(vehicle, path, step=step)
     if status is TemplateStatus.OK and not report.passed:

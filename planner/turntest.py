@@ -13,9 +13,13 @@ chain enters the circle straight, is driven until every joint angle is within
 :func:`planner.verification.verify` checks (joint limits, inter-unit
 contact) and sweeps. On that turn the farthest corner and the nearest point of
 every unit's body to the centre are measured exactly at every node (1 cm of
-tractor travel) and compared with both circles: every unit against both, a
-superset of the rule's two conditions (a trailer reaching outside the outer
-circle is reported too).
+tractor travel) and compared with both circles. Every unit is held to both,
+as the directive's "swept circle" reads (no part of the vehicle outside the
+outer circle or inside the inner one): this contains the two conditions that
+bind in practice, the tractor's outer front corner (on the outer circle by
+construction, margin 0) and the trailers' inner sides, and also catches a
+rear overhang swinging outside the outer circle or a rigid vehicle's inner
+side. ``TurnCheck.required`` is kept for standards that exempt a unit.
 
 Examples
 --------
@@ -244,14 +248,14 @@ def _run(vehicle: Vehicle, standard: TurnStandard, r0: float, sign: int, steady:
         k = int(np.argmax(outer[:, u]))
         margin = round(standard.outer_radius - float(outer[k, u]), 9) + 0.0  # no "-0.000" from rounding
         checks.append(TurnCheck(direction, "outer", u, name, float(outer[k, u]), float(steady.outer[u]),
-                                standard.outer_radius, margin, margin >= -_TOL, u == 0,
+                                standard.outer_radius, margin, margin >= -_TOL, True,
                                 float(outer_xy[k, u, 0]), float(outer_xy[k, u, 1])))
     for u in range(vehicle.n_units):
         name = report.unit_names[u]
         k = int(np.argmin(inner[:, u]))
         margin = round(float(inner[k, u]) - standard.inner_radius, 9) + 0.0
         checks.append(TurnCheck(direction, "inner", u, name, float(inner[k, u]), float(steady.inner[u]),
-                                standard.inner_radius, margin, margin >= -_TOL, u > 0,
+                                standard.inner_radius, margin, margin >= -_TOL, True,
                                 float(inner_xy[k, u, 0]), float(inner_xy[k, u, 1])))
     return TurnRun(direction, gamma, length, theta0, tuple(checks), report)
 

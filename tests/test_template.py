@@ -113,3 +113,12 @@ def test_cli_template(tmp_path, capsys):
     assert main(["template", "semitrailer", "--angle", "-5", "--radius", "12"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--angle" in err[0]
+
+
+def test_rigid_vehicle_template_is_its_steady_turn():
+    from planner.vehicle import Body, Tractor, Vehicle
+
+    v = Vehicle("rigid", Tractor(Body(3.5, 1.0, 1.8), 0.0, 0.2))
+    t = turning_template(v, math.radians(90), 6.0)
+    assert t.max_swept_width == pytest.approx(math.hypot(6.9, 3.5) - 5.1, abs=0.01)
+    assert t.inner_radius == pytest.approx(5.1, abs=1e-6) and t.max_off_tracking == 0.0

@@ -106,3 +106,13 @@ def test_cli_turn_test(tmp_path, capsys):
     assert main(["turn-test", "no-such-vehicle"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no-such-vehicle" in err[0]
+
+
+def test_rigid_vehicle_is_held_to_both_circles():
+    v = Vehicle("rigid", Tractor(Body(11.0, 1.0, 2.55), 0.0, 0.3))  # a long rigid truck
+    r = turn_test(v)
+    r0 = math.sqrt(12.5 ** 2 - 11.0 ** 2) - 1.275
+    (inner,) = {c.radius for c in r.checks("inner")}
+    assert inner == pytest.approx(r0 - 1.275, abs=1e-3)
+    assert r0 - 1.275 < 5.3 and not r.passed  # 11 m ahead of its axle, it cuts into the inner circle
+    assert f"tractor enters the inner circle by {5.3 - (r0 - 1.275):.3f} m" in r.reason
