@@ -21,7 +21,7 @@ def _positive(value: float | None, name: str, unit: str = "m") -> None:
 
 
 def _cmd_turn_test(args) -> int:
-    from .report import provenance, to_jsonable, write_json
+    from .outputs import provenance, to_jsonable, write_json
     from .turntest import turn_test
     from .vehicle import load_vehicle
 
@@ -53,7 +53,7 @@ def _turn_geojson(result) -> dict:
 
 
 def _cmd_template(args) -> int:
-    from .report import provenance, to_jsonable, write_json
+    from .outputs import provenance, to_jsonable, write_json
     from .template import turning_template, write_template_dxf
     from .vehicle import load_vehicle
 
@@ -86,7 +86,7 @@ def _cmd_follow(args) -> int:
     from .follow import FollowOptions, follow_line
     from .lineio import load_line
     from .pathio import chain_to_dict, path_to_dict, samples_csv, write_path_json
-    from .report import provenance, to_jsonable, write_atomic, write_json
+    from .outputs import provenance, to_jsonable, write_atomic, write_json
     from .vehicle import load_vehicle, vehicle_to_dict
     from .verification import VerifyOptions
 

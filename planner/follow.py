@@ -43,10 +43,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ConfigError
-from .geometry import wrap_angle
-from .kinematics import Pose, Segment, TractorPath
 from .lineio import DrawnLine, line_from_points
 from .maps import OccupancyGrid
+from .path import Pose, Segment, TractorPath, wrap_angle
 from .vehicle import Vehicle
 from .verification import VerificationReport, VerifyOptions, verify
 
@@ -164,7 +163,7 @@ class FollowResult:
         return self.status is FollowStatus.FOLLOWED
 
     def to_dict(self) -> dict:
-        from .report import to_jsonable
+        from .outputs import to_jsonable
 
         return to_jsonable({
             "status": self.status.value,

@@ -14,8 +14,9 @@ import math
 import numpy as np
 
 from .interunit import unit_corners
-from .kinematics import ChainTrajectory, TractorPath, simulate
+from .kinematics import ChainTrajectory, simulate
 from .maps import OccupancyGrid
+from .path import TractorPath
 from .vehicle import Vehicle
 from .verification import VerificationReport, VerifyOptions, verify
 

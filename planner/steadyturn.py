@@ -130,7 +130,7 @@ class SteadyTurn:
         return bool(np.all(np.isfinite(self.axle)))
 
     def to_dict(self) -> dict:
-        from .report import to_jsonable
+        from .outputs import to_jsonable
 
         return to_jsonable({
             "tractor_radius": self.tractor_radius, "axle_radii": self.axle, "outer_radii": self.outer,

@@ -45,9 +45,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ConfigError
-from .kinematics import Pose, Segment, TractorPath, simulate
+from .kinematics import simulate
 from .maps import OccupancyGrid
 from .openground import verify_on_open_ground
+from .path import Pose, Segment, TractorPath
 from .steadyturn import SteadyTurn, steady_turn
 from .steering import steering_limit
 from .vehicle import Vehicle
@@ -126,7 +127,7 @@ class TurningTemplate:
         return float(traj.poses[k, unit, 0]), float(traj.poses[k, unit, 1])
 
     def to_dict(self) -> dict:
-        from .report import to_jsonable
+        from .outputs import to_jsonable
 
         w = self.swept_width_at
         return to_jsonable({
@@ -156,7 +157,7 @@ class TurningTemplate:
 
     def to_geojson(self) -> dict:
         """Envelopes, both wheel/corner paths and the annotated cuts as a GeoJSON FeatureCollection (m)."""
-        from .report import to_jsonable
+        from .outputs import to_jsonable
 
         out = self.report.to_geojson()
         feats = list(out["features"])
@@ -361,7 +362,7 @@ def write_template_dxf(template: TurningTemplate, path) -> object:
     import io
 
     from .errors import OptionalDependencyError
-    from .report import write_atomic
+    from .outputs import write_atomic
 
     try:
         import ezdxf

@@ -38,8 +38,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ConfigError
-from .kinematics import Pose, Segment, TractorPath, simulate, steady_joint_angles
+from .kinematics import simulate, steady_joint_angles
 from .openground import verify_on_open_ground
+from .path import Pose, Segment, TractorPath
 from .steadyturn import SteadyTurn, axle_radius_for_outer_front_corner, steady_turn
 from .steering import steering_limit
 from .vehicle import Vehicle
@@ -143,7 +144,7 @@ class TurnTestResult:
         return min((c.margin for c in self.checks(condition) if c.required), default=math.nan)
 
     def to_dict(self) -> dict:
-        from .report import to_jsonable
+        from .outputs import to_jsonable
 
         return to_jsonable({
             "vehicle": self.vehicle.name,
