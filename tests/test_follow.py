@@ -182,3 +182,16 @@ def test_cli_follow(tmp_path, grid, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "bad.csv" in err[0]
     assert main(["follow", "--map", str(map_yaml), "--vehicle", "semitrailer", str(line), "--lookahead", "0"]) == 2
+
+
+def test_drawn_line_on_the_yard_map_is_followed_and_verified():
+    from pathlib import Path
+
+    from planner.maps import load_map
+
+    root = Path(__file__).parent.parent
+    v = load_vehicle("semitrailer")
+    result = follow_line(v, load_map(root / "maps" / "yard.yaml"), load_line(Path(__file__).parent / "data" / "yard-l.geojson"))
+    assert result.status is FollowStatus.FOLLOWED, result.reason
+    assert result.max_deviation <= lookahead_distance(v) ** 2 / (8 * 12.0)
+    assert result.report.min_obstacle_clearance > 1.0
