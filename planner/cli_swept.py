@@ -85,8 +85,8 @@ def _cmd_follow(args) -> int:
     from .cli import _load_map_arg
     from .follow import FollowOptions, follow_line
     from .lineio import load_line
-    from .pathio import chain_to_dict, path_to_dict, samples_csv, write_path_json
     from .outputs import provenance, to_jsonable, write_atomic, write_json
+    from .pathio import chain_to_dict, path_to_dict, samples_csv, write_path_json
     from .vehicle import load_vehicle, vehicle_to_dict
     from .verification import VerifyOptions
 

@@ -7,7 +7,7 @@ metres. Formats:
 - **GeoJSON**: a ``LineString`` geometry, a Feature holding one, or a
   FeatureCollection with exactly one LineString feature. Coordinates are read
   as map metres (as this package writes its own GeoJSON), not as the RFC 7946
-  longitude/latitude; a third coordinate is ignored.
+  longitude/latitude; coordinates past x, y (elevation, measure) are ignored.
 - **DXF**: exactly one ``LWPOLYLINE`` in the model space; arcs (bulges) are
   sampled to within 1 mm. Needs ``ezdxf`` (the ``dxf`` extra).
 - **CSV**: two columns of numbers ``x,y``, optionally under a header row that
@@ -117,7 +117,7 @@ def _geojson(text: str, source: str) -> DrawnLine:
         got = geometry.get("type") if isinstance(geometry, dict) else geometry
         raise PathError("geometry.type", got, "must be LineString", source)
     coords = geometry.get("coordinates")
-    if not isinstance(coords, list) or not all(isinstance(c, list) and 2 <= len(c) <= 3 for c in coords):
+    if not isinstance(coords, list) or not all(isinstance(c, list) and len(c) >= 2 for c in coords):
         raise PathError("geometry.coordinates", _short(coords), "must be a list of [x, y] positions", source)
     for k, c in enumerate(coords):
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in c):

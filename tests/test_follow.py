@@ -191,7 +191,8 @@ def test_drawn_line_on_the_yard_map_is_followed_and_verified():
 
     root = Path(__file__).parent.parent
     v = load_vehicle("semitrailer")
-    result = follow_line(v, load_map(root / "maps" / "yard.yaml"), load_line(Path(__file__).parent / "data" / "yard-l.geojson"))
+    line = load_line(Path(__file__).parent / "data" / "yard-l.geojson")
+    result = follow_line(v, load_map(root / "maps" / "yard.yaml"), line)
     assert result.status is FollowStatus.FOLLOWED, result.reason
     assert result.max_deviation <= lookahead_distance(v) ** 2 / (8 * 12.0)
     assert result.report.min_obstacle_clearance > 1.0
