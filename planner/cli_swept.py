@@ -29,7 +29,7 @@ def _cmd_turn_test(args) -> int:
     result = turn_test(vehicle, args.standard)
     prov = provenance(command="turn-test", vehicle=args.vehicle, standard=args.standard)
     if args.geojson and result.runs:
-        write_json(args.geojson, _turn_geojson(result))
+        write_json(args.geojson, dict(_turn_geojson(result), provenance=prov))
     if args.png:
         from viz.swept_plots import plot_turn_test
 
@@ -65,9 +65,9 @@ def _cmd_template(args) -> int:
     prov = provenance(command="template", vehicle=args.vehicle, angle_deg=args.angle, radius=args.radius,
                       right=args.right)
     if args.geojson:
-        write_json(args.geojson, template.to_geojson())
+        write_json(args.geojson, dict(template.to_geojson(), provenance=prov))
     if args.dxf:
-        write_template_dxf(template, args.dxf)
+        write_template_dxf(template, args.dxf, prov)
     if args.png:
         from viz.swept_plots import plot_template
 
@@ -118,6 +118,7 @@ def _cmd_follow(args) -> int:
                                    "properties": {"untrackable_corner": True, "radius": c.radius,
                                                   "lock_radius": c.lock_radius, "station": c.station},
                                    "geometry": {"type": "Point", "coordinates": [c.x, c.y]}})
+        gj["provenance"] = prov  # a GeoJSON foreign member (RFC 7946, 6.1)
         write_json(args.geojson, gj)
     if args.out:
         payload = path_to_dict(result.path)

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import enum
 import math
+from pathlib import Path
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -346,13 +347,15 @@ def turning_template(
     )
 
 
-def write_template_dxf(template: TurningTemplate, path) -> object:
+def write_template_dxf(template: TurningTemplate, path, provenance: dict | None = None) -> Path:
     """Write the template as DXF (metres, one layer per item) through ezdxf, atomically.
 
     Layers: ``ENVELOPE_<unit>`` (closed polylines of each unit's swept
     envelope, holes included), ``TRACTOR_PATH``, ``OUTER_FRONT_CORNER``,
     ``INNER_REAR_WHEEL``, ``ANNOTATION`` (the maximum swept width as a line,
     the maximum off-tracking as a point, and their values as text).
+    ``provenance`` (versions, configuration) is stored as JSON in the custom
+    header property ``trailer-planner``.
 
     Raises
     ------
@@ -370,6 +373,12 @@ def write_template_dxf(template: TurningTemplate, path) -> object:
         raise OptionalDependencyError("ezdxf", "--dxf templates") from exc
     doc = ezdxf.new("R2010", setup=True)
     doc.units = ezdxf.units.M
+    if provenance is not None:
+        import json
+
+        from .outputs import to_jsonable
+
+        doc.header.custom_vars.append("trailer-planner", json.dumps(to_jsonable(provenance)))
     msp = doc.modelspace()
     names = template.report.unit_names
     for u, env in enumerate(template.envelopes):

@@ -107,6 +107,11 @@ def test_cli_template(tmp_path, capsys):
                  "--dxf", str(dxf), "--geojson", str(gj)])
     assert code == 0
     assert png.stat().st_size > 10_000 and dxf.stat().st_size > 1000 and gj.stat().st_size > 1000
+    assert json.loads(gj.read_text())["provenance"]["config"]["radius"] == 6.0
+    import ezdxf
+
+    stored = dict(ezdxf.readfile(str(dxf)).header.custom_vars)["trailer-planner"]
+    assert json.loads(stored)["config"]["angle_deg"] == 90.0
     assert "maximum swept width" in capsys.readouterr().out
     assert main(["template", "semitrailer", "--angle", "90", "--radius", "7", "--json"]) == 1
     assert json.loads(capsys.readouterr().out)["status"] == "below_limit"
