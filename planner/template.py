@@ -40,8 +40,8 @@ from __future__ import annotations
 
 import enum
 import math
-from pathlib import Path
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
