@@ -127,3 +127,32 @@ def test_rigid_vehicle_template_is_its_steady_turn():
     t = turning_template(v, math.radians(90), 6.0)
     assert t.max_swept_width == pytest.approx(math.hypot(6.9, 3.5) - 5.1, abs=0.01)
     assert t.inner_radius == pytest.approx(5.1, abs=1e-6) and t.max_off_tracking == 0.0
+
+
+def _aashto_tractor_radius(design_turning_radius, wheelbase, width):
+    """Drive-axle radius whose outer front wheel (at half the width) runs on the published radius (m)."""
+    return math.sqrt(design_turning_radius ** 2 - wheelbase ** 2) - width / 2
+
+
+def test_against_the_published_aashto_minimum_turning_paths():
+    """AASHTO minimum turning paths (180 deg at the minimum radius), as tabulated by the US Army SDDC
+    Transportation Engineering Agency ("Turning Characteristics"): WB-40 minimum design turning radius
+    39.9 ft (12.16 m) and minimum inside radius 19.3 ft (5.88 m); WB-62 44.8 ft (13.66 m) and 7.4 ft (2.26 m).
+    The templates below steer the same outer front wheel circles; measured differences of the inner rear
+    wheel's smallest radius while the tractor is on the arc: -0.48 m (WB-40) and +0.62 m (WB-62)."""
+    from pathlib import Path
+
+    data = Path(__file__).parent / "data"
+    for name, outer, inside, wheelbase, width in (("aashto-wb40", 12.16, 5.88, 3.8, 2.4),
+                                                  ("aashto-wb62", 13.66, 2.26, 6.6, 2.6)):
+        v = load_vehicle(data / f"{name}.yaml")
+        r0 = _aashto_tractor_radius(outer, wheelbase, width)
+        t = turning_template(v, math.pi, r0)
+        s = t.report.trajectory.s
+        on_arc = s <= t.turn_end_s
+        inner = float(np.min(np.hypot(t.inner_rear_wheel[on_arc, 0], t.inner_rear_wheel[on_arc, 1] - r0)))
+        assert inner == pytest.approx(inside, abs=0.7), name
+        # the trailer keeps cutting in after the tractor leaves the arc: the whole template's figure is smaller
+        assert t.inner_radius <= inner + 1e-9
+    # the WB-62's kingpin-to-axle distance exceeds the drive axle's radius: no steady state, and it says so
+    assert t.status is TemplateStatus.BELOW_LIMIT
