@@ -116,3 +116,17 @@ def test_rigid_vehicle_is_held_to_both_circles():
     assert inner == pytest.approx(r0 - 1.275, abs=1e-3)
     assert r0 - 1.275 < 5.3 and not r.passed  # 11 m ahead of its axle, it cuts into the inner circle
     assert f"tractor enters the inner circle by {5.3 - (r0 - 1.275):.3f} m" in r.reason
+
+
+def test_trailer_inner_rear_corner_runs_on_its_closed_form_circle(semitrailer_result):
+    """The inner rear corner of the settled trailer: hypot(R_1 - w/2, rear) about the centre, eq. (5)."""
+    import numpy as np
+
+    r0, inner_side = _semitrailer_closed_form(7.7)
+    for run in semitrailer_result.runs:
+        side = 1.0 if run.direction == "left" else -1.0  # the inside is to the left in a left turn
+        axle = run.report.trajectory.poses[:, 1]
+        c, s = np.cos(axle[:, 2]), np.sin(axle[:, 2])
+        corner = axle[:, :2] + np.stack([-4.3 * c - side * 1.275 * s, -4.3 * s + side * 1.275 * c], -1)
+        radius = np.hypot(corner[:, 0], corner[:, 1])
+        assert np.max(np.abs(radius - math.hypot(inner_side, 4.3))) < 1e-3
