@@ -130,3 +130,18 @@ def test_trailer_inner_rear_corner_runs_on_its_closed_form_circle(semitrailer_re
         corner = axle[:, :2] + np.stack([-4.3 * c - side * 1.275 * s, -4.3 * s + side * 1.275 * c], -1)
         radius = np.hypot(corner[:, 0], corner[:, 1])
         assert np.max(np.abs(radius - math.hypot(inner_side, 4.3))) < 1e-3
+
+
+from hypothesis import given, settings  # noqa: E402
+
+from tests.conftest import random_vehicles  # noqa: E402
+
+
+@settings(max_examples=6, deadline=None, derandomize=True)
+@given(random_vehicles(max_trailers=4))
+def test_random_chains_match_the_closed_forms(vehicle):
+    r = turn_test(vehicle)
+    for c in r.checks():
+        assert c.radius == pytest.approx(c.closed_form, abs=1e-3), (c.direction, c.condition, c.unit_name)
+    if r.runs:
+        assert r.passed is (all(c.passed for c in r.checks()) and all(run.report.passed for run in r.runs))
