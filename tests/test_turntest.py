@@ -5,11 +5,13 @@ import math
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
 
 from planner.cli import main
 from planner.errors import ConfigError
 from planner.turntest import TurnStatus, turn_test
 from planner.vehicle import Body, Tractor, Trailer, Vehicle, load_vehicle
+from conftest import random_vehicles
 
 DATA = Path(__file__).parent / "data"
 LENGTHENED = DATA / "semitrailer-lengthened.yaml"
@@ -122,7 +124,7 @@ def test_trailer_inner_rear_corner_runs_on_its_closed_form_circle(semitrailer_re
     """The inner rear corner of the settled trailer: hypot(R_1 - w/2, rear) about the centre, eq. (5)."""
     import numpy as np
 
-    r0, inner_side = _semitrailer_closed_form(7.7)
+    _, inner_side = _semitrailer_closed_form(7.7)
     for run in semitrailer_result.runs:
         side = 1.0 if run.direction == "left" else -1.0  # the inside is to the left in a left turn
         axle = run.report.trajectory.poses[:, 1]
@@ -130,11 +132,6 @@ def test_trailer_inner_rear_corner_runs_on_its_closed_form_circle(semitrailer_re
         corner = axle[:, :2] + np.stack([-4.3 * c - side * 1.275 * s, -4.3 * s + side * 1.275 * c], -1)
         radius = np.hypot(corner[:, 0], corner[:, 1])
         assert np.max(np.abs(radius - math.hypot(inner_side, 4.3))) < 1e-3
-
-
-from hypothesis import given, settings  # noqa: E402
-
-from tests.conftest import random_vehicles  # noqa: E402
 
 
 @settings(max_examples=6, deadline=None, derandomize=True)
