@@ -123,8 +123,11 @@ def plot_template(template, png_path: str | os.PathLike) -> Path:
     _chain(ax, template.vehicle, traj.poses, idx)
     ax.plot(traj.poses[:, 0, 0], traj.poses[:, 0, 1], color="0.25", lw=0.9, ls="--", zorder=4,
             label=f"tractor axle path (R = {template.radius:.2f} m)")
-    ax.plot(*template.outer_front_corner.T, color="tab:blue", lw=1.6, zorder=6, label="outer front corner path")
-    ax.plot(*template.inner_rear_wheel.T, color="tab:orange", lw=1.6, zorder=6, label="inner rear wheel path")
+    ax.plot(*template.outer_front_corner.T, color="tab:blue", lw=1.6, zorder=6,
+            label=f"outer front corner path (up to {template.outer_radius:.2f} m from the centre)")
+    ax.plot(*template.inner_rear_wheel.T, color="tab:orange", lw=1.6, zorder=6,
+            label=f"inner rear wheel path (down to {template.inner_radius:.2f} m from the centre)")
+    ax.plot([0.0], [template.direction * template.radius], "+", color="k", ms=9, zorder=6, label="turn centre")
     w = template.swept_width_at
     centre = np.array([0.0, template.direction * template.radius])  # the turn's centre (template frame)
 
