@@ -15,25 +15,42 @@ from .errors import InputError
 __all__ = ["register"]
 
 
-def _positive(value: float | None, name: str, unit: str = "m") -> None:
-    if value is not None and not (value > 0 and math.isfinite(value)):
-        raise InputError(name, value, f"must be a positive number ({unit})")
+def _positive(value: float | None, name: str) -> None:
+    from .validate import length
+
+    if value is not None:
+        length(value, name, InputError)
+
+
+def _prepare(args, names) -> str:
+    """Refuse unwritable outputs before any work; a run id for the provenance and the staged files."""
+    from .cli import _check_outputs
+    from .files import new_run_id
+
+    _check_outputs(args, names)
+    return new_run_id()
 
 
 def _cmd_turn_test(args) -> int:
-    from .outputs import provenance, to_jsonable, write_json
+    from .cli import _json_text
+    from .files import OutputSet
+    from .outputs import provenance, to_jsonable
     from .turntest import turn_test
     from .vehicle import load_vehicle
 
+    run_id = _prepare(args, ("geojson", "png"))
     vehicle = load_vehicle(args.vehicle)
     result = turn_test(vehicle, args.standard)
     prov = provenance(command="turn-test", vehicle=args.vehicle, standard=args.standard)
-    if args.geojson and result.runs:
-        write_json(args.geojson, dict(_turn_geojson(result), provenance=prov))
-    if args.png:
-        from viz.swept_plots import plot_turn_test
+    prov["run_id"] = run_id
+    with OutputSet(run_id) as outputs:  # every file rendered first, then all renamed together
+        if args.geojson is not None and result.runs:
+            outputs.add(args.geojson, _json_text(dict(_turn_geojson(result), provenance=prov)))
+        if args.png is not None:
+            from viz.swept_plots import plot_turn_test
 
-        plot_turn_test(result, args.png)
+            outputs.add_file(args.png, lambda tmp: plot_turn_test(result, tmp))
+        outputs.publish()
     if args.json:
         out = result.to_dict()
         out["provenance"] = prov
@@ -53,25 +70,37 @@ def _turn_geojson(result) -> dict:
 
 
 def _cmd_template(args) -> int:
-    from .outputs import provenance, to_jsonable, write_json
+    from .cli import _json_text
+    from .files import OutputSet
+    from .outputs import provenance, to_jsonable
     from .template import turning_template, write_template_dxf
+    from .validate import real
     from .vehicle import load_vehicle
 
-    _positive(args.radius, "--radius")
-    if not (math.isfinite(args.angle) and 0 < args.angle <= 720):
-        raise InputError("--angle", args.angle, "must be in (0, 720] degrees")
+    run_id = _prepare(args, ("geojson", "png", "dxf"))
+    if args.dxf is not None:
+        from .cli import _have
+        from .errors import OptionalDependencyError
+
+        if not _have("ezdxf"):
+            raise OptionalDependencyError("ezdxf", "--dxf templates (the dxf extra)")
+    real(args.angle, "--angle", InputError, low=0.0, low_open=True, high=720.0, unit="degrees")
+    real(args.radius, "--radius", InputError, low=0.0, low_open=True, high=100.0, unit="m")
     vehicle = load_vehicle(args.vehicle)
     template = turning_template(vehicle, math.radians(args.angle), args.radius, direction=-1 if args.right else 1)
     prov = provenance(command="template", vehicle=args.vehicle, angle_deg=args.angle, radius=args.radius,
                       right=args.right)
-    if args.geojson:
-        write_json(args.geojson, dict(template.to_geojson(), provenance=prov))
-    if args.dxf:
-        write_template_dxf(template, args.dxf, prov)
-    if args.png:
-        from viz.swept_plots import plot_template
+    prov["run_id"] = run_id
+    with OutputSet(run_id) as outputs:
+        if args.geojson is not None:
+            outputs.add(args.geojson, _json_text(dict(template.to_geojson(), provenance=prov)))
+        if args.dxf is not None:
+            outputs.add_file(args.dxf, lambda tmp: write_template_dxf(template, tmp, prov))
+        if args.png is not None:
+            from viz.swept_plots import plot_template
 
-        plot_template(template, args.png)
+            outputs.add_file(args.png, lambda tmp: plot_template(template, tmp))
+        outputs.publish()
     if args.json:
         out = template.to_dict()
         out["provenance"] = prov
@@ -82,60 +111,70 @@ def _cmd_template(args) -> int:
 
 
 def _cmd_follow(args) -> int:
-    from .cli import _load_map_arg
+    from dataclasses import replace
+
+    from .cli import _json_text, _load_map_arg
+    from .files import OutputSet
     from .follow import FollowOptions, follow_line
     from .lineio import load_line
-    from .outputs import provenance, to_jsonable, write_atomic, write_json
-    from .pathio import chain_to_dict, path_to_dict, samples_csv, write_path_json
+    from .outputs import provenance, to_jsonable
+    from .pathio import chain_to_dict, path_to_dict, samples_csv
+    from .steering import steering_limit
     from .vehicle import load_vehicle, vehicle_to_dict
     from .verification import VerifyOptions
 
+    run_id = _prepare(args, ("out", "csv", "geojson", "rrd", "png"))
     _positive(args.lookahead, "--lookahead")
     _positive(args.tolerance, "--tolerance")
     _positive(args.corner_tolerance, "--corner-tolerance")
     for name in ("clearance", "unit_clearance"):
-        value = getattr(args, name)
-        if not (value >= 0 and math.isfinite(value)):
-            raise InputError("--" + name.replace("_", "-"), value, "must be a number of metres >= 0")
+        from .validate import length
+
+        length(getattr(args, name), "--" + name.replace("_", "-"), InputError, zero=True)
     vehicle = load_vehicle(args.vehicle)
     grid = _load_map_arg(args)
     line = load_line(args.line)
+    verify_options = VerifyOptions(obstacle_clearance=args.clearance, unit_clearance=args.unit_clearance)
+    # gamma_0m lets the report warn where the tractor steers tighter than the chain can hold, as verify does
+    verify_options = replace(verify_options, steering_limit=steering_limit(vehicle).gamma_max)
     options = FollowOptions(lookahead=args.lookahead, tolerance=args.tolerance,
-                            corner_tolerance=args.corner_tolerance,
-                            verify=VerifyOptions(obstacle_clearance=args.clearance,
-                                                 unit_clearance=args.unit_clearance))
+                            corner_tolerance=args.corner_tolerance, verify=verify_options)
     result = follow_line(vehicle, grid, line, options)
     report = result.report
     prov = provenance(command="follow", map=args.map, vehicle=args.vehicle, line=args.line,
                       lookahead=args.lookahead, tolerance=args.tolerance, corner_tolerance=args.corner_tolerance,
                       clearance=args.clearance, unit_clearance=args.unit_clearance)
-    if args.geojson:
-        gj = report.to_geojson()
-        gj["features"].append({"type": "Feature", "properties": {"name": "drawn line"},
-                               "geometry": {"type": "LineString", "coordinates": line.points.tolist()}})
-        for c in result.corners:
-            gj["features"].append({"type": "Feature",
-                                   "properties": {"untrackable_corner": True, "radius": c.radius,
-                                                  "lock_radius": c.lock_radius, "station": c.station},
-                                   "geometry": {"type": "Point", "coordinates": [c.x, c.y]}})
-        gj["provenance"] = prov  # a GeoJSON foreign member (RFC 7946, 6.1)
-        write_json(args.geojson, gj)
-    if args.out:
-        payload = path_to_dict(result.path)
-        payload.update(chain=chain_to_dict(report.trajectory), report=report.to_dict(), follow=result.to_dict(),
-                       vehicle=vehicle_to_dict(vehicle), map=str(args.map), provenance=prov)
-        payload["follow"].pop("report", None)
-        write_path_json(args.out, payload)
-    if args.csv:
-        write_atomic(args.csv, samples_csv(report.trajectory))
-    if args.rrd:
-        from viz.recording import record_verification
+    prov["run_id"] = run_id
+    with OutputSet(run_id) as outputs:  # every file rendered first, then all renamed together
+        if args.geojson is not None:
+            gj = report.to_geojson()
+            gj["features"].append({"type": "Feature", "properties": {"name": "drawn line"},
+                                   "geometry": {"type": "LineString", "coordinates": line.points.tolist()}})
+            for c in result.corners:
+                gj["features"].append({"type": "Feature",
+                                       "properties": {"untrackable_corner": True, "radius": c.radius,
+                                                      "lock_radius": c.lock_radius, "station": c.station},
+                                       "geometry": {"type": "Point", "coordinates": [c.x, c.y]}})
+            gj["provenance"] = prov  # a GeoJSON foreign member (RFC 7946, 6.1)
+            outputs.add(args.geojson, _json_text(gj))
+        if args.out is not None:
+            payload = path_to_dict(result.path)
+            follow = result.to_dict()
+            follow.pop("report", None)
+            payload.update(chain=chain_to_dict(report.trajectory), report=report.to_dict(), follow=follow,
+                           vehicle=vehicle_to_dict(vehicle), map=str(args.map), provenance=prov)
+            outputs.add(args.out, _json_text(payload, indent=1))
+        if args.csv is not None:
+            outputs.add(args.csv, samples_csv(report.trajectory))
+        if args.rrd is not None:
+            from viz.recording import record_verification
 
-        record_verification(report, grid, args.rrd)
-    if args.png:
-        from viz.swept_plots import plot_follow
+            outputs.add_file(args.rrd, lambda tmp: record_verification(report, grid, tmp))
+        if args.png is not None:
+            from viz.swept_plots import plot_follow
 
-        plot_follow(result, grid, args.png)
+            outputs.add_file(args.png, lambda tmp: plot_follow(result, grid, tmp))
+        outputs.publish()
     if args.json:
         out = result.to_dict()
         out["provenance"] = prov

@@ -98,14 +98,14 @@ class FollowOptions:
     verify: VerifyOptions | None = None
 
     def __post_init__(self):
+        from .validate import LIMITS, length, real
+
         for name in ("lookahead", "tolerance"):
-            value = getattr(self, name)
-            if value is not None and not (value > 0 and math.isfinite(value)):
-                raise ConfigError(name, value, "must be a positive number of metres")
-        for name in ("step", "corner_tolerance"):
-            value = getattr(self, name)
-            if not (value > 0 and math.isfinite(value)):
-                raise ConfigError(name, value, "must be a positive number of metres")
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, length(getattr(self, name), name, ConfigError))
+        object.__setattr__(self, "step", real(self.step, "step", ConfigError, low=LIMITS.min_step, high=1.0,
+                                              unit="m"))
+        object.__setattr__(self, "corner_tolerance", length(self.corner_tolerance, "corner_tolerance", ConfigError))
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,9 @@ metres. Formats:
   names them ``x`` and ``y`` (then other columns are ignored); ``#`` comments
   and blank lines skipped.
 
-Consecutive repeated points are dropped; at least two distinct points are needed.
+Consecutive repeated points are dropped; at least two distinct points are
+needed. Files are read under the package's reading policy
+(:mod:`planner.validate`: bounded size and nesting, UTF-8 text).
 """
 
 from __future__ import annotations
@@ -22,7 +24,6 @@ from __future__ import annotations
 import csv
 import io
 import itertools
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import OptionalDependencyError, PathError
+from .validate import LIMITS, parse_json, read_text
 
 __all__ = ["DrawnLine", "line_from_points", "load_line"]
 
@@ -75,9 +77,15 @@ def line_from_points(points, source: str = "line") -> DrawnLine:
     if pts.ndim != 2 or pts.shape[1] < 2:
         raise PathError("points", _short(points), "must be a list of [x, y] pairs", source)
     pts = pts[:, :2]
+    if len(pts) > LIMITS.max_samples:
+        raise PathError("points", len(pts), f"a drawn line may have at most {LIMITS.max_samples} points", source)
     bad = np.flatnonzero(~np.all(np.isfinite(pts), axis=1))
     if bad.size:
         raise PathError(f"points[{bad[0]}]", pts[bad[0]].tolist(), "x and y must be finite numbers (m)", source)
+    far = np.flatnonzero(np.any(np.abs(pts) > LIMITS.max_coordinate, axis=1))
+    if far.size:
+        raise PathError(f"points[{far[0]}]", pts[far[0]].tolist(),
+                        f"x and y must be within +-{LIMITS.max_coordinate:g} m", source)
     keep = np.concatenate([[True], np.any(np.diff(pts, axis=0) != 0.0, axis=1)])
     pts = pts[keep]
     if len(pts) < 2:
@@ -92,10 +100,7 @@ def _short(value) -> str:
 
 
 def _geojson(text: str, source: str) -> DrawnLine:
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise PathError(f"line {exc.lineno}", source, f"is not valid JSON ({exc.msg})") from None
+    data = parse_json(text, PathError, source)
     if not isinstance(data, dict):
         raise PathError("type", type(data).__name__, "GeoJSON must be an object", source)
     kind = data.get("type")
@@ -208,10 +213,9 @@ def load_line(path: str | Path) -> DrawnLine:
     if not path.is_file():
         raise PathError("line", source, "no such file")
     if suffix == ".dxf":
+        if path.stat().st_size > LIMITS.max_json_bytes:
+            raise PathError("line", source, f"is larger than {LIMITS.max_json_bytes} bytes, the limit for a line file")
         return _dxf(path, source)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PathError("line", source, f"cannot be read ({exc})") from None
+    text = read_text(path, "line", PathError, max_bytes=LIMITS.max_json_bytes)
     return _csv(text, source) if suffix == ".csv" else _geojson(text, source)
 

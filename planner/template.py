@@ -52,6 +52,7 @@ from .openground import verify_on_open_ground
 from .path import Pose, Segment, TractorPath
 from .steadyturn import SteadyTurn, steady_turn
 from .steering import steering_limit
+from .validate import LIMITS, real
 from .vehicle import Vehicle
 from .verification import VerificationReport
 
@@ -293,14 +294,12 @@ def turning_template(
     -------
     TurningTemplate
     """
-    if not (0 < angle <= 4 * math.pi + 1e-9 and math.isfinite(angle)):
-        raise ConfigError("angle", angle, "must be in (0, 4 pi] rad, i.e. (0, 720] degrees")
-    if not (radius > 0 and math.isfinite(radius)):
-        raise ConfigError("radius", radius, "must be a positive number of metres")
-    if direction not in (1, -1):
+    angle = real(angle, "angle", ConfigError, low=0.0, low_open=True, high=4 * math.pi + 1e-9, unit="rad")
+    # a 100 m radius is far beyond any design template; the path stays within the node budget
+    radius = real(radius, "radius", ConfigError, low=1.0 / LIMITS.max_curvature, high=LIMITS.max_length, unit="m")
+    if direction not in (1, -1) or isinstance(direction, bool):
         raise ConfigError("direction", direction, "must be 1 (left) or -1 (right)")
-    if not (step > 0 and math.isfinite(step)):
-        raise ConfigError("step", step, "must be a positive number of metres")
+    step = real(step, "step", ConfigError, low=LIMITS.min_step, high=0.05, unit="m")
     limit = steering_limit(vehicle)
     lock = vehicle.tractor.max_curvature
     notes = []

@@ -43,6 +43,7 @@ from .openground import verify_on_open_ground
 from .path import Pose, Segment, TractorPath
 from .steadyturn import SteadyTurn, axle_radius_for_outer_front_corner, steady_turn
 from .steering import steering_limit
+from .validate import LIMITS, real
 from .vehicle import Vehicle
 from .verification import VerificationReport
 
@@ -284,8 +285,7 @@ def turn_test(vehicle: Vehicle, standard: str | TurnStandard = "eu-annulus", *, 
         if standard not in STANDARDS:
             raise ConfigError("standard", standard, f"unknown (known: {', '.join(sorted(STANDARDS))})")
         standard = STANDARDS[standard]
-    if not (step > 0 and math.isfinite(step)):
-        raise ConfigError("step", step, "must be a positive number of metres")
+    step = real(step, "step", ConfigError, low=LIMITS.min_step, high=0.05, unit="m")
     r0 = axle_radius_for_outer_front_corner(vehicle, standard.outer_radius)
     gamma = 1.0 / r0
     limit = steering_limit(vehicle)

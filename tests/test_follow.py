@@ -132,7 +132,7 @@ def test_dxf_lwpolyline_with_a_bulge_is_flattened_onto_its_arc(tmp_path):
     ("two.geojson", json.dumps({"type": "FeatureCollection", "features": []}), "features"),
     ("poly.geojson", json.dumps({"type": "Polygon", "coordinates": [[[0, 0], [1, 0], [0, 1], [0, 0]]]}),
      "geometry.type"),
-    ("bad.geojson", "{", "line 1"),
+    ("bad.geojson", "{", "json"),
     ("line.txt", "0,0\n1,1\n", "line"),
 ])
 def test_bad_line_files_raise_path_errors(tmp_path, name, text, field):
