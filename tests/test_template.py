@@ -156,3 +156,11 @@ def test_against_the_published_aashto_minimum_turning_paths():
         assert t.inner_radius <= inner + 1e-9
     # the WB-62's kingpin-to-axle distance exceeds the drive axle's radius: no steady state, and it says so
     assert t.status is TemplateStatus.BELOW_LIMIT
+
+
+def test_unwritable_output_is_refused_before_any_work(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["template", "semitrailer", "--angle", "90", "--radius", "12", "--png", str(blocker / "t.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--png" in err[0]
