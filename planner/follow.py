@@ -60,7 +60,7 @@ __all__ = [
     "pure_pursuit",
 ]
 
-LOOKAHEAD_RULE = "L_d = half the tractor body length (front + rear) / 2, at least 10 controller steps"
+LOOKAHEAD_RULE = "L_d = half the tractor's body length, (front + rear) / 2, at least 10 controller steps"
 
 
 class FollowStatus(str, enum.Enum):
