@@ -134,7 +134,7 @@ def test_trailer_inner_rear_corner_runs_on_its_closed_form_circle(semitrailer_re
         assert np.max(np.abs(radius - math.hypot(inner_side, 4.3))) < 1e-3
 
 
-@settings(max_examples=6, deadline=None, derandomize=True)
+@settings(max_examples=6, deadline=None)
 @given(random_vehicles(max_trailers=4))
 def test_random_chains_match_the_closed_forms(vehicle):
     r = turn_test(vehicle)
