@@ -47,6 +47,10 @@ _EXPORTS = {
     "FollowOptions": "follow",
     "FollowResult": "follow",
     "load_line": "lineio",
+    "matrix": "matrices",
+    "MatrixTable": "matrices",
+    "MatrixRow": "matrices",
+    "load_stations": "stations",
 }
 
 __all__ = sorted(_EXPORTS)

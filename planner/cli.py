@@ -13,6 +13,7 @@ from typing import Sequence
 from .bench.command import register as register_bench
 from .cli_swept import register as register_swept
 from .errors import ConfigError, InputError, OptionalDependencyError, TrailerPlannerError
+from .matrix_cli import register as register_matrix
 
 __all__ = ["main"]
 
@@ -485,6 +486,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     register_bench(sub)  # the suite, in planner/bench/ with its scenarios, is imported only when it runs
     register_swept(sub)  # turn-test, template, follow
+    register_matrix(sub)
     return parser
 
 
