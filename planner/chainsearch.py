@@ -38,8 +38,9 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   ``xy_resolution`` cells, computed once per query. With a weight > 1 the
   search is not optimal (bounded suboptimality); it stays complete.
 * Analytic expansion: from the best node of a batch within ``shot_range`` of
-  the goal (every batch near the goal, every fifth at the edge of the range), OMPL's Dubins / Reeds-Shepp curve to the goal (for a trailer
-  goal: to the tractor pose with the chain straight behind it) is simulated
+  the goal (every batch near the goal, every fifth at the edge of the range),
+  OMPL's Dubins / Reeds-Shepp curve to the goal (for a trailer goal: to the
+  tractor pose with the chain straight behind it) is simulated
   from that node's joint angles and accepted if the whole chain passes and
   the goal unit ends within the tolerances. For a one-trailer chain that may
   reverse, the best new child lined up in front of the goal (the trailer
@@ -236,8 +237,8 @@ def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
     Returns a function ``xy (N, 2) -> (N,)`` of lower bounds on the distance
     (m, the graph distance less one coarse diagonal; ``inf`` where unreachable).
     """
-    from scipy.sparse import coo_matrix  # type: ignore[import-untyped]
-    from scipy.sparse.csgraph import dijkstra  # type: ignore[import-untyped]
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
 
     res = grid.resolution
     f = max(1, round(cell / res))

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from .bench.command import register as register_bench
 from .cli_swept import register as register_swept
@@ -37,12 +37,11 @@ def _cmd_vehicles(args) -> int:
 
 
 def _cmd_limits(args) -> int:
+    from .files import atomic_path
     from .outputs import provenance, to_jsonable
     from .steering import steering_limit
-    from .vehicle import load_vehicle
-
-    from .files import atomic_path
     from .validate import real
+    from .vehicle import load_vehicle
 
     _check_outputs(args, ("rrd",))
     real(args.tolerance, "--tolerance", ConfigError, low=0.0, low_open=True, high=1.0, unit="1/m")
@@ -69,13 +68,13 @@ def _load_map_arg(args):
 
 
 def _cmd_verify(args) -> int:
+    from dataclasses import replace
+
     from .files import OutputSet, new_run_id
     from .outputs import provenance, to_jsonable
     from .pathio import chain_to_dict, load_path, path_to_dict, samples_csv
-    from .vehicle import load_vehicle, vehicle_to_dict
-    from dataclasses import replace
-
     from .steering import steering_limit
+    from .vehicle import load_vehicle, vehicle_to_dict
     from .verification import VerifyOptions, verify
 
     _check_outputs(args, _OUTPUTS)
@@ -217,44 +216,8 @@ def _json_text(payload, indent: int = 2) -> str:
 
 
 def plan_payload(result, prov: dict, map_name: str) -> dict:
-    """The JSON written by ``plan --out``: path, chain, trajectory, report, vehicle, map, provenance."""
-    import math
-
-    from .pathio import chain_to_dict, path_to_dict
-    from .vehicle import vehicle_to_dict
-
-    payload = path_to_dict(result.path) if result.path is not None else {}
-    payload["status"] = result.status.value
-    payload["reason"] = result.reason
-    goal = result.request.goal
-    payload["goal"] = {"x": goal.x, "y": goal.y, "yaw": goal.yaw}
-    s = result.statistics
-    payload["statistics"] = {
-        "time_to_first_solution": s.time_to_first_solution, "time_to_first_verified": s.time_to_first_verified,
-        "total_time": s.total_time, "attempts": s.attempts, "planner": s.planner, "seed": s.seed,
-        "turning_radius": result.turning_radius,
-        "stage": s.stage, "expansions": s.expansions, "analytic_shots": s.analytic_shots, "rollouts": s.rollouts,
-        "search_time": s.search_time, "expansions_per_second": s.expansions_per_second,
-        "budget_overrun": s.budget_overrun,
-        "attempt_log": [{"index": a.index, "tractor_status": a.tractor_status, "turning_radius": a.turning_radius,
-                         "tractor_clearance": a.tractor_clearance, "forbidden": a.forbidden,
-                         "passed": None if a.report is None else a.report.passed, "repair": a.repair,
-                         "length": None if a.path is None else a.path.length}
-                        for a in result.attempts],
-    }
-    payload["steering_limit"] = result.steering.to_dict()
-    if result.joint_angles_at_goal is not None and result.path is not None:
-        payload["joint_angles_at_goal_deg"] = [math.degrees(t) for t in result.joint_angles_at_goal]
-    if result.report is not None:
-        payload["report"] = result.report.to_dict()
-        if result.path is not None:
-            payload["chain"] = chain_to_dict(result.report.trajectory)
-    if result.trajectory is not None:
-        payload["trajectory"] = {"s": result.report.trajectory.s, "speed": result.trajectory.speed,
-                                 "time": result.trajectory.time,
-                                 "curvature": result.report.trajectory.curvature,
-                                 "direction": result.report.trajectory.direction}
-    payload["vehicle"] = vehicle_to_dict(result.vehicle)
+    """The JSON written by ``plan --out``: :meth:`PlanResult.to_dict` plus the map and provenance."""
+    payload = result.to_dict()
     payload["map"] = map_name
     payload["provenance"] = prov
     return payload
@@ -336,8 +299,8 @@ def _request_from_args(args, start, goal, vehicle=None):
 
 def _cmd_plan(args) -> int:
     from .files import new_run_id
-    from .pipeline import plan
     from .outputs import provenance
+    from .pipeline import plan
     from .vehicle import load_vehicle
 
     _check_outputs(args, _OUTPUTS)
@@ -361,14 +324,13 @@ def _cmd_demo(args) -> int:
     import tempfile
     from pathlib import Path
 
+    from .files import check_output_path, new_run_id
     from .maps import load_map
-    from .pipeline import PlanRequest, plan
     from .outputs import provenance
     from .path import Pose
+    from .pipeline import PlanRequest, plan
     from .scenarios import DEMO, write_map
     from .vehicle import load_vehicle
-
-    from .files import check_output_path, new_run_id
 
     if args.out is not None:
         check_output_path(args.out, "--out", directory=True)
@@ -493,6 +455,19 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``trailer-planner`` command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 success, 1 a plan or verification that failed, 2 bad
+        input (one line on stderr), 130 interrupted.
+    """
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)
@@ -500,13 +475,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _UsageError as exc:
         print(str(exc), file=sys.stderr)
         return 2
-    except OptionalDependencyError as exc:
-        print(f"trailer-planner: {exc}", file=sys.stderr)
-        return 2
-    except InputError as exc:
-        print(f"trailer-planner: {exc}", file=sys.stderr)
-        return 2
-    except TrailerPlannerError as exc:
+    except TrailerPlannerError as exc:  # bad input, a missing optional dependency, ...
         print(f"trailer-planner: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:

@@ -52,7 +52,15 @@ def _num(value: Any, name: str, source) -> float:
 
 
 def path_from_dict(data: Any, source: str | None = None) -> TractorPath | SampledPath:
-    """Read a path mapping (see the module docstring); raises :class:`PathError`."""
+    """Read a path mapping (see the module docstring); raises :class:`PathError`.
+
+    Parameters
+    ----------
+    data : mapping
+        A parsed path file.
+    source : str, optional
+        Where it came from, for error messages.
+    """
     if not isinstance(data, dict):
         raise PathError("path", type(data).__name__, "must be a JSON object", source)
     unknown = sorted(set(data) - _INPUT_KEYS - _OUTPUT_KEYS)
@@ -128,7 +136,8 @@ def path_from_dict(data: Any, source: str | None = None) -> TractorPath | Sample
             if not cols[key]:
                 return None
             if len(cols[key]) != n:
-                raise PathError(f"samples[].{key}", len(cols[key]), f"must be given for all {n} samples or none", source)
+                raise PathError(f"samples[].{key}", len(cols[key]),
+                                f"must be given for all {n} samples or none", source)
             return cols[key]
 
         try:
@@ -140,13 +149,24 @@ def path_from_dict(data: Any, source: str | None = None) -> TractorPath | Sample
 
 
 def load_path(path: str | Path) -> TractorPath | SampledPath:
-    """Load a JSON path file; raises :class:`PathError` naming the field and value."""
+    """Load a JSON path file; raises :class:`PathError` naming the field and value.
+
+    Parameters
+    ----------
+    path : str or Path
+        A path JSON file (``format: trailer-planner/path``).
+    """
     data = read_json(path, PathError, "path")
     return path_from_dict(data, source=str(path))
 
 
 def path_to_dict(path: TractorPath | SampledPath) -> dict:
-    """The JSON mapping of a path."""
+    """The JSON mapping of a path.
+
+    Parameters
+    ----------
+    path : TractorPath or SampledPath
+    """
     if isinstance(path, TractorPath):
         return {
             "format": FORMAT,
@@ -167,7 +187,14 @@ def path_to_dict(path: TractorPath | SampledPath) -> dict:
 
 
 def chain_to_dict(traj: ChainTrajectory, every: int = 1) -> dict:
-    """Sampled poses of every unit and joint angles (rad), column-wise."""
+    """Sampled poses of every unit and joint angles (rad), column-wise.
+
+    Parameters
+    ----------
+    traj : ChainTrajectory
+    every : int
+        Keep every ``every``-th node (and the last).
+    """
     idx = np.unique(np.concatenate([np.arange(0, len(traj.s), every), [len(traj.s) - 1]]))
     return to_jsonable({
         "s": traj.s[idx],
@@ -183,20 +210,30 @@ def chain_to_dict(traj: ChainTrajectory, every: int = 1) -> dict:
 
 def samples_csv(traj: ChainTrajectory, speed: np.ndarray | None = None, time: np.ndarray | None = None,
                 every: int = 1) -> str:
-    """CSV of the sampled path: s, tractor pose, curvature, direction, [t, speed], units, joint angles (deg)."""
+    """CSV of the sampled path: s, tractor pose, curvature, direction, [t, speed], units, joint angles (deg).
+
+    Parameters
+    ----------
+    traj : ChainTrajectory
+    speed, time : ndarray, shape (N,), optional
+        Speed (m/s) and time (s) at every node; both or neither.
+    every : int
+        Keep every ``every``-th node (and the last).
+    """
     idx = np.unique(np.concatenate([np.arange(0, len(traj.s), every), [len(traj.s) - 1]]))
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
     head = ["s", "x", "y", "yaw", "curvature", "direction"]
-    if time is not None:
+    timed = time is not None and speed is not None
+    if timed:
         head += ["t", "speed"]
     for i in range(1, traj.n_trailers + 1):
         head += [f"trailer{i}_x", f"trailer{i}_y", f"trailer{i}_yaw", f"theta{i}_deg"]
     w.writerow(head)
     for k in idx:
         row = [traj.s[k], *traj.poses[k, 0], traj.curvature[k], int(traj.direction[k])]
-        if time is not None:
-            row += [time[k], speed[k]]
+        if timed:
+            row += [time[k], speed[k]]  # type: ignore[index]
         for i in range(traj.n_trailers):
             row += [*traj.poses[k, i + 1], math.degrees(traj.joint_angles[k, i])]
         w.writerow([f"{v:.6f}" if isinstance(v, float) else v for v in row])

@@ -19,19 +19,22 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
-from .collision import ObstacleWorld, box_distance, clearance_lower_bound
+from .collision import ObstacleWorld, box_distance
 from .errors import ConfigError
+from .footprint import clearance_lower_bound
 from .interunit import effective_joint_limits, joint_contacts, nonadjacent_clearance, unit_centres, unit_corners
 from .kinematics import ChainTrajectory, simulate
-from .path import PathNodes, SampledPath, TractorPath
 from .maps import OccupancyGrid
 from .offtracking import off_tracking
 from .outputs import to_jsonable
+from .path import PathNodes, SampledPath, TractorPath
 from .validate import LIMITS, boolean, length, real
 from .vehicle import Vehicle
 
@@ -42,10 +45,19 @@ __all__ = [
     "VerifyOptions",
     "VerificationReport",
     "verify",
+    "clearance_series",
 ]
 
 
 class ViolationKind(str, enum.Enum):
+    """What a :class:`Violation` is about.
+
+    ``JOINT_LIMIT``: |theta_i| beyond the joint's effective limit (rad);
+    ``UNIT_OBSTACLE``: a unit's clearance to an obstacle below the required
+    one (m); ``UNIT_UNIT``: two units' clearance below the required one (m);
+    ``OUTSIDE_MAP``: a body corner outside the map (m outside).
+    """
+
     JOINT_LIMIT = "joint_limit"
     UNIT_OBSTACLE = "unit_obstacle"
     UNIT_UNIT = "unit_unit"
@@ -76,16 +88,44 @@ class Violation:
     side: str | None = None
     obstacle_xy: tuple[float, float] | None = None
 
-    def describe(self, unit_names) -> str:
+    def describe(self, unit_names: Sequence[str], *, short: bool = False) -> str:
+        """One line for people: which unit(s), what, by how much, where.
+
+        Parameters
+        ----------
+        unit_names : sequence of str
+            Name of every unit, tractor first (``VerificationReport.unit_names``).
+        short : bool
+            A label for a picture or a recording (units, what and by how much,
+            degrees as ``°``), without the place.
+
+        Examples
+        --------
+        >>> v = Violation(ViolationKind.JOINT_LIMIT, 1, 0, 2.0, 3.0, 2.5, 1.0, 0.5, 0.9, 0.8)
+        >>> v.describe(("tractor", "trailer 1"))
+        'trailer 1: joint angle 51.6 deg exceeds its limit 45.8 deg at s = 2.50 m (1.00, 0.50), from s = 2.00 to 3.00 m'
+        >>> v.describe(("tractor", "trailer 1"), short=True)
+        'trailer 1: joint 51.6° > 45.8°'
+        """
         name = unit_names[self.unit]
+        pair = f"{name} and {unit_names[self.other]}" if self.other is not None else name
+        if short:
+            if self.kind is ViolationKind.JOINT_LIMIT:
+                return f"{name}: joint {math.degrees(self.value):.1f}° > {math.degrees(self.limit):.1f}°"
+            if self.kind is ViolationKind.OUTSIDE_MAP:
+                return f"{name}: outside the map by {-self.value:.2f} m"
+            if self.kind is ViolationKind.UNIT_UNIT:
+                if self.limit <= 0:
+                    return f"{pair}: bodies touch"
+                return f"{pair}: clearance {self.value:.2f} m < {self.limit:.2f} m"
+            return f"{name}: obstacle clearance {self.value:.2f} m < {self.limit:.2f} m"
         where = f"s = {self.s:.2f} m ({self.x:.2f}, {self.y:.2f})"
         span = f"from s = {self.s_start:.2f} to {self.s_end:.2f} m"
         if self.kind is ViolationKind.JOINT_LIMIT:
             return (f"{name}: joint angle {math.degrees(self.value):.1f} deg exceeds its limit "
                     f"{math.degrees(self.limit):.1f} deg at {where}, {span}")
         if self.kind is ViolationKind.UNIT_UNIT:
-            return (f"{name} and {unit_names[self.other]}: clearance {self.value:.3f} m < {self.limit:.3f} m "
-                    f"at {where}, {span}")
+            return f"{pair}: clearance {self.value:.3f} m < {self.limit:.3f} m at {where}, {span}"
         if self.kind is ViolationKind.OUTSIDE_MAP:
             return f"{name}: leaves the map by {-self.value:.3f} m at {where}, {span}"
         return (f"{name}: obstacle on its {self.side}, clearance {self.value:.3f} m < {self.limit:.3f} m "
@@ -160,6 +200,18 @@ class VerifyOptions:
         :attr:`planner.validate.Limits.max_nodes` nodes (bounded memory; the
         other half is left for segment ends). An explicit ``step`` is never
         changed: the path sampler refuses one that needs too many nodes.
+
+        Parameters
+        ----------
+        grid : OccupancyGrid
+            The map to verify on.
+        path_length : float, optional
+            Length (m) of the path to sample, for the coarsening.
+
+        Returns
+        -------
+        float
+            The spacing (m).
         """
         if self.step is not None:
             return float(self.step)
@@ -199,7 +251,7 @@ class VerificationReport:
         return min(self.violations, key=lambda v: v.s_start, default=None)
 
     @cached_property
-    def envelopes(self):
+    def envelopes(self) -> tuple[Any, ...]:
         """Each unit's swept envelope as a shapely polygon (world frame)."""
         import shapely
 
@@ -282,7 +334,8 @@ class VerificationReport:
             lines.append("  violation  " + v.describe(self.unit_names))
         for w in self.warnings:
             lines.append("  warning    " + w)
-        lines.append("unit                 min obstacle clearance     at s      peak |theta|  limit    max off-tracking")
+        lines.append("unit                 min obstacle clearance     at s      peak |theta|  limit    "
+                     "max off-tracking")
         for u, c in enumerate(self.obstacle_clearance):
             if u == 0:
                 joint, offt = "", ""
@@ -301,6 +354,41 @@ class VerificationReport:
 def _finite(x):
     x = float(x)
     return x if math.isfinite(x) else None
+
+
+def clearance_series(report: VerificationReport, grid: OccupancyGrid,
+                     idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Cheap obstacle clearance of every unit along the path: a lower bound, not the exact value.
+
+    Looks the distance field up at each unit's covering circles, minus their
+    radius (:func:`planner.footprint.clearance_lower_bound`), the bound that
+    :func:`verify` screens every node with; the exact minimum of each unit is
+    in ``report.obstacle_clearance``.
+
+    Parameters
+    ----------
+    report : VerificationReport
+    grid : OccupancyGrid
+        The map the report was made on.
+    idx : ndarray of int, optional
+        Nodes of ``report.trajectory`` to evaluate; default every node.
+
+    Returns
+    -------
+    s : ndarray (K,)
+        Tractor arc length (m) of the evaluated nodes.
+    clearance : ndarray (K, n+1)
+        Lower bound (m) of every unit's clearance; negative inside obstacles.
+    """
+    traj = report.trajectory
+    if idx is None:
+        idx = np.arange(len(traj.s))
+    poses = traj.poses[idx]
+    centres = unit_centres(report.vehicle, poses)
+    out = np.empty((len(idx), traj.poses.shape[1]))
+    for u, body in enumerate(report.vehicle.bodies):
+        out[:, u] = clearance_lower_bound(grid, centres[:, u], poses[:, u, 2], body.half_length, body.half_width)
+    return traj.s[idx], out
 
 
 def _runs(mask: np.ndarray):
@@ -404,7 +492,7 @@ def verify(
     step = options.resolved_step(grid, None if isinstance(path, PathNodes) else path.length)
     world = world or ObstacleWorld(grid)
     traj = simulate(vehicle, path, step=step, initial_joint_angles=options.initial_joint_angles)
-    names = ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1))
+    names = vehicle.unit_names
     violations: list[Violation] = []
     s = traj.s
 
@@ -426,7 +514,7 @@ def verify(
     inside = grid.contains(corners.reshape(-1, 2)).reshape(corners.shape[:-1])
     for u in range(vehicle.n_units):
         out = ~inside[:, u].all(axis=1)
-        for a, b in _runs(out):
+        for a, b in _runs(np.asarray(out)):
             k = a + int(np.argmax((~inside[a:b + 1, u]).sum(axis=1)))
             corner = corners[k, u][~inside[k, u]][0]
             depth = -_outside_depth(grid, corner)
@@ -471,10 +559,10 @@ def verify(
         # clearance between non-adjacent units changes over decimetres: every ~5 cm is plenty
         # for the figure (overlaps are found at every node below, by _nonadjacent_violations)
         every = max(1, int(round(0.05 / step)))
-        value, k, pair = nonadjacent_clearance(vehicle, traj.poses[::every])
+        nearest, k, pair = nonadjacent_clearance(vehicle, traj.poses[::every])
         k *= every
-        if value < best_value:
-            best_pair, best_value, best_s = pair, value, float(s[k])
+        if nearest < best_value:
+            best_pair, best_value, best_s = pair, nearest, float(s[k])
         violations.extend(_nonadjacent_violations(vehicle, traj, body_centres, options.unit_clearance))
 
     off, off_s, off_series = off_tracking(traj)
@@ -517,10 +605,7 @@ def _curvature_warnings(gamma: float | None, traj: ChainTrajectory) -> tuple[str
 
 def _outside_depth(grid: OccupancyGrid, point: np.ndarray) -> float:
     """How far (m) a point lies outside the map rectangle (in the map's own frame)."""
-    ox, oy, oyaw = grid.origin
-    c, s = math.cos(-oyaw), math.sin(-oyaw)
-    dx, dy = point[0] - ox, point[1] - oy
-    u, v = c * dx - s * dy, s * dx + c * dy
+    u, v = grid.world_to_local(point)
     w, h = grid.cols * grid.resolution, grid.rows * grid.resolution
     return float(max(-u, u - w, -v, v - h, 0.0))
 

@@ -2,9 +2,9 @@
 
 Figures are drawn on an Agg canvas directly (no pyplot), so nothing here
 depends on a display or changes matplotlib's global backend, and files are
-written atomically (:func:`viz.recording.write_file_atomic`).
+written atomically (:func:`planner.outputs.write_atomic`).
 
-Colours per unit are those of the rerun recordings (:data:`viz.recording.UNIT_COLOURS`).
+Colours per unit are those of the rerun recordings (:mod:`viz.style`).
 """
 
 from __future__ import annotations
@@ -17,15 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import OptionalDependencyError
+from planner.outputs import write_atomic
 
-from .recording import (
+from .style import (
     ATTEMPT_COLOUR,
     FORBIDDEN_COLOUR,
     PATH_FORWARD,
     PATH_REVERSE,
     VIOLATION_COLOURS,
-    clearance_series,
-    write_file_atomic,
     sample_indices,
     unit_colour,
 )
@@ -55,7 +54,7 @@ def _save(fig, canvas_cls, png_path) -> Path:
     buf = io.BytesIO()
     # "tight" keeps the legends placed outside the axes inside the picture
     fig.savefig(buf, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15)
-    return write_file_atomic(png_path, buf.getvalue())
+    return write_atomic(png_path, buf.getvalue())
 
 
 def _unpack(result_or_report):
@@ -128,19 +127,6 @@ def _outline_indices(s: np.ndarray, vehicle) -> np.ndarray:
     spacing = max(length / 12.0, 0.8 * float(vehicle.total_length), 0.5)
     idx = sample_indices(s, spacing) if length > 0 else np.array([0])
     return np.unique(np.concatenate([[0], idx, [len(s) - 1]]))
-
-
-def _short_label(v, names) -> str:
-    kind = v.kind.value
-    if kind == "joint_limit":
-        return f"{names[v.unit]}: θ {math.degrees(v.value):.1f}° > {math.degrees(v.limit):.1f}°"
-    if kind == "outside_map":
-        return f"{names[v.unit]}: leaves map by {-v.value:.2f} m"
-    who = names[v.unit] if v.other is None else f"{names[v.unit]} / {names[v.other]}"
-    if kind == "unit_unit" and v.limit <= 0:
-        return f"{who}: bodies touch"
-    what = "obstacle" if kind == "unit_obstacle" else "units"
-    return f"{who}: {what} clearance {v.value:.2f} m < {v.limit:.2f} m"
 
 
 def _view_limits(points: np.ndarray, grid, margin_fraction=0.08, min_margin=1.5):
@@ -221,7 +207,7 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
 
     vehicle = report.vehicle if report is not None else (result.vehicle if result is not None else None)
     names = tuple(report.unit_names) if report is not None else (
-        ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1)) if vehicle else ())
+        vehicle.unit_names if vehicle else ())
 
     if result is not None and len(result.attempts) > 1:
         step = report.step if report is not None else 0.05
@@ -268,7 +254,7 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
         for j, v in enumerate(ordered, start=1):
             colour = _rgb(VIOLATION_COLOURS.get(v.kind.value, (255, 0, 0)))
             listed = j <= _MAX_LISTED
-            label = f"{j}: {_short_label(v, names)} @ s = {v.s:.1f} m" if listed else None
+            label = f"{j}: {v.describe(names, short=True)} @ s = {v.s:.1f} m" if listed else None
             ax.plot([v.x], [v.y], marker="X", ms=10, color=colour, mec="white", mew=0.8, ls="none", zorder=9,
                     label=label)
             ax.annotate(str(j), (v.x, v.y), xytext=(5, 5), textcoords="offset points", fontsize=8,
@@ -396,7 +382,9 @@ def plot_profiles(report, png_path: str | os.PathLike, *, grid=None) -> Path:
     _shade_reverse(ax2, s, traj.direction)
     top = 0.0
     if grid is not None:
-        s_lb, lower = clearance_series(report, grid)
+        from planner.verification import clearance_series
+
+        s_lb, lower = clearance_series(report, grid, sample_indices(report.trajectory.s))
         for u, name in enumerate(names):
             ax2.plot(s_lb, lower[:, u], color=_rgb(unit_colour(u)), lw=1.2, label=f"{name} (lower bound)")
         top = float(np.nanmax(lower)) if lower.size else 0.0
