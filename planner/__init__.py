@@ -23,14 +23,18 @@ from . import errors
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
+    from .follow import FollowOptions, FollowResult, follow_line
     from .kinematics import ChainTrajectory, simulate
+    from .lineio import load_line
     from .maps import OccupancyGrid, load_any, load_map, save_map
     from .path import Pose, SampledPath, Segment, TractorPath
     from .pathio import load_path
     from .pipeline import PlanRequest, PlanResult, PlanStatus, plan
     from .repair import RepairPolicy
     from .steering import SteeringLimit, steering_limit
+    from .template import TurningTemplate, turning_template
     from .trajectory import SpeedLimits, Trajectory
+    from .turntest import TurnTestResult, turn_test
     from .vehicle import Body, Tractor, Trailer, Vehicle, load_vehicle, preset_names
     from .verification import VerificationReport, VerifyOptions, Violation, ViolationKind, verify
 

@@ -22,9 +22,41 @@ def _positive(value: float | None, name: str) -> None:
         length(value, name, InputError)
 
 
+def _have(module: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec(module) is not None
+
+
+def _check_outputs(args, names) -> None:
+    """Refuse every unwritable output location, or a missing optional package, before any work."""
+    from .errors import OptionalDependencyError
+    from .files import check_output_path
+
+    needs = {"rrd": ("rerun", "rerun-sdk", "--rrd recordings"), "png": ("matplotlib", "matplotlib", "--png pictures"),
+             "dxf": ("ezdxf", "ezdxf", "--dxf templates (the dxf extra)")}
+    for name in names:
+        value = getattr(args, name, None)
+        if value is not None:
+            check_output_path(value, f"--{name}")
+            if name in needs and not _have(needs[name][0]):
+                raise OptionalDependencyError(*needs[name][1:])
+
+
+def _json_text(payload, indent: int = 2) -> str:
+    from .outputs import to_jsonable
+
+    return json.dumps(to_jsonable(payload), indent=indent, allow_nan=False) + "\n"
+
+
+def _load_map_arg(args):
+    from .maps import load_any
+
+    return load_any(args.map, resolution=args.resolution, unknown_is_occupied=not args.unknown_free)
+
+
 def _prepare(args, names) -> str:
     """Refuse unwritable outputs before any work; a run id for the provenance and the staged files."""
-    from .cli import _check_outputs
     from .files import new_run_id
 
     _check_outputs(args, names)
@@ -32,7 +64,6 @@ def _prepare(args, names) -> str:
 
 
 def _cmd_turn_test(args) -> int:
-    from .cli import _json_text
     from .files import OutputSet
     from .outputs import provenance, to_jsonable
     from .turntest import turn_test
@@ -70,7 +101,6 @@ def _turn_geojson(result) -> dict:
 
 
 def _cmd_template(args) -> int:
-    from .cli import _json_text
     from .files import OutputSet
     from .outputs import provenance, to_jsonable
     from .template import turning_template, write_template_dxf
@@ -78,12 +108,6 @@ def _cmd_template(args) -> int:
     from .vehicle import load_vehicle
 
     run_id = _prepare(args, ("geojson", "png", "dxf"))
-    if args.dxf is not None:
-        from .cli import _have
-        from .errors import OptionalDependencyError
-
-        if not _have("ezdxf"):
-            raise OptionalDependencyError("ezdxf", "--dxf templates (the dxf extra)")
     real(args.angle, "--angle", InputError, low=0.0, low_open=True, high=720.0, unit="degrees")
     real(args.radius, "--radius", InputError, low=0.0, low_open=True, high=100.0, unit="m")
     vehicle = load_vehicle(args.vehicle)
@@ -113,7 +137,6 @@ def _cmd_template(args) -> int:
 def _cmd_follow(args) -> int:
     from dataclasses import replace
 
-    from .cli import _json_text, _load_map_arg
     from .files import OutputSet
     from .follow import FollowOptions, follow_line
     from .lineio import load_line
@@ -209,10 +232,10 @@ def register(sub) -> None:
     p.add_argument("--geojson", metavar="FILE", help="write envelopes, paths and annotations as GeoJSON")
     p.set_defaults(func=_cmd_template)
 
-    from .cli import _add_map_args
-
     p = sub.add_parser("follow", help="follow a drawn line with pure pursuit and verify the chain (exit 1 if not)")
-    _add_map_args(p)
+    p.add_argument("--map", required=True, help="map_server YAML, or an image with --resolution")
+    p.add_argument("--resolution", type=float, help="m/pixel when --map is a plain image")
+    p.add_argument("--unknown-free", action="store_true", help="treat unknown cells as free (default: occupied)")
     p.add_argument("--vehicle", required=True, help="a preset name or a vehicle YAML file")
     p.add_argument("line", help="the drawn line: GeoJSON LineString, DXF LWPOLYLINE or CSV x,y (map metres)")
     p.add_argument("--lookahead", type=float, metavar="M",
