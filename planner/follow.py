@@ -187,7 +187,8 @@ class FollowResult:
 
     def summary(self) -> str:
         lines = [f"follow: {self.status.value.upper()}  {self.reason}",
-                 (f"  line {self.line.length:.2f} m ({len(self.line.points)} points), look-ahead {self.lookahead:.2f} m "
+                 (f"  line {self.line.length:.2f} m ({len(self.line.points)} points), "
+                  f"look-ahead {self.lookahead:.2f} m "
                  f"({self.lookahead_rule})"),
                  (f"  tractor strays at most {self.max_deviation:.3f} m from the line, at s = {self.deviation_s:.2f} m "
                  f"({self.deviation_xy[0]:.2f}, {self.deviation_xy[1]:.2f}), {self.deviation_station:.2f} m along it")]

@@ -190,7 +190,8 @@ class TurningTemplate:
         lines.append(f"  maximum swept width   {self.max_swept_width:7.3f} m at s = {w.s:.2f} m "
                      f"(steady turn: {self.steady.swept_width:.3f} m)")
         for i in range(self.vehicle.n_trailers):
-            lines.append(f"  off-tracking, trailer {i + 1}  {self.off_tracking[i]:7.3f} m at s = {self.off_tracking_s[i]:.2f} m "
+            lines.append(f"  off-tracking, trailer {i + 1}  {self.off_tracking[i]:7.3f} m "
+                         f"at s = {self.off_tracking_s[i]:.2f} m "
                          f"(steady turn: {self.steady.off_tracking[i]:.3f} m)")
         lines.append(f"  approach {self.approach_length:.2f} m, turn {self.turn_end_s - self.turn_start_s:.2f} m, "
                      f"exit {self.exit_length:.2f} m until the chain settles within {_SETTLE * 100:.0f} cm")
@@ -339,7 +340,8 @@ def turning_template(
         vehicle=vehicle, angle=float(angle), radius=float(radius), direction=direction, status=status,
         notes=tuple(notes), gamma_max=limit.gamma_max, steering_lock=lock, approach_length=approach,
         exit_length=exit_length, turn_start_s=approach, turn_end_s=approach + angle * radius,
-        max_swept_width=at.width, swept_width_at=at, outer_radius=outer_radius, inner_radius=inner_radius, off_tracking=report.max_off_tracking.copy(),
+        max_swept_width=at.width, swept_width_at=at, outer_radius=outer_radius, inner_radius=inner_radius,
+        off_tracking=report.max_off_tracking.copy(),
         off_tracking_s=report.max_off_tracking_s.copy(), steady=steady_turn(vehicle, radius), path=path,
         outer_front_corner=outer_corner, inner_rear_wheel=inner_wheel, swept_widths=widths,
         report=report, grid=grid,

@@ -181,7 +181,8 @@ class TurnTestResult:
         s = self.standard
         lines = [(f"turn test ({s.name}, outer {s.outer_radius:.2f} m, inner {s.inner_radius:.2f} m): "
                  f"{self.status.value.upper()}  {self.reason}"),
-                 (f"  tractor curvature {self.tractor_curvature:.4f} 1/m (axle radius {self.tractor_axle_radius:.3f} m); "
+                 (f"  tractor curvature {self.tractor_curvature:.4f} 1/m "
+                  f"(axle radius {self.tractor_axle_radius:.3f} m); "
                  f"steering lock {_fmt(self.steering_lock)} 1/m: {'within' if self.within_lock else 'BEYOND'}; "
                  f"gamma_0m {self.gamma_max:.4f} 1/m: {'within' if self.within_gamma_max else 'BEYOND'}")]
         if self.runs:

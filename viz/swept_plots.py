@@ -110,7 +110,7 @@ def plot_turn_test(result, png_path: str | os.PathLike) -> Path:
 
 
 def plot_template(template, png_path: str | os.PathLike) -> Path:
-    """A turning template: envelopes, outer front corner and inner rear wheel paths, annotated width and off-tracking."""
+    """A turning template: envelopes, outer front corner and inner rear wheel paths, width and off-tracking."""
     Figure, Canvas = _import_matplotlib()
 
     report = template.report
@@ -118,7 +118,8 @@ def plot_template(template, png_path: str | os.PathLike) -> Path:
     fig = Figure(figsize=(11.0, 8.0), layout="constrained")
     ax = fig.add_subplot()
     _envelopes(ax, report.envelopes, report.unit_names)
-    idx = np.unique(np.searchsorted(traj.s, [0.0, template.turn_start_s, 0.5 * (template.turn_start_s + template.turn_end_s),
+    middle = 0.5 * (template.turn_start_s + template.turn_end_s)
+    idx = np.unique(np.searchsorted(traj.s, [0.0, template.turn_start_s, middle,
                                              template.turn_end_s, traj.s[-1]]).clip(0, len(traj.s) - 1))
     _chain(ax, template.vehicle, traj.poses, idx)
     ax.plot(traj.poses[:, 0, 0], traj.poses[:, 0, 1], color="0.25", lw=0.9, ls="--", zorder=4,
