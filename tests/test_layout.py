@@ -38,7 +38,7 @@ ADAPTERS = {
 }
 
 # modules allowed to reach viz/ or benchmarks/ lazily (inside a function)
-LAZY_UPWARD = {"cli": {"viz"}}
+LAZY_UPWARD = {"cli": {"viz"}, "cli_swept": {"viz"}}  # command-line modules draw, lazily
 
 
 def _sources(folder: str) -> list[Path]:
