@@ -23,14 +23,18 @@ from . import errors
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
+    from .follow import FollowOptions, FollowResult, follow_line
     from .kinematics import ChainTrajectory, simulate
+    from .lineio import load_line
     from .maps import OccupancyGrid, load_any, load_map, save_map
     from .path import Pose, SampledPath, Segment, TractorPath
     from .pathio import load_path
     from .pipeline import PlanRequest, PlanResult, PlanStatus, plan
     from .repair import RepairPolicy
     from .steering import SteeringLimit, steering_limit
+    from .template import TurningTemplate, turning_template
     from .trajectory import SpeedLimits, Trajectory
+    from .turntest import TurnTestResult, turn_test
     from .vehicle import Body, Tractor, Trailer, Vehicle, load_vehicle, preset_names
     from .verification import VerificationReport, VerifyOptions, Violation, ViolationKind, verify
 
@@ -66,6 +70,14 @@ _EXPORTS = {
     "SpeedLimits": "trajectory",
     "Trajectory": "trajectory",
     "load_path": "pathio",
+    "turn_test": "turntest",
+    "TurnTestResult": "turntest",
+    "turning_template": "template",
+    "TurningTemplate": "template",
+    "follow_line": "follow",
+    "FollowOptions": "follow",
+    "FollowResult": "follow",
+    "load_line": "lineio",
     "matrix": "matrices",
     "MatrixTable": "matrices",
     "MatrixRow": "matrices",
@@ -84,6 +96,8 @@ _EXPORTS = {
 __all__ = [
     "Body",
     "ChainTrajectory",
+    "FollowOptions",
+    "FollowResult",
     "OccupancyGrid",
     "PlanRequest",
     "PlanResult",
@@ -98,13 +112,17 @@ __all__ = [
     "TractorPath",
     "Trailer",
     "Trajectory",
+    "TurnTestResult",
+    "TurningTemplate",
     "Vehicle",
     "VerificationReport",
     "VerifyOptions",
     "Violation",
     "ViolationKind",
     "errors",
+    "follow_line",
     "load_any",
+    "load_line",
     "load_map",
     "load_path",
     "load_vehicle",
@@ -113,6 +131,8 @@ __all__ = [
     "save_map",
     "simulate",
     "steering_limit",
+    "turn_test",
+    "turning_template",
     "verify",
 ]
 
