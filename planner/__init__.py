@@ -23,20 +23,32 @@ from . import errors
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
+    from .dxf import write_report_dxf
     from .follow import FollowOptions, FollowResult, follow_line
     from .kinematics import ChainTrajectory, simulate
     from .lineio import load_line
     from .maps import OccupancyGrid, load_any, load_map, save_map
+    from .matrices import MatrixRow, MatrixTable, matrix
+    from .navpath import load_nav_path, load_path_any, nav_path_dict, write_nav_path
     from .path import Pose, SampledPath, Segment, TractorPath
     from .pathio import load_path
     from .pipeline import PlanRequest, PlanResult, PlanStatus, plan
+    from .posecheck import PoseCheck, check_pose
     from .repair import RepairPolicy
+    from .stations import load_stations
     from .steering import SteeringLimit, steering_limit
     from .template import TurningTemplate, turning_template
     from .trajectory import SpeedLimits, Trajectory
     from .turntest import TurnTestResult, turn_test
     from .vehicle import Body, Tractor, Trailer, Vehicle, load_vehicle, preset_names
-    from .verification import VerificationReport, VerifyOptions, Violation, ViolationKind, verify
+    from .verification import (
+        DEFAULT_OBSTACLE_CLEARANCE,
+        VerificationReport,
+        VerifyOptions,
+        Violation,
+        ViolationKind,
+        verify,
+    )
 
 _EXPORTS = {
     "load_vehicle": "vehicle",
@@ -96,13 +108,17 @@ _EXPORTS = {
 __all__ = [
     "Body",
     "ChainTrajectory",
+    "DEFAULT_OBSTACLE_CLEARANCE",
     "FollowOptions",
     "FollowResult",
+    "MatrixRow",
+    "MatrixTable",
     "OccupancyGrid",
     "PlanRequest",
     "PlanResult",
     "PlanStatus",
     "Pose",
+    "PoseCheck",
     "RepairPolicy",
     "SampledPath",
     "Segment",
@@ -119,13 +135,19 @@ __all__ = [
     "VerifyOptions",
     "Violation",
     "ViolationKind",
+    "check_pose",
     "errors",
     "follow_line",
     "load_any",
     "load_line",
     "load_map",
+    "load_nav_path",
     "load_path",
+    "load_path_any",
+    "load_stations",
     "load_vehicle",
+    "matrix",
+    "nav_path_dict",
     "plan",
     "preset_names",
     "save_map",
@@ -134,6 +156,8 @@ __all__ = [
     "turn_test",
     "turning_template",
     "verify",
+    "write_nav_path",
+    "write_report_dxf",
 ]
 
 

@@ -12,7 +12,12 @@ from collections.abc import Sequence
 
 from .bench.command import register as register_bench
 from .cli_swept import register as register_swept
-from .errors import ConfigError, InputError, OptionalDependencyError, TrailerPlannerError
+from .cliargs import add_map_args as _add_map_args
+from .cliargs import check_outputs as _check_outputs
+from .cliargs import have as _have
+from .cliargs import json_text as _json_text
+from .cliargs import load_map_arg as _load_map_arg
+from .errors import ConfigError, InputError, TrailerPlannerError
 from .matrix_cli import register as register_matrix
 
 __all__ = ["main"]
@@ -77,13 +82,6 @@ def _cmd_limits(args) -> int:
     else:
         print(limit.summary())
     return 0
-
-
-def _load_map_arg(args):
-    from .maps import load_any
-
-    return load_any(args.map, resolution=getattr(args, "resolution", None),
-                    unknown_is_occupied=not getattr(args, "unknown_free", False))
 
 
 def _cmd_verify(args) -> int:
@@ -230,20 +228,6 @@ _VERIFY_FLAGS = {"step": "--step", "obstacle_clearance": "--clearance", "unit_cl
                  "trailer_obstacle_clearance": "--clearance-trailers"}
 
 
-def _check_outputs(args, names) -> None:
-    """Refuse every unwritable output location before any work (exit 2, one line)."""
-    from .files import check_output_path
-
-    needs = {"rrd": ("rerun", "rerun-sdk", "--rrd recordings"), "png": ("matplotlib", "matplotlib", "--png pictures"),
-             "dxf": ("ezdxf", "ezdxf", "--dxf drawings (the [dxf] extra)")}
-    for name in names:
-        value = getattr(args, name, None)
-        if value is not None:
-            check_output_path(value, f"--{name.replace('_', '-')}")
-            if name in needs and not _have(needs[name][0]):
-                raise OptionalDependencyError(*needs[name][1:])
-
-
 class _cli_names:
     """Re-raise a library ConfigError under the command-line option's name (``time_limit`` -> ``--time``)."""
 
@@ -258,12 +242,6 @@ class _cli_names:
         if name in self.flags:  # initial_joint_angles[1] -> --start-joints
             raise type(exc)(self.flags[name], exc.value, exc.reason, exc.source) from None
         return False
-
-
-def _json_text(payload, indent: int = 2) -> str:
-    from .outputs import to_jsonable
-
-    return json.dumps(to_jsonable(payload), indent=indent, allow_nan=False) + "\n"
 
 
 def plan_payload(result, prov: dict, map_name: str) -> dict:
@@ -534,15 +512,6 @@ def _cmd_check_pose(args) -> int:
     return 0 if check.passed else 1
 
 
-def _have(module: str) -> bool:
-    import importlib.util
-
-    try:
-        return importlib.util.find_spec(module) is not None
-    except (ImportError, ValueError):  # a module blocked with sys.modules[name] = None
-        return False
-
-
 def _add_plan_outputs(p):
     p.add_argument("--out", metavar="PATH.json", help="write the path, chain, trajectory and report as JSON")
     p.add_argument("--csv", metavar="FILE", help="write the trajectory samples as CSV (# provenance header)")
@@ -561,13 +530,6 @@ def _add_exchange_outputs(p):
     p.add_argument("--dxf", metavar="FILE.dxf",
                    help="write envelopes, wheel tracks, centre line and tightest point as DXF in metres "
                         "(needs ezdxf: the [dxf] extra)")
-
-
-def _add_map_args(p, required: bool = True):
-    if required:
-        p.add_argument("--map", required=True, help="map_server YAML, or an image with --resolution")
-    p.add_argument("--resolution", type=float, help="m/pixel when the map is a plain image")
-    p.add_argument("--unknown-free", action="store_true", help="treat unknown cells as free (default: occupied)")
 
 
 def _add_clearance_args(p):

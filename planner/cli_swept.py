@@ -10,6 +10,9 @@ from __future__ import annotations
 import json
 import math
 
+from .cliargs import check_outputs as _check_outputs
+from .cliargs import json_text as _json_text
+from .cliargs import load_map_arg as _load_map_arg
 from .errors import InputError
 
 __all__ = ["register"]
@@ -20,39 +23,6 @@ def _positive(value: float | None, name: str) -> None:
 
     if value is not None:
         length(value, name, InputError)
-
-
-def _have(module: str) -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec(module) is not None
-
-
-def _check_outputs(args, names) -> None:
-    """Refuse every unwritable output location, or a missing optional package, before any work."""
-    from .errors import OptionalDependencyError
-    from .files import check_output_path
-
-    needs = {"rrd": ("rerun", "rerun-sdk", "--rrd recordings"), "png": ("matplotlib", "matplotlib", "--png pictures"),
-             "dxf": ("ezdxf", "ezdxf", "--dxf templates (the dxf extra)")}
-    for name in names:
-        value = getattr(args, name, None)
-        if value is not None:
-            check_output_path(value, f"--{name}")
-            if name in needs and not _have(needs[name][0]):
-                raise OptionalDependencyError(*needs[name][1:])
-
-
-def _json_text(payload, indent: int = 2) -> str:
-    from .outputs import to_jsonable
-
-    return json.dumps(to_jsonable(payload), indent=indent, allow_nan=False) + "\n"
-
-
-def _load_map_arg(args):
-    from .maps import load_any
-
-    return load_any(args.map, resolution=args.resolution, unknown_is_occupied=not args.unknown_free)
 
 
 def _prepare(args, names) -> str:

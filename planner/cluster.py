@@ -17,23 +17,23 @@ from distributed import Client, LocalCluster, as_completed
 from distributed.diagnostics.plugin import WorkerPlugin
 from distributed.scheduler import KilledWorker
 
-from . import matrices
+from . import matrixtasks
 from .errors import ConfigError
 
 __all__ = ["MatrixPlugin", "connect", "local_cluster", "run_chunks"]
 
 
 class MatrixPlugin(WorkerPlugin):
-    """Installs one matrix's context in each worker process (see :func:`planner.matrices._install`)."""
+    """Installs one matrix's context in each worker process (see :func:`planner.matrixtasks.install`)."""
 
     def __init__(self, context):
         self.context = context
 
     def setup(self, worker):
-        matrices._install(self.context)
+        matrixtasks.install(self.context)
 
     def teardown(self, worker):
-        matrices._CONTEXTS.pop(self.context.token, None)
+        matrixtasks.CONTEXTS.pop(self.context.token, None)
 
 
 def local_cluster(workers: int) -> tuple[LocalCluster, Client]:
@@ -59,14 +59,14 @@ def run_chunks(client: Client, ctx, chunks: Sequence[list]) -> Generator[list[di
     (``KilledWorker``) is submitted again pair by pair, so that only a pair
     that keeps killing its worker becomes an error row.
     """
-    name = matrices._plugin_name(ctx.token)
+    name = matrixtasks.plugin_name(ctx.token)
     client.register_plugin(MatrixPlugin(ctx), name=name)
     run = f"{name}-{uuid.uuid4().hex[:8]}"  # task keys unique to this call: a resumed run's chunks differ
     futures = []
     try:
         index = {}
         for i, chunk in enumerate(chunks):
-            fut = client.submit(matrices._run_chunk, ctx.token, chunk, key=f"{run}-{i}", pure=False)
+            fut = client.submit(matrixtasks.run_chunk, ctx.token, chunk, key=f"{run}-{i}", pure=False)
             index[fut.key] = chunk
             futures.append(fut)
         ac = as_completed(futures)
@@ -77,15 +77,15 @@ def run_chunks(client: Client, ctx, chunks: Sequence[list]) -> Generator[list[di
             except KilledWorker as exc:
                 if len(chunk) > 1:
                     for k, task in enumerate(chunk):
-                        single = client.submit(matrices._run_chunk, ctx.token, [task], key=f"{fut.key}-{k}",
+                        single = client.submit(matrixtasks.run_chunk, ctx.token, [task], key=f"{fut.key}-{k}",
                                                pure=False)
                         index[single.key] = [task]
                         futures.append(single)
                         ac.add(single)
                     continue
-                rows = [matrices._error_row(chunk[0], f"KilledWorker: {exc}")]
+                rows = [matrixtasks.error_row(chunk[0], f"KilledWorker: {exc}")]
             except Exception as exc:  # e.g. a task lost with its cluster: the pairs are error rows
-                rows = [matrices._error_row(t, f"{type(exc).__name__}: {exc}") for t in chunk]
+                rows = [matrixtasks.error_row(t, f"{type(exc).__name__}: {exc}") for t in chunk]
             yield rows
     finally:
         for fut in futures:

@@ -51,7 +51,6 @@ import itertools
 import json
 import math
 import os
-import socket
 import time
 from collections.abc import Callable, Generator, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
@@ -59,14 +58,14 @@ from typing import Any
 
 from .errors import ConfigError, OptionalDependencyError
 from .maps import OccupancyGrid
+from .matrixtasks import ERROR, Context, error_row, install, plan_one, run_chunk
 from .path import Pose
-from .pipeline import PlanRequest, plan
-from .stations import Station, StationSet, resolve_unit, tractor_pose_for
+from .pipeline import PlanRequest
+from .stations import StationSet, resolve_unit
 from .vehicle import Vehicle, vehicle_to_dict
 
 __all__ = ["CLUSTER_HINT", "ERROR", "MatrixRow", "MatrixTable", "check_inputs", "chunk_sizes", "matrix", "pair_seed"]
 
-ERROR = "error"  # the status of a row whose task failed (the reason holds the exception)
 CLUSTER_HINT = "pip install 'trailer-planner[cluster]' (dask[distributed])"
 _CSV_COLUMNS = ("vehicle", "from", "to", "status", "reason", "length_m", "cusps", "travel_time_s",
                 "min_clearance_m", "clearance_unit", "peak_joint_ratio", "stage", "seed", "attempts",
@@ -278,109 +277,17 @@ def chunk_sizes(n_tasks: int, workers: int, max_chunk: int = 8, per_worker: int 
 
 # ------------------------------------------------------------------ worker side
 
-@dataclass(frozen=True)
-class _Context:
-    """What every task of one matrix needs, sent to each worker once."""
-
-    token: str
-    grid: OccupancyGrid
-    vehicles: dict[str, Vehicle]
-    stations: dict[str, Station]
-    template: PlanRequest
-    keep_paths: bool
-    pass_goal_unit: bool
-
-
-# Per worker process: the contexts installed by the pool initializer or the Dask plugin, by token.
-_CONTEXTS: dict[str, _Context] = {}
-
-
-def _install(context: _Context) -> None:
-    _CONTEXTS[context.token] = context
-
-
-def _plugin_name(token: str) -> str:
-    return f"trailer-planner-matrix-{token[:16]}"
-
-
-def _context(token: str) -> _Context:
-    ctx = _CONTEXTS.get(token)
-    if ctx is None:
-        # a Dask worker whose plugin has not put it in the registry (e.g. another import path)
-        from distributed import get_worker
-
-        plugin = get_worker().plugins[_plugin_name(token)]
-        ctx = plugin.context  # type: ignore[attr-defined]  # a planner.cluster.MatrixPlugin
-        _install(ctx)
-    return ctx
-
-
-def _worker_name() -> str:
-    return f"{socket.gethostname()}:{os.getpid()}"
-
-
-def _error_row(task: tuple, message: str, plan_time: float = 0.0) -> dict:
-    vehicle, a, b, seed = task
-    return {"vehicle": vehicle, "from_station": a, "to_station": b, "status": ERROR, "reason": message,
-            "seed": seed, "plan_time": plan_time, "worker": _worker_name()}
-
-
-def _plan_one(ctx: _Context, task: tuple) -> dict:
-    vehicle_name, a, b, seed = task
-    t0 = time.perf_counter()
-    try:
-        vehicle = ctx.vehicles[vehicle_name]
-        start_station, goal_station = ctx.stations[a], ctx.stations[b]
-        extra: dict[str, Any] = {}
-        if ctx.pass_goal_unit:
-            extra["goal_unit"] = goal_station.goal_unit
-        request = replace(ctx.template, start=tractor_pose_for(vehicle, start_station), goal=goal_station.pose,
-                          seed=seed, **extra)
-        result = plan(ctx.grid, vehicle, request)
-    except Exception as exc:  # a failed task is a row with its error, never a lost matrix
-        return _error_row(task, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
-    row: dict[str, Any] = {
-        "vehicle": vehicle_name, "from_station": a, "to_station": b, "status": result.status.value,
-        "reason": result.reason, "seed": seed, "attempts": result.statistics.attempts,
-        "stage": getattr(result.statistics, "stage", None), "worker": _worker_name(),
-    }
-    report = result.report
-    if result.ok and result.path is not None and report is not None:
-        row["length"] = float(result.path.length)
-        row["cusps"] = int(result.path.cusps)
-        row["travel_time"] = float(result.trajectory.duration) if result.trajectory is not None else None
-        worst = min(report.obstacle_clearance, key=lambda c: c.clearance, default=None)
-        if worst is not None and math.isfinite(worst.clearance):
-            row["min_clearance"] = float(worst.clearance)
-            row["clearance_unit"] = report.unit_names[worst.unit]
-        limits = report.joint_limits
-        if len(limits):
-            row["peak_joint_ratio"] = float(max(p / lim for p, lim in zip(report.peak_joint_angles, limits)))
-        if ctx.keep_paths:
-            from .pathio import path_to_dict
-
-            row["path"] = path_to_dict(result.path)
-    row["plan_time"] = time.perf_counter() - t0
-    return row
-
-
-def _run_chunk(token: str, tasks: list[tuple]) -> list[dict]:
-    """Plan a chunk of (vehicle, from, to, seed) tasks with the context installed on this worker."""
-    ctx = _context(token)
-    return [_plan_one(ctx, t) for t in tasks]
-
-
 # ------------------------------------------------------------------ backends
 
 Chunk = list[tuple]
 
 
-def _inline_results(ctx: _Context, chunks: Sequence[Chunk]) -> Generator[list[dict], None, None]:
+def _inline_results(ctx: Context, chunks: Sequence[Chunk]) -> Generator[list[dict], None, None]:
     for chunk in chunks:
-        yield [_plan_one(ctx, t) for t in chunk]
+        yield [plan_one(ctx, t) for t in chunk]
 
 
-def _process_results(ctx: _Context, chunks: Sequence[Chunk], workers: int,
+def _process_results(ctx: Context, chunks: Sequence[Chunk], workers: int,
                      allowed_failures: int) -> Generator[list[dict], None, None]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -393,10 +300,10 @@ def _process_results(ctx: _Context, chunks: Sequence[Chunk], workers: int,
     mp = multiprocessing.get_context("spawn")
     while pending:
         pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=mp,
-                                   initializer=_install, initargs=(ctx,))
+                                   initializer=install, initargs=(ctx,))
         broken = False
         try:
-            futures = {pool.submit(_run_chunk, ctx.token, chunk): i for i, chunk in pending.items()}
+            futures = {pool.submit(run_chunk, ctx.token, chunk): i for i, chunk in pending.items()}
             waiting = set(futures)
             while waiting:
                 done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
@@ -422,7 +329,7 @@ def _process_results(ctx: _Context, chunks: Sequence[Chunk], workers: int,
                     continue
                 chunk = pending.pop(i)
                 if len(chunk) == 1:
-                    yield [_error_row(chunk[0], f"the worker process died {failures[i]} times running this plan")]
+                    yield [error_row(chunk[0], f"the worker process died {failures[i]} times running this plan")]
                     continue
                 for task in chunk:
                     j = next(new_ids)
@@ -634,7 +541,7 @@ def matrix(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanReq
     # a fresh copy of the grid without what planning caches on it (the fcl world cannot be pickled, and the
     # distance field would only make the message bigger: each worker rebuilds both once)
     shipped = replace(grid)
-    ctx = _Context(token, shipped, {v.name: v for v in vehicle_list}, {s.name: s for s in stations}, template,
+    ctx = Context(token, shipped, {v.name: v for v in vehicle_list}, {s.name: s for s in stations}, template,
                    keep_paths, supported)
     own_cluster = None
     if client is not None:

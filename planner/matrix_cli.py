@@ -20,7 +20,7 @@ __all__ = ["register"]
 
 def register(sub) -> None:
     """Add the ``matrix`` subcommand to the CLI's subparsers."""
-    from .cli import _add_map_args
+    from .cliargs import add_map_args as _add_map_args
 
     p = sub.add_parser("matrix", help="plan every station pair for every vehicle (a feasibility matrix)")
     _add_map_args(p)
@@ -106,7 +106,8 @@ def _stop_on_sigterm():
 
 def _cmd_matrix(args) -> int:
     from . import matrices
-    from .cli import _load_map_arg
+    from .cliargs import have
+    from .cliargs import load_map_arg as _load_map_arg
     from .outputs import provenance, write_atomic, write_json
     from .stations import load_stations
 
@@ -127,10 +128,8 @@ def _cmd_matrix(args) -> int:
     vehicles, _, _, _ = matrices.check_inputs(grid, args.vehicle, stations, request)
     journal = args.journal or f"{args.out}.journal.jsonl"
     if args.png:
-        try:
-            import matplotlib  # noqa: F401  (asked for before hours of planning, not after)
-        except ImportError:
-            raise OptionalDependencyError("matplotlib", "--png pictures") from None
+        if not have("matplotlib"):  # asked for before hours of planning, not after
+            raise OptionalDependencyError("matplotlib", "--png pictures")
 
     client = None
     backend = "auto"

@@ -21,12 +21,14 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # the one-way order of the library: each module may import only modules before it
 ORDER = (
-    "errors", "validate", "files", "budget", "geometry", "outputs",
-    "path", "vehicle", "maps",
+    "errors", "progress", "choices", "validate", "files", "journal", "budget", "geometry", "outputs",
+    "dxf", "geojson", "lineio",
+    "path", "vehicle", "maps", "stations", "steadyturn",
     "kinematics", "segments", "interunit", "footprint",
     "collision", "offtracking", "steering", "trajectory", "planning", "rollout", "chainsearch",
-    "verification", "repair", "pathio", "pipeline",
-    "scenarios", "bench", "cli",
+    "verification", "repair", "pathio", "navpath", "openground", "posecheck", "turntest", "template", "follow",
+    "pipeline", "matrixtasks", "cluster", "matrices",
+    "scenarios", "bench", "cliargs", "cli_swept", "matrix_cli", "cli",
 )
 
 # where each outside library may be imported ("viz/": any module of viz)
@@ -38,7 +40,7 @@ ADAPTERS = {
 }
 
 # modules allowed to reach viz/ or benchmarks/ lazily (inside a function)
-LAZY_UPWARD = {"cli": {"viz"}, "cli_swept": {"viz"}}  # command-line modules draw, lazily
+LAZY_UPWARD = {"cli": {"viz"}, "cli_swept": {"viz"}, "matrix_cli": {"viz"}}  # command-line modules draw, lazily
 
 
 def _sources(folder: str) -> list[Path]:

@@ -1,0 +1,60 @@
+"""What every command-line module shares: map options, output checks, JSON text.
+
+``cli``, ``cli_swept`` and ``matrix_cli`` all import from here, so none of them
+imports another and the command modules stay free of cycles.
+"""
+
+from __future__ import annotations
+
+import json
+
+from .errors import OptionalDependencyError
+
+# optional package each output option needs: (module, pip name, what it is for)
+_NEEDS = {"rrd": ("rerun", "rerun-sdk", "--rrd recordings"), "png": ("matplotlib", "matplotlib", "--png pictures"),
+          "dxf": ("ezdxf", "ezdxf", "--dxf drawings (the [dxf] extra)")}
+
+
+def have(module: str) -> bool:
+    """Whether ``module`` can be imported, without importing it."""
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):  # a module blocked with sys.modules[name] = None
+        return False
+
+
+def check_outputs(args, names) -> None:
+    """Refuse every unwritable output location, or a missing optional package, before any work (exit 2)."""
+    from .files import check_output_path
+
+    for name in names:
+        value = getattr(args, name, None)
+        if value is not None:
+            check_output_path(value, f"--{name.replace('_', '-')}")
+            if name in _NEEDS and not have(_NEEDS[name][0]):
+                raise OptionalDependencyError(*_NEEDS[name][1:])
+
+
+def json_text(payload, indent: int = 2) -> str:
+    """``payload`` as strict JSON text (no NaN), newline-terminated."""
+    from .outputs import to_jsonable
+
+    return json.dumps(to_jsonable(payload), indent=indent, allow_nan=False) + "\n"
+
+
+def add_map_args(p, required: bool = True) -> None:
+    """``--map``, ``--resolution`` and ``--unknown-free`` on a sub-command parser."""
+    if required:
+        p.add_argument("--map", required=True, help="map_server YAML, or an image with --resolution")
+    p.add_argument("--resolution", type=float, help="m/pixel when the map is a plain image")
+    p.add_argument("--unknown-free", action="store_true", help="treat unknown cells as free (default: occupied)")
+
+
+def load_map_arg(args):
+    """The map the options name (map_server YAML, or a plain image at ``--resolution``)."""
+    from .maps import load_any
+
+    return load_any(args.map, resolution=getattr(args, "resolution", None),
+                    unknown_is_occupied=not getattr(args, "unknown_free", False))

@@ -1,0 +1,113 @@
+"""What a matrix worker runs: one matrix context installed per process, then chunks of plans.
+
+Both execution backends (:mod:`planner.matrices`' process pool and :mod:`planner.cluster`'s
+Dask workers) call into this module, so neither needs the other.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+from .maps import OccupancyGrid
+from .pipeline import PlanRequest, plan
+from .stations import Station, tractor_pose_for
+from .vehicle import Vehicle
+
+ERROR = "error"  # the status of a row whose task failed (the reason holds the exception)
+
+
+@dataclass(frozen=True)
+class Context:
+    """What every task of one matrix needs, sent to each worker once."""
+
+    token: str
+    grid: OccupancyGrid
+    vehicles: dict[str, Vehicle]
+    stations: dict[str, Station]
+    template: PlanRequest
+    keep_paths: bool
+    pass_goal_unit: bool
+
+
+# Per worker process: the contexts installed by the pool initializer or the Dask plugin, by token.
+CONTEXTS: dict[str, Context] = {}
+
+
+def install(context: Context) -> None:
+    CONTEXTS[context.token] = context
+
+
+def plugin_name(token: str) -> str:
+    return f"trailer-planner-matrix-{token[:16]}"
+
+
+def context(token: str) -> Context:
+    ctx = CONTEXTS.get(token)
+    if ctx is None:
+        # a Dask worker whose plugin has not put it in the registry (e.g. another import path)
+        from distributed import get_worker
+
+        plugin = get_worker().plugins[plugin_name(token)]
+        ctx = plugin.context  # type: ignore[attr-defined]  # a planner.cluster.MatrixPlugin
+        install(ctx)
+    return ctx
+
+
+def _worker_name() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def error_row(task: tuple, message: str, plan_time: float = 0.0) -> dict:
+    vehicle, a, b, seed = task
+    return {"vehicle": vehicle, "from_station": a, "to_station": b, "status": ERROR, "reason": message,
+            "seed": seed, "plan_time": plan_time, "worker": _worker_name()}
+
+
+def plan_one(ctx: Context, task: tuple) -> dict:
+    vehicle_name, a, b, seed = task
+    t0 = time.perf_counter()
+    try:
+        vehicle = ctx.vehicles[vehicle_name]
+        start_station, goal_station = ctx.stations[a], ctx.stations[b]
+        extra: dict[str, Any] = {}
+        if ctx.pass_goal_unit:
+            extra["goal_unit"] = goal_station.goal_unit
+        request = replace(ctx.template, start=tractor_pose_for(vehicle, start_station), goal=goal_station.pose,
+                          seed=seed, **extra)
+        result = plan(ctx.grid, vehicle, request)
+    except Exception as exc:  # a failed task is a row with its error, never a lost matrix
+        return error_row(task, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+    row: dict[str, Any] = {
+        "vehicle": vehicle_name, "from_station": a, "to_station": b, "status": result.status.value,
+        "reason": result.reason, "seed": seed, "attempts": result.statistics.attempts,
+        "stage": getattr(result.statistics, "stage", None), "worker": _worker_name(),
+    }
+    report = result.report
+    if result.ok and result.path is not None and report is not None:
+        row["length"] = float(result.path.length)
+        row["cusps"] = int(result.path.cusps)
+        row["travel_time"] = float(result.trajectory.duration) if result.trajectory is not None else None
+        worst = min(report.obstacle_clearance, key=lambda c: c.clearance, default=None)
+        if worst is not None and math.isfinite(worst.clearance):
+            row["min_clearance"] = float(worst.clearance)
+            row["clearance_unit"] = report.unit_names[worst.unit]
+        limits = report.joint_limits
+        if len(limits):
+            row["peak_joint_ratio"] = float(max(p / lim for p, lim in zip(report.peak_joint_angles, limits)))
+        if ctx.keep_paths:
+            from .pathio import path_to_dict
+
+            row["path"] = path_to_dict(result.path)
+    row["plan_time"] = time.perf_counter() - t0
+    return row
+
+
+def run_chunk(token: str, tasks: list[tuple]) -> list[dict]:
+    """Plan a chunk of (vehicle, from, to, seed) tasks with the context installed on this worker."""
+    ctx = context(token)
+    return [plan_one(ctx, t) for t in tasks]
