@@ -365,7 +365,7 @@ def test_pair_seeds_depend_on_the_pair_only():
 
 
 def test_a_failed_task_is_an_error_row_not_a_lost_matrix(grid, stations, monkeypatch):
-    import planner.matrices as m
+    import planner.matrixtasks as m  # where a worker calls plan()
 
     real = m.plan
 
