@@ -16,7 +16,7 @@ import dataclasses
 import io
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -99,6 +99,14 @@ class OccupancyGrid:
     mode: str = "trinary"
     unknown_is_occupied: bool = True
     source: str | None = None
+
+    def __getstate__(self) -> dict:
+        # only the defining fields travel: what is cached on a grid (masks, the distance field,
+        # planning's fcl world, which cannot be pickled) is rebuilt once where it is used
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
 
     def __post_init__(self) -> None:
         src = self.source

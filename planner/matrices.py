@@ -53,7 +53,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Generator, Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 from .errors import ConfigError, OptionalDependencyError
@@ -538,10 +538,8 @@ def matrix(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanReq
     resumed = len(done)
     todo = [t for t in tasks if t[:3] not in done]
 
-    # a fresh copy of the grid without what planning caches on it (the fcl world cannot be pickled, and the
-    # distance field would only make the message bigger: each worker rebuilds both once)
-    shipped = replace(grid)
-    ctx = Context(token, shipped, {v.name: v for v in vehicle_list}, {s.name: s for s in stations}, template,
+    # the grid pickles without its caches (OccupancyGrid.__getstate__): each worker rebuilds them once
+    ctx = Context(token, grid, {v.name: v for v in vehicle_list}, {s.name: s for s in stations}, template,
                    keep_paths, supported)
     own_cluster = None
     if client is not None:

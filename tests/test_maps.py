@@ -482,3 +482,18 @@ def test_save_errors(tmp_path):
     with pytest.raises(MapError) as info:
         save_map(grid, tmp_path / "missing" / "m.yaml")
     assert info.value.field == "yaml_path"
+
+
+def test_a_grid_pickles_without_what_planning_cached_on_it():
+    import dataclasses
+    import pickle
+
+    from planner.pipeline import _world
+
+    grid = OccupancyGrid(np.zeros((40, 60), dtype=np.int8), resolution=0.1)
+    _ = grid.distance_field(), _world(grid)  # caches a distance field and an (unpicklable) fcl world
+    assert "_obstacle_world" in grid.__dict__
+    copy = pickle.loads(pickle.dumps(grid))
+    assert set(copy.__dict__) == {f.name for f in dataclasses.fields(OccupancyGrid)}
+    assert np.array_equal(copy.values, grid.values) and copy.resolution == grid.resolution
+    assert np.allclose(copy.distance_field(), grid.distance_field(), rtol=0, atol=1e-12)
