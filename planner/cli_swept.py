@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 
+from .cliargs import add_map_args
 from .cliargs import check_outputs as _check_outputs
 from .cliargs import json_text as _json_text
 from .cliargs import load_map_arg as _load_map_arg
@@ -180,6 +181,7 @@ def _cmd_follow(args) -> int:
 def register(sub) -> None:
     """Add the turn-test, template and follow subcommands to the CLI's subparsers."""
     from .turntest import STANDARDS
+    from .verification import DEFAULT_OBSTACLE_CLEARANCE
 
     p = sub.add_parser("turn-test", help="the EU turning-circle test (12.50 m / 5.30 m annulus); exit 1 on fail")
     p.add_argument("vehicle", help="a preset name or a vehicle YAML file")
@@ -203,17 +205,16 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_template)
 
     p = sub.add_parser("follow", help="follow a drawn line with pure pursuit and verify the chain (exit 1 if not)")
-    p.add_argument("--map", required=True, help="map_server YAML, or an image with --resolution")
-    p.add_argument("--resolution", type=float, help="m/pixel when --map is a plain image")
-    p.add_argument("--unknown-free", action="store_true", help="treat unknown cells as free (default: occupied)")
+    add_map_args(p)
     p.add_argument("--vehicle", required=True, help="a preset name or a vehicle YAML file")
     p.add_argument("line", help="the drawn line: GeoJSON LineString, DXF LWPOLYLINE or CSV x,y (map metres)")
     p.add_argument("--lookahead", type=float, metavar="M",
                    help="pure pursuit look-ahead (default half the tractor's body length)")
     p.add_argument("--tolerance", type=float, metavar="M", help="largest deviation from the line accepted")
     p.add_argument("--corner-tolerance", type=float, default=0.1, metavar="M",
-                   help="how far a rounded corner may stay from a drawn vertex (default 0.1 m)")
-    p.add_argument("--clearance", type=float, default=0.0, help="required obstacle clearance in m")
+                   help="how far a rounded corner may stay from a drawn vertex, m")
+    p.add_argument("--clearance", type=float, default=DEFAULT_OBSTACLE_CLEARANCE, metavar="M",
+                   help="obstacle clearance every unit must keep, m (0 allows touching)")
     p.add_argument("--unit-clearance", type=float, default=0.0, help="required clearance between units in m")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--geojson", metavar="OUT", help="write envelopes, the drawn line and its corners as GeoJSON")

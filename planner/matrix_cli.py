@@ -21,6 +21,7 @@ __all__ = ["register"]
 def register(sub) -> None:
     """Add the ``matrix`` subcommand to the CLI's subparsers."""
     from .cliargs import add_map_args as _add_map_args
+    from .verification import DEFAULT_OBSTACLE_CLEARANCE
 
     p = sub.add_parser("matrix", help="plan every station pair for every vehicle (a feasibility matrix)")
     _add_map_args(p)
@@ -37,17 +38,18 @@ def register(sub) -> None:
     where.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://HOST:8786)")
     p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
-                   help="give up reaching --scheduler after S seconds (default 10)")
-    p.add_argument("--planner", default="bitstar", help="bitstar (default), rrtconnect, rrtstar, informedrrtstar")
-    p.add_argument("--time", type=float, default=5.0, help="time budget per plan in s, repairs included (default 5)")
-    p.add_argument("--seed", type=int, default=0, help="base seed; each pair's seed is derived from it (default 0)")
+                   help="give up reaching --scheduler after S seconds")
+    p.add_argument("--planner", default="bitstar", help="bitstar, rrtconnect, rrtstar or informedrrtstar")
+    p.add_argument("--time", type=float, default=5.0, help="time budget per plan in s, repairs included")
+    p.add_argument("--seed", type=int, default=0, help="base seed; each pair's seed is derived from it")
     p.add_argument("--iterations", type=int, help="stop each OMPL run after this many iterations (reproducible)")
     p.add_argument("--allow-reverse", action="store_true", help="Reeds-Shepp: allow reversing")
     p.add_argument("--align", action="store_true", help="arrive with every joint straight (a run-in)")
-    p.add_argument("--clearance", type=float, default=0.0, help="obstacle clearance every unit must keep (m)")
+    p.add_argument("--clearance", type=float, default=DEFAULT_OBSTACLE_CLEARANCE,
+                   help="obstacle clearance every unit must keep, m (0 allows touching)")
     p.add_argument("--tractor-clearance", type=float, default=0.1, help="planning margin of the tractor (m)")
     p.add_argument("--max-chunk", type=int, default=8, metavar="N",
-                   help="at most N plans per task (default 8; larger for very large matrices on many workers)")
+                   help="at most N plans per task (larger for very large matrices on many workers)")
     p.add_argument("--keep-paths", action="store_true", help="keep every feasible path (in --json and the journal)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_cmd_matrix)
