@@ -675,7 +675,12 @@ def search_chain(
         batches += 1
         to_goal = shot_metric.distances(sb[None, :3], shot_target)[0]
         # shots cost ~4 ms each: every batch near the goal, every fifth at the edge of the range
-        if to_goal <= shot_range and batches % (1 + int(4.0 * to_goal / shot_range)) == 0:
+        # a trailer goal that a reversing dock shot serves: an open-loop curve to it arrives
+        # reversing and jack-knifes (in the yard bays not one of ~400 per query passed), so only
+        # every eighth batch still tries one, for goals a forward arrival can reach
+        thin = 8 if (dock is not None and gu > 0) else 1
+        if (to_goal <= shot_range and batches % (1 + int(4.0 * to_goal / shot_range)) == 0
+                and batches % thin == 0):
             shots += 1
             segs = try_shot(best)
             if segs is not None:
