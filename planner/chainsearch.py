@@ -66,7 +66,7 @@ import enum
 import heapq
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -122,6 +122,10 @@ class SearchOptions:
         default three vehicle lengths + 10 m.
     max_expansions : int or None
         Stop after this many expansions (a deterministic budget, for tests).
+    coarse_fraction : float
+        With ``primitive_length`` None, a first pass uses primitives of this
+        fraction of the vehicle's length when that is at least 1.25 times the
+        default length (:func:`search_chain`); 0 turns the pass off.
     steer_reverse : bool
         For a one-trailer chain, reverse primitives steer the trailer at
         ``curvatures`` evenly spaced trailer curvatures
@@ -141,6 +145,7 @@ class SearchOptions:
     shot_range: float | None = None
     max_expansions: int | None = None
     steer_reverse: bool = True
+    coarse_fraction: float = 1.0 / 6.0
 
     def __post_init__(self):
         for name in ("xy_resolution", "yaw_resolution", "joint_resolution"):
@@ -158,6 +163,8 @@ class SearchOptions:
         for name in ("steer_cost", "switch_cost"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ConfigError(name, getattr(self, name), "must be a number >= 0")
+        if not (math.isfinite(self.coarse_fraction) and self.coarse_fraction >= 0.0):
+            raise ConfigError("coarse_fraction", self.coarse_fraction, "must be a number >= 0 (0: no coarse pass)")
         if not (isinstance(self.batch, int) and self.batch >= 1):
             raise ConfigError("batch", self.batch, "must be an integer >= 1")
         if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
@@ -449,6 +456,17 @@ def search_chain(
 ) -> SearchResult:
     """Search a tractor path in the chain's state (module docstring).
 
+    With ``options.primitive_length`` None, a long vehicle is searched twice
+    at most: first with primitives of a sixth of its length
+    (``SearchOptions.coarse_fraction``), since a 16.5 m semitrailer that
+    docks in 30 m of travel needs some 30 levels of 1 m primitives but only
+    about a dozen of 2.75 m ones (measured on the yard bays: 5 of 8 within
+    6000 expansions at 1.06 m, 7 of 8 within 3000 at 2.2-3.3 m, ~5x fewer
+    expansions). Only when that coarse search exhausts its open set does the
+    fine one (the default length) run, in what is left of the budget and of
+    ``max_expansions``, so ``EXHAUSTED`` still speaks of the fine resolution.
+    The counters of the result add both passes.
+
     Parameters
     ----------
     grid : OccupancyGrid
@@ -486,6 +504,58 @@ def search_chain(
     -------
     SearchResult
     """
+    kw: dict = {"gamma": gamma, "allow_reverse": allow_reverse, "step": step, "world": world,
+                "shot_radius": shot_radius, "obstacle_clearance": obstacle_clearance,
+                "unit_clearance": unit_clearance, "remaining": remaining, "clock": clock,
+                "model": model or chain_model(vehicle, grid.resolution), "distance_to_goal": distance_to_goal}
+    fine = _fine_primitive_length(options, gamma)
+    coarse = options.coarse_fraction * vehicle.total_length
+    if options.primitive_length is not None or coarse < 1.25 * fine:
+        return _search_once(grid, vehicle, start, start_joints, goal, options=options, **kw)
+    first = _search_once(grid, vehicle, start, start_joints, goal,
+                         options=replace(options, primitive_length=coarse), **kw)
+    if first.status is not SearchStatus.EXHAUSTED:
+        return first
+    cap = options.max_expansions
+    if cap is not None and first.expansions >= cap:
+        return first
+    second = _search_once(grid, vehicle, start, start_joints, goal,
+                          options=replace(options, max_expansions=None if cap is None else cap - first.expansions),
+                          **kw)
+    reason = second.reason + (f" (after the {coarse:.2f} m primitives exhausted in {first.expansions} expansions)"
+                              if second.status is SearchStatus.EXHAUSTED else "")
+    return replace(second, reason=reason, expansions=first.expansions + second.expansions,
+                   rollouts=first.rollouts + second.rollouts,
+                   analytic_shots=first.analytic_shots + second.analytic_shots,
+                   exact_checks=first.exact_checks + second.exact_checks, elapsed=first.elapsed + second.elapsed)
+
+
+def _fine_primitive_length(o: SearchOptions, gamma: float) -> float:
+    """The default primitive length (m): 1.1 cell diagonals or one heading bin at gamma, the larger."""
+    return o.primitive_length or max(1.1 * math.sqrt(2.0) * o.xy_resolution, o.yaw_resolution / gamma)
+
+
+def _search_once(
+    grid: OccupancyGrid,
+    vehicle: Vehicle,
+    start: Pose,
+    start_joints,
+    goal: GoalSpec,
+    *,
+    gamma: float,
+    allow_reverse: bool,
+    step: float,
+    options: SearchOptions = SearchOptions(),
+    world=None,
+    shot_radius: float | None = None,
+    obstacle_clearance: float = 0.0,
+    unit_clearance: float = 0.0,
+    remaining: Callable[[], float] | None = None,
+    clock: Callable[[], float] | None = None,
+    model: ChainModel | None = None,
+    distance_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> SearchResult:
+    """One search at one primitive length (see :func:`search_chain`)."""
     import time
 
     from .planning import CurveMetric
@@ -499,8 +569,7 @@ def search_chain(
     theta0 = np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n)
     gu = int(goal.unit)
     gpose = goal.pose
-    K = max(1, math.ceil((o.primitive_length or max(1.1 * math.sqrt(2.0) * o.xy_resolution,
-                                                     o.yaw_resolution / gamma)) / step - 1e-9))
+    K = max(1, math.ceil(_fine_primitive_length(o, gamma) / step - 1e-9))
     length = K * step
     # obstacles are checked every ~cell; the margin covers a body point's motion in between
     every = max(1, math.floor(grid.resolution / step + 1e-9))
