@@ -145,7 +145,7 @@ class SearchOptions:
     shot_range: float | None = None
     max_expansions: int | None = None
     steer_reverse: bool = True
-    coarse_fraction: float = 1.0 / 6.0
+    coarse_fraction: float = 0.25
 
     def __post_init__(self):
         for name in ("xy_resolution", "yaw_resolution", "joint_resolution"):
@@ -457,15 +457,18 @@ def search_chain(
     """Search a tractor path in the chain's state (module docstring).
 
     With ``options.primitive_length`` None, a long vehicle is searched twice
-    at most: first with primitives of a sixth of its length
+    at most: first with primitives of a quarter of its length
     (``SearchOptions.coarse_fraction``), since a 16.5 m semitrailer that
-    docks in 30 m of travel needs some 30 levels of 1 m primitives but only
-    about a dozen of 2.75 m ones (measured on the yard bays: 5 of 8 within
-    6000 expansions at 1.06 m, 7 of 8 within 3000 at 2.2-3.3 m, ~5x fewer
-    expansions). Only when that coarse search exhausts its open set does the
-    fine one (the default length) run, in what is left of the budget and of
-    ``max_expansions``, so ``EXHAUSTED`` still speaks of the fine resolution.
-    The counters of the result add both passes.
+    docks in 30 m of travel needs some 30 levels of 1.06 m primitives but
+    only 8 of 4.1 m ones. Measured on the eight yard bays (search alone):
+    5 of 8 within 6000 expansions at 1.06 m, 7 of 8 within 3000 at a sixth
+    (2.75 m, ~190 expansions each but one) and at a quarter (~75 each but
+    one); on the warehouse tugger's 4 queries, 2 of 4 within 1500 at 0.78 m,
+    4 of 4 within 360 at a sixth and within 190 at a quarter.
+    The coarse pass gets half of the budget and of ``max_expansions``: when
+    it exhausts its open set or uses its half, the fine one (the default
+    length) runs in what is left, so ``EXHAUSTED`` always speaks of the fine
+    resolution. The counters of the result add both passes.
 
     Parameters
     ----------
@@ -512,19 +515,24 @@ def search_chain(
     coarse = options.coarse_fraction * vehicle.total_length
     if options.primitive_length is not None or coarse < 1.25 * fine:
         return _search_once(grid, vehicle, start, start_joints, goal, options=options, **kw)
-    first = _search_once(grid, vehicle, start, start_joints, goal,
-                         options=replace(options, primitive_length=coarse), **kw)
-    if first.status is not SearchStatus.EXHAUSTED:
-        return first
+    # the coarse pass may miss what only fine motions reach without exhausting: it gets half the
+    # budget (time and max_expansions), the fine pass the rest
     cap = options.max_expansions
-    if cap is not None and first.expansions >= cap:
+    coarse_kw = dict(kw)
+    if remaining is not None:
+        half = 0.5 * remaining()
+        coarse_kw["remaining"] = lambda: remaining() - half
+    first = _search_once(grid, vehicle, start, start_joints, goal,
+                         options=replace(options, primitive_length=coarse,
+                                         max_expansions=None if cap is None else max(1, cap // 2)), **coarse_kw)
+    if first.status is SearchStatus.FOUND or first.status is SearchStatus.UNREACHABLE:
         return first
     second = _search_once(grid, vehicle, start, start_joints, goal,
                           options=replace(options, max_expansions=None if cap is None else cap - first.expansions),
                           **kw)
-    reason = second.reason + (f" (after the {coarse:.2f} m primitives exhausted in {first.expansions} expansions)"
-                              if second.status is SearchStatus.EXHAUSTED else "")
-    return replace(second, reason=reason, expansions=first.expansions + second.expansions,
+    passes = (f"; before it, {coarse:.2f} m primitives {'exhausted' if first.status is SearchStatus.EXHAUSTED else 'stopped'}"
+              f" after {first.expansions} expansions")
+    return replace(second, reason=second.reason + passes, expansions=first.expansions + second.expansions,
                    rollouts=first.rollouts + second.rollouts,
                    analytic_shots=first.analytic_shots + second.analytic_shots,
                    exact_checks=first.exact_checks + second.exact_checks, elapsed=first.elapsed + second.elapsed)

@@ -233,3 +233,56 @@ def test_cli_docks_the_cart_with_goal_unit_last_and_start_joints(tmp_path, capsy
     assert data["status"] == "success" and data["statistics"]["stage"] == "chain"
     assert data["statistics"]["expansions"] > 0
     assert data["chain"]["joint_angles"][0][0] == pytest.approx(math.radians(4), abs=1e-9)
+
+
+def test_semitrailer_reverses_into_a_yard_bay_within_a_few_hundred_expansions():
+    """Issue 9's yard manoeuvre: the 16.5 m semitrailer backs its trailer into bay 3 (goal on the trailer).
+
+    Stage 1 has no room for the aligning run-in, so stage 2 must deliver;
+    the coarse pass (primitives of a quarter of the vehicle's length) does
+    within a few hundred expansions (81 measured), where the fine primitives
+    alone do not.
+    """
+    from planner.maps import load_map
+    from planner.steering import steering_limit
+
+    grid = load_map(ROOT / "maps" / "yard.yaml")
+    vehicle = load_vehicle("semitrailer")
+    start, goal = Pose(39.0, 34.0, 0.0), Pose(29.0, 45.4, -math.pi / 2)
+    request = PlanRequest(start=start, goal=goal, goal_unit="last", allow_reverse=True, time_limit=300.0,
+                          max_iterations=2000, max_attempts=2, max_expansions=600)
+    result = plan(grid, vehicle, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain"
+    assert result.statistics.expansions <= 600
+    report = verify(vehicle, grid, result.path, VerifyOptions(step=0.01))
+    assert report.passed
+    axle = report.trajectory.poses[-1, 1]
+    assert math.hypot(axle[0] - goal.x, axle[1] - goal.y) <= 0.15 + 1e-9
+    assert abs((axle[2] - goal.yaw + math.pi) % (2 * math.pi) - math.pi) <= math.radians(3.0) + 1e-9
+    assert any(s.direction < 0 for s in result.path.segments)  # it reverses in
+    # the same cap with the fine primitives only does not get there
+    radius = request.radius_margin / steering_limit(vehicle).gamma_max
+    fine = search_chain(grid, vehicle, start, None, GoalSpec(1, goal, 0.15, math.radians(3.0)),
+                        gamma=1.0 / radius, allow_reverse=True, step=VerifyOptions().resolved_step(grid),
+                        shot_radius=radius, options=SearchOptions(max_expansions=600, coarse_fraction=0.0))
+    assert fine.status is SearchStatus.EXPANSION_LIMIT
+
+
+def test_coarse_pass_that_exhausts_hands_over_to_the_fine_primitives():
+    """A gap narrower than the cart: the coarse pass exhausts, the fine pass runs and exhausts too, and says so."""
+    vehicle = agv_with_cart()  # coarse_fraction 1: primitives the length of the vehicle, over 3x the default
+    v = np.full((120, 400), 100, np.int8)
+    v[_cells(2):_cells(3.4), _cells(0.5):_cells(19.5)] = 0
+    gap = 0.7 - RES
+    v[_cells(2):_cells(3.4), _cells(12):_cells(12.2)] = 100
+    v[_cells(2.7 - gap / 2):_cells(2.7 + gap / 2), _cells(12):_cells(12.2)] = 0
+    grid = OccupancyGrid(v, RES)
+    goal = GoalSpec(0, Pose(17.0, 2.7, 0.0), 0.15, math.radians(3.0))
+    both = search_chain(grid, vehicle, Pose(4.0, 2.7, 0.0), None, goal, gamma=0.95, allow_reverse=False,
+                        step=0.025, options=SearchOptions(max_expansions=50000, coarse_fraction=1.0))
+    fine = search_chain(grid, vehicle, Pose(4.0, 2.7, 0.0), None, goal, gamma=0.95, allow_reverse=False,
+                        step=0.025, options=SearchOptions(max_expansions=50000))
+    assert fine.status is SearchStatus.EXHAUSTED and both.status is SearchStatus.EXHAUSTED
+    assert f"{vehicle.total_length:.2f} m primitives exhausted" in both.reason
+    assert both.expansions > fine.expansions  # the counters add both passes
