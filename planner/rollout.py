@@ -60,6 +60,10 @@ class ChainModel:
         centre that lies inside the body (m).
     unit_slices : ndarray (units,)
         Start index of each unit's circles (for ``np.minimum.reduceat``).
+    reach : ndarray (units,)
+        Largest distance (m) from a unit's body centre to the far side of its
+        covering circles: a body centre whose field value exceeds it by two
+        cell diagonals and the margin clears every circle.
     """
 
     vehicle: Vehicle
@@ -72,6 +76,7 @@ class ChainModel:
     circumradii: np.ndarray
     pairs: tuple[tuple[int, int], ...]
     resolution: float
+    reach: np.ndarray | None = None
 
 
 def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
@@ -115,6 +120,8 @@ def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
         circumradii=np.array([math.hypot(b.half_length, b.half_width) for b in vehicle.bodies]),
         pairs=pairs,
         resolution=float(resolution),
+        reach=np.array([np.max(np.abs(np.asarray(offsets[lo:hi]) - b.center_offset) + np.asarray(radii[lo:hi]))
+                        for b, lo, hi in zip(vehicle.bodies, starts, starts[1:] + [len(units)])]),
     )
 
 
@@ -233,25 +240,39 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     if not alive.size:
         return fail_full, 0
     pa = poses[alive][:, sub]
-    # covering circles of every unit, all at once
-    cu = model.circle_unit
-    cos_u, sin_u = np.cos(pa[..., 2]), np.sin(pa[..., 2])  # per unit, then spread to its circles
-    points = np.empty(pa.shape[:2] + (len(cu), 2))
-    points[..., 0] = pa[..., cu, 0] + model.circle_offset * cos_u[..., cu]
-    points[..., 1] = pa[..., cu, 1] + model.circle_offset * sin_u[..., cu]
-    field = grid.distance_at(points)  # (A, K, C)
     res = grid.resolution
     diag = res * math.sqrt(2.0)
-    margin_c = field - (model.circle_radius + diag + obstacle_margin + _ROUNDING_SLACK)
-    bound = np.minimum.reduceat(margin_c, model.unit_slices, axis=-1)  # (A, K, units)
-    # an obstacle certainly within the disc inscribed in the body around a circle centre:
-    # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
-    certain_c = field - 0.5 * res + 0.5 * diag < model.circle_inscribed
-    certain = np.logical_or.reduceat(certain_c, model.unit_slices, axis=-1)
+    n_units = vehicle.n_units
+    centres = _body_centres(vehicle, pa)  # (A, Ks, units, 2)
+    # one lookup per unit first: a cell value is within |p - c| + diag of the one at the body
+    # centre c (the field is 1-Lipschitz between cell centres), so a centre this clear clears
+    # every covering circle, and the circles are looked up only for the units it leaves open
+    centre_field = grid.distance_at(centres)  # (A, Ks, units)
+    open_unit = centre_field <= model.reach + (2.0 * diag + obstacle_margin + 2.0 * _ROUNDING_SLACK)
+    bound = np.ones(centre_field.shape)
+    certain = np.zeros(centre_field.shape, bool)
+    if open_unit.any():
+        cu = model.circle_unit
+        bounds = np.append(model.unit_slices, len(cu))
+        for u in range(n_units):
+            ia, ik = np.nonzero(open_unit[..., u])
+            if not ia.size:
+                continue
+            lo, hi = int(bounds[u]), int(bounds[u + 1])
+            sel = pa[ia, ik, u]  # (M, 3)
+            off = model.circle_offset[lo:hi]
+            points = np.empty((len(ia), hi - lo, 2))
+            points[..., 0] = sel[:, 0:1] + off * np.cos(sel[:, 2:3])
+            points[..., 1] = sel[:, 1:2] + off * np.sin(sel[:, 2:3])
+            field = grid.distance_at(points)  # (M, circles of u)
+            margin_c = field - (model.circle_radius[lo:hi] + diag + obstacle_margin + _ROUNDING_SLACK)
+            bound[ia, ik, u] = margin_c.min(axis=-1)
+            # an obstacle certainly within the disc inscribed in the body around a circle centre:
+            # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
+            certain[ia, ik, u] = (field - 0.5 * res + 0.5 * diag < model.circle_inscribed[lo:hi]).any(axis=-1)
     bad_obstacle = np.asarray(certain.any(axis=-1))
     undecided = (bound <= 0.0) & ~certain
     if len(model.pairs):
-        centres = _body_centres(vehicle, pa)
         for a, b in model.pairs:
             gap = np.linalg.norm(centres[..., a, :] - centres[..., b, :], axis=-1)
             doubt = gap - model.circumradii[a] - model.circumradii[b] <= unit_clearance
@@ -272,7 +293,6 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
             fail_alive = np.minimum(fail_alive, first(np.asarray(und.any(axis=-1))))
         else:
             idx = np.nonzero(und)
-            centres = _body_centres(vehicle, pa)
             exact_bad = np.zeros(und.shape[:2], bool)
             for u in range(vehicle.n_units):
                 sel = idx[2] == u
