@@ -135,6 +135,9 @@ def _prefix_products(p: np.ndarray, q: np.ndarray, growth: float):
     return P / scale, Q / scale
 
 
+_SERIES_MU2 = 1e-2  # |mu2| up to which magnus_steps uses the power series
+
+
 def magnus_steps(a, b, h, lb: float, lf: float):
     """Step propagators of the joint-angle Riccati equation (see :func:`_propagate_joint`).
 
@@ -155,13 +158,21 @@ def magnus_steps(a, b, h, lb: float, lf: float):
     alpha_step = 0.5 * h * (a0 + a1) + 1j * k * (b1 * a0 - b0 * a1)
     mu2 = alpha_step.real ** 2 + alpha_step.imag ** 2 - beta_step * beta_step
     root = np.sqrt(np.abs(mu2))
-    hyperbolic = mu2 >= 0
-    small = root < 1e-6
-    safe = np.where(small, 1.0, root)
-    cos_like = np.where(hyperbolic, np.cosh(root), np.cos(root))
-    sin_over = np.where(
-        small, 1.0 + mu2 / 6.0, np.where(hyperbolic, np.sinh(root), np.sin(root)) / safe
-    )
+    if root.size and float(np.max(np.abs(mu2))) <= _SERIES_MU2:
+        # cosh r / cos r and sinh r / r, sin r / r are one power series in mu2 = +-r^2 each;
+        # node-spaced steps keep |mu2| tiny, where five terms are exact to rounding (the
+        # next term is below mu2^5 / 3.6e6 < 3e-17) and cost a fraction of four
+        # transcendental functions
+        cos_like = 1.0 + mu2 * (1 / 2 + mu2 * (1 / 24 + mu2 * (1 / 720 + mu2 * (1 / 40320))))
+        sin_over = 1.0 + mu2 * (1 / 6 + mu2 * (1 / 120 + mu2 * (1 / 5040 + mu2 * (1 / 362880))))
+    else:
+        hyperbolic = mu2 >= 0
+        small = root < 1e-6
+        safe = np.where(small, 1.0, root)
+        cos_like = np.where(hyperbolic, np.cosh(root), np.cos(root))
+        sin_over = np.where(
+            small, 1.0 + mu2 / 6.0, np.where(hyperbolic, np.sinh(root), np.sin(root)) / safe
+        )
     p = cos_like + 1j * (beta_step * sin_over)
     q = alpha_step * sin_over
     return p, q, root
