@@ -515,6 +515,12 @@ def search_chain(
     coarse = options.coarse_fraction * vehicle.total_length
     if options.primitive_length is not None or coarse < 1.25 * fine:
         return _search_once(grid, vehicle, start, start_joints, goal, options=options, **kw)
+    if distance_to_goal is None:  # one Dijkstra for both passes
+        body = vehicle.bodies[goal.unit]
+        g = goal.pose
+        kw["distance_to_goal"] = passable_distance(
+            grid, (g.x + body.center_offset * math.cos(g.yaw), g.y + body.center_offset * math.sin(g.yaw)),
+            min(body.half_width, body.half_length), options.xy_resolution)
     # the coarse pass may miss what only fine motions reach without exhausting: it gets half the
     # budget (time and max_expansions), the fine pass the rest
     cap = options.max_expansions

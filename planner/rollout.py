@@ -442,17 +442,32 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
     theta = states[:, 3].copy()
     joints[:, 0, 0] = theta
     kt = np.asarray(kappa_t, float)
+    # trailer_steering and magnus_steps inlined: per step only the joint angle changes, and
+    # small (P,) arrays make numpy's per-call overhead the cost (the arithmetic is the same)
+    clip = min(0.6 * float(vehicle.trailers[0].joint_limit), math.radians(40.0))
+    gain = 4.0 / (0.75 * max(lf, 3.0))
+    theta_ref = np.clip(np.arctan(kt * lf), -clip, clip)
+    a2 = np.full((P, 2), -1.0)
+    b2 = np.empty((P, 2))
+    x, y, phi = (tractor[:, 0, i].copy() for i in range(3))
     for k in range(K):
-        k0 = trailer_steering(vehicle, theta, kt, gamma)
+        denom = 1.0 + lb * np.cos(theta) / lf
+        k0 = (-gain * (theta - theta_ref) - np.sin(theta) / lf) / np.where(np.abs(denom) > 1e-9, denom, 1.0)
+        np.clip(k0, -gamma, gamma, out=k0)
         curv[:, k] = k0
-        a = np.full((P, 2), -1.0)
-        b = np.repeat((-k0)[:, None], 2, axis=1)
-        p, q, _ = magnus_steps(a, b, h, lb, lf)
+        b2[:, 0] = b2[:, 1] = -k0
+        p, q, _ = magnus_steps(a2, b2, h, lb, lf)
         z = np.exp(1j * theta)
         z = (p[:, 0] * z + q[:, 0]) / (np.conj(q[:, 0]) * z + np.conj(p[:, 0]))
         theta = np.angle(z)
         joints[:, k + 1, 0] = theta
-        tractor[:, k + 1] = arc_points(tractor[:, k], k0, -1.0, h)
+        # the arc of arc_points: chord h sinc(dphi / 2) along the mean heading, backwards
+        half = -0.5 * h * k0
+        chord = -h * np.sinc(half / np.pi)
+        x = x + chord * np.cos(phi + half)
+        y = y + chord * np.sin(phi + half)
+        phi = phi + 2.0 * half
+        tractor[:, k + 1, 0], tractor[:, k + 1, 1], tractor[:, k + 1, 2] = x, y, phi
     poses = unit_poses(vehicle, tractor, joints)
     first_fail, exact = check_chain(model, grid, world, poses[:, 1:], joints[:, 1:],
                                     obstacle_margin=obstacle_margin, joint_margin=joint_margin,
