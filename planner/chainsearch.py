@@ -126,6 +126,10 @@ class SearchOptions:
         With ``primitive_length`` None, a first pass uses primitives of this
         fraction of the vehicle's length when that is at least 1.25 times the
         default length (:func:`search_chain`); 0 turns the pass off.
+    coarse_share : float
+        Share of the time budget and of ``max_expansions`` the coarse pass
+        may use; the fine pass gets the rest (and all of it when the coarse
+        pass exhausts early).
     steer_reverse : bool
         For a one-trailer chain, reverse primitives steer the trailer at
         ``curvatures`` evenly spaced trailer curvatures
@@ -146,6 +150,7 @@ class SearchOptions:
     max_expansions: int | None = None
     steer_reverse: bool = True
     coarse_fraction: float = 0.25
+    coarse_share: float = 0.75
 
     def __post_init__(self):
         for name in ("xy_resolution", "yaw_resolution", "joint_resolution"):
@@ -165,6 +170,8 @@ class SearchOptions:
                 raise ConfigError(name, getattr(self, name), "must be a number >= 0")
         if not (math.isfinite(self.coarse_fraction) and self.coarse_fraction >= 0.0):
             raise ConfigError("coarse_fraction", self.coarse_fraction, "must be a number >= 0 (0: no coarse pass)")
+        if not (math.isfinite(self.coarse_share) and 0.0 < self.coarse_share < 1.0):
+            raise ConfigError("coarse_share", self.coarse_share, "must be a number between 0 and 1 (exclusive)")
         if not (isinstance(self.batch, int) and self.batch >= 1):
             raise ConfigError("batch", self.batch, "must be an integer >= 1")
         if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
@@ -465,9 +472,10 @@ def search_chain(
     (2.75 m, ~190 expansions each but one) and at a quarter (~75 each but
     one); on the warehouse tugger's 4 queries, 2 of 4 within 1500 at 0.78 m,
     4 of 4 within 360 at a sixth and within 190 at a quarter.
-    The coarse pass gets half of the budget and of ``max_expansions``: when
-    it exhausts its open set or uses its half, the fine one (the default
-    length) runs in what is left, so ``EXHAUSTED`` always speaks of the fine
+    The coarse pass gets ``coarse_share`` (3/4) of the budget and of
+    ``max_expansions`` (the yard bay from issue 9's start needs ~1560 coarse
+    expansions, ~1350 fit in half of 10 s at load 4): when it exhausts its
+    open set or uses its share, the fine one (the default length) runs in what is left, so ``EXHAUSTED`` always speaks of the fine
     resolution. The counters of the result add both passes.
 
     Parameters
@@ -521,16 +529,17 @@ def search_chain(
         kw["distance_to_goal"] = passable_distance(
             grid, (g.x + body.center_offset * math.cos(g.yaw), g.y + body.center_offset * math.sin(g.yaw)),
             min(body.half_width, body.half_length), options.xy_resolution)
-    # the coarse pass may miss what only fine motions reach without exhausting: it gets half the
-    # budget (time and max_expansions), the fine pass the rest
+    # the coarse pass may miss what only fine motions reach without exhausting: it gets
+    # coarse_share of the budget (time and max_expansions), the fine pass the rest
     cap = options.max_expansions
     coarse_kw = dict(kw)
     if remaining is not None:
-        half = 0.5 * remaining()
-        coarse_kw["remaining"] = lambda: remaining() - half
+        keep = (1.0 - options.coarse_share) * remaining()
+        coarse_kw["remaining"] = lambda: remaining() - keep
     first = _search_once(grid, vehicle, start, start_joints, goal,
                          options=replace(options, primitive_length=coarse,
-                                         max_expansions=None if cap is None else max(1, cap // 2)), **coarse_kw)
+                                         max_expansions=None if cap is None
+                                         else max(1, int(options.coarse_share * cap))), **coarse_kw)
     if first.status is SearchStatus.FOUND or first.status is SearchStatus.UNREACHABLE:
         return first
     second = _search_once(grid, vehicle, start, start_joints, goal,
