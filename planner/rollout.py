@@ -34,7 +34,7 @@ import numpy as np
 
 from .geometry import box_corners, rect_rect_distance
 from .interunit import effective_joint_limits, joint_contacts
-from .kinematics import _hillis_steele, magnus_steps
+from .kinematics import _SERIES_MU2, _hillis_steele, magnus_steps
 from .maps import OccupancyGrid
 from .path import arc_points
 from .vehicle import Vehicle
@@ -455,10 +455,20 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
         k0 = (-gain * (theta - theta_ref) - np.sin(theta) / lf) / np.where(np.abs(denom) > 1e-9, denom, 1.0)
         np.clip(k0, -gamma, gamma, out=k0)
         curv[:, k] = k0
-        b2[:, 0] = b2[:, 1] = -k0
-        p, q, _ = magnus_steps(a2, b2, h, lb, lf)
+        # magnus_steps for a = -1, b = -k0 constant over the step: alpha h, beta h, no commutator
+        alpha_s = h * (-1.0 + 1j * lb * k0) / (2.0 * lf)
+        beta_s = 0.5 * h * k0
+        mu2 = alpha_s.real ** 2 + alpha_s.imag ** 2 - beta_s * beta_s
+        if float(np.max(np.abs(mu2))) <= _SERIES_MU2:
+            cos_like = 1.0 + mu2 * (1 / 2 + mu2 * (1 / 24 + mu2 * (1 / 720 + mu2 * (1 / 40320))))
+            sin_over = 1.0 + mu2 * (1 / 6 + mu2 * (1 / 120 + mu2 * (1 / 5040 + mu2 * (1 / 362880))))
+            p0, q0 = cos_like + 1j * (beta_s * sin_over), alpha_s * sin_over
+        else:
+            b2[:, 0] = b2[:, 1] = -k0
+            p, q, _ = magnus_steps(a2, b2, h, lb, lf)
+            p0, q0 = p[:, 0], q[:, 0]
         z = np.exp(1j * theta)
-        z = (p[:, 0] * z + q[:, 0]) / (np.conj(q[:, 0]) * z + np.conj(p[:, 0]))
+        z = (p0 * z + q0) / (np.conj(q0) * z + np.conj(p0))
         theta = np.angle(z)
         joints[:, k + 1, 0] = theta
         # the arc of arc_points: chord h sinc(dphi / 2) along the mean heading, backwards
