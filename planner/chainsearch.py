@@ -20,6 +20,11 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   trailer curvatures, the tractor's curvature coming from feedback on the
   joint angle (:func:`planner.rollout.steered_rollout`); longer chains keep
   constant-curvature reverse arcs.
+* Two primitive lengths: a vehicle whose quarter length is at least 1.25
+  times the default primitive is first searched with primitives of that
+  quarter (``coarse_fraction``, ``coarse_share`` of the budget), then, if
+  that pass has not found a path, with the default length (see
+  :func:`search_chain`). ``EXHAUSTED`` always comes from the fine pass.
 * Cost: tractor arc length, times ``reverse_cost`` in reverse, times
   ``1 + steer_cost |kappa| / gamma_0m``, plus ``switch_cost`` per change of
   direction.
@@ -41,7 +46,8 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   the goal (every batch near the goal, every fifth at the edge of the range), OMPL's Dubins / Reeds-Shepp curve to the goal (for a trailer
   goal: to the tractor pose with the chain straight behind it) is simulated
   from that node's joint angles and accepted if the whole chain passes and
-  the goal unit ends within the tolerances. For a one-trailer chain that may
+  the goal unit ends within the tolerances (for a dock, a trailer goal that
+  the reversing dock shot serves, only every eighth such batch). For a one-trailer chain that may
   reverse, the best new child lined up in front of the goal (the trailer
   within 45° of the goal heading, inside a cone ahead of it) also tries a
   reversing dock shot (:func:`reverse_dock_shot`).
@@ -57,7 +63,8 @@ goal whose unit cannot get out (walled in) is answered at once.
 
 Determinism: no randomness, ties broken by insertion order; the same inputs
 give the same path in any process on any machine, as long as neither the
-time budget nor ``max_expansions`` stops the search first.
+time budget nor ``max_expansions`` stops the search first (with two passes:
+stops the coarse pass at its share, whereupon the fine pass's path is returned).
 """
 
 from __future__ import annotations
