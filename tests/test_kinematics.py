@@ -147,3 +147,31 @@ def test_bad_segments(args, field):
 def test_bad_initial_angles(auriga):
     with pytest.raises(PathError):
         simulate(auriga, MIXED, initial_joint_angles=[0.0])
+
+
+def test_magnus_series_matches_the_closed_form_to_rounding():
+    """magnus_steps' power series in mu2 (node-spaced steps) against cosh/cos and sinh/sin directly."""
+    import numpy as np
+
+    from planner.kinematics import magnus_steps
+
+    rng = np.random.default_rng(3)
+    a = rng.choice([-1.0, 1.0], (40, 33))
+    b = rng.uniform(-1.2, 1.2, (40, 33))
+    for h, lb, lf in ((0.025, 0.3, 1.0), (0.05, -0.3, 7.7), (0.1, 1.5, 0.6)):
+        p, q, root = magnus_steps(a, b, h, lb, lf)
+        alpha = (a - 1j * lb * b) / (2.0 * lf)
+        beta = -0.5 * b
+        k = h * h / 6.0
+        bs = 0.5 * h * (beta[:, :-1] + beta[:, 1:]) + k * np.imag(alpha[:, 1:] * np.conj(alpha[:, :-1]))
+        als = 0.5 * h * (alpha[:, :-1] + alpha[:, 1:]) + 1j * k * (beta[:, 1:] * alpha[:, :-1]
+                                                                  - beta[:, :-1] * alpha[:, 1:])
+        mu2 = np.abs(als) ** 2 - bs ** 2
+        r = np.sqrt(np.abs(mu2))
+        # the first two cases take the series branch, the third (|mu2| up to 0.025) the closed form
+        assert (float(np.max(np.abs(mu2))) <= 1e-2) == (h < 0.1)
+        cos_like = np.where(mu2 >= 0, np.cosh(r), np.cos(r))
+        sin_over = np.where(mu2 >= 0, np.sinh(r), np.sin(r)) / np.where(r > 0, r, 1.0)
+        np.testing.assert_allclose(p, cos_like + 1j * bs * sin_over, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(q, als * sin_over, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(root, r, rtol=0, atol=1e-15)
