@@ -22,14 +22,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import fcl
 import numpy as np
 
 from planner.errors import ConfigError, VehicleError
-from planner.footprint import clearance_lower_bound, covering_circles
-from planner.geometry import box_corners  # re-exported: one definition of a box's corners
 from planner.maps import OccupancyGrid
+from planner.validate import real
 
 __all__ = [
     "PENETRATION_CAP",
@@ -37,9 +37,6 @@ __all__ = [
     "ObstacleWorld",
     "merge_rectangles",
     "box_distance",
-    "box_corners",
-    "covering_circles",
-    "clearance_lower_bound",
 ]
 
 # z thickness [m] of every obstacle box and query box.  Thicker boxes would
@@ -169,11 +166,9 @@ class ObstacleWorld:
             array.setflags(write=False)
 
         boxes = np.vstack([local, walls])
-        c, s = math.cos(yaw), math.sin(yaw)
         mid_u = 0.5 * (boxes[:, 0] + boxes[:, 2])
         mid_v = 0.5 * (boxes[:, 1] + boxes[:, 3])
-        centre_x = ox + c * mid_u - s * mid_v
-        centre_y = oy + s * mid_u + c * mid_v
+        centre_x, centre_y = grid.local_to_world(np.stack([mid_u, mid_v], axis=-1)).T
         quat = _yaw_quaternion(yaw)
         # The manager stores raw pointers: the Python objects must outlive it.
         self._objects = [
@@ -202,11 +197,10 @@ class ObstacleWorld:
         return self._world_corners(self.walls)
 
     def _world_corners(self, rects: np.ndarray) -> np.ndarray:
-        ox, oy, yaw = self.grid.origin
+        ox, oy, _ = self.grid.origin
         u = rects[:, [0, 2, 2, 0]] - ox
         v = rects[:, [1, 1, 3, 3]] - oy
-        c, s = math.cos(yaw), math.sin(yaw)
-        return np.stack([ox + c * u - s * v, oy + s * u + c * v], axis=-1)
+        return self.grid.local_to_world(np.stack([u, v], axis=-1))
 
     # ---------------------------------------------------------------- queries
     def distance(
@@ -243,8 +237,6 @@ class ObstacleWorld:
         and both points at its centre.
         """
         centers, yaws = _poses(centers, yaws)
-        box = _box_object(half_length, half_width, PENETRATION_CAP)
-        quats, trans = _transforms(centers, yaws)
         n = centers.shape[0]
         dist = np.empty(n)
         p_body = np.full((n, 3), np.nan)
@@ -252,10 +244,7 @@ class ObstacleWorld:
         request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=bool(signed))
         manager = self._manager
         callback = fcl.defaultDistanceCallback
-        set_rotation, set_translation = box.setQuatRotation, box.setTranslation
-        for i in range(n):
-            set_rotation(quats[i])
-            set_translation(trans[i])
+        for i, box in _placed_box(centers, yaws, half_length, half_width):
             data = fcl.DistanceData(request, fcl.DistanceResult())
             manager.distance(box, data, callback)
             result = data.result
@@ -283,12 +272,8 @@ class ObstacleWorld:
 
         Parameters
         ----------
-        centers : array_like, shape (N, 2)
-            Box centres [m].
-        yaws : array_like, shape (N,)
-            Box headings [rad].
-        half_length, half_width : float
-            Box half sizes [m].
+        centers, yaws, half_length, half_width
+            The boxes, as for :meth:`distance` (m, rad).
 
         Returns
         -------
@@ -296,17 +281,11 @@ class ObstacleWorld:
             ``(N,)`` bool.
         """
         centers, yaws = _poses(centers, yaws)
-        box = _box_object(half_length, half_width, PENETRATION_CAP)
-        quats, trans = _transforms(centers, yaws)
-        n = centers.shape[0]
-        out = np.empty(n, dtype=bool)
+        out = np.empty(centers.shape[0], dtype=bool)
         request = fcl.CollisionRequest()
         manager = self._manager
         callback = fcl.defaultCollisionCallback
-        set_rotation, set_translation = box.setQuatRotation, box.setTranslation
-        for i in range(n):
-            set_rotation(quats[i])
-            set_translation(trans[i])
+        for i, box in _placed_box(centers, yaws, half_length, half_width):
             data = fcl.CollisionData(request, fcl.CollisionResult())
             manager.collide(box, data, callback)
             out[i] = data.result.is_collision
@@ -315,22 +294,27 @@ class ObstacleWorld:
         out |= ~self.grid.contains(centers)
         return out
 
-    def clearance_lower_bound(
-        self, centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float
-    ) -> np.ndarray:
-        """:func:`planner.footprint.clearance_lower_bound` on this world's grid."""
-        return clearance_lower_bound(self.grid, centers, yaws, half_length, half_width)
+
+def _placed_box(centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float):
+    """One fcl query box, placed at every pose in turn: yields ``(i, box)``."""
+    box = _box_object(half_length, half_width, PENETRATION_CAP)
+    quats, trans = _transforms(centers, yaws)
+    set_rotation, set_translation = box.setQuatRotation, box.setTranslation
+    for i in range(centers.shape[0]):
+        set_rotation(quats[i])
+        set_translation(trans[i])
+        yield i, box
 
 
 def box_distance(
     c1: np.ndarray,
     yaw1: np.ndarray,
-    hl1,
-    hw1,
+    hl1: float | np.ndarray,
+    hw1: float | np.ndarray,
     c2: np.ndarray,
     yaw2: np.ndarray,
-    hl2,
-    hw2,
+    hl2: float | np.ndarray,
+    hw2: float | np.ndarray,
     *,
     signed: bool = True,
 ) -> DistanceResult:
@@ -377,7 +361,8 @@ def box_distance(
     p2 = np.full((n, 3), np.nan)
     request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=bool(signed))
     key1 = key2 = None
-    o1 = o2 = None
+    o1: Any = None
+    o2: Any = None
     for i in range(n):
         size1 = (sizes[0][i], sizes[1][i])
         size2 = (sizes[2][i], sizes[3][i])
@@ -429,9 +414,5 @@ def _transforms(centers: np.ndarray, yaws: np.ndarray) -> tuple[np.ndarray, np.n
 def _box_object(half_length: float, half_width: float, thickness: float) -> fcl.CollisionObject:
     sizes = []
     for name, value in (("half_length", half_length), ("half_width", half_width)):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise VehicleError(name, value, "must be a number [m]")
-        if not math.isfinite(value) or value <= 0:
-            raise VehicleError(name, value, "must be a finite length > 0 [m]")
-        sizes.append(float(value))
+        sizes.append(real(value, name, VehicleError, low=0.0, low_open=True, unit="m"))
     return fcl.CollisionObject(fcl.Box(2.0 * sizes[0], 2.0 * sizes[1], thickness))

@@ -11,12 +11,13 @@ from __future__ import annotations
 import functools
 import math
 import weakref
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from planner.errors import VehicleError
 from planner.maps import OccupancyGrid
+from planner.validate import real
 
 __all__ = ["covering_circles", "clearance_lower_bound", "FieldBuffer", "field_buffer", "scalar_validity"]
 
@@ -27,12 +28,7 @@ _ROUNDING_SLACK = 1e-9
 
 
 def _half_size(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise VehicleError(name, value, "must be a number [m]")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise VehicleError(name, value, "must be a finite length > 0 [m]")
-    return value
+    return real(value, name, VehicleError, low=0.0, low_open=True, unit="m")
 
 
 def covering_circles(half_length: float, half_width: float, n: int | None = None) -> tuple[np.ndarray, float]:
@@ -155,16 +151,26 @@ class FieldBuffer:
         self.ox, self.oy = float(ox), float(oy)
         self.cos0, self.sin0 = math.cos(oyaw), math.sin(oyaw)
         self.array = dist
-        self.flat = memoryview(dist.reshape(-1))
+        self.flat = dist.reshape(-1).data  # a memoryview: plain floats, fast to index
         self.cell_margin = math.sqrt(2.0) * self.res
 
 
-_FIELDS: "weakref.WeakKeyDictionary[OccupancyGrid, FieldBuffer]" = weakref.WeakKeyDictionary()
+_FIELDS: weakref.WeakKeyDictionary[OccupancyGrid, FieldBuffer] = weakref.WeakKeyDictionary()
 
 
 def field_buffer(grid: OccupancyGrid) -> FieldBuffer:
-    # grids compare by identity (eq=False), so they key a cache; the repair loop
-    # plans on the same grid several times
+    """The grid's distance field as a :class:`FieldBuffer`.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+
+    Returns
+    -------
+    FieldBuffer
+        Cached per grid (grids compare by identity), so the repair loop's
+        attempts on one map share it.
+    """
     fld = _FIELDS.get(grid)
     if fld is None:
         fld = _FIELDS[grid] = FieldBuffer(grid)
@@ -217,7 +223,8 @@ def scalar_validity(fld: FieldBuffer, offsets: np.ndarray, radius: float, cleara
             dx, dy = x - fx, y - fy
             if dx * dx + dy * dy < fr2:
                 return False
-        # axle point and heading in the map's frame, in cells
+        # axle point and heading in the map's frame, in cells: OccupancyGrid.world_to_local
+        # inlined, since this runs for every state OMPL checks
         rx, ry = x - ox, y - oy
         u0, v0 = (c0 * rx + s0 * ry) * inv, (c0 * ry - s0 * rx) * inv
         c, s = cos(yaw), sin(yaw)
@@ -232,8 +239,8 @@ def scalar_validity(fld: FieldBuffer, offsets: np.ndarray, radius: float, cleara
                 if m <= floor:
                     return False
                 worst = m
-        if worst > 0.0:
-            return True
+        if worst > 0.0 or exact is None:  # without an exact check, worst > 0 here
+            return worst > 0.0
         return bool(exact(x, y, yaw))
 
     return valid

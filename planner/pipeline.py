@@ -39,14 +39,16 @@ import numpy as np
 
 from . import validate as val
 from .budget import Budget
+from .choices import planner_name as canonical_planner
 from .errors import ConfigError
-from .path import Pose, Segment, TractorPath
-from .repair import RepairPolicy, RepairState, repair
 from .maps import OccupancyGrid
+from .path import Pose, Segment, TractorPath
+from .progress import Progress, ProgressCallback
+from .repair import RepairPolicy, RepairState, repair
 from .steering import SteeringLimit, steering_limit
 from .trajectory import SpeedLimits, Trajectory, speed_profile
 from .vehicle import Vehicle
-from .verification import VerificationReport, VerifyOptions, verify
+from .verification import DEFAULT_OBSTACLE_CLEARANCE, VerificationReport, VerifyOptions, verify
 
 __all__ = ["PlanStatus", "PlanRequest", "Attempt", "PlanStatistics", "PlanResult", "plan"]
 
@@ -88,7 +90,12 @@ class PlanRequest:
     tractor_clearance : float
         Margin the tractor's body keeps to obstacles while planning.
     obstacle_clearance, unit_clearance : float
-        Required by verification for every unit.
+        Required by verification for every unit; ``obstacle_clearance``
+        defaults to :data:`~planner.verification.DEFAULT_OBSTACLE_CLEARANCE` (0.10 m).
+    tractor_obstacle_clearance, trailer_obstacle_clearance : float or None
+        Obstacle clearance for the tractor alone or for every trailer
+        (``None``: ``obstacle_clearance``). The tractor is planned with at
+        least its own required clearance as margin.
     max_attempts : int
         Planning attempts, the first included.
     max_iterations : int or None
@@ -131,7 +138,7 @@ class PlanRequest:
     align_tolerance: float = math.radians(2.0)
     radius_margin: float = 1.05
     tractor_clearance: float = 0.1
-    obstacle_clearance: float = 0.0
+    obstacle_clearance: float = DEFAULT_OBSTACLE_CLEARANCE
     unit_clearance: float = 0.0
     max_attempts: int = 16
     max_iterations: int | None = None
@@ -150,32 +157,21 @@ class PlanRequest:
     search_resolution: float = 0.5
     search_heading_resolution: float = math.radians(7.5)
     search_joint_resolution: float = math.radians(15.0)
+    tractor_obstacle_clearance: float | None = None
+    trailer_obstacle_clearance: float | None = None
 
     def __post_init__(self):
         _check_request(self)
         unit = self.goal_unit
         if not (unit in ("tractor", "last") or (isinstance(unit, int) and not isinstance(unit, bool) and unit >= 0)):
             raise ConfigError("goal_unit", unit, "must be 'tractor', 'last' or a unit index >= 0 (0 = tractor)")
-        for name in ("goal_position_tolerance", "search_resolution"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(name, value, "must be a positive number of metres")
-        for name in ("goal_heading_tolerance", "search_heading_resolution", "search_joint_resolution"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and 0 < value < math.pi):
-                raise ConfigError(name, value, "must be in (0, pi) rad")
-        if not (isinstance(self.stage1_attempts, int) and self.stage1_attempts >= 1):
-            raise ConfigError("stage1_attempts", self.stage1_attempts, "must be an integer >= 1")
-        if not (isinstance(self.stage1_share, (int, float)) and 0 < self.stage1_share <= 1):
-            raise ConfigError("stage1_share", self.stage1_share, "must be in (0, 1]")
-        if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
-                                                    and not isinstance(self.max_expansions, bool)
-                                                    and self.max_expansions > 0):
-            raise ConfigError("max_expansions", self.max_expansions, "must be a positive integer")
-        if self.initial_joint_angles is not None:
-            angles = tuple(self.initial_joint_angles)
-            if not all(isinstance(a, (int, float)) and math.isfinite(a) for a in angles):
-                raise ConfigError("initial_joint_angles", angles, "must be finite numbers (rad)")
+
+    def verify_options(self) -> VerifyOptions:
+        """The :class:`VerifyOptions` every candidate path is checked with."""
+        return VerifyOptions(step=self.verify_step, obstacle_clearance=self.obstacle_clearance,
+                             unit_clearance=self.unit_clearance, initial_joint_angles=self.initial_joint_angles,
+                             tractor_obstacle_clearance=self.tractor_obstacle_clearance,
+                             trailer_obstacle_clearance=self.trailer_obstacle_clearance)
 
     def to_dict(self) -> dict:
         return {
@@ -186,6 +182,8 @@ class PlanRequest:
             "align_tolerance_deg": math.degrees(self.align_tolerance),
             "radius_margin": self.radius_margin, "tractor_clearance": self.tractor_clearance,
             "obstacle_clearance": self.obstacle_clearance, "unit_clearance": self.unit_clearance,
+            "tractor_obstacle_clearance": self.tractor_obstacle_clearance,
+            "trailer_obstacle_clearance": self.trailer_obstacle_clearance,
             "max_attempts": self.max_attempts, "max_iterations": self.max_iterations,
             "improve_time": self.improve_time,
             "initial_joint_angles": self.initial_joint_angles, "verify_step": self.verify_step,
@@ -216,7 +214,7 @@ def _check_arguments(**given) -> None:
             raise ConfigError(name, value, f"must be a {kind.__name__}")
 
 
-def _check_request(request: "PlanRequest") -> None:
+def _check_request(request: PlanRequest) -> None:
     """Every field's type and range, with the helpers and bounds of :mod:`planner.validate`."""
     err = ConfigError
     for name in ("start", "goal"):
@@ -233,6 +231,9 @@ def _check_request(request: "PlanRequest") -> None:
     fix("radius_margin", val.real(request.radius_margin, "radius_margin", err, low=1.0, high=100.0))
     for name in ("tractor_clearance", "obstacle_clearance", "unit_clearance"):
         fix(name, val.length(getattr(request, name), name, err, zero=True))
+    for name in ("tractor_obstacle_clearance", "trailer_obstacle_clearance"):
+        if getattr(request, name) is not None:
+            fix(name, val.length(getattr(request, name), name, err, zero=True))
     fix("max_attempts", val.integer(request.max_attempts, "max_attempts", err, low=1, high=val.LIMITS.max_attempts))
     if request.max_iterations is not None:
         fix("max_iterations", val.integer(request.max_iterations, "max_iterations", err, low=1,
@@ -250,6 +251,21 @@ def _check_request(request: "PlanRequest") -> None:
                                   unit="m"))
     if not isinstance(request.speed, SpeedLimits):
         raise err("speed", request.speed, "must be a SpeedLimits")
+    if not isinstance(request.repair, RepairPolicy):
+        raise err("repair", request.repair, "must be a RepairPolicy")
+    # stage 2 (the chain-state search)
+    for name in ("goal_position_tolerance", "search_resolution"):
+        fix(name, val.length(getattr(request, name), name, err))
+    for name in ("goal_heading_tolerance", "search_heading_resolution", "search_joint_resolution"):
+        fix(name, val.real(getattr(request, name), name, err, low=0.0, high=math.pi, low_open=True,
+                           high_open=True, unit="rad"))
+    fix("chain_search", val.boolean(request.chain_search, "chain_search", err))
+    fix("stage1_attempts", val.integer(request.stage1_attempts, "stage1_attempts", err, low=1,
+                                       high=val.LIMITS.max_attempts))
+    fix("stage1_share", val.real(request.stage1_share, "stage1_share", err, low=0.0, low_open=True, high=1.0))
+    if request.max_expansions is not None:
+        fix("max_expansions", val.integer(request.max_expansions, "max_expansions", err, low=1,
+                                          high=val.LIMITS.max_iterations))
 
 
 @dataclass(frozen=True)
@@ -330,6 +346,52 @@ class PlanResult:
     def ok(self) -> bool:
         return self.status is PlanStatus.SUCCESS
 
+    def to_dict(self) -> dict:
+        """Everything behind the result as JSON-ready values (the body of ``plan --out``).
+
+        The path (:func:`planner.pathio.path_to_dict`, when there is one),
+        status and reason, the goal, the statistics with every attempt, the
+        steering limit, the joint angles at the goal (deg), the verification
+        report, the chain and the trajectory, and the vehicle. The CLI adds the
+        map and the provenance.
+        """
+        from .pathio import chain_to_dict, path_to_dict
+        from .vehicle import vehicle_to_dict
+
+        payload = path_to_dict(self.path) if self.path is not None else {}
+        payload["status"] = self.status.value
+        payload["reason"] = self.reason
+        goal = self.request.goal
+        payload["goal"] = {"x": goal.x, "y": goal.y, "yaw": goal.yaw}
+        s = self.statistics
+        payload["statistics"] = {
+            "time_to_first_solution": s.time_to_first_solution, "time_to_first_verified": s.time_to_first_verified,
+            "total_time": s.total_time, "attempts": s.attempts, "planner": s.planner, "seed": s.seed,
+            "turning_radius": self.turning_radius,
+            "stage": s.stage, "expansions": s.expansions, "analytic_shots": s.analytic_shots, "rollouts": s.rollouts,
+            "search_time": s.search_time, "expansions_per_second": s.expansions_per_second,
+            "budget_overrun": s.budget_overrun,
+            "attempt_log": [{"index": a.index, "tractor_status": a.tractor_status, "turning_radius": a.turning_radius,
+                             "tractor_clearance": a.tractor_clearance, "forbidden": a.forbidden,
+                             "passed": None if a.report is None else a.report.passed, "repair": a.repair,
+                             "length": None if a.path is None else a.path.length}
+                            for a in self.attempts],
+        }
+        payload["steering_limit"] = self.steering.to_dict()
+        if self.joint_angles_at_goal is not None and self.path is not None:
+            payload["joint_angles_at_goal_deg"] = [math.degrees(t) for t in self.joint_angles_at_goal]
+        if self.report is not None:
+            payload["report"] = self.report.to_dict()
+            if self.path is not None:
+                payload["chain"] = chain_to_dict(self.report.trajectory)
+        if self.trajectory is not None and self.report is not None:
+            payload["trajectory"] = {"s": self.report.trajectory.s, "speed": self.trajectory.speed,
+                                     "time": self.trajectory.time,
+                                     "curvature": self.report.trajectory.curvature,
+                                     "direction": self.report.trajectory.direction}
+        payload["vehicle"] = vehicle_to_dict(self.vehicle)
+        return payload
+
     @property
     def joint_angles_at_goal(self) -> np.ndarray | None:
         """theta_i at the end of the returned (or last candidate) path (rad)."""
@@ -395,7 +457,8 @@ def _pre_goal(goal: Pose, length: float) -> Pose:
     return Pose(goal.x - length * math.cos(goal.yaw), goal.y - length * math.sin(goal.yaw), goal.yaw)
 
 
-def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanResult:
+def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
+         progress: ProgressCallback | None = None) -> PlanResult:
     """Plan a tractor path that the whole chain can drive, or say why there is none.
 
     Parameters
@@ -405,6 +468,9 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         and outside the map is a collision.
     vehicle : Vehicle
     request : PlanRequest
+    progress : callable, optional
+        Called with a :class:`~planner.progress.Progress` at each stage of each
+        attempt (for a progress line; it must be cheap and must not raise).
 
     Returns
     -------
@@ -425,11 +491,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
     _check_arguments(grid=(grid, OccupancyGrid), vehicle=(vehicle, Vehicle), request=(request, PlanRequest))
     budget = Budget(request.time_limit)
     t0 = budget.started
-    try:
-        planner_name = PlannerName(request.planner)
-    except ValueError:
-        raise ConfigError("planner", request.planner,
-                          f"unknown planner (choose from {', '.join(p.value for p in PlannerName)})") from None
+    planner_name = PlannerName(canonical_planner(request.planner))  # OMPL spellings too: BITstar, RRTConnect
     limit = steering_limit(vehicle)
     if not (limit.gamma_max > 0 and math.isfinite(limit.gamma_max)):
         raise ConfigError("tractor.max_curvature", None,
@@ -437,6 +499,11 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
     radius = request.radius_margin / limit.gamma_max
     unit = request.goal_unit_index(vehicle)
     search_stats: dict = {}
+
+    def tell(stage: str, attempt: int, note: str = "") -> None:
+        if progress is not None:
+            elapsed = time.perf_counter() - t0
+            progress(Progress(stage, attempt, request.max_attempts, elapsed, request.time_limit - elapsed, note))
 
     def finish(status, reason, path=None, report=None, attempts=(), first=None, first_verified=None, stage=None):
         trajectory = speed_profile(report.trajectory, request.speed) if (report is not None and path is not None
@@ -449,7 +516,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
                           report, trajectory, tuple(attempts), stats, request, limit, radius, vehicle)
 
     spent = time.perf_counter() - t0
-    if spent >= request.time_limit:  # the steering analysis is part of the budget
+    if spent >= request.time_limit - 0.01:  # the steering analysis counts against the budget
         return finish(PlanStatus.NO_PATH, f"the steering-limit analysis took {spent:.2f} s, the whole "
                                           f"{request.time_limit:g} s budget")
     if _outside(grid, request.start):
@@ -460,11 +527,10 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
                       f"goal ({request.goal.x:.2f}, {request.goal.y:.2f}) is outside the map {grid.bounds()}")
 
     world = _world(grid)
-    options = VerifyOptions(step=request.verify_step, obstacle_clearance=request.obstacle_clearance,
-                            unit_clearance=request.unit_clearance,
-                            initial_joint_angles=request.initial_joint_angles, steering_limit=limit.gamma_max)
+    options = replace(request.verify_options(), steering_limit=limit.gamma_max)
 
     # the chain as it stands at the start must be clear before anything is planned
+    tell("check start", 0)
     stand = TractorPath(request.start, (Segment(0.0, 1, 0.0),))
     standing = verify(vehicle, grid, stand, options, world=world)
     if not standing.passed:
@@ -480,11 +546,12 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
                           request.goal.y + gbody.center_offset * math.sin(request.goal.yaw)]])
     g_clear = float(world.distance(g_centre, np.array([request.goal.yaw]), gbody.half_length, gbody.half_width,
                                    signed=True).distance[0])
-    if g_clear <= request.obstacle_clearance and (g_clear <= 0 or request.obstacle_clearance > 0):
+    g_need = options.required_clearance(unit)
+    if g_clear <= g_need and (g_clear <= 0 or g_need > 0):
         name = "tractor" if unit == 0 else f"trailer {unit}"
         return finish(PlanStatus.INVALID_GOAL, f"the {name}'s body at the goal ({request.goal.x:.2f}, "
                       f"{request.goal.y:.2f}) has clearance {g_clear:.3f} m to obstacles "
-                      f"(needs > {request.obstacle_clearance:.3f} m)")
+                      f"(needs > {g_need:.3f} m)")
     # a goal the goal unit cannot reach even as a disc (walled in) is answered before any planning
     reach = goal_reachability(grid, vehicle, request.start, request.initial_joint_angles, unit, request.goal,
                               request.search_resolution) if request.chain_search else None
@@ -512,7 +579,8 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
             return finish(PlanStatus.INVALID_GOAL, stage1_note)
 
     reverse = request.allow_reverse
-    clearance = request.tractor_clearance
+    # the tractor's planning margin covers at least what verification will require of it
+    clearance = max(request.tractor_clearance, options.required_clearance(0))
     forbidden: list[tuple[float, float, float]] = []
     # with stage 2 behind it, stage 1 is the fast path: a few attempts, then the chain search
     n_attempts = min(request.max_attempts, request.stage1_attempts) if stage2 else request.max_attempts
@@ -533,6 +601,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
             clearance=clearance, max_iterations=request.max_iterations, forbidden=tuple(forbidden),
             improve_time=improve,
         )
+        tell("plan tractor", k + 1)
         tractor = plan_tractor(grid, query, exact_valid=_exact_tractor_check(world, vehicle, clearance))
         status = tractor.status
         if status is TractorStatus.INVALID_START:
@@ -563,6 +632,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         path = tractor.path
         if run_in > 0:
             path = path.then(Segment(0.0, 1, run_in))
+        tell("verify chain", k + 1)
         report = verify(vehicle, grid, path, options, world=world)
         if report.passed and request.align:
             final = np.abs(report.trajectory.joint_angles[-1])
@@ -577,7 +647,8 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
                 attempts.append(Attempt(k, status.value, path, replace(report, passed=False), radius, clearance,
                                         tuple(forbidden), request.seed + k, tractor.planning_time, note))
                 if _outside(grid, target):
-                    stage1_note = f"no room for the {run_in:.2f} m straight run-in that aligns the chain before the goal"
+                    stage1_note = (f"no room for the {run_in:.2f} m straight run-in that aligns the chain "
+                                   "before the goal")
                     if not stage2:
                         return finish(PlanStatus.INVALID_GOAL, stage1_note, report=report, attempts=attempts)
                     break
@@ -599,6 +670,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
         state, note = repair(report, RepairState(radius, clearance, tuple(forbidden), reverse), request.repair)
         radius, clearance, reverse = state.turning_radius, state.tractor_clearance, state.allow_reverse
         forbidden = list(state.forbidden)
+        tell("repair", k + 1, note)
         attempts.append(Attempt(k, status.value, path, report, query.turning_radius, query.clearance,
                                 query.forbidden, request.seed + k, tractor.planning_time, note))
 
@@ -620,6 +692,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
     from .chainsearch import GoalSpec, SearchOptions, SearchStatus, search_chain
 
     step = options.resolved_step(grid)
+    tell("chain search", 0, reason1)
     search = search_chain(
         grid, vehicle, request.start, request.initial_joint_angles,
         GoalSpec(unit, request.goal, request.goal_position_tolerance, request.goal_heading_tolerance,
@@ -630,7 +703,9 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest) -> PlanRes
                               yaw_resolution=request.search_heading_resolution,
                               joint_resolution=request.search_joint_resolution,
                               max_expansions=request.max_expansions),
-        world=world, shot_radius=radius, obstacle_clearance=request.obstacle_clearance,
+        # the search keeps the largest clearance any unit needs; verification then checks each unit's own
+        world=world, shot_radius=radius,
+        obstacle_clearance=max(options.required_clearance(u) for u in range(vehicle.n_units)),
         unit_clearance=request.unit_clearance, remaining=budget.remaining,
         distance_to_goal=reach.distance if reach is not None else None)
     search_stats.update(expansions=search.expansions, analytic_shots=search.analytic_shots,

@@ -141,8 +141,8 @@ def repair(report: VerificationReport | None, state: RepairState,
     report : VerificationReport or None
         The failed candidate's verification; ``None`` when the attempt found
         no tractor path at all (then the discs shrink, if there are any).
-        The clearance the units lacked is measured against
-        ``report.options.obstacle_clearance``.
+        The clearance the units lacked is measured against what each unit
+        had to keep, ``report.options.required_clearance(unit)``.
     state : RepairState
         The attempt's tractor problem.
     policy : RepairPolicy, optional
@@ -168,7 +168,7 @@ def repair(report: VerificationReport | None, state: RepairState,
 
     violations = report.violations
     kinds = {v.kind for v in violations}
-    required = report.options.obstacle_clearance
+    required = report.options.required_clearance
     radius, clearance = state.turning_radius, state.tractor_clearance
     forbidden = list(state.forbidden)
     reverse = state.allow_reverse
@@ -188,7 +188,7 @@ def repair(report: VerificationReport | None, state: RepairState,
         # the trailer cut in by its penetration plus the clearance it lacked: keep the
         # tractor's axle that much further from the obstacle point than it went this time
         cx, cy = v.obstacle_xy if v.obstacle_xy is not None and np.all(np.isfinite(v.obstacle_xy)) else (v.x, v.y)
-        shortfall = max(0.0, required - v.value)
+        shortfall = max(0.0, required(v.unit) - v.value)
         passed_at = float(np.min(np.hypot(axle_path[:, 0] - cx, axle_path[:, 1] - cy)))
         r = passed_at + shortfall + policy.push
         near = [k for k, (fx, fy, fr) in enumerate(forbidden) if math.hypot(fx - cx, fy - cy) < policy.same_place]
@@ -205,7 +205,7 @@ def repair(report: VerificationReport | None, state: RepairState,
     if grown:
         notes.append(f"grow {grown} disc(s) hit again")
     if tractor_contacts:
-        clearance = clearance + max(policy.clearance_step, max(required - v.value for v in tractor_contacts))
+        clearance = clearance + max(policy.clearance_step, max(required(0) - v.value for v in tractor_contacts))
         notes.append(f"tractor clearance -> {clearance:.2f} m")
     if (ViolationKind.JOINT_LIMIT in kinds or ViolationKind.UNIT_UNIT in kinds) and not switched:
         radius *= policy.joint_radius_factor

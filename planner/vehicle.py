@@ -16,14 +16,16 @@ counter-clockwise positive, the deck's sign. In a steady left turn (curvature
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
+from .choices import did_you_mean
 from .errors import VehicleError
 from .validate import LIMITS, length, parse_yaml, read_yaml, real, text
 
@@ -50,10 +52,18 @@ class Body:
     front: float
     rear: float
     width: float
+    track_width: float | None = None
+
+    @property
+    def wheel_track(self) -> float:
+        """Distance (m) between the centres of the axle's outer wheels; the body width unless given."""
+        return self.width if self.track_width is None else self.track_width
 
     def __post_init__(self) -> None:
         for name, value in zip(("front", "rear", "width"), _body_numbers(self.front, self.rear, self.width, "body")):
             object.__setattr__(self, name, value)
+        if self.track_width is not None:
+            object.__setattr__(self, "track_width", length(self.track_width, "body.track_width", VehicleError))
 
     @property
     def length(self) -> float:
@@ -170,6 +180,11 @@ class Vehicle:
         return 1 + len(self.trailers)
 
     @property
+    def unit_names(self) -> tuple[str, ...]:
+        """How reports and pictures name the units: ``("tractor", "trailer 1", ...)``."""
+        return ("tractor",) + tuple(f"trailer {i}" for i in range(1, len(self.trailers) + 1))
+
+    @property
     def bodies(self) -> tuple[Body, ...]:
         return (self.tractor.body,) + tuple(t.body for t in self.trailers)
 
@@ -211,7 +226,9 @@ def _body_numbers(front, rear, width, where: str, source: str | None = None) -> 
     r = length(rear, f"{where}.rear", VehicleError, signed=True, zero=True, source=source)
     w = length(width, f"{where}.width", VehicleError, source=source)
     if not LIMITS.min_length <= f + r <= LIMITS.max_length:
-        raise VehicleError(f"{where}.rear", rear, f"front + rear (the body length, {f + r:g} m) must be in "
+        # name the extent that reaches the wrong way (a negative front is the unusual one), else the rear
+        name, value = (f"{where}.front", front) if f < 0 <= r else (f"{where}.rear", rear)
+        raise VehicleError(name, value, f"front + rear (the body length, {f + r:g} m) must be in "
                            f"[{LIMITS.min_length:g}, {LIMITS.max_length:g}] m", source)
     return f, r, w
 
@@ -234,7 +251,7 @@ def unit_name(i: int) -> str:
     return "tractor" if i == 0 else f"trailer {i}"
 
 
-def _check_straight_chain(vehicle: "Vehicle", source: str | None = None) -> None:
+def _check_straight_chain(vehicle: Vehicle, source: str | None = None) -> None:
     """Refuse a vehicle whose non-adjacent bodies overlap with the chain straight.
 
     Adjacent units may overlap near their shared hitch (a fifth wheel, a
@@ -245,7 +262,7 @@ def _check_straight_chain(vehicle: "Vehicle", source: str | None = None) -> None
     overlapping spans mean overlapping rectangles.
     """
     x, spans = 0.0, [(-vehicle.tractor.body.rear, vehicle.tractor.body.front)]
-    ahead = vehicle.tractor
+    ahead: Tractor | Trailer = vehicle.tractor
     for trailer in vehicle.trailers:
         x = x - ahead.hitch_offset - trailer.tongue
         spans.append((x - trailer.body.rear, x + trailer.body.front))
@@ -262,10 +279,10 @@ def _check_straight_chain(vehicle: "Vehicle", source: str | None = None) -> None
 
 # ---------------------------------------------------------------- YAML edge
 
-_TRACTOR_KEYS = {"front", "rear", "width", "hitch_offset", "max_curvature"}
+_TRACTOR_KEYS = {"front", "rear", "width", "hitch_offset", "max_curvature", "track_width"}
 _TRACTOR_REQUIRED = {"front", "rear", "width"}
 _TRAILER_KEYS = {
-    "tongue", "hitch_offset", "joint_limit_deg", "front", "rear", "width", "hitch_region_radius",
+    "tongue", "hitch_offset", "joint_limit_deg", "front", "rear", "width", "hitch_region_radius", "track_width",
 }
 _TRAILER_REQUIRED = {"tongue", "joint_limit_deg", "front", "rear", "width"}
 _TOP_KEYS = {"name", "description", "tractor", "trailers"}
@@ -287,7 +304,10 @@ def _check_keys(data: Any, allowed: set[str], required: set[str], where: str, so
 
 
 def _body(data: Mapping, where: str, source) -> Body:
-    return Body(*_body_numbers(data["front"], data["rear"], data["width"], where, source))
+    track = data.get("track_width")
+    if track is not None:
+        track = length(track, f"{where}.track_width", VehicleError, source=source)
+    return Body(*_body_numbers(data["front"], data["rear"], data["width"], where, source), track)
 
 
 def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
@@ -295,6 +315,13 @@ def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
 
     Every number is checked against the supported ranges of
     :data:`planner.validate.LIMITS` (lengths 1 mm..100 m, at most 12 trailers).
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed vehicle YAML (lengths in m, angles in degrees where the key says so).
+    source : str, optional
+        Where it came from, for error messages.
 
     Raises
     ------
@@ -355,7 +382,12 @@ def vehicle_from_dict(data: Any, source: str | None = None) -> Vehicle:
 
 
 def vehicle_to_dict(vehicle: Vehicle) -> dict:
-    """The YAML/JSON mapping of a vehicle (degrees at this edge); inverse of :func:`vehicle_from_dict`."""
+    """The YAML/JSON mapping of a vehicle (degrees at this edge); inverse of :func:`vehicle_from_dict`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    """
     tr = vehicle.tractor
     out: dict[str, Any] = {
         "name": vehicle.name,
@@ -363,6 +395,7 @@ def vehicle_to_dict(vehicle: Vehicle) -> dict:
             "front": tr.body.front,
             "rear": tr.body.rear,
             "width": tr.body.width,
+            **({"track_width": tr.body.track_width} if tr.body.track_width is not None else {}),
             "hitch_offset": tr.hitch_offset,
             "max_curvature": None if math.isinf(tr.max_curvature) else tr.max_curvature,
         },
@@ -379,6 +412,8 @@ def vehicle_to_dict(vehicle: Vehicle) -> dict:
             "rear": t.body.rear,
             "width": t.body.width,
         }
+        if t.body.track_width is not None:
+            item["track_width"] = t.body.track_width
         if t.hitch_region_radius is not None:
             item["hitch_region_radius"] = t.hitch_region_radius
         out["trailers"].append(item)
@@ -416,7 +451,7 @@ def load_vehicle(spec: str | Path | Vehicle) -> Vehicle:
     path = Path(text_spec)
     if not path.suffix and not path.exists():
         raise VehicleError(
-            "vehicle", text_spec, f"is neither a preset ({', '.join(preset_names())}) nor a file"
+            "vehicle", text_spec, "is neither a preset nor a file; " + did_you_mean(text_spec, preset_names())
         )
     return vehicle_from_dict(read_yaml(path, VehicleError, "vehicle"), source=text_spec)
 

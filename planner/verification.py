@@ -19,33 +19,55 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
-from .collision import ObstacleWorld, box_distance, clearance_lower_bound
+from .collision import ObstacleWorld, box_distance
 from .errors import ConfigError
+from .footprint import clearance_lower_bound
 from .interunit import effective_joint_limits, joint_contacts, nonadjacent_clearance, unit_centres, unit_corners
 from .kinematics import ChainTrajectory, simulate
-from .path import PathNodes, SampledPath, TractorPath
 from .maps import OccupancyGrid
 from .offtracking import off_tracking
 from .outputs import to_jsonable
+from .path import PathNodes, SampledPath, TractorPath
 from .validate import LIMITS, boolean, length, real
 from .vehicle import Vehicle
 
 __all__ = [
+    "DEFAULT_OBSTACLE_CLEARANCE",
     "ViolationKind",
     "Violation",
     "UnitClearance",
     "VerifyOptions",
     "VerificationReport",
     "verify",
+    "clearance_series",
 ]
 
 
+DEFAULT_OBSTACLE_CLEARANCE = 0.10
+"""m: the obstacle clearance every unit keeps unless told otherwise. Real-map paths planned
+at 0 m passed racks at 1.5-9 cm, legal but not what anyone drives; at 0.10 m every bundled
+query still plans (fixed seeds, ``max_iterations``; see the README's clearance table)."""
+
+
+_NEAR_MISS = 0.02  # m: a shortfall up to this is reported as "misses by N mm"
+
+
 class ViolationKind(str, enum.Enum):
+    """What a :class:`Violation` is about.
+
+    ``JOINT_LIMIT``: |theta_i| beyond the joint's effective limit (rad);
+    ``UNIT_OBSTACLE``: a unit's clearance to an obstacle below the required
+    one (m); ``UNIT_UNIT``: two units' clearance below the required one (m);
+    ``OUTSIDE_MAP``: a body corner outside the map (m outside).
+    """
+
     JOINT_LIMIT = "joint_limit"
     UNIT_OBSTACLE = "unit_obstacle"
     UNIT_UNIT = "unit_unit"
@@ -76,31 +98,78 @@ class Violation:
     side: str | None = None
     obstacle_xy: tuple[float, float] | None = None
 
-    def describe(self, unit_names) -> str:
+    def describe(self, unit_names: Sequence[str], *, short: bool = False) -> str:
+        """One line for people: which unit(s), what, by how much, where.
+
+        Parameters
+        ----------
+        unit_names : sequence of str
+            Name of every unit, tractor first (``VerificationReport.unit_names``).
+        short : bool
+            A label for a picture or a recording (units, what and by how much,
+            degrees as ``°``), without the place.
+
+        Examples
+        --------
+        >>> v = Violation(ViolationKind.JOINT_LIMIT, 1, 0, 2.0, 3.0, 2.5, 1.0, 0.5, 0.9, 0.8)
+        >>> v.describe(("tractor", "trailer 1"))
+        'trailer 1: joint angle 51.6 deg exceeds its limit 45.8 deg at s = 2.50 m (1.00, 0.50), from s = 2.00 to 3.00 m'
+        >>> v.describe(("tractor", "trailer 1"), short=True)
+        'trailer 1: joint 51.6° > 45.8°'
+        """
         name = unit_names[self.unit]
+        pair = f"{name} and {unit_names[self.other]}" if self.other is not None else name
+        if short:
+            if self.kind is ViolationKind.JOINT_LIMIT:
+                return f"{name}: joint {math.degrees(self.value):.1f}° > {math.degrees(self.limit):.1f}°"
+            if self.kind is ViolationKind.OUTSIDE_MAP:
+                return f"{name}: outside the map by {-self.value:.2f} m"
+            if self.kind is ViolationKind.UNIT_UNIT:
+                if self.limit <= 0:
+                    return f"{pair}: bodies touch"
+                return f"{pair}: clearance {self.value:.2f} m < {self.limit:.2f} m"
+            return f"{name}: obstacle clearance {self.value:.2f} m < {self.limit:.2f} m"
         where = f"s = {self.s:.2f} m ({self.x:.2f}, {self.y:.2f})"
         span = f"from s = {self.s_start:.2f} to {self.s_end:.2f} m"
         if self.kind is ViolationKind.JOINT_LIMIT:
             return (f"{name}: joint angle {math.degrees(self.value):.1f} deg exceeds its limit "
                     f"{math.degrees(self.limit):.1f} deg at {where}, {span}")
         if self.kind is ViolationKind.UNIT_UNIT:
-            return (f"{name} and {unit_names[self.other]}: clearance {self.value:.3f} m < {self.limit:.3f} m "
-                    f"at {where}, {span}")
+            return self._near_miss(name, where) + (
+                f"{pair}: clearance {self.value:.3f} m < {self.limit:.3f} m at {where}, {span}")
         if self.kind is ViolationKind.OUTSIDE_MAP:
             return f"{name}: leaves the map by {-self.value:.3f} m at {where}, {span}"
-        return (f"{name}: obstacle on its {self.side}, clearance {self.value:.3f} m < {self.limit:.3f} m "
+        text = (f"{name}: obstacle on its {self.side}, clearance {self.value:.3f} m < {self.limit:.3f} m "
                 f"at {where}, {span}")
+        return self._near_miss(name, where) + text
+
+    def _near_miss(self, name: str, where: str) -> str:
+        # a clearance short by millimetres is said first and plainly: the fix is different
+        # (a little more clearance, a margin) from that of a real collision
+        short = self.limit - self.value
+        if 0.0 < short < _NEAR_MISS:
+            mm = 1000.0 * short
+            return f"{name} misses by {mm:.0f} mm at {where}; " if mm >= 1.0 else \
+                f"{name} misses by {mm:.2f} mm at {where}; "
+        return ""
 
 
 @dataclass(frozen=True)
 class UnitClearance:
-    """A unit's smallest obstacle clearance (m) along the path, and where (tractor s, position)."""
+    """A unit's smallest obstacle clearance (m) along the path, and where.
+
+    ``s`` is the tractor's arc length there, ``x``, ``y`` the unit's axle;
+    ``body_xy`` and ``obstacle_xy`` are the nearest points of the body and of
+    the obstacle (world frame, m; ``None`` when no obstacle is in reach).
+    """
 
     unit: int
     clearance: float
     s: float
     x: float
     y: float
+    body_xy: tuple[float, float] | None = None
+    obstacle_xy: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -113,7 +182,12 @@ class VerifyOptions:
         Node spacing along the tractor path; default half the cell size,
         within [0.005, 0.05].
     obstacle_clearance : float
-        Clearance every unit must keep to obstacles (0: no contact).
+        Clearance every unit must keep to obstacles, default
+        :data:`DEFAULT_OBSTACLE_CLEARANCE` (0.10 m: what a driver keeps from a
+        rack or a wall; 0 allows touching).
+    tractor_obstacle_clearance, trailer_obstacle_clearance : float or None
+        The same for the tractor only or for every trailer; ``None`` takes
+        ``obstacle_clearance``. See :meth:`required_clearance`.
     unit_clearance : float
         Clearance required between units (outside hitch regions).
     check_joint_limits : bool
@@ -127,11 +201,13 @@ class VerifyOptions:
     """
 
     step: float | None = None
-    obstacle_clearance: float = 0.0
+    obstacle_clearance: float = DEFAULT_OBSTACLE_CLEARANCE
     unit_clearance: float = 0.0
     check_joint_limits: bool = True
     initial_joint_angles: tuple[float, ...] | None = None
     steering_limit: float | None = None
+    tractor_obstacle_clearance: float | None = None
+    trailer_obstacle_clearance: float | None = None
 
     def __post_init__(self):
         if self.step is not None:
@@ -139,6 +215,9 @@ class VerifyOptions:
                                                   unit="m"))
         for name in ("obstacle_clearance", "unit_clearance"):
             object.__setattr__(self, name, length(getattr(self, name), name, ConfigError, zero=True))
+        for name in ("tractor_obstacle_clearance", "trailer_obstacle_clearance"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, length(getattr(self, name), name, ConfigError, zero=True))
         object.__setattr__(self, "check_joint_limits", boolean(self.check_joint_limits, "check_joint_limits",
                                                                ConfigError))
         if self.initial_joint_angles is not None:
@@ -152,6 +231,11 @@ class VerifyOptions:
             object.__setattr__(self, "steering_limit", real(self.steering_limit, "steering_limit", ConfigError,
                                                             low=0.0, allow_inf=True, unit="1/m"))
 
+    def required_clearance(self, unit: int) -> float:
+        """Obstacle clearance (m) unit ``unit`` must keep (0 is the tractor, 1.. the trailers)."""
+        own = self.tractor_obstacle_clearance if unit == 0 else self.trailer_obstacle_clearance
+        return float(self.obstacle_clearance if own is None else own)
+
     def resolved_step(self, grid: OccupancyGrid, path_length: float | None = None) -> float:
         """The node spacing: ``step``, or half a cell within [0.005, 0.05] m.
 
@@ -160,6 +244,18 @@ class VerifyOptions:
         :attr:`planner.validate.Limits.max_nodes` nodes (bounded memory; the
         other half is left for segment ends). An explicit ``step`` is never
         changed: the path sampler refuses one that needs too many nodes.
+
+        Parameters
+        ----------
+        grid : OccupancyGrid
+            The map to verify on.
+        path_length : float, optional
+            Length (m) of the path to sample, for the coarsening.
+
+        Returns
+        -------
+        float
+            The spacing (m).
         """
         if self.step is not None:
             return float(self.step)
@@ -195,11 +291,26 @@ class VerificationReport:
     def min_obstacle_clearance(self) -> float:
         return min((c.clearance for c in self.obstacle_clearance), default=math.inf)
 
+    @property
+    def tightest(self) -> UnitClearance | None:
+        """The tightest point of the path: the unit closest to an obstacle, by how much and where."""
+        finite = [c for c in self.obstacle_clearance if math.isfinite(c.clearance)]
+        return min(finite, key=lambda c: c.clearance, default=None)
+
+    def describe_tightest(self) -> str:
+        """``"tightest: trailer 3, 0.104 m at s = 12.30 m (4.10, 7.20)"`` (the body's nearest point)."""
+        t = self.tightest
+        if t is None:
+            return "tightest: no obstacle within reach"
+        x, y = t.body_xy if t.body_xy is not None else (t.x, t.y)
+        return (f"tightest: {self.unit_names[t.unit]}, {t.clearance:.3f} m from an obstacle "
+                f"at s = {t.s:.2f} m ({x:.2f}, {y:.2f})")
+
     def first_violation(self) -> Violation | None:
         return min(self.violations, key=lambda v: v.s_start, default=None)
 
     @cached_property
-    def envelopes(self):
+    def envelopes(self) -> tuple[Any, ...]:
         """Each unit's swept envelope as a shapely polygon (world frame)."""
         import shapely
 
@@ -216,30 +327,11 @@ class VerificationReport:
             out.append(shapely.union_all(hulls))
         return tuple(out)
 
-    def to_geojson(self) -> dict:
-        """Envelopes as a GeoJSON FeatureCollection (world metres, one feature per unit)."""
-        import shapely
+    def to_geojson(self, *, start=None, goal=None, provenance: dict | None = None) -> dict:
+        """Envelopes, tracks, poses and violations as RFC 7946 GeoJSON (see :mod:`planner.geojson`)."""
+        from .geojson import report_geojson
 
-        features = []
-        for u, env in enumerate(self.envelopes):
-            features.append({
-                "type": "Feature",
-                "properties": {
-                    "unit": u,
-                    "name": self.unit_names[u],
-                    "min_obstacle_clearance": _finite(self.obstacle_clearance[u].clearance),
-                    "violations": sum(1 for v in self.violations if v.unit == u),
-                },
-                "geometry": shapely.geometry.mapping(env),
-            })
-        for v in self.violations:
-            features.append({
-                "type": "Feature",
-                "properties": {"violation": v.kind.value, "unit": v.unit, "name": self.unit_names[v.unit],
-                               "s": v.s, "value": _finite(v.value), "limit": _finite(v.limit), "side": v.side},
-                "geometry": {"type": "Point", "coordinates": [v.x, v.y]},
-            })
-        return {"type": "FeatureCollection", "features": to_jsonable(features)}
+        return report_geojson(self, start=start, goal=goal, provenance=provenance)
 
     def to_dict(self) -> dict:
         return to_jsonable({
@@ -254,9 +346,13 @@ class VerificationReport:
             ],
             "obstacle_clearance": [
                 {"unit": c.unit, "unit_name": self.unit_names[c.unit], "clearance": c.clearance,
-                 "s": c.s, "x": c.x, "y": c.y}
+                 "s": c.s, "x": c.x, "y": c.y, "body_xy": c.body_xy, "obstacle_xy": c.obstacle_xy}
                 for c in self.obstacle_clearance
             ],
+            "tightest": None if self.tightest is None else {
+                "unit": self.tightest.unit, "unit_name": self.unit_names[self.tightest.unit],
+                "clearance": self.tightest.clearance, "s": self.tightest.s, "body_xy": self.tightest.body_xy,
+                "obstacle_xy": self.tightest.obstacle_xy},
             "warnings": list(self.warnings),
             "interunit_clearance": self.interunit_clearance,
             "interunit_pair": self.interunit_pair,
@@ -268,6 +364,8 @@ class VerificationReport:
             "options": {
                 "step": self.options.step,
                 "obstacle_clearance": self.options.obstacle_clearance,
+                "tractor_obstacle_clearance": self.options.required_clearance(0),
+                "trailer_obstacle_clearance": self.options.required_clearance(1),
                 "unit_clearance": self.options.unit_clearance,
                 "check_joint_limits": self.options.check_joint_limits,
                 "initial_joint_angles": self.options.initial_joint_angles,
@@ -282,7 +380,8 @@ class VerificationReport:
             lines.append("  violation  " + v.describe(self.unit_names))
         for w in self.warnings:
             lines.append("  warning    " + w)
-        lines.append("unit                 min obstacle clearance     at s      peak |theta|  limit    max off-tracking")
+        lines.append("unit                 min obstacle clearance     at s      peak |theta|  limit    "
+                     "max off-tracking")
         for u, c in enumerate(self.obstacle_clearance):
             if u == 0:
                 joint, offt = "", ""
@@ -291,6 +390,7 @@ class VerificationReport:
                          f" {math.degrees(self.joint_limits[u - 1]):5.1f} deg")
                 offt = f"{self.max_off_tracking[u - 1]:8.3f} m"
             lines.append(f"{self.unit_names[u]:<20} {c.clearance:12.3f} m {c.s:12.2f} m  {joint:<24}  {offt}")
+        lines.append(self.describe_tightest())
         if self.interunit_pair is not None:
             a, b = self.interunit_pair
             lines.append(f"closest units: {self.unit_names[a]} / {self.unit_names[b]}, "
@@ -301,6 +401,41 @@ class VerificationReport:
 def _finite(x):
     x = float(x)
     return x if math.isfinite(x) else None
+
+
+def clearance_series(report: VerificationReport, grid: OccupancyGrid,
+                     idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Cheap obstacle clearance of every unit along the path: a lower bound, not the exact value.
+
+    Looks the distance field up at each unit's covering circles, minus their
+    radius (:func:`planner.footprint.clearance_lower_bound`), the bound that
+    :func:`verify` screens every node with; the exact minimum of each unit is
+    in ``report.obstacle_clearance``.
+
+    Parameters
+    ----------
+    report : VerificationReport
+    grid : OccupancyGrid
+        The map the report was made on.
+    idx : ndarray of int, optional
+        Nodes of ``report.trajectory`` to evaluate; default every node.
+
+    Returns
+    -------
+    s : ndarray (K,)
+        Tractor arc length (m) of the evaluated nodes.
+    clearance : ndarray (K, n+1)
+        Lower bound (m) of every unit's clearance; negative inside obstacles.
+    """
+    traj = report.trajectory
+    if idx is None:
+        idx = np.arange(len(traj.s))
+    poses = traj.poses[idx]
+    centres = unit_centres(report.vehicle, poses)
+    out = np.empty((len(idx), traj.poses.shape[1]))
+    for u, body in enumerate(report.vehicle.bodies):
+        out[:, u] = clearance_lower_bound(grid, centres[:, u], poses[:, u, 2], body.half_length, body.half_width)
+    return traj.s[idx], out
 
 
 def _runs(mask: np.ndarray):
@@ -404,7 +539,7 @@ def verify(
     step = options.resolved_step(grid, None if isinstance(path, PathNodes) else path.length)
     world = world or ObstacleWorld(grid)
     traj = simulate(vehicle, path, step=step, initial_joint_angles=options.initial_joint_angles)
-    names = ("tractor",) + tuple(f"trailer {i}" for i in range(1, vehicle.n_trailers + 1))
+    names = vehicle.unit_names
     violations: list[Violation] = []
     s = traj.s
 
@@ -426,7 +561,7 @@ def verify(
     inside = grid.contains(corners.reshape(-1, 2)).reshape(corners.shape[:-1])
     for u in range(vehicle.n_units):
         out = ~inside[:, u].all(axis=1)
-        for a, b in _runs(out):
+        for a, b in _runs(np.asarray(out)):
             k = a + int(np.argmax((~inside[a:b + 1, u]).sum(axis=1)))
             corner = corners[k, u][~inside[k, u]][0]
             depth = -_outside_depth(grid, corner)
@@ -438,9 +573,14 @@ def verify(
     clearances = []
     for u in range(vehicle.n_units):
         value, k, failing, exact, centres, yaws, hl, hw = _obstacle_clearance(
-            world, grid, vehicle, traj, u, options.obstacle_clearance, body_centres)
+            world, grid, vehicle, traj, u, options.required_clearance(u), body_centres)
         pose = traj.poses[k, u]
-        clearances.append(UnitClearance(u, value, float(s[k]), float(pose[0]), float(pose[1])))
+        near = world.distance(centres[k:k + 1], yaws[k:k + 1], hl, hw, signed=True)
+        body_xy = obstacle_xy = None
+        if np.all(np.isfinite(near.point_on_body[0][:2])) and np.all(np.isfinite(near.point_on_obstacle[0][:2])):
+            body_xy = (float(near.point_on_body[0][0]), float(near.point_on_body[0][1]))
+            obstacle_xy = (float(near.point_on_obstacle[0][0]), float(near.point_on_obstacle[0][1]))
+        clearances.append(UnitClearance(u, value, float(s[k]), float(pose[0]), float(pose[1]), body_xy, obstacle_xy))
         for a, b in _runs(failing):
             seg = exact[a:b + 1]
             kk = a + int(np.nanargmin(seg))
@@ -448,7 +588,7 @@ def verify(
             contact = res.point_on_body[0]
             violations.append(Violation(ViolationKind.UNIT_OBSTACLE, u, None, float(s[a]), float(s[b]),
                                         float(s[kk]), float(contact[0]), float(contact[1]),
-                                        float(exact[kk]), options.obstacle_clearance,
+                                        float(exact[kk]), options.required_clearance(u),
                                         _side(traj, kk, res.point_on_obstacle[0]),
                                         (float(res.point_on_obstacle[0][0]), float(res.point_on_obstacle[0][1]))))
 
@@ -471,10 +611,10 @@ def verify(
         # clearance between non-adjacent units changes over decimetres: every ~5 cm is plenty
         # for the figure (overlaps are found at every node below, by _nonadjacent_violations)
         every = max(1, int(round(0.05 / step)))
-        value, k, pair = nonadjacent_clearance(vehicle, traj.poses[::every])
+        nearest, k, pair = nonadjacent_clearance(vehicle, traj.poses[::every])
         k *= every
-        if value < best_value:
-            best_pair, best_value, best_s = pair, value, float(s[k])
+        if nearest < best_value:
+            best_pair, best_value, best_s = pair, nearest, float(s[k])
         violations.extend(_nonadjacent_violations(vehicle, traj, body_centres, options.unit_clearance))
 
     off, off_s, off_series = off_tracking(traj)
@@ -517,10 +657,7 @@ def _curvature_warnings(gamma: float | None, traj: ChainTrajectory) -> tuple[str
 
 def _outside_depth(grid: OccupancyGrid, point: np.ndarray) -> float:
     """How far (m) a point lies outside the map rectangle (in the map's own frame)."""
-    ox, oy, oyaw = grid.origin
-    c, s = math.cos(-oyaw), math.sin(-oyaw)
-    dx, dy = point[0] - ox, point[1] - oy
-    u, v = c * dx - s * dy, s * dx + c * dy
+    u, v = grid.world_to_local(point)
     w, h = grid.cols * grid.resolution, grid.rows * grid.resolution
     return float(max(-u, u - w, -v, v - h, 0.0))
 

@@ -23,8 +23,8 @@ from hypothesis import strategies as st
 from planner.cli import main
 from planner.errors import ConfigError, InputError, MapError, PathError, VehicleError
 from planner.files import OutputSet, check_output_path
-from planner.path import Pose, Segment, TractorPath
 from planner.maps import OccupancyGrid, load_map, save_map
+from planner.path import Pose, Segment, TractorPath
 from planner.pathio import load_path, path_to_dict
 from planner.pipeline import PlanRequest, plan
 from planner.validate import LIMITS, parse_json, parse_yaml, read_yaml
@@ -250,11 +250,10 @@ def test_an_error_while_staging_leaves_the_previous_run_untouched(tmp_path):
     def fail(tmp):
         raise OSError(28, "No space left on device")
 
-    with pytest.raises(OSError):
-        with OutputSet("r2") as outputs:
-            outputs.add(tmp_path / "plan.json", "new")
-            outputs.add_file(tmp_path / "plan.png", fail)
-            outputs.publish()
+    with pytest.raises(OSError), OutputSet("r2") as outputs:
+        outputs.add(tmp_path / "plan.json", "new")
+        outputs.add_file(tmp_path / "plan.png", fail)
+        outputs.publish()
     assert (tmp_path / "plan.json").read_text() == "old"
     assert not list(tmp_path.glob(".*"))
 
@@ -301,12 +300,14 @@ def test_vehicle_whose_nonadjacent_bodies_overlap_is_refused(files, capsys):
 
 @pytest.mark.parametrize("field", ["radius_margin", "tractor_clearance", "improve_time", "align_tolerance",
                                    "obstacle_clearance", "unit_clearance", "time_limit", "max_attempts",
-                                   "max_iterations", "seed", "verify_step", "allow_reverse", "align"])
+                                   "max_iterations", "seed", "verify_step", "allow_reverse", "align",
+                                   "stage1_attempts", "stage1_share", "max_expansions", "goal_position_tolerance",
+                                   "search_resolution", "goal_heading_tolerance", "chain_search"])
 @pytest.mark.parametrize("value", [None, "1", True, float("nan"), float("inf"), -1, 1e300])
 def test_plan_request_fields_raise_typed_errors(field, value):
-    if field in ("improve_time", "max_iterations", "verify_step") and value is None:
-        return  # None is the documented default of these three
-    if field in ("allow_reverse", "align") and value is True:
+    if field in ("improve_time", "max_iterations", "verify_step", "max_expansions") and value is None:
+        return  # None is the documented default of these
+    if field in ("allow_reverse", "align", "chain_search") and value is True:
         return
     with pytest.raises(ConfigError) as info:
         PlanRequest(start=Pose(0, 0, 0), goal=Pose(1, 0, 0), **{field: value})
@@ -455,7 +456,8 @@ def test_fuzz_vehicle_numbers(key, value):
     try:
         vehicle = vehicle_from_dict(data)
     except VehicleError as exc:
-        assert exc.field == f"trailers[0].{key}" or exc.field == "trailers", exc
+        # the field itself, or the body length it makes impossible (named at rear), or the chain
+        assert exc.field in (f"trailers[0].{key}", "trailers[0].rear", "trailers"), exc
         return
     assert all(LIMITS.min_length <= t <= LIMITS.max_length for t in vehicle.tongues)
 
@@ -531,3 +533,48 @@ def test_subprocess_cli_has_no_traceback_on_a_binary_vehicle(files):
     done = subprocess.run([sys.executable, "-m", "planner.cli", "limits", str(files / "bin.yaml")],
                           capture_output=True, text=True, timeout=60, cwd=files, env=env)
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and "NUL" in done.stderr
+
+
+_KILLED = textwrap.dedent("""
+    import os, signal, sys
+    import planner.files as files
+    when = sys.argv[1]
+    real_replace, real_write = os.replace, files._write_temp
+    count = {"renames": 0, "staged": 0}
+
+    def replace(src, dst):
+        if ".tmp" in str(src) and when == "mid-publish":
+            count["renames"] += 1
+            if count["renames"] == 2:  # one file of the new run is in place, the others are not
+                os.kill(os.getpid(), signal.SIGKILL)
+        real_replace(src, dst)
+
+    def write_temp(path, data, tag):
+        count["staged"] += 1
+        if when == "staging" and count["staged"] == 2:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real_write(path, data, tag)
+
+    os.replace, files._write_temp = replace, write_temp
+    from planner.cli import main
+    sys.exit(main(sys.argv[2:]))
+""")
+
+
+@pytest.mark.parametrize("when", ["staging", "mid-publish"])
+def test_kill_9_during_the_writes_never_leaves_an_undetectable_mix(files, when):
+    out = files / "o"
+    argv = ["verify", "--map", str(files / "m.yaml"), "--vehicle", "auriga-alpha-like", str(files / "p.json"),
+            "--out", str(out / "v.json"), "--geojson", str(out / "v.geojson")]
+    assert main(argv) == 0
+    first = {p: json.loads((out / p).read_text()) for p in ("v.json", "v.geojson")}
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    done = subprocess.run([sys.executable, "-c", _KILLED, when, *argv], capture_output=True, text=True,
+                          timeout=120, cwd=files, env=env)
+    assert done.returncode == -9, done.stderr[-2000:]
+    now = {p: json.loads((out / p).read_text()) for p in ("v.json", "v.geojson")}
+    ids = {now["v.json"]["provenance"]["run_id"], now["v.geojson"]["run_id"]}
+    if when == "staging":  # killed before any rename: the previous run's set, whole
+        assert now == first
+    else:  # killed between two renames: the mix is there, and the two run ids say so
+        assert len(ids) == 2
