@@ -48,8 +48,8 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   tractor pose with the chain straight behind it) is simulated
   from that node's joint angles and accepted if the whole chain passes and
   the goal unit ends within the tolerances (for a dock, a trailer goal that
-  the reversing dock shot serves, only every eighth such batch). For a one-trailer chain that may
-  reverse, the best new child lined up in front of the goal (the trailer
+  the reversing dock shot serves, only every eighth such batch). For a
+  one-trailer chain that may reverse, the best new child lined up in front of the goal (the trailer
   within 45° of the goal heading, inside a cone ahead of it) also tries a
   reversing dock shot (:func:`reverse_dock_shot`).
 
@@ -483,8 +483,9 @@ def search_chain(
     The coarse pass gets ``coarse_share`` (3/4) of the budget and of
     ``max_expansions`` (the yard bay from issue 9's start needs ~1560 coarse
     expansions, ~1350 fit in half of 10 s at load 4): when it exhausts its
-    open set or uses its share, the fine one (the default length) runs in what is left, so ``EXHAUSTED`` always speaks of the fine
-    resolution. The counters of the result add both passes.
+    open set or uses its share, the fine one (the default length) runs in
+    what is left, so ``EXHAUSTED`` always speaks of the fine resolution.
+    The counters of the result add both passes.
 
     Parameters
     ----------
@@ -553,8 +554,8 @@ def search_chain(
     second = _search_once(grid, vehicle, start, start_joints, goal,
                           options=replace(options, max_expansions=None if cap is None else cap - first.expansions),
                           **kw)
-    passes = (f"; before it, {coarse:.2f} m primitives {'exhausted' if first.status is SearchStatus.EXHAUSTED else 'stopped'}"
-              f" after {first.expansions} expansions")
+    how = "exhausted" if first.status is SearchStatus.EXHAUSTED else "stopped"
+    passes = f"; before it, {coarse:.2f} m primitives {how} after {first.expansions} expansions"
     return replace(second, reason=second.reason + passes, expansions=first.expansions + second.expansions,
                    rollouts=first.rollouts + second.rollouts,
                    analytic_shots=first.analytic_shots + second.analytic_shots,

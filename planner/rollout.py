@@ -76,7 +76,7 @@ class ChainModel:
     circumradii: np.ndarray
     pairs: tuple[tuple[int, int], ...]
     resolution: float
-    reach: np.ndarray | None = None
+    reach: np.ndarray
 
 
 def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
