@@ -20,6 +20,11 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   trailer curvatures, the tractor's curvature coming from feedback on the
   joint angle (:func:`planner.rollout.steered_rollout`); longer chains keep
   constant-curvature reverse arcs.
+* Two primitive lengths: a vehicle whose quarter length is at least 1.25
+  times the default primitive is first searched with primitives of that
+  quarter (``coarse_fraction``, ``coarse_share`` of the budget), then, if
+  that pass has not found a path, with the default length (see
+  :func:`search_chain`). ``EXHAUSTED`` always comes from the fine pass.
 * Cost: tractor arc length, times ``reverse_cost`` in reverse, times
   ``1 + steer_cost |kappa| / gamma_0m``, plus ``switch_cost`` per change of
   direction.
@@ -42,8 +47,9 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   OMPL's Dubins / Reeds-Shepp curve to the goal (for a trailer goal: to the
   tractor pose with the chain straight behind it) is simulated
   from that node's joint angles and accepted if the whole chain passes and
-  the goal unit ends within the tolerances. For a one-trailer chain that may
-  reverse, the best new child lined up in front of the goal (the trailer
+  the goal unit ends within the tolerances (for a dock, a trailer goal that
+  the reversing dock shot serves, only every eighth such batch). For a
+  one-trailer chain that may reverse, the best new child lined up in front of the goal (the trailer
   within 45° of the goal heading, inside a cone ahead of it) also tries a
   reversing dock shot (:func:`reverse_dock_shot`).
 
@@ -58,7 +64,8 @@ goal whose unit cannot get out (walled in) is answered at once.
 
 Determinism: no randomness, ties broken by insertion order; the same inputs
 give the same path in any process on any machine, as long as neither the
-time budget nor ``max_expansions`` stops the search first.
+time budget nor ``max_expansions`` stops the search first (with two passes:
+stops the coarse pass at its share, whereupon the fine pass's path is returned).
 """
 
 from __future__ import annotations
@@ -67,7 +74,7 @@ import enum
 import heapq
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -123,6 +130,14 @@ class SearchOptions:
         default three vehicle lengths + 10 m.
     max_expansions : int or None
         Stop after this many expansions (a deterministic budget, for tests).
+    coarse_fraction : float
+        With ``primitive_length`` None, a first pass uses primitives of this
+        fraction of the vehicle's length when that is at least 1.25 times the
+        default length (:func:`search_chain`); 0 turns the pass off.
+    coarse_share : float
+        Share of the time budget and of ``max_expansions`` the coarse pass
+        may use; the fine pass gets the rest (and all of it when the coarse
+        pass exhausts early).
     steer_reverse : bool
         For a one-trailer chain, reverse primitives steer the trailer at
         ``curvatures`` evenly spaced trailer curvatures
@@ -142,6 +157,8 @@ class SearchOptions:
     shot_range: float | None = None
     max_expansions: int | None = None
     steer_reverse: bool = True
+    coarse_fraction: float = 0.25
+    coarse_share: float = 0.75
 
     def __post_init__(self):
         for name in ("xy_resolution", "yaw_resolution", "joint_resolution"):
@@ -159,6 +176,10 @@ class SearchOptions:
         for name in ("steer_cost", "switch_cost"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ConfigError(name, getattr(self, name), "must be a number >= 0")
+        if not (math.isfinite(self.coarse_fraction) and self.coarse_fraction >= 0.0):
+            raise ConfigError("coarse_fraction", self.coarse_fraction, "must be a number >= 0 (0: no coarse pass)")
+        if not (math.isfinite(self.coarse_share) and 0.0 < self.coarse_share < 1.0):
+            raise ConfigError("coarse_share", self.coarse_share, "must be a number between 0 and 1 (exclusive)")
         if not (isinstance(self.batch, int) and self.batch >= 1):
             raise ConfigError("batch", self.batch, "must be an integer >= 1")
         if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
@@ -450,6 +471,22 @@ def search_chain(
 ) -> SearchResult:
     """Search a tractor path in the chain's state (module docstring).
 
+    With ``options.primitive_length`` None, a long vehicle is searched twice
+    at most: first with primitives of a quarter of its length
+    (``SearchOptions.coarse_fraction``), since a 16.5 m semitrailer that
+    docks in 30 m of travel needs some 30 levels of 1.06 m primitives but
+    only 8 of 4.1 m ones. Measured on the eight yard bays (search alone):
+    5 of 8 within 6000 expansions at 1.06 m, 7 of 8 within 3000 at a sixth
+    (2.75 m, ~190 expansions each but one) and at a quarter (~75 each but
+    one); on the warehouse tugger's 4 queries, 2 of 4 within 1500 at 0.78 m,
+    4 of 4 within 360 at a sixth and within 190 at a quarter.
+    The coarse pass gets ``coarse_share`` (3/4) of the budget and of
+    ``max_expansions`` (the yard bay from issue 9's start needs ~1560 coarse
+    expansions, ~1350 fit in half of 10 s at load 4): when it exhausts its
+    open set or uses its share, the fine one (the default length) runs in
+    what is left, so ``EXHAUSTED`` always speaks of the fine resolution.
+    The counters of the result add both passes.
+
     Parameters
     ----------
     grid : OccupancyGrid
@@ -487,6 +524,70 @@ def search_chain(
     -------
     SearchResult
     """
+    kw: dict = {"gamma": gamma, "allow_reverse": allow_reverse, "step": step, "world": world,
+                "shot_radius": shot_radius, "obstacle_clearance": obstacle_clearance,
+                "unit_clearance": unit_clearance, "remaining": remaining, "clock": clock,
+                "model": model or chain_model(vehicle, grid.resolution), "distance_to_goal": distance_to_goal}
+    fine = _fine_primitive_length(options, gamma)
+    coarse = options.coarse_fraction * vehicle.total_length
+    if options.primitive_length is not None or coarse < 1.25 * fine:
+        return _search_once(grid, vehicle, start, start_joints, goal, options=options, **kw)
+    if distance_to_goal is None:  # one Dijkstra for both passes
+        body = vehicle.bodies[goal.unit]
+        g = goal.pose
+        kw["distance_to_goal"] = passable_distance(
+            grid, (g.x + body.center_offset * math.cos(g.yaw), g.y + body.center_offset * math.sin(g.yaw)),
+            min(body.half_width, body.half_length), options.xy_resolution)
+    # the coarse pass may miss what only fine motions reach without exhausting: it gets
+    # coarse_share of the budget (time and max_expansions), the fine pass the rest
+    cap = options.max_expansions
+    coarse_kw = dict(kw)
+    if remaining is not None:
+        keep = (1.0 - options.coarse_share) * remaining()
+        coarse_kw["remaining"] = lambda: remaining() - keep
+    first = _search_once(grid, vehicle, start, start_joints, goal,
+                         options=replace(options, primitive_length=coarse,
+                                         max_expansions=None if cap is None
+                                         else max(1, int(options.coarse_share * cap))), **coarse_kw)
+    if first.status is SearchStatus.FOUND or first.status is SearchStatus.UNREACHABLE:
+        return first
+    second = _search_once(grid, vehicle, start, start_joints, goal,
+                          options=replace(options, max_expansions=None if cap is None else cap - first.expansions),
+                          **kw)
+    how = "exhausted" if first.status is SearchStatus.EXHAUSTED else "stopped"
+    passes = f"; before it, {coarse:.2f} m primitives {how} after {first.expansions} expansions"
+    return replace(second, reason=second.reason + passes, expansions=first.expansions + second.expansions,
+                   rollouts=first.rollouts + second.rollouts,
+                   analytic_shots=first.analytic_shots + second.analytic_shots,
+                   exact_checks=first.exact_checks + second.exact_checks, elapsed=first.elapsed + second.elapsed)
+
+
+def _fine_primitive_length(o: SearchOptions, gamma: float) -> float:
+    """The default primitive length (m): 1.1 cell diagonals or one heading bin at gamma, the larger."""
+    return o.primitive_length or max(1.1 * math.sqrt(2.0) * o.xy_resolution, o.yaw_resolution / gamma)
+
+
+def _search_once(
+    grid: OccupancyGrid,
+    vehicle: Vehicle,
+    start: Pose,
+    start_joints,
+    goal: GoalSpec,
+    *,
+    gamma: float,
+    allow_reverse: bool,
+    step: float,
+    options: SearchOptions = SearchOptions(),
+    world=None,
+    shot_radius: float | None = None,
+    obstacle_clearance: float = 0.0,
+    unit_clearance: float = 0.0,
+    remaining: Callable[[], float] | None = None,
+    clock: Callable[[], float] | None = None,
+    model: ChainModel | None = None,
+    distance_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> SearchResult:
+    """One search at one primitive length (see :func:`search_chain`)."""
     import time
 
     from .planning import CurveMetric
@@ -500,8 +601,7 @@ def search_chain(
     theta0 = np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n)
     gu = int(goal.unit)
     gpose = goal.pose
-    K = max(1, math.ceil((o.primitive_length or max(1.1 * math.sqrt(2.0) * o.xy_resolution,
-                                                     o.yaw_resolution / gamma)) / step - 1e-9))
+    K = max(1, math.ceil(_fine_primitive_length(o, gamma) / step - 1e-9))
     length = K * step
     # obstacles are checked every ~cell; the margin covers a body point's motion in between
     every = max(1, math.floor(grid.resolution / step + 1e-9))
@@ -676,7 +776,12 @@ def search_chain(
         batches += 1
         to_goal = shot_metric.distances(sb[None, :3], shot_target)[0]
         # shots cost ~4 ms each: every batch near the goal, every fifth at the edge of the range
-        if to_goal <= shot_range and batches % (1 + int(4.0 * to_goal / shot_range)) == 0:
+        # a trailer goal that a reversing dock shot serves: an open-loop curve to it arrives
+        # reversing and jack-knifes (in the yard bays not one of ~400 per query passed), so only
+        # every eighth batch still tries one, for goals a forward arrival can reach
+        thin = 8 if (dock is not None and gu > 0) else 1
+        if (to_goal <= shot_range and batches % (1 + int(4.0 * to_goal / shot_range)) == 0
+                and batches % thin == 0):
             shots += 1
             segs = try_shot(best)
             if segs is not None:

@@ -34,7 +34,7 @@ import numpy as np
 
 from .geometry import box_corners, rect_rect_distance
 from .interunit import effective_joint_limits, joint_contacts
-from .kinematics import _hillis_steele, magnus_steps
+from .kinematics import _SERIES_MU2, _hillis_steele, magnus_steps
 from .maps import OccupancyGrid
 from .path import arc_points
 from .vehicle import Vehicle
@@ -60,6 +60,10 @@ class ChainModel:
         centre that lies inside the body (m).
     unit_slices : ndarray (units,)
         Start index of each unit's circles (for ``np.minimum.reduceat``).
+    reach : ndarray (units,)
+        Largest distance (m) from a unit's body centre to the far side of its
+        covering circles: a body centre whose field value exceeds it by two
+        cell diagonals and the margin clears every circle.
     """
 
     vehicle: Vehicle
@@ -72,6 +76,7 @@ class ChainModel:
     circumradii: np.ndarray
     pairs: tuple[tuple[int, int], ...]
     resolution: float
+    reach: np.ndarray
 
 
 def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
@@ -115,6 +120,8 @@ def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
         circumradii=np.array([math.hypot(b.half_length, b.half_width) for b in vehicle.bodies]),
         pairs=pairs,
         resolution=float(resolution),
+        reach=np.array([np.max(np.abs(np.asarray(offsets[lo:hi]) - b.center_offset) + np.asarray(radii[lo:hi]))
+                        for b, lo, hi in zip(vehicle.bodies, starts, starts[1:] + [len(units)])]),
     )
 
 
@@ -233,25 +240,39 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     if not alive.size:
         return fail_full, 0
     pa = poses[alive][:, sub]
-    # covering circles of every unit, all at once
-    cu = model.circle_unit
-    cos_u, sin_u = np.cos(pa[..., 2]), np.sin(pa[..., 2])  # per unit, then spread to its circles
-    points = np.empty(pa.shape[:2] + (len(cu), 2))
-    points[..., 0] = pa[..., cu, 0] + model.circle_offset * cos_u[..., cu]
-    points[..., 1] = pa[..., cu, 1] + model.circle_offset * sin_u[..., cu]
-    field = grid.distance_at(points)  # (A, K, C)
     res = grid.resolution
     diag = res * math.sqrt(2.0)
-    margin_c = field - (model.circle_radius + diag + obstacle_margin + _ROUNDING_SLACK)
-    bound = np.minimum.reduceat(margin_c, model.unit_slices, axis=-1)  # (A, K, units)
-    # an obstacle certainly within the disc inscribed in the body around a circle centre:
-    # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
-    certain_c = field - 0.5 * res + 0.5 * diag < model.circle_inscribed
-    certain = np.logical_or.reduceat(certain_c, model.unit_slices, axis=-1)
+    n_units = vehicle.n_units
+    centres = _body_centres(vehicle, pa)  # (A, Ks, units, 2)
+    # one lookup per unit first: a cell value is within |p - c| + diag of the one at the body
+    # centre c (the field is 1-Lipschitz between cell centres), so a centre this clear clears
+    # every covering circle, and the circles are looked up only for the units it leaves open
+    centre_field = grid.distance_at(centres)  # (A, Ks, units)
+    open_unit = centre_field <= model.reach + (2.0 * diag + obstacle_margin + 2.0 * _ROUNDING_SLACK)
+    bound = np.ones(centre_field.shape)
+    certain = np.zeros(centre_field.shape, bool)
+    if open_unit.any():
+        cu = model.circle_unit
+        bounds = np.append(model.unit_slices, len(cu))
+        for u in range(n_units):
+            ia, ik = np.nonzero(open_unit[..., u])
+            if not ia.size:
+                continue
+            lo, hi = int(bounds[u]), int(bounds[u + 1])
+            sel = pa[ia, ik, u]  # (M, 3)
+            off = model.circle_offset[lo:hi]
+            points = np.empty((len(ia), hi - lo, 2))
+            points[..., 0] = sel[:, 0:1] + off * np.cos(sel[:, 2:3])
+            points[..., 1] = sel[:, 1:2] + off * np.sin(sel[:, 2:3])
+            field = grid.distance_at(points)  # (M, circles of u)
+            margin_c = field - (model.circle_radius[lo:hi] + diag + obstacle_margin + _ROUNDING_SLACK)
+            bound[ia, ik, u] = margin_c.min(axis=-1)
+            # an obstacle certainly within the disc inscribed in the body around a circle centre:
+            # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
+            certain[ia, ik, u] = (field - 0.5 * res + 0.5 * diag < model.circle_inscribed[lo:hi]).any(axis=-1)
     bad_obstacle = np.asarray(certain.any(axis=-1))
     undecided = (bound <= 0.0) & ~certain
     if len(model.pairs):
-        centres = _body_centres(vehicle, pa)
         for a, b in model.pairs:
             gap = np.linalg.norm(centres[..., a, :] - centres[..., b, :], axis=-1)
             doubt = gap - model.circumradii[a] - model.circumradii[b] <= unit_clearance
@@ -272,7 +293,6 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
             fail_alive = np.minimum(fail_alive, first(np.asarray(und.any(axis=-1))))
         else:
             idx = np.nonzero(und)
-            centres = _body_centres(vehicle, pa)
             exact_bad = np.zeros(und.shape[:2], bool)
             for u in range(vehicle.n_units):
                 sel = idx[2] == u
@@ -422,17 +442,42 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
     theta = states[:, 3].copy()
     joints[:, 0, 0] = theta
     kt = np.asarray(kappa_t, float)
+    # trailer_steering and magnus_steps inlined: per step only the joint angle changes, and
+    # small (P,) arrays make numpy's per-call overhead the cost (the arithmetic is the same)
+    clip = min(0.6 * float(vehicle.trailers[0].joint_limit), math.radians(40.0))
+    gain = 4.0 / (0.75 * max(lf, 3.0))
+    theta_ref = np.clip(np.arctan(kt * lf), -clip, clip)
+    a2 = np.full((P, 2), -1.0)
+    b2 = np.empty((P, 2))
+    x, y, phi = (tractor[:, 0, i].copy() for i in range(3))
     for k in range(K):
-        k0 = trailer_steering(vehicle, theta, kt, gamma)
+        denom = 1.0 + lb * np.cos(theta) / lf
+        k0 = (-gain * (theta - theta_ref) - np.sin(theta) / lf) / np.where(np.abs(denom) > 1e-9, denom, 1.0)
+        np.clip(k0, -gamma, gamma, out=k0)
         curv[:, k] = k0
-        a = np.full((P, 2), -1.0)
-        b = np.repeat((-k0)[:, None], 2, axis=1)
-        p, q, _ = magnus_steps(a, b, h, lb, lf)
+        # magnus_steps for a = -1, b = -k0 constant over the step: alpha h, beta h, no commutator
+        alpha_s = h * (-1.0 + 1j * lb * k0) / (2.0 * lf)
+        beta_s = 0.5 * h * k0
+        mu2 = alpha_s.real ** 2 + alpha_s.imag ** 2 - beta_s * beta_s
+        if float(np.max(np.abs(mu2))) <= _SERIES_MU2:
+            cos_like = 1.0 + mu2 * (1 / 2 + mu2 * (1 / 24 + mu2 * (1 / 720 + mu2 * (1 / 40320))))
+            sin_over = 1.0 + mu2 * (1 / 6 + mu2 * (1 / 120 + mu2 * (1 / 5040 + mu2 * (1 / 362880))))
+            p0, q0 = cos_like + 1j * (beta_s * sin_over), alpha_s * sin_over
+        else:
+            b2[:, 0] = b2[:, 1] = -k0
+            p, q, _ = magnus_steps(a2, b2, h, lb, lf)
+            p0, q0 = p[:, 0], q[:, 0]
         z = np.exp(1j * theta)
-        z = (p[:, 0] * z + q[:, 0]) / (np.conj(q[:, 0]) * z + np.conj(p[:, 0]))
+        z = (p0 * z + q0) / (np.conj(q0) * z + np.conj(p0))
         theta = np.angle(z)
         joints[:, k + 1, 0] = theta
-        tractor[:, k + 1] = arc_points(tractor[:, k], k0, -1.0, h)
+        # the arc of arc_points: chord h sinc(dphi / 2) along the mean heading, backwards
+        half = -0.5 * h * k0
+        chord = -h * np.sinc(half / np.pi)
+        x = x + chord * np.cos(phi + half)
+        y = y + chord * np.sin(phi + half)
+        phi = phi + 2.0 * half
+        tractor[:, k + 1, 0], tractor[:, k + 1, 1], tractor[:, k + 1, 2] = x, y, phi
     poses = unit_poses(vehicle, tractor, joints)
     first_fail, exact = check_chain(model, grid, world, poses[:, 1:], joints[:, 1:],
                                     obstacle_margin=obstacle_margin, joint_margin=joint_margin,
