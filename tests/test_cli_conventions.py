@@ -46,7 +46,7 @@ def run(capsys, *argv):
 
 def test_negative_poses_in_the_plain_form(capsys, neg_map):
     code, out, err = run(capsys, "plan", "--map", neg_map, "--vehicle", "tugger-train", "--start", NEG_START,
-                         "--goal", NEG_GOAL, "--iterations", "300", "--time", "30")
+                         "--goal", NEG_GOAL, "--iterations", "300", "--time", "300")
     assert code == 0, err
     assert "plan: SUCCESS" in out
     assert err == ""  # no progress line when stderr is not a terminal
@@ -116,14 +116,14 @@ def test_ompl_spelling_plans_from_the_api_and_the_cli(capsys, neg_map):
         planner_name("RRTConect")
     assert nearest("zzzz", PLANNERS) is None
     code, out, err = run(capsys, "plan", "--map", neg_map, "--vehicle", "tugger-train", "--start", NEG_START,
-                         "--goal", NEG_GOAL, "--iterations", "300", "--planner", "BITstar")
+                         "--goal", NEG_GOAL, "--iterations", "300", "--time", "300", "--planner", "BITstar")
     assert code == 0, err
     assert "planner bitstar" in out
 
 
 def test_radius_margin_and_the_radius_explained(capsys, neg_map):
     code, out, err = run(capsys, "plan", "--map", neg_map, "--vehicle", "tugger-train", "--start", NEG_START,
-                         "--goal", NEG_GOAL, "--iterations", "300", "--radius-margin", "1.2")
+                         "--goal", NEG_GOAL, "--iterations", "300", "--time", "300", "--radius-margin", "1.2")
     assert code == 0, err
     from planner.steering import steering_limit
 
@@ -138,12 +138,13 @@ def test_progress_reaches_the_callback_and_a_terminal_line():
     grid = build("warehouse")
     seen: list[Progress] = []
     result = plan(grid, load_vehicle("tugger-train"),
-                  PlanRequest(start=Pose(18.0, 5.3, 0.0), goal=Pose(52.0, 5.3, 0.0), max_iterations=300),
+                  PlanRequest(start=Pose(18.0, 5.3, 0.0), goal=Pose(52.0, 5.3, 0.0), max_iterations=300,
+                              time_limit=300.0),
                   progress=seen.append)
     assert result.ok
     stages = [p.stage for p in seen]
     assert stages[:3] == ["check start", "plan tractor", "verify chain"]
-    assert all(p.max_attempts == 16 and p.time_left <= 5.0 for p in seen)
+    assert all(p.max_attempts == 16 and p.time_left <= 300.0 for p in seen)
     assert [p.attempt for p in seen] == [0, 1, 1]
 
     class Tty(io.StringIO):

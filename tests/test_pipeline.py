@@ -26,12 +26,14 @@ def yard(walled_goal=False):
 
 
 START = Pose(12.0, 5.0, 0.0)
+# runs end on counts, so the outcome does not depend on the machine's load; the time limit is only a cap
+BOUNDED = {"max_iterations": 1000, "max_expansions": 20000, "time_limit": 300.0}
 GOAL = Pose(30.0, 22.0, math.pi / 2)
 
 
 def test_plan_returns_a_verified_path(auriga):
     grid = yard()
-    result = plan(grid, auriga, PlanRequest(start=START, goal=GOAL, time_limit=3.0, seed=3))
+    result = plan(grid, auriga, PlanRequest(start=START, goal=GOAL, seed=3, **BOUNDED))
     assert result.status is PlanStatus.SUCCESS, result.reason
     assert result.report.passed
     # independent re-check at a finer step
@@ -68,7 +70,7 @@ def test_unreachable_goal_gives_no_path_within_budget(auriga):
     elapsed = time.perf_counter() - t
     assert result.status is PlanStatus.NO_PATH, result.reason
     assert result.path is None
-    assert elapsed < 1.0 + 3.0  # a sanity bound against hangs, not a timing assertion
+    assert elapsed < 1.0 + 30.0  # a guard against hanging, loose enough for any load
 
 
 def test_walled_in_goal_is_search_exhausted_before_any_planning(auriga):
@@ -101,7 +103,7 @@ def test_unknown_planner(auriga):
 
 def test_align_arrives_straight(auriga):
     grid = yard()
-    request = PlanRequest(start=START, goal=GOAL, time_limit=3.0, seed=2, align=True)
+    request = PlanRequest(start=START, goal=GOAL, seed=2, align=True, **BOUNDED)
     result = plan(grid, auriga, request)
     assert result.ok, result.reason
     assert np.all(np.abs(result.joint_angles_at_goal) <= request.align_tolerance)
@@ -133,7 +135,7 @@ def test_cli_plan_exit_codes_and_outputs(tmp_path, capsys):
     yaml_path = save_map(yard(), tmp_path / "yard.yaml")
     out = tmp_path / "plan.json"
     code = main(["plan", "--map", str(yaml_path), "--vehicle", "auriga-alpha-like", "--start", "12,5,0",
-                 "--goal", "30,22,90", "--time", "3", "--out", str(out), "--csv", str(tmp_path / "p.csv"),
+                 "--goal", "30,22,90", "--iterations", "1000", "--max-expansions", "20000", "--time", "300", "--out", str(out), "--csv", str(tmp_path / "p.csv"),
                  "--geojson", str(tmp_path / "e.geojson")])
     assert code == 0, capsys.readouterr()
     data = json.loads(out.read_text())

@@ -42,11 +42,20 @@ def grid_of(name):
     return _GRIDS[name]
 
 
-def plan_and_recheck(map_name, vehicle_name, query, seed, time_limit=10.0):
+# the default run ends every search on a count (1000 OMPL iterations, 20000 chain-search expansions), so
+# its outcome is the same on a loaded machine; the time limit is then only a cap it never reaches.
+# Every QUICK case succeeds with these counts for seeds 0-2 (checked), in under ~7 s each.
+COUNTED = {"max_iterations": 1000, "max_expansions": 20000, "time_limit": 300.0}
+
+
+def plan_and_recheck(map_name, vehicle_name, query, seed, **budget):
+    """Plan one bundled query and re-verify the result; ``budget``: PlanRequest's limits (10 s wall by default,
+    which only the slow success-rate run uses)."""
     grid = grid_of(map_name)
     vehicle = load_vehicle(vehicle_name)
     start, goal = (Pose(*p) for p in QUERIES[map_name][query])
-    result = plan(grid, vehicle, PlanRequest(start=start, goal=goal, seed=seed, time_limit=time_limit))
+    budget.setdefault("time_limit", 10.0)
+    result = plan(grid, vehicle, PlanRequest(start=start, goal=goal, seed=seed, **budget))
     if result.ok:
         # never trust the planner's own verification alone: again, at a finer step
         again = verify(vehicle, grid, result.path, VerifyOptions(step=0.01))
@@ -61,7 +70,7 @@ def plan_and_recheck(map_name, vehicle_name, query, seed, time_limit=10.0):
 
 @pytest.mark.parametrize("map_name,vehicle_name,query", QUICK)
 def test_each_map_is_solved(map_name, vehicle_name, query):
-    result = plan_and_recheck(map_name, vehicle_name, query, seed=0)
+    result = plan_and_recheck(map_name, vehicle_name, query, seed=0, **COUNTED)
     assert result.ok, result.reason
 
 
