@@ -1,11 +1,14 @@
 """Plan with the Python API in a few lines, the way a path generator would.
 
-    python examples/plan_api.py [OUTDIR]
+    python examples/plan_api.py [OUTDIR] [--time-limit 10] [--iterations N] [--max-expansions N]
 
 Loads a bundled map and vehicle, plans, reads the result, and writes the
-trajectory a path tracker would follow as CSV.
+trajectory a path tracker would follow as CSV. ``--iterations`` (each OMPL run)
+and ``--max-expansions`` (the chain search) stop on counts instead of the
+clock: the same plan on any machine, however loaded.
 """
 
+import argparse
 import math
 import sys
 import tempfile
@@ -16,13 +19,16 @@ from planner.pathio import samples_csv
 from planner.scenarios import write_map
 
 
-def main(outdir: Path) -> int:
+def main(outdir: Path, time_limit: float = 10.0, iterations: int | None = None,
+         expansions: int | None = None) -> int:
     grid = planner.load_map(write_map("warehouse", outdir))
     vehicle = planner.load_vehicle("tugger-train")
     request = planner.PlanRequest(
         start=planner.Pose(18.0, 5.3, 0.0),
         goal=planner.Pose(8.0, 28.25, math.radians(180)),  # into the bay along the cross aisle
-        time_limit=10.0,
+        time_limit=time_limit,
+        max_iterations=iterations,
+        max_expansions=expansions,
         seed=1,
         align=True,  # arrive with every cart straight, as docking at a station needs
     )
@@ -45,6 +51,14 @@ def main(outdir: Path) -> int:
 
 
 if __name__ == "__main__":
-    out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="plan-api-"))
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("outdir", nargs="?", help="output folder (default: a new temporary folder)")
+    parser.add_argument("--time-limit", type=float, default=10.0, help="planning budget in seconds")
+    parser.add_argument("--iterations", type=int, default=None,
+                        help="stop each planner run after this many iterations (reproducible on any machine)")
+    parser.add_argument("--max-expansions", type=int, default=None,
+                        help="stop the chain search after this many expansions (reproducible on any machine)")
+    args = parser.parse_args()
+    out = Path(args.outdir) if args.outdir else Path(tempfile.mkdtemp(prefix="plan-api-"))
     out.mkdir(parents=True, exist_ok=True)
-    sys.exit(main(out))
+    sys.exit(main(out, args.time_limit, args.iterations, args.max_expansions))

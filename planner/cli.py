@@ -393,7 +393,8 @@ def _cmd_demo(args) -> int:
     if args.out is not None:
         check_output_path(args.out, "--out", directory=True)
     with _cli_names(_PLAN_FLAGS):
-        PlanRequest(start=Pose(0.0, 0.0, 0.0), goal=Pose(0.0, 0.0, 0.0), seed=args.seed, time_limit=args.time)
+        PlanRequest(start=Pose(0.0, 0.0, 0.0), goal=Pose(0.0, 0.0, 0.0), seed=args.seed, time_limit=args.time,
+                    max_iterations=args.iterations, max_expansions=args.max_expansions)
     out = Path(args.out if args.out is not None else tempfile.mkdtemp(prefix="trailer-planner-demo-"))
     out.mkdir(parents=True, exist_ok=True)
     map_yaml = write_map(DEMO["map"], out)
@@ -402,7 +403,8 @@ def _cmd_demo(args) -> int:
 
     vehicle = load_vehicle(DEMO["vehicle"])
     start, goal = (Pose(*p) for p in QUERIES[DEMO["map"]][DEMO["query"]])
-    request = PlanRequest(start=start, goal=goal, seed=args.seed, time_limit=args.time)
+    request = PlanRequest(start=start, goal=goal, seed=args.seed, time_limit=args.time,
+                          max_iterations=args.iterations, max_expansions=args.max_expansions)
     result = plan(grid, vehicle, request)
     prov = provenance(command="demo", map=str(map_yaml), vehicle=DEMO["vehicle"], request=request.to_dict())
     prov["run_id"] = new_run_id()
@@ -640,6 +642,9 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output folder (default: a new temporary folder)")
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--time", type=float, default=10.0, help="time budget in s")
+    # counts instead of the clock: the same demo on a loaded machine (the test suite's way)
+    p.add_argument("--iterations", type=int, help="stop each OMPL run after this many iterations (bit-exact runs)")
+    p.add_argument("--max-expansions", type=int, help="stop the chain search after N expansions (deterministic)")
     p.set_defaults(func=_cmd_demo)
 
     register_bench(sub)  # the suite, in planner/bench/ with its scenarios, is imported only when it runs

@@ -9,10 +9,12 @@ from pathlib import Path
 from planner.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
+# counts decide the plans, so a loaded machine gives the same outcome; the time limit is only a cap
+COUNTED = ["--iterations", "1000", "--max-expansions", "20000"]
 
 
 def test_demo_writes_every_output(tmp_path, capsys):
-    code = main(["demo", "--out", str(tmp_path)])
+    code = main(["demo", "--out", str(tmp_path), *COUNTED, "--time", "300"])
     out = capsys.readouterr().out
     assert code == 0, out
     for name in ("plan.json", "plan.csv", "envelopes.geojson", "plan.rrd", "plan.png", "warehouse.yaml"):
@@ -24,8 +26,8 @@ def test_demo_writes_every_output(tmp_path, capsys):
 
 
 def test_api_example_runs(tmp_path):
-    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "plan_api.py"), str(tmp_path)],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "plan_api.py"), str(tmp_path),
+                           *COUNTED, "--time-limit", "300"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert proc.stdout.startswith("success")
     rows = (tmp_path / "trajectory.csv").read_text().splitlines()
@@ -33,7 +35,7 @@ def test_api_example_runs(tmp_path):
 
 
 def test_cli_verify_writes_recording_and_picture(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path / "demo")]) == 0
+    assert main(["demo", "--out", str(tmp_path / "demo"), *COUNTED, "--time", "300"]) == 0
     capsys.readouterr()
     args = ["verify", "--map", str(tmp_path / "demo" / "warehouse.yaml"), "--vehicle", "tugger-train",
             str(tmp_path / "demo" / "plan.json"), "--rrd", str(tmp_path / "v.rrd"), "--png", str(tmp_path / "v.png"),
