@@ -46,7 +46,9 @@ def tiny_scenario(tmp_path):
         "vehicle: auriga-alpha-like\n"
         "queries:\n"
         "  - {start: {x: 8.0, y: 4.0, yaw_deg: 0}, goal: {x: 24.0, y: 15.0, yaw_deg: 90}, label: round the block}\n"
-        "quick: {planners: [rrtconnect], seeds: 2, time_limit: 1.0}\n",
+        # an iteration count ends each run, the same on a loaded machine; the time limit is only a cap
+        "request: {max_iterations: 500}\n"
+        "quick: {planners: [rrtconnect], seeds: 2, time_limit: 300.0}\n",
         encoding="utf-8",
     )
     return path

@@ -1,6 +1,7 @@
 """Feasibility matrices on a real dask.distributed LocalCluster (2 worker processes started here).
 
-Every plan is bounded by ``max_iterations`` with a time limit that is only a
+Every plan is bounded by ``max_iterations`` (stage 2: ``max_expansions``; two pairs
+need the chain search) with a time limit that is only a
 safety cap, and each pair's seed comes from the pair, so every outcome
 compared here is deterministic; nothing is decided by a clock.
 """
@@ -30,7 +31,7 @@ distributed = pytest.importorskip("distributed")
 ROOT = Path(__file__).resolve().parents[1]
 MAP = ROOT / "maps" / "warehouse.yaml"
 VEHICLE = "auriga-alpha-like"
-REQUEST = {"max_iterations": 400, "time_limit": 60.0, "seed": 0}
+REQUEST = {"max_iterations": 400, "max_expansions": 20000, "time_limit": 300.0, "seed": 0}
 STATIONS = {"stations": [
     {"name": "west", "x": 8.0, "y": 5.0, "yaw_deg": 0},
     {"name": "middle", "x": 26.0, "y": 6.0, "yaw_deg": 0, "tags": ["staging"]},

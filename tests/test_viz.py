@@ -329,7 +329,9 @@ def test_planner_verifies_and_plans_with_rerun_and_matplotlib_blocked():
         print("verified", report.passed)
         from planner.pipeline import PlanRequest, plan
         start, goal = scenarios.QUERIES["sbend"][0]
-        result = plan(grid, vehicle, PlanRequest(start=Pose(*start), goal=Pose(*goal), time_limit=1.0, max_attempts=1))
+        # counts, not the clock, decide the plan: the same status on a loaded machine
+        result = plan(grid, vehicle, PlanRequest(start=Pose(*start), goal=Pose(*goal), time_limit=300.0,
+                                                 max_iterations=1000, max_expansions=20000))
         print("planned", result.status.value)
         loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("viz", "rerun_bindings", "matplotlib")
                         and sys.modules[m] is not None)
@@ -338,7 +340,7 @@ def test_planner_verifies_and_plans_with_rerun_and_matplotlib_blocked():
     done = _run(code)
     assert done.returncode == 0, done.stderr
     assert "verified True" in done.stdout
-    assert "planned " in done.stdout
+    assert "planned success" in done.stdout
     assert "optional modules loaded: []" in done.stdout
 
 

@@ -64,8 +64,9 @@ def test_repair_loop_solves_the_corner(warehouse, tugger):
     # an iteration count makes this bit-reproducible: the first tractor path is the naive one. The
     # repair loop is calibrated on this corner at touching clearance; at the default 0.10 m its four
     # stage-1 attempts fall short for seed 0 and the chain search (stage 2) finds the path instead
-    request = PlanRequest(start=start, goal=goal, seed=0, time_limit=60.0, max_iterations=1500,
-                          obstacle_clearance=0.0)
+    # stage 2 when it runs, on a count too; the time limit is only a cap (stage 1 may use half of it, ~9 s here)
+    request = PlanRequest(start=start, goal=goal, seed=0, time_limit=300.0, max_iterations=1500,
+                          max_expansions=20000, obstacle_clearance=0.0)
     result = plan(warehouse, tugger, request)
     assert result.status is PlanStatus.SUCCESS, result.reason
     first = result.attempts[0]
