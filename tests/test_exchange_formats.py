@@ -279,7 +279,8 @@ def test_plan_writes_every_format_with_provenance(tmp_path, warehouse_yaml, caps
 
     files = {k: tmp_path / f"plan.{k}" for k in ("csv", "geojson", "png", "dxf", "yaml")}
     code = main(["plan", "--map", warehouse_yaml, "--vehicle", "tugger-train", "--start", "18,5.3,0",
-                 "--goal", "52,5.3,0", "--iterations", "300", "--time", "300", "--seed", "4", "--csv", str(files["csv"]),
+                 "--goal", "52,5.3,0", "--iterations", "300", "--time", "300", "--seed", "4",
+                 "--csv", str(files["csv"]),
                  "--geojson", str(files["geojson"]), "--png", str(files["png"]), "--dxf", str(files["dxf"]),
                  "--nav-path", str(files["yaml"]), "--nav-path-step", "0.5", "--frame-id", "odom"])
     out = capsys.readouterr().out

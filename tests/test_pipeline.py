@@ -135,7 +135,8 @@ def test_cli_plan_exit_codes_and_outputs(tmp_path, capsys):
     yaml_path = save_map(yard(), tmp_path / "yard.yaml")
     out = tmp_path / "plan.json"
     code = main(["plan", "--map", str(yaml_path), "--vehicle", "auriga-alpha-like", "--start", "12,5,0",
-                 "--goal", "30,22,90", "--iterations", "1000", "--max-expansions", "20000", "--time", "300", "--out", str(out), "--csv", str(tmp_path / "p.csv"),
+                 "--goal", "30,22,90", "--iterations", "1000", "--max-expansions", "20000", "--time", "300",
+                 "--out", str(out), "--csv", str(tmp_path / "p.csv"),
                  "--geojson", str(tmp_path / "e.geojson")])
     assert code == 0, capsys.readouterr()
     data = json.loads(out.read_text())
