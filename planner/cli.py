@@ -641,10 +641,13 @@ def _build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="plan the bundled default scenario and write every output")
     p.add_argument("--out", metavar="DIR", help="output folder (default: a new temporary folder)")
     p.add_argument("--seed", type=int, default=0, help="random seed")
-    p.add_argument("--time", type=float, default=10.0, help="time budget in s")
+    p.add_argument("--time", type=float, default=120.0, help="time budget in s (a cap: the counts below end the run)")
     # counts instead of the clock: the same demo on a loaded machine (the test suite's way)
-    p.add_argument("--iterations", type=int, help="stop each OMPL run after this many iterations (bit-exact runs)")
-    p.add_argument("--max-expansions", type=int, help="stop the chain search after N expansions (deterministic)")
+    # counts, not the clock, end the default demo, so it gives the same path on a loaded machine
+    p.add_argument("--iterations", type=int, default=1000,
+                   help="stop each OMPL run after this many iterations (bit-exact runs)")
+    p.add_argument("--max-expansions", type=int, default=20000,
+                   help="stop the chain search after N expansions (deterministic)")
     p.set_defaults(func=_cmd_demo)
 
     register_bench(sub)  # the suite, in planner/bench/ with its scenarios, is imported only when it runs
