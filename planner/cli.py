@@ -147,7 +147,8 @@ def _stage_exchange_outputs(outputs, path, report, args, prov) -> list[str]:
     if getattr(args, "nav_path", None) is not None and path is not None:
         from .navpath import nav_path_yaml
 
-        outputs.add(args.nav_path, nav_path_yaml(path, step=args.nav_path_step, frame_id=args.frame_id))
+        outputs.add(args.nav_path, nav_path_yaml(path, step=args.nav_path_step, frame_id=args.frame_id,
+                                                 provenance=prov))
         written.append(args.nav_path)
     if getattr(args, "dxf", None) is not None and report is not None:
         from .dxf import dxf_text, report_layers
@@ -208,7 +209,10 @@ def _write_plan_outputs(result, grid, args, prov) -> list[str]:
         if args.png is not None:
             from viz.plots import plot_plan
 
-            outputs.add_file(args.png, lambda tmp: plot_plan(result, grid, tmp, provenance=prov))
+            from .posecheck import plan_end_checks
+
+            ends = plan_end_checks(grid, result) if result.path is None else None
+            outputs.add_file(args.png, lambda tmp: plot_plan(result, grid, tmp, provenance=prov, ends=ends))
             written.append(args.png)
         outputs.publish()
     return written

@@ -122,19 +122,31 @@ def nav_path_dict(path: TractorPath | SampledPath, step: float = 0.05, frame_id:
     return {"header": header, "poses": out}
 
 
-def nav_path_yaml(path: TractorPath | SampledPath, step: float = 0.05, frame_id: str = "map") -> str:
-    """:func:`nav_path_dict` as YAML text in the layout ``ros2 topic echo`` prints."""
+def nav_path_yaml(path: TractorPath | SampledPath, step: float = 0.05, frame_id: str = "map",
+                  provenance: dict | None = None) -> str:
+    """:func:`nav_path_dict` as YAML text in the layout ``ros2 topic echo`` prints.
+
+    ``provenance`` (versions, seed, configuration) goes into one leading ``#``
+    comment line, so the message itself keeps exactly the nav_msgs/Path shape.
+    """
+    import json
+
     import yaml
 
-    return yaml.safe_dump(nav_path_dict(path, step, frame_id), sort_keys=False, default_flow_style=False)
+    from .outputs import to_jsonable
+
+    body = yaml.safe_dump(nav_path_dict(path, step, frame_id), sort_keys=False, default_flow_style=False)
+    if provenance is None:
+        return body
+    return "# trailer-planner provenance: " + json.dumps(to_jsonable(provenance), separators=(",", ":")) + "\n" + body
 
 
 def write_nav_path(out: str | Path, path: TractorPath | SampledPath, step: float = 0.05,
-                   frame_id: str = "map") -> Path:
+                   frame_id: str = "map", provenance: dict | None = None) -> Path:
     """Write :func:`nav_path_yaml` atomically to ``out``."""
     from .files import write_atomic
 
-    return write_atomic(out, nav_path_yaml(path, step, frame_id))
+    return write_atomic(out, nav_path_yaml(path, step, frame_id, provenance))
 
 
 def sampled_from_points(xy, yaw=None, source: str | None = None) -> SampledPath:

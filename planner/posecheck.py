@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, TrailerPlannerError
 from .interunit import unit_corners
 from .maps import OccupancyGrid
 from .path import Pose, Segment, TractorPath
@@ -36,7 +36,7 @@ from .verification import (
     verify,
 )
 
-__all__ = ["PoseCheck", "UnitVerdict", "check_pose"]
+__all__ = ["PoseCheck", "UnitVerdict", "check_pose", "plan_end_checks"]
 
 
 @dataclass(frozen=True)
@@ -143,3 +143,29 @@ def check_pose(grid: OccupancyGrid, vehicle: Vehicle, pose: Pose, joint_angles=N
         units.append(UnitVerdict(u, report.unit_names[u], corners[u].copy(), float(c.clearance),
                                  opts.required_clearance(u), u not in bad, c.body_xy, c.obstacle_xy))
     return PoseCheck(report.passed, pose, angles, tuple(units), report.violations, report)
+
+
+def plan_end_checks(grid: OccupancyGrid, result) -> tuple[PoseCheck | None, PoseCheck | None]:
+    """The chain checked at a plan's start (its initial joint angles) and at its goal (straight).
+
+    What a ``no_path`` picture shows: which units stand free at either end.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+    result : planner.pipeline.PlanResult
+
+    Returns
+    -------
+    (PoseCheck or None, PoseCheck or None)
+        ``None`` where the pose cannot be checked (e.g. it lies far outside the map's range).
+    """
+    req = result.request
+    options = req.verify_options() if hasattr(req, "verify_options") else None
+    checks: list[PoseCheck | None] = []
+    for pose, angles in ((req.start, req.initial_joint_angles), (req.goal, None)):
+        try:
+            checks.append(check_pose(grid, result.vehicle, pose, angles, options))
+        except TrailerPlannerError:
+            checks.append(None)
+    return checks[0], checks[1]

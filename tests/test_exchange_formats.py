@@ -296,7 +296,11 @@ def test_plan_writes_every_format_with_provenance(tmp_path, warehouse_yaml, caps
     png = Image.open(files["png"])
     meta = json.loads(png.text["trailer-planner provenance"])
     assert meta["config"]["request"]["seed"] == 4 and png.text["Software"].startswith("trailer-planner")
-    msg = yaml.safe_load(files["yaml"].read_text())
+    nav_text = files["yaml"].read_text()
+    first = nav_text.splitlines()[0]
+    assert first.startswith("# trailer-planner provenance: ")  # a comment: the message keeps its shape
+    assert json.loads(first.split(": ", 1)[1])["config"]["request"]["seed"] == 4
+    msg = yaml.safe_load(nav_text)
     assert msg["header"]["frame_id"] == "odom" and len(msg["poses"]) == 69  # 34 m every 0.5 m, both ends
     # what plan wrote, verify reads: the CSV (comment header skipped) and the nav_msgs/Path
     for f in (files["csv"], files["yaml"]):

@@ -107,11 +107,14 @@ def test_no_path_picture_shows_the_chain_and_turning_circles(tmp_path):
     assert result.path is None
     from matplotlib.figure import Figure
 
+    from planner.posecheck import plan_end_checks
     from viz.plots import _draw_ends, plot_plan
 
+    ends = plan_end_checks(grid, result)  # the library checks both ends; viz only draws them
+    assert ends[0] is not None and ends[1] is not None and not all(u.free for u in ends[1].units)
     fig = Figure()
     ax = fig.add_subplot()
-    _draw_ends(ax, result, grid)
+    _draw_ends(ax, result, ends)
     circles = [p for p in ax.patches if type(p).__name__ == "Circle"]
     assert len(circles) == 4  # left and right at the start and at the goal
     r = result.turning_radius
@@ -120,7 +123,7 @@ def test_no_path_picture_shows_the_chain_and_turning_circles(tmp_path):
     assert np.allclose(np.linalg.norm(centres[:2] - [18.0, 5.3], axis=1), r, atol=1e-9)
     bodies = [p for p in ax.patches if type(p).__name__ == "Polygon"]
     assert len(bodies) == 2 * vehicle.n_units
-    out = plot_plan(result, grid, tmp_path / "no_path.png")
+    out = plot_plan(result, grid, tmp_path / "no_path.png", ends=ends)
     assert out.stat().st_size > 10_000
 
 

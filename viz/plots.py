@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.errors import OptionalDependencyError, TrailerPlannerError
+from planner.errors import OptionalDependencyError
 from planner.outputs import write_atomic
 
 from .style import (
@@ -159,7 +159,7 @@ def _view_limits(points: np.ndarray, grid, margin_fraction=0.08, min_margin=1.5)
 
 
 def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str | None = None,
-              provenance: dict | None = None) -> Path:
+              provenance: dict | None = None, ends=None) -> Path:
     """Draw the swept path of a plan or a verification on its map and save it as PNG.
 
     Shows the map (at its origin and resolution), every unit's swept envelope
@@ -182,6 +182,9 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
         Replaces the default title (vehicle, outcome).
     provenance : dict, optional
         Stored in the PNG's text metadata (:func:`png_metadata`).
+    ends : sequence of planner.posecheck.PoseCheck, optional
+        For a plan without a path: the chain checked at the start and at the goal
+        (:func:`planner.posecheck.plan_end_checks`), drawn with the turning circles.
 
     Returns
     -------
@@ -297,8 +300,8 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
         _pose_marker(ax, goal, (0.75, 0.0, 0.0), "goal", arrow)
     if report is not None:
         _draw_tightest(ax, report, names)
-    if result is not None and result.path is None and grid is not None:
-        _draw_ends(ax, result, grid)
+    if result is not None and result.path is None and ends:
+        _draw_ends(ax, result, ends)
 
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -350,28 +353,21 @@ def _draw_chain(ax, check, label: str | None = None):
                     label=f"{label}: {len(check.units) - free} unit(s) NOT free (x: nearest point)")
 
 
-def _draw_ends(ax, result, grid):
-    """Chain at start and goal (straight behind the tractor) and the turning circles of radius R there."""
+def _draw_ends(ax, result, ends):
+    """The chain at start and goal (checked by the library) and the turning circles of radius R there."""
     from matplotlib.patches import Circle
 
-    from planner.posecheck import check_pose
-
-    req = result.request
-    options = req.verify_options() if hasattr(req, "verify_options") else None
     radius = float(result.turning_radius)
-    for name, pose, angles in (("chain at start", req.start, req.initial_joint_angles),
-                               ("chain at goal", req.goal, None)):
-        try:
-            check = check_pose(grid, result.vehicle, pose, angles, options)
-        except TrailerPlannerError:  # e.g. a non-finite pose: nothing to draw there, the rest still helps
+    for k, (name, check) in enumerate(zip(("chain at start", "chain at goal"), ends)):
+        if check is None:  # e.g. a non-finite pose: nothing to draw there, the rest still helps
             continue
         _draw_chain(ax, check, name)
+        pose = check.pose
         for side in (1.0, -1.0):
             cx = pose.x - side * radius * math.sin(pose.yaw)
             cy = pose.y + side * radius * math.cos(pose.yaw)
             ax.add_patch(Circle((cx, cy), radius, fill=False, ec="0.25", ls=(0, (4, 3)), lw=0.9, zorder=4,
-                                label=f"turning circles, R = {radius:.2f} m" if name == "chain at start"
-                                and side > 0 else None))
+                                label=f"turning circles, R = {radius:.2f} m" if k == 0 and side > 0 else None))
 
 
 def _nice_step(extent: float) -> float:
