@@ -7,7 +7,6 @@ written); 2 bad input, one line on stderr.
 
 from __future__ import annotations
 
-import json
 import math
 
 from .cliargs import add_map_args
@@ -34,9 +33,17 @@ def _prepare(args, names) -> str:
     return new_run_id()
 
 
+def _print_result(result, prov: dict, as_json: bool) -> None:
+    """A swept-path result on stdout: its JSON with the provenance, or its text summary."""
+    if as_json:
+        print(_json_text(dict(result.to_dict(), provenance=prov)), end="")
+    else:
+        print(result.summary())
+
+
 def _cmd_turn_test(args) -> int:
     from .files import OutputSet
-    from .outputs import provenance, to_jsonable
+    from .outputs import provenance
     from .turntest import turn_test
     from .vehicle import load_vehicle
 
@@ -53,12 +60,7 @@ def _cmd_turn_test(args) -> int:
 
             outputs.add_file(args.png, lambda tmp: plot_turn_test(result, tmp))
         outputs.publish()
-    if args.json:
-        out = result.to_dict()
-        out["provenance"] = prov
-        print(json.dumps(to_jsonable(out), indent=2))
-    else:
-        print(result.summary())
+    _print_result(result, prov, args.json)
     return 0 if result.passed else 1
 
 
@@ -73,7 +75,7 @@ def _turn_geojson(result) -> dict:
 
 def _cmd_template(args) -> int:
     from .files import OutputSet
-    from .outputs import provenance, to_jsonable
+    from .outputs import provenance
     from .template import turning_template, write_template_dxf
     from .validate import real
     from .vehicle import load_vehicle
@@ -96,12 +98,7 @@ def _cmd_template(args) -> int:
 
             outputs.add_file(args.png, lambda tmp: plot_template(template, tmp))
         outputs.publish()
-    if args.json:
-        out = template.to_dict()
-        out["provenance"] = prov
-        print(json.dumps(to_jsonable(out), indent=2))
-    else:
-        print(template.summary())
+    _print_result(template, prov, args.json)
     return 0 if template.ok else 1
 
 
@@ -111,7 +108,7 @@ def _cmd_follow(args) -> int:
     from .files import OutputSet
     from .follow import FollowOptions, follow_line
     from .lineio import load_line
-    from .outputs import provenance, to_jsonable
+    from .outputs import provenance
     from .pathio import chain_to_dict, path_to_dict, samples_csv
     from .steering import steering_limit
     from .vehicle import load_vehicle, vehicle_to_dict
@@ -169,12 +166,7 @@ def _cmd_follow(args) -> int:
 
             outputs.add_file(args.png, lambda tmp: plot_follow(result, grid, tmp))
         outputs.publish()
-    if args.json:
-        out = result.to_dict()
-        out["provenance"] = prov
-        print(json.dumps(to_jsonable(out), indent=2))
-    else:
-        print(result.summary())
+    _print_result(result, prov, args.json)
     return 0 if result.ok else 1
 
 
