@@ -373,14 +373,8 @@ def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvatur
     a = np.broadcast_to(d, (P, K + 1))
     b = np.broadcast_to(d * kappa, (P, K + 1))
     joints = _joint_chain(vehicle, a, b, h, states[:, 3:])
-    poses = unit_poses(vehicle, tractor, joints)
-    first_fail, exact = check_chain(model, grid, world, poses[:, 1:], joints[:, 1:],
-                                    obstacle_margin=obstacle_margin, joint_margin=joint_margin,
-                                    unit_clearance=unit_clearance, every=check_every)
-    ok = first_fail == K
-    fail_node = np.where(ok, K + 1, first_fail + 1)
-    end = np.concatenate([tractor[:, -1], joints[:, -1]], axis=1)
-    return RolloutResult(ok=ok, end=end, end_poses=poses[:, -1], fail_node=fail_node, exact_checks=exact)
+    return _judged(model, grid, world, vehicle, tractor, joints, obstacle_margin=obstacle_margin,
+                   joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every)
 
 
 def trailer_steering(vehicle: Vehicle, theta, kappa_t, gamma: float, *, clip: float | None = None):
@@ -478,6 +472,17 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
         y = y + chord * np.sin(phi + half)
         phi = phi + 2.0 * half
         tractor[:, k + 1, 0], tractor[:, k + 1, 1], tractor[:, k + 1, 2] = x, y, phi
+    return _judged(model, grid, world, vehicle, tractor, joints, obstacle_margin=obstacle_margin,
+                   joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every), curv
+
+
+def _judged(model, grid, world, vehicle, tractor, joints, *, obstacle_margin, joint_margin, unit_clearance,
+            check_every) -> RolloutResult:
+    """Every unit's poses from the tractor's and the joints' rollouts, checked; the result of a batch.
+
+    ``tractor`` is (P, K+1, 3), ``joints`` (P, K+1, n); a primitive passes when no node 1..K fails.
+    """
+    K = tractor.shape[1] - 1
     poses = unit_poses(vehicle, tractor, joints)
     first_fail, exact = check_chain(model, grid, world, poses[:, 1:], joints[:, 1:],
                                     obstacle_margin=obstacle_margin, joint_margin=joint_margin,
@@ -485,4 +490,4 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
     ok = first_fail == K
     fail_node = np.where(ok, K + 1, first_fail + 1)
     end = np.concatenate([tractor[:, -1], joints[:, -1]], axis=1)
-    return RolloutResult(ok=ok, end=end, end_poses=poses[:, -1], fail_node=fail_node, exact_checks=exact), curv
+    return RolloutResult(ok=ok, end=end, end_poses=poses[:, -1], fail_node=fail_node, exact_checks=exact)
