@@ -122,6 +122,13 @@ class PlanRequest:
     stage1_attempts : int
         Attempts (the first and its repairs) stage 1 makes before handing
         over to stage 2, when stage 2 can follow; ``max_attempts`` otherwise.
+        Stage 1 also hands over as soon as an attempt finds no tractor path
+        (OMPL failed within its share, or the repairs closed the way).
+    probe_expansions : int
+        When stage 1's first candidate fails verification, stage 2 first runs
+        as a probe of at most this many expansions (and stage 1's share of the
+        time); only if the probe stops on that cap do stage 1's repairs go on,
+        before stage 2 runs in full. 0 turns the probe off.
     max_expansions : int or None
         Stop stage 2 after this many node expansions (a deterministic budget).
     search_resolution, search_heading_resolution, search_joint_resolution : float
@@ -153,6 +160,7 @@ class PlanRequest:
     chain_search: bool = True
     stage1_share: float = 0.5
     stage1_attempts: int = 4
+    probe_expansions: int = 300
     max_expansions: int | None = None
     search_resolution: float = 0.5
     search_heading_resolution: float = math.radians(7.5)
@@ -193,7 +201,7 @@ class PlanRequest:
             "goal_unit": self.goal_unit, "goal_position_tolerance": self.goal_position_tolerance,
             "goal_heading_tolerance_deg": math.degrees(self.goal_heading_tolerance),
             "chain_search": self.chain_search, "stage1_share": self.stage1_share,
-            "stage1_attempts": self.stage1_attempts,
+            "stage1_attempts": self.stage1_attempts, "probe_expansions": self.probe_expansions,
             "max_expansions": self.max_expansions, "search_resolution": self.search_resolution,
             "search_heading_resolution_deg": math.degrees(self.search_heading_resolution),
             "search_joint_resolution_deg": math.degrees(self.search_joint_resolution),
@@ -262,6 +270,8 @@ def _check_request(request: PlanRequest) -> None:
     fix("chain_search", val.boolean(request.chain_search, "chain_search", err))
     fix("stage1_attempts", val.integer(request.stage1_attempts, "stage1_attempts", err, low=1,
                                        high=val.LIMITS.max_attempts))
+    fix("probe_expansions", val.integer(request.probe_expansions, "probe_expansions", err, low=0,
+                                        high=val.LIMITS.max_iterations))
     fix("stage1_share", val.real(request.stage1_share, "stage1_share", err, low=0.0, low_open=True, high=1.0))
     if request.max_expansions is not None:
         fix("max_expansions", val.integer(request.max_expansions, "max_expansions", err, low=1,
@@ -538,7 +548,15 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         return finish(PlanStatus.INVALID_START, "at the start: " + v.describe(standing.unit_names),
                       report=standing)
 
-    from .chainsearch import goal_reachability, straight_chain_tractor_pose
+    from .chainsearch import (
+        GoalSpec,
+        SearchOptions,
+        SearchResult,
+        SearchStatus,
+        goal_reachability,
+        search_chain,
+        straight_chain_tractor_pose,
+    )
 
     # the goal unit's own body at the goal
     gbody = vehicle.bodies[unit]
@@ -558,6 +576,31 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     if reach is not None and not reach.reachable:
         return finish(PlanStatus.SEARCH_EXHAUSTED, reach.reason)
     stage2 = request.chain_search
+    step = options.resolved_step(grid)
+    # stage 2 keeps the mission's radius whatever stage 1's repairs made of it
+    search_radius = radius
+
+    def chain_search(max_expansions: int | None, remaining) -> SearchResult:
+        # the same turning radius as stage 1 (radius_margin / gamma_0m), so |kappa| <= gamma_0m with the margin
+        found = search_chain(
+            grid, vehicle, request.start, request.initial_joint_angles,
+            GoalSpec(unit, request.goal, request.goal_position_tolerance, request.goal_heading_tolerance,
+                     request.align_tolerance if request.align else None),
+            gamma=1.0 / search_radius, allow_reverse=request.allow_reverse, step=step,
+            options=SearchOptions(xy_resolution=request.search_resolution,
+                                  yaw_resolution=request.search_heading_resolution,
+                                  joint_resolution=request.search_joint_resolution,
+                                  max_expansions=max_expansions),
+            # the search keeps the largest clearance any unit needs; verification then checks each unit's own
+            world=world, shot_radius=search_radius,
+            obstacle_clearance=max(options.required_clearance(u) for u in range(vehicle.n_units)),
+            unit_clearance=request.unit_clearance, remaining=remaining,
+            distance_to_goal=reach.distance if reach is not None else None)
+        # a probe and the full search both count
+        for key, value in (("expansions", found.expansions), ("analytic_shots", found.analytic_shots),
+                           ("rollouts", found.rollouts), ("search_time", found.elapsed)):
+            search_stats[key] = search_stats.get(key, 0) + value
+        return found
 
     # stage 1 plans the tractor; a trailer goal becomes the tractor pose of a straight chain, arriving aligned
     tractor_goal = request.goal if unit == 0 else straight_chain_tractor_pose(vehicle, unit, request.goal)
@@ -568,6 +611,10 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     best_failed: VerificationReport | None = None
     found_any = False
     stage1_note = ""
+    # a stage-2 answer that the full search would only repeat (exhausted, or its whole expansion cap)
+    settled: SearchResult | None = None
+    probe_reason = ""
+    probed = False
 
     run_in = run_in_length(vehicle, request.align_tolerance) if align else 0.0
     target = _pre_goal(tractor_goal, run_in) if run_in > 0 else tractor_goal
@@ -584,6 +631,41 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     forbidden: list[tuple[float, float, float]] = []
     # with stage 2 behind it, stage 1 is the fast path: a few attempts, then the chain search
     n_attempts = min(request.max_attempts, request.stage1_attempts) if stage2 else request.max_attempts
+    probe_pays = stage2 and request.probe_expansions > 0 and n_attempts > 1
+
+    def probe(k: int, failure: str, note: str) -> tuple[PlanResult | None, bool]:
+        """After stage 1's first failed attempt: a chain search bound by a count, before the repairs.
+
+        On the quick suite most queries stage 2 solves at all take < 300 expansions, while a
+        repair costs a whole OMPL run and converges in fewer than half the runs. A quarter of
+        the budget bounds it too, so that on a slow machine it leaves stage 1 its repairs;
+        on either bound the repairs go on and the full search later starts afresh. When
+        stage 1's share has no room for the probe and a repair, stage 1 hands over at once.
+
+        Returns the plan when the probe's path passed, and whether to hand over now.
+        """
+        nonlocal settled, first_solution, probe_reason, probed
+        probed = True
+        if stage1_budget - budget.elapsed() < 0.25 * request.time_limit:
+            return None, True
+        cap = request.probe_expansions if request.max_expansions is None else min(
+            request.probe_expansions, request.max_expansions)
+        tell("chain search (probe)", k + 1, note)
+        until = budget.elapsed() + 0.25 * request.time_limit
+        found = chain_search(cap, lambda: min(budget.remaining(), until - budget.elapsed()))
+        probe_reason = f"stage 2 (probe): {found.reason}"
+        if found.status is SearchStatus.FOUND and found.path is not None:
+            checked = verify(vehicle, grid, found.path, options, world=world)
+            if checked.passed and not _goal_miss(checked, unit, request):
+                if first_solution is None:
+                    first_solution = budget.elapsed()
+                return finish(PlanStatus.SUCCESS, f"stage 2 (chain search, probe after attempt {k + 1}) "
+                              f"{found.reason}; stage 1: {failure}", found.path, checked, attempts,
+                              first_solution, budget.elapsed(), stage="chain"), True
+        elif found.status in (SearchStatus.EXHAUSTED, SearchStatus.UNREACHABLE) or (
+                found.status is SearchStatus.EXPANSION_LIMIT and cap == request.max_expansions):
+            settled = found  # deterministic: the full search would end the same way
+        return None, budget.expired()
     for k in range(0 if skip_stage1 else n_attempts):
         remaining = stage1_budget - budget.elapsed()
         if remaining <= 0.01:
@@ -619,11 +701,24 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         if status is TractorStatus.GOAL_OUTSIDE_MAP:
             return finish(PlanStatus.GOAL_OUTSIDE_MAP, tractor.reason, attempts=attempts)
         if tractor.path is None:
+            if stage2 and k > 0:
+                # the repairs closed the way (or a fresh seed found nothing either): shrinking the
+                # discs again rarely paid for its OMPL run on the quick suite; the chain search does
+                attempts.append(Attempt(k, status.value, None, None, radius, clearance, tuple(forbidden),
+                                        request.seed + k, tractor.planning_time,
+                                        "no tractor path: hand over to the chain search"))
+                break
             # the repairs may have closed the way: give some of it back
             state, note = repair(None, RepairState(radius, clearance, tuple(forbidden), reverse), request.repair)
             attempts.append(Attempt(k, status.value, None, None, radius, clearance, tuple(forbidden),
                                     request.seed + k, tractor.planning_time, note))
             forbidden = list(state.forbidden)
+            if k == 0 and probe_pays:
+                done, hand_over = probe(k, f"attempt 1 found no tractor path: {tractor.reason}", note)
+                if done is not None:
+                    return done
+                if hand_over:
+                    break
             continue
         found_any = True
         if first_solution is None:
@@ -673,6 +768,16 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         tell("repair", k + 1, note)
         attempts.append(Attempt(k, status.value, path, report, query.turning_radius, query.clearance,
                                 query.forbidden, request.seed + k, tractor.planning_time, note))
+        # a chain that jack-knifed in reverse gets its forward-only attempt first: cheap, and it
+        # mostly passes (warehouse-auriga-reverse)
+        # (after the last attempt the full search follows anyway)
+        if probe_pays and not probed and reverse == query.allow_reverse and k < n_attempts - 1:
+            done, hand_over = probe(k, f"attempt {k + 1} failed verification: {_first_violation_text(report)}",
+                                    note)
+            if done is not None:
+                return done
+            if hand_over:
+                break
 
     def stage1_summary() -> tuple[PlanStatus, str]:
         if stage1_note:
@@ -685,31 +790,18 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         return PlanStatus.VERIFICATION_FAILED, f"{len(attempts)} attempt(s), none passed verification; last: {why}"
 
     status1, reason1 = stage1_summary()
-    if not stage2 or budget.expired():
+    if not stage2 or (budget.expired() and settled is None):
+        if probe_reason:
+            reason1 = f"{reason1}; {probe_reason}"
         return finish(status1, reason1, report=best_failed, attempts=attempts, first=first_solution)
 
     # ---- stage 2: the chain-state search, in what is left of the same budget
-    from .chainsearch import GoalSpec, SearchOptions, SearchStatus, search_chain
-
-    step = options.resolved_step(grid)
-    tell("chain search", 0, reason1)
-    search = search_chain(
-        grid, vehicle, request.start, request.initial_joint_angles,
-        GoalSpec(unit, request.goal, request.goal_position_tolerance, request.goal_heading_tolerance,
-                 request.align_tolerance if request.align else None),
-        # the same turning radius as stage 1 (radius_margin / gamma_0m), so |kappa| <= gamma_0m with the margin
-        gamma=1.0 / radius, allow_reverse=request.allow_reverse, step=step,
-        options=SearchOptions(xy_resolution=request.search_resolution,
-                              yaw_resolution=request.search_heading_resolution,
-                              joint_resolution=request.search_joint_resolution,
-                              max_expansions=request.max_expansions),
-        # the search keeps the largest clearance any unit needs; verification then checks each unit's own
-        world=world, shot_radius=radius,
-        obstacle_clearance=max(options.required_clearance(u) for u in range(vehicle.n_units)),
-        unit_clearance=request.unit_clearance, remaining=budget.remaining,
-        distance_to_goal=reach.distance if reach is not None else None)
-    search_stats.update(expansions=search.expansions, analytic_shots=search.analytic_shots,
-                        rollouts=search.rollouts, search_time=search.elapsed)
+    # (unless the probe already settled it: the search is deterministic, a rerun would repeat it)
+    if settled is not None:
+        search = settled
+    else:
+        tell("chain search", 0, reason1)
+        search = chain_search(request.max_expansions, budget.remaining)
     stage1_text = f"stage 1: {reason1}"
     if search.status in (SearchStatus.EXHAUSTED, SearchStatus.UNREACHABLE):
         return finish(PlanStatus.SEARCH_EXHAUSTED, f"{search.reason} ({stage1_text})", report=best_failed,
@@ -728,6 +820,11 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     why = miss or (first_bad.describe(report.unit_names) if first_bad is not None else "failed")
     return finish(PlanStatus.VERIFICATION_FAILED, f"the chain search's path failed verification: {why} "
                   f"({stage1_text})", report=report, attempts=attempts, first=first_solution)
+
+
+def _first_violation_text(report: VerificationReport) -> str:
+    v = report.first_violation()
+    return v.describe(report.unit_names) if v is not None else "no verified path"
 
 
 def _goal_miss(report: VerificationReport, unit: int, request: PlanRequest) -> str:
