@@ -46,6 +46,9 @@ from .path import Pose, Segment, TractorPath
 from .progress import Progress, ProgressCallback
 from .repair import RepairPolicy, RepairState, repair
 from .steering import SteeringLimit, steering_limit
+from .tractorproblem import exact_tractor_check as _exact_tractor_check
+from .tractorproblem import pre_goal as _pre_goal
+from .tractorproblem import run_in_length
 from .trajectory import SpeedLimits, Trajectory, speed_profile
 from .vehicle import Vehicle
 from .verification import DEFAULT_OBSTACLE_CLEARANCE, VerificationReport, VerifyOptions, verify
@@ -403,58 +406,6 @@ class PlanResult:
 
 def _outside(grid: OccupancyGrid, pose: Pose) -> bool:
     return not bool(grid.contains(np.array([[pose.x, pose.y]]))[0])
-
-
-def run_in_length(vehicle: Vehicle, tolerance: float, joint_angles=None) -> float:
-    """Straight run-in (m) after which every |theta_i| <= ``tolerance``.
-
-    Simulates the chain straight ahead from ``joint_angles`` (rad; default the
-    steady state of a turn at half the curvature limit, a typical arrival) and
-    returns the arc length where it settles, plus 10 %.
-    """
-    from .kinematics import simulate, steady_joint_angles
-
-    if vehicle.n_trailers == 0:
-        return 0.0
-    if joint_angles is None:
-        joint_angles = steady_joint_angles(vehicle, 0.5 * steering_limit(vehicle).gamma_max)
-    start = np.asarray(joint_angles, float)
-    length = 10.0 * float(np.sum(vehicle.tongues + np.abs(vehicle.hitch_offsets)))
-    for _ in range(6):
-        traj = simulate(vehicle, TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, length),)), step=0.02,
-                        initial_joint_angles=start)
-        settled = np.all(np.abs(traj.joint_angles) <= tolerance, axis=1)
-        if settled[-1]:
-            # the first node after which the chain stays settled
-            unsettled = np.flatnonzero(~settled)
-            k = unsettled[-1] + 1 if unsettled.size else 0
-            return 1.1 * float(traj.s[k])
-        length *= 2.0
-    raise ConfigError("align_tolerance", tolerance, "the chain does not settle that closely")
-
-
-def _exact_tractor_check(world, vehicle: Vehicle, clearance: float):
-    """The exact fcl footprint check OMPL's validity falls back on near obstacles.
-
-    The planner consults it only where the cheap circle bound fails by less
-    than its own looseness, so narrow passages are judged exactly. It captures
-    the collision world and plain numbers only (no OMPL objects, so no
-    reference cycles). A motion that grazes an obstacle between two checked
-    poses is still caught: the tractor is unit 0 of every verification.
-    """
-    body = vehicle.tractor.body
-    offset, hl, hw = body.center_offset, body.half_length, body.half_width
-    need = float(clearance)
-
-    def exact(x: float, y: float, yaw: float) -> bool:
-        centre = np.array([[x + offset * math.cos(yaw), y + offset * math.sin(yaw)]])
-        return bool(world.distance(centre, np.array([yaw]), hl, hw, signed=False).distance[0] > need)
-
-    return exact
-
-
-def _pre_goal(goal: Pose, length: float) -> Pose:
-    return Pose(goal.x - length * math.cos(goal.yaw), goal.y - length * math.sin(goal.yaw), goal.yaw)
 
 
 def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,

@@ -25,7 +25,7 @@ ORDER = (
     "dxf", "geojson", "lineio",
     "path", "vehicle", "maps", "stations", "steadyturn",
     "kinematics", "segments", "interunit", "footprint",
-    "collision", "offtracking", "steering", "trajectory", "planning", "rollout", "chainsearch",
+    "collision", "offtracking", "steering", "tractorproblem", "trajectory", "planning", "rollout", "chainsearch",
     "verification", "repair", "pathio", "navpath", "openground", "posecheck", "turntest", "template", "follow",
     "pipeline", "matrixtasks", "cluster", "matrices",
     "scenarios", "bench", "cliargs", "cli_swept", "matrix_cli", "cli",
