@@ -19,7 +19,10 @@ verification is never returned as a success.
 
 Stage 2 (:mod:`planner.chainsearch`): when stage 1 has not delivered within
 its share of the budget (``stage1_share``), a deterministic Hybrid A* in the
-whole chain's state takes the rest of the same :class:`~planner.budget.Budget`:
+whole chain's state takes the rest of the same :class:`~planner.budget.Budget`.
+Stage 1 hands over early: right after its first failed candidate the search
+runs as a probe bound by a count (``probe_expansions``), and an attempt after a
+repair that finds no tractor path ends stage 1. The search
 it reverses chains into docks, passes rack ends that trailers clip, and when
 its open set empties answers ``search_exhausted`` ("no path at this
 resolution"), distinct from ``no_path`` (the budget ran out). Goals may be

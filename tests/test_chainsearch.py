@@ -89,7 +89,9 @@ def test_dock_bay_stage1_fails_and_the_chain_search_delivers():
     result = plan(grid, vehicle, request)
     assert result.status is PlanStatus.SUCCESS, result.reason
     assert result.statistics.stage == "chain"
-    assert len(result.attempts) == 3 and all(a.report is None or not a.report.passed for a in result.attempts)
+    # jack-knife -> forward only -> no tractor path: stage 1 hands over instead of shrinking discs
+    assert len(result.attempts) == 2 and all(a.report is None or not a.report.passed for a in result.attempts)
+    assert result.attempts[-1].path is None and "hand over" in result.attempts[-1].repair
     fine = _reverified(vehicle, grid, result)
     tug = fine.trajectory.poses[-1, 0]
     assert math.hypot(tug[0] - DOCK_TRACTOR_GOAL.x, tug[1] - DOCK_TRACTOR_GOAL.y) <= 0.15 + 0.01

@@ -88,6 +88,9 @@ def test_walled_in_goal_is_search_exhausted_before_any_planning(auriga):
     ({"radius_margin": 0.5}, "radius_margin"),
     ({"seed": -1}, "seed"),
     ({"max_attempts": 0}, "max_attempts"),
+    ({"probe_expansions": -1}, "probe_expansions"),
+    ({"probe_expansions": 1.5}, "probe_expansions"),
+    ({"probe_expansions": True}, "probe_expansions"),
 ])
 def test_bad_requests_raise_config_errors(kwargs, field):
     with pytest.raises(ConfigError) as info:
@@ -159,3 +162,29 @@ def test_cli_plan_exit_codes_and_outputs(tmp_path, capsys):
                      "--goal", "30,22,90", *bad]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1
+
+
+def test_an_exhausted_probe_is_the_answer_and_is_not_searched_again():
+    # a 1.4 m corridor closed by a gap one cell narrower than the 0.7 m units: stage 1 finds no tractor
+    # path, the probe empties its open set, and that (deterministic) answer stands without a second search
+    from planner.vehicle import Body, Tractor, Trailer, Vehicle
+
+    res = 0.05
+    cart = Vehicle("agv-with-cart", Tractor(Body(0.45, 0.45, 0.7), hitch_offset=-0.45, max_curvature=2.0),
+                   (Trailer(1.2, math.radians(60.0), Body(0.6, 0.6, 0.7), hitch_offset=0.0),))
+    cells = np.full((120, 400), 100, np.int8)
+    cells[40:68, 10:390] = 0  # y 2.0-3.4 m, x 0.5-19.5 m
+    gap = 0.7 - res
+    cells[40:68, 240:244] = 100
+    cells[round((2.7 - gap / 2) / res):round((2.7 + gap / 2) / res), 240:244] = 0
+    grid = OccupancyGrid(cells, res)
+    common = dict(start=Pose(4.0, 2.7, 0.0), goal=Pose(17.0, 2.7, 0.0), time_limit=300.0, max_iterations=500,
+                  max_attempts=2, max_expansions=50000)
+    stages: list[str] = []
+    probed = plan(grid, cart, PlanRequest(**common), progress=lambda p: stages.append(p.stage))
+    alone = plan(grid, cart, PlanRequest(**common, probe_expansions=0))
+    for result in (probed, alone):
+        assert result.status is PlanStatus.SEARCH_EXHAUSTED, result.reason
+        assert result.path is None
+    assert stages.count("chain search (probe)") == 1 and "chain search" not in stages
+    assert probed.statistics.expansions == alone.statistics.expansions <= probed.request.probe_expansions

@@ -65,8 +65,9 @@ def test_repair_loop_solves_the_corner(warehouse, tugger):
     # repair loop is calibrated on this corner at touching clearance; at the default 0.10 m its four
     # stage-1 attempts fall short for seed 0 and the chain search (stage 2) finds the path instead
     # stage 2 when it runs, on a count too; the time limit is only a cap (stage 1 may use half of it, ~9 s here)
+    # the probe of the chain search that would follow the first candidate is off: this is about the repairs
     request = PlanRequest(start=start, goal=goal, seed=0, time_limit=300.0, max_iterations=1500,
-                          max_expansions=20000, obstacle_clearance=0.0)
+                          max_expansions=20000, obstacle_clearance=0.0, probe_expansions=0)
     result = plan(warehouse, tugger, request)
     assert result.status is PlanStatus.SUCCESS, result.reason
     first = result.attempts[0]
@@ -74,6 +75,23 @@ def test_repair_loop_solves_the_corner(warehouse, tugger):
     assert any(v.kind is ViolationKind.UNIT_OBSTACLE and v.unit >= 1 for v in first.report.violations)
     assert first.repair  # it said what it changed
     assert len(result.attempts) >= 2 and result.attempts[-1].report.passed
+    again = verify(tugger, warehouse, result.path, VerifyOptions(step=0.01))
+    assert again.passed, again.summary()
+
+
+def test_probe_after_the_first_clipped_candidate_solves_the_corner(warehouse, tugger):
+    # the same corner at the default 0.10 m clearance: the first candidate's cart clips the rack end, and the
+    # count-bound chain search that follows it (before any repair) finds the path within its 300 expansions
+    start, goal = (Pose(*p) for p in QUERIES["warehouse"][1])
+    request = PlanRequest(start=start, goal=goal, seed=0, time_limit=300.0, max_iterations=1500,
+                          max_expansions=20000)
+    result = plan(warehouse, tugger, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain"
+    assert "probe after attempt 1" in result.reason
+    (first,) = result.attempts
+    assert any(v.kind is ViolationKind.UNIT_OBSTACLE and v.unit >= 1 for v in first.report.violations)
+    assert 0 < result.statistics.expansions <= request.probe_expansions
     again = verify(tugger, warehouse, result.path, VerifyOptions(step=0.01))
     assert again.passed, again.summary()
 
