@@ -22,8 +22,7 @@ its share of the budget (``stage1_share``), a deterministic Hybrid A* in the
 whole chain's state takes the rest of the same :class:`~planner.budget.Budget`.
 Stage 1 hands over early: right after its first failed candidate the search
 runs as a probe bound by a count (``probe_expansions``), and an attempt after a
-repair that finds no tractor path ends stage 1. The search
-it reverses chains into docks, passes rack ends that trailers clip, and when
+repair that finds no tractor path ends stage 1. The search reverses chains into docks, passes rack ends that trailers clip, and when
 its open set empties answers ``search_exhausted`` ("no path at this
 resolution"), distinct from ``no_path`` (the budget ran out). Goals may be
 set for any unit (``goal_unit``). A stage-2 path goes through the same
