@@ -13,7 +13,7 @@ request: {obstacle_clearance: 0.05}
 # only sometimes (0) or not at all (3, 4), so they stay here as open targets:
 # - 0: stage 1 finds a verified path in ~1 of 2 runs; stage 2 alone does not finish within 10 s.
 # - 3 (past the column into the north corridor): stage 2 alone finds a path after 40,917 expansions
-#   (339 s at load ~3); stage 1 with a 60-120 s budget did in 2 of 3 runs (attempt 3, at 10.4 and 25.9 s).
+#   (339 s at load ~3); stage 1 with a 60 or 120 s budget did in 2 of 3 runs (seed 1 both times; attempt 3, at 25.9 and 10.4 s).
 # - 4 (an 81 m path: south, west along the bottom wall, up the west aisle, east, down aisle 1):
 #   stage 2 finds it after 27,138 expansions (2.89 m primitives exhaust after 139; 73-133 s);
 #   stage 1 did not within 60 s (2 seeds, 16 attempts).
