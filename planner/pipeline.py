@@ -22,8 +22,9 @@ its share of the budget (``stage1_share``), a deterministic Hybrid A* in the
 whole chain's state takes the rest of the same :class:`~planner.budget.Budget`.
 Stage 1 hands over early: right after its first failed candidate the search
 runs as a probe bound by a count (``probe_expansions``), and an attempt after a
-repair that finds no tractor path ends stage 1. The search reverses chains into docks, passes rack ends that trailers clip, and when
-its open set empties answers ``search_exhausted`` ("no path at this
+repair that finds no tractor path ends stage 1. The search reverses chains
+into docks, passes rack ends that trailers clip, and when its open set empties
+answers ``search_exhausted`` ("no path at this
 resolution"), distinct from ``no_path`` (the budget ran out). Goals may be
 set for any unit (``goal_unit``). A stage-2 path goes through the same
 independent verification as every other.
@@ -130,10 +131,12 @@ class PlanRequest:
         Stage 1 also hands over as soon as an attempt finds no tractor path
         (OMPL failed within its share, or the repairs closed the way).
     probe_expansions : int
-        When stage 1's first candidate fails verification, stage 2 first runs
-        as a probe of at most this many expansions (and stage 1's share of the
-        time); only if the probe stops on that cap do stage 1's repairs go on,
-        before stage 2 runs in full. 0 turns the probe off.
+        When stage 1's first candidate fails (verification, or no tractor path
+        at all), stage 2 first runs as a probe of at most this many expansions
+        (bounded otherwise by the budget only); if it stops on that count,
+        stage 1's repairs go on before stage 2 runs in full. A jack-knife in
+        reverse gets its forward-only attempt before the probe. 0 turns the
+        probe off.
     max_expansions : int or None
         Stop stage 2 after this many node expansions (a deterministic budget).
     search_resolution, search_heading_resolution, search_joint_resolution : float
@@ -590,10 +593,12 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         """After stage 1's first failed attempt: a chain search bound by a count, before the repairs.
 
         On the quick suite most queries stage 2 solves at all take < 300 expansions, while a
-        repair costs a whole OMPL run and converges in fewer than half the runs. A quarter of
-        the budget bounds it too, so that on a slow machine it leaves stage 1 its repairs;
-        on either bound the repairs go on and the full search later starts afresh. When
-        stage 1's share has no room for the probe and a repair, stage 1 hands over at once.
+        repair costs a whole OMPL run and converges in fewer than half the runs. Only the
+        count bounds it (and the budget): stopped on the clock, the full search would start
+        afresh and repeat it, which on a loaded machine cost more than it saved. On the
+        count the repairs go on and the full search later starts afresh. When stage 1's
+        share has no room for a probe and a repair (a quarter of the budget), it hands over
+        at once.
 
         Returns the plan when the probe's path passed, and whether to hand over now.
         """
@@ -604,8 +609,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         cap = request.probe_expansions if request.max_expansions is None else min(
             request.probe_expansions, request.max_expansions)
         tell("chain search (probe)", k + 1, note)
-        until = budget.elapsed() + 0.25 * request.time_limit
-        found = chain_search(cap, lambda: min(budget.remaining(), until - budget.elapsed()))
+        found = chain_search(cap, budget.remaining)
         probe_reason = f"stage 2 (probe): {found.reason}"
         if found.status is SearchStatus.FOUND and found.path is not None:
             checked = verify(vehicle, grid, found.path, options, world=world)
