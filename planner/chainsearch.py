@@ -62,6 +62,25 @@ reach: a cell is passable unless the distance field proves an obstacle
 within the goal unit's inscribed radius of every point of the cell, so a
 goal whose unit cannot get out (walled in) is answered at once.
 
+What the claim rests on, check by check, against :func:`planner.verification.verify`
+(which samples the path at the same node spacing, ``step``):
+
+* obstacles: the rollout checks every ~cell with a margin that covers the
+  motion between checked nodes (``obstacle_clearance + 0.75 spacing + 1 cm``).
+  A primitive that only this margin rejects (no joint limit, no certain
+  contact, no exact distance below the required clearance) is checked again
+  at every node against each unit's own required clearance + 1e-9 m, where
+  the child could still matter (not in the closed set, or at the goal), so
+  the search never rejects a primitive that verification would pass;
+* joint limits: 1e-3 rad inside each effective limit (against rounding
+  differences from verification's own simulation);
+* curvature: primitives keep |kappa| <= ``gamma``, which the pipeline sets to
+  the stage-1 radius (``radius_margin`` / gamma_0m); part of the resolution;
+* the closed set: a child is dropped when a cheaper node reached its bin
+  (Hybrid A*), although its continuous state differs: part of the resolution;
+* analytic and dock shots, the dock candidates' cone and the heuristic's
+  weight only order the search or add paths; they never prune.
+
 Determinism: no randomness, ties broken by insertion order; the same inputs
 give the same path in any process on any machine, as long as neither the
 time budget nor ``max_expansions`` stops the search first (with two passes:
@@ -73,7 +92,7 @@ from __future__ import annotations
 import enum
 import heapq
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -462,7 +481,7 @@ def search_chain(
     options: SearchOptions = SearchOptions(),
     world=None,
     shot_radius: float | None = None,
-    obstacle_clearance: float = 0.0,
+    obstacle_clearance: float | Sequence[float] = 0.0,
     unit_clearance: float = 0.0,
     remaining: Callable[[], float] | None = None,
     clock: Callable[[], float] | None = None,
@@ -504,11 +523,17 @@ def search_chain(
         search simulates the chain exactly as verification will.
     options : SearchOptions
     world : ObstacleWorld, optional
-        Exact distances where the distance-field bound is undecided.
+        Exact distances where the distance-field bound is undecided (built
+        for ``grid`` when not given).
     shot_radius : float, optional
         Turning radius of analytic shots (m); default 1 / gamma.
-    obstacle_clearance, unit_clearance : float
-        Clearances verification will require (m); the search keeps a little more.
+    obstacle_clearance : float or sequence of float
+        The obstacle clearance verification will require of every unit, or
+        of each unit (m). The search checks every ~cell with a margin that
+        covers the motion in between; a primitive that only this margin
+        rejects is checked again at every node against exactly this clearance.
+    unit_clearance : float
+        Clearance between units verification will require (m).
     remaining : callable, optional
         Seconds left in the caller's budget; the search stops when <= 0,
         checked once per batch.
@@ -524,6 +549,10 @@ def search_chain(
     -------
     SearchResult
     """
+    if world is None:  # undecided bounds would fail: a "no" must not come from the cheap bound alone
+        from .collision import ObstacleWorld
+
+        world = ObstacleWorld(grid)
     kw: dict = {"gamma": gamma, "allow_reverse": allow_reverse, "step": step, "world": world,
                 "shot_radius": shot_radius, "obstacle_clearance": obstacle_clearance,
                 "unit_clearance": unit_clearance, "remaining": remaining, "clock": clock,
@@ -580,7 +609,7 @@ def _search_once(
     options: SearchOptions = SearchOptions(),
     world=None,
     shot_radius: float | None = None,
-    obstacle_clearance: float = 0.0,
+    obstacle_clearance: float | Sequence[float] = 0.0,
     unit_clearance: float = 0.0,
     remaining: Callable[[], float] | None = None,
     clock: Callable[[], float] | None = None,
@@ -606,7 +635,8 @@ def _search_once(
     # obstacles are checked every ~cell; the margin covers a body point's motion in between
     every = max(1, math.floor(grid.resolution / step + 1e-9))
     spacing = every * step
-    margin = obstacle_clearance + 0.75 * spacing + 0.01
+    required = np.broadcast_to(np.asarray(obstacle_clearance, float), (vehicle.n_units,))
+    margin = required + 0.75 * spacing + 0.01
     joint_margin = 1e-3
     kappas = np.linspace(-gamma, gamma, o.curvatures)
     # reversing a single trailer: primitives steer the trailer (stable), not the tractor (it jack-knifes)
@@ -749,10 +779,16 @@ def _search_once(
             return None
         fail, ex = check_chain(model, grid, world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
                                obstacle_margin=margin, joint_margin=joint_margin,
-                               unit_clearance=unit_clearance, every=every)
+                               unit_clearance=unit_clearance, every=every, required_clearance=required)
         nonlocal exact_checks
         exact_checks += ex
         return segs if fail[0] == len(traj.s) - 1 else None
+
+    def worth(ends: np.ndarray) -> np.ndarray:
+        # a primitive that failed only on the sub-sampling margin is checked again exactly
+        # only where its child could matter: not in the closed set, or at the goal
+        open_ = np.array([k not in closed for k in key_of(ends)], bool)
+        return open_ | at_goal(unit_poses(vehicle, ends[:, :3], ends[:, 3:])[:, gu], ends[:, 3:])
 
     while heap:
         if o.max_expansions is not None and expansions >= o.max_expansions:
@@ -791,7 +827,8 @@ def _search_once(
         B = len(batch)
         out = rollout(model, grid, np.repeat(src, n_prim, axis=0), np.tile(prim_k, B), np.tile(prim_d, B),
                       length, step, world=world, obstacle_margin=margin, joint_margin=joint_margin,
-                      unit_clearance=unit_clearance, check_every=every)
+                      unit_clearance=unit_clearance, check_every=every, required_clearance=required,
+                      recheck=worth)
         rollouts += B * n_prim
         exact_checks += out.exact_checks
         ok_all, end_all, poses_all = out.ok, out.end, out.end_poses
@@ -803,7 +840,7 @@ def _search_once(
             sout, curv = steered_rollout(model, grid, np.repeat(src, n_steer, axis=0), np.tile(steer_kt, B),
                                          length, step, gamma, world=world, obstacle_margin=margin,
                                          joint_margin=joint_margin, unit_clearance=unit_clearance,
-                                         check_every=every)
+                                         check_every=every, required_clearance=required, recheck=worth)
             rollouts += B * n_steer
             exact_checks += sout.exact_checks
             ok_all = np.concatenate([ok_all, sout.ok])

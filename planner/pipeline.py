@@ -703,9 +703,9 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
                               yaw_resolution=request.search_heading_resolution,
                               joint_resolution=request.search_joint_resolution,
                               max_expansions=request.max_expansions),
-        # the search keeps the largest clearance any unit needs; verification then checks each unit's own
+        # each unit's own clearance, as verification requires it (a larger one could make a false "no")
         world=world, shot_radius=radius,
-        obstacle_clearance=max(options.required_clearance(u) for u in range(vehicle.n_units)),
+        obstacle_clearance=tuple(options.required_clearance(u) for u in range(vehicle.n_units)),
         unit_clearance=request.unit_clearance, remaining=budget.remaining,
         distance_to_goal=reach.distance if reach is not None else None)
     search_stats.update(expansions=search.expansions, analytic_shots=search.analytic_shots,

@@ -28,6 +28,7 @@ again, independently, by :func:`planner.verification.verify`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -185,8 +186,8 @@ def unit_poses(vehicle: Vehicle, tractor: np.ndarray, joints: np.ndarray) -> np.
 
 
 def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray, joints: np.ndarray,
-                *, obstacle_margin: float = 0.0, joint_margin: float = 0.0,
-                unit_clearance: float = 0.0, every: int = 1) -> tuple[np.ndarray, int]:
+                *, obstacle_margin=0.0, joint_margin: float = 0.0,
+                unit_clearance: float = 0.0, every: int = 1, required_clearance=None) -> tuple[np.ndarray, int]:
     """First failing node of each of ``P`` chain motions.
 
     Parameters
@@ -200,8 +201,9 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
         Axle poses of every unit at the nodes to check.
     joints : ndarray (P, K, n)
         Joint angles at those nodes (rad).
-    obstacle_margin : float
-        Clearance every unit must keep (m); > 0 also covers the motion between nodes.
+    obstacle_margin : float or ndarray (units,)
+        Clearance every unit (or each unit) must keep (m); > 0 also covers the
+        motion between the checked nodes.
     joint_margin : float
         Kept below each effective joint limit (rad).
     unit_clearance : float
@@ -211,6 +213,14 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
         Joint limits are checked at every node, obstacles and non-adjacent
         units at every ``every``-th node and the last (``obstacle_margin`` must
         cover the motion in between).
+    required_clearance : float or ndarray (units,), optional
+        The obstacle clearance verification requires (m). A motion whose only
+        failures are clearances between this and ``obstacle_margin`` (nothing
+        certain: no joint limit, no obstacle inside a body, no overlap of
+        units, no exact distance below it) is checked again at every node
+        against ``required_clearance`` plus rounding slack, so that the
+        sub-sampling's margin never rejects a motion that verification, which
+        checks the same nodes, would pass.
 
     Returns
     -------
@@ -219,9 +229,50 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     exact_checks : int
         Number of boxes checked with fcl.
     """
+    return _checked(model, grid, world, poses, joints, obstacle_margin, joint_margin, unit_clearance, every,
+                    required_clearance, None)
+
+
+def _checked(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray, joints: np.ndarray, obstacle_margin,
+             joint_margin: float, unit_clearance: float, every: int, required_clearance,
+             worth: Callable[[np.ndarray], np.ndarray] | None) -> tuple[np.ndarray, int]:
+    """:func:`check_chain`, with the second check limited to the soft failures ``worth`` selects.
+
+    ``worth`` maps indices of motions (M,) to a mask (M,); None selects all.
+    """
+    n_units = model.vehicle.n_units
+    margin = np.broadcast_to(np.asarray(obstacle_margin, float), (n_units,))
+    required = None if required_clearance is None else np.broadcast_to(
+        np.asarray(required_clearance, float) + _ROUNDING_SLACK, (n_units,))
+    if required is not None and not np.any(margin > required):
+        required = None
+    fail, exact_checks, soft = _first_failures(model, grid, world, poses, joints, margin, joint_margin,
+                                               unit_clearance, every, required)
+    redo = np.flatnonzero(soft)
+    if redo.size and worth is not None:
+        redo = redo[np.asarray(worth(redo), bool)]
+    if redo.size:
+        assert required is not None  # soft failures exist only against a required clearance
+        again, more, _ = _first_failures(model, grid, world, poses[redo], joints[redo], required, joint_margin,
+                                         unit_clearance, 1, None)
+        fail[redo] = again
+        exact_checks += more
+    return fail, exact_checks
+
+
+def _first_failures(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray, joints: np.ndarray,
+                    margin: np.ndarray, joint_margin: float, unit_clearance: float, every: int,
+                    hard_below: np.ndarray | None) -> tuple[np.ndarray, int, np.ndarray]:
+    """:func:`check_chain`'s one pass at per-unit ``margin`` (m).
+
+    Returns the first failing nodes, the fcl count, and which failed
+    motions failed only softly: on clearances, none certain, no exact
+    distance below ``hard_below`` (m, per unit; None: no motion is soft).
+    """
     vehicle = model.vehicle
     P, K = poses.shape[:2]
     fail = np.full(P, K, dtype=np.intp)
+    soft = np.zeros(P, bool)
 
     def first(bad: np.ndarray) -> np.ndarray:  # (P, k) -> first True index or k
         return np.where(bad.any(axis=1), np.argmax(bad, axis=1), bad.shape[1])
@@ -236,9 +287,10 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     fail_full = fail
     fail = np.searchsorted(sub, fail_full)  # in terms of the sub-sampled nodes
     Ks = len(sub)
-    alive = np.flatnonzero(fail > 0)
+    # a joint failure anywhere fails the motion whatever the obstacle margin: then it is not soft
+    alive = np.flatnonzero(fail_full == K) if hard_below is not None else np.flatnonzero(fail > 0)
     if not alive.size:
-        return fail_full, 0
+        return fail_full, 0, soft
     pa = poses[alive][:, sub]
     res = grid.resolution
     diag = res * math.sqrt(2.0)
@@ -248,7 +300,7 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     # centre c (the field is 1-Lipschitz between cell centres), so a centre this clear clears
     # every covering circle, and the circles are looked up only for the units it leaves open
     centre_field = grid.distance_at(centres)  # (A, Ks, units)
-    open_unit = centre_field <= model.reach + (2.0 * diag + obstacle_margin + 2.0 * _ROUNDING_SLACK)
+    open_unit = centre_field <= model.reach + (2.0 * diag + margin + 2.0 * _ROUNDING_SLACK)
     bound = np.ones(centre_field.shape)
     certain = np.zeros(centre_field.shape, bool)
     if open_unit.any():
@@ -265,7 +317,7 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
             points[..., 0] = sel[:, 0:1] + off * np.cos(sel[:, 2:3])
             points[..., 1] = sel[:, 1:2] + off * np.sin(sel[:, 2:3])
             field = grid.distance_at(points)  # (M, circles of u)
-            margin_c = field - (model.circle_radius[lo:hi] + diag + obstacle_margin + _ROUNDING_SLACK)
+            margin_c = field - (model.circle_radius[lo:hi] + diag + margin[u] + _ROUNDING_SLACK)
             bound[ia, ik, u] = margin_c.min(axis=-1)
             # an obstacle certainly within the disc inscribed in the body around a circle centre:
             # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
@@ -285,6 +337,7 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
                 hit = d < unit_clearance if unit_clearance > 0 else d <= 0.0
                 bad_obstacle[ka[0][hit], ka[1][hit]] = True
     fail_alive = np.minimum(fail[alive], first(bad_obstacle))
+    hard = np.asarray(bad_obstacle.any(axis=1))
     exact_checks = 0
     # exact distances only where the bound is undecided, before the first certain failure
     und = undecided & (np.arange(Ks)[None, :, None] < fail_alive[:, None, None])
@@ -303,14 +356,18 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
                 d = world.distance(centres[i, k, u], pa[i, k, u, 2], body.half_length, body.half_width,
                                    signed=False).distance
                 exact_checks += int(sel.sum())
-                bad = d <= obstacle_margin
+                bad = d <= margin[u]
                 exact_bad[i[bad], k[bad]] = True
+                if hard_below is not None:
+                    hard[i[d < hard_below[u] - 2.0 * _ROUNDING_SLACK]] = True
             fail_alive = np.minimum(fail_alive, first(exact_bad))
     # back to full node indices: a failure at sub-node j is at node sub[j]
     fail_sub = np.where(fail_alive < Ks, sub[np.minimum(fail_alive, Ks - 1)], K)
     fail_full = fail_full.copy()
     fail_full[alive] = np.minimum(fail_full[alive], fail_sub)
-    return fail_full, exact_checks
+    if hard_below is not None:
+        soft[alive] = (fail_sub < K) & ~hard
+    return fail_full, exact_checks, soft
 
 
 def _body_centres(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
@@ -321,8 +378,9 @@ def _body_centres(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
 
 def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvature: np.ndarray,
             direction: np.ndarray, length: float, step: float, *, world=None,
-            obstacle_margin: float = 0.0, joint_margin: float = 0.0, unit_clearance: float = 0.0,
-            check_every: int = 1) -> RolloutResult:
+            obstacle_margin=0.0, joint_margin: float = 0.0, unit_clearance: float = 0.0,
+            check_every: int = 1, required_clearance=None,
+            recheck: Callable[[np.ndarray], np.ndarray] | None = None) -> RolloutResult:
     """Simulate and check ``P`` constant-curvature primitives from ``P`` chain states.
 
     Parameters
@@ -341,10 +399,14 @@ def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvatur
         Largest node spacing (m).
     world : ObstacleWorld, optional
         For exact distances where the bound is undecided.
-    obstacle_margin, joint_margin, unit_clearance : float
+    obstacle_margin, joint_margin, unit_clearance, required_clearance
         See :func:`check_chain`.
     check_every : int
         Check obstacles at every k-th node (and the last); joints at every node.
+    recheck : callable, optional
+        With ``required_clearance``: maps the final chain states (M, 3 + n) of
+        primitives that failed only on the margin to a mask (M,) of those
+        worth the second check (default all); the others stay failed.
 
     Returns
     -------
@@ -374,7 +436,8 @@ def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvatur
     b = np.broadcast_to(d * kappa, (P, K + 1))
     joints = _joint_chain(vehicle, a, b, h, states[:, 3:])
     return _judged(model, grid, world, vehicle, tractor, joints, obstacle_margin=obstacle_margin,
-                   joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every)
+                   joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
+                   required_clearance=required_clearance, recheck=recheck)
 
 
 def trailer_steering(vehicle: Vehicle, theta, kappa_t, gamma: float, *, clip: float | None = None):
@@ -406,9 +469,10 @@ def max_trailer_curvature(vehicle: Vehicle) -> float:
 
 
 def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, kappa_t: np.ndarray,
-                    length: float, step: float, gamma: float, *, world=None, obstacle_margin: float = 0.0,
+                    length: float, step: float, gamma: float, *, world=None, obstacle_margin=0.0,
                     joint_margin: float = 0.0, unit_clearance: float = 0.0,
-                    check_every: int = 1) -> tuple[RolloutResult, np.ndarray]:
+                    check_every: int = 1, required_clearance=None,
+                    recheck: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[RolloutResult, np.ndarray]:
     """Reverse primitives that steer the trailer of a one-trailer chain (:func:`trailer_steering`).
 
     Each of the ``K = ceil(length / step)`` steps drives the tractor at the
@@ -473,21 +537,22 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
         phi = phi + 2.0 * half
         tractor[:, k + 1, 0], tractor[:, k + 1, 1], tractor[:, k + 1, 2] = x, y, phi
     return _judged(model, grid, world, vehicle, tractor, joints, obstacle_margin=obstacle_margin,
-                   joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every), curv
+                   joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
+                   required_clearance=required_clearance, recheck=recheck), curv
 
 
 def _judged(model, grid, world, vehicle, tractor, joints, *, obstacle_margin, joint_margin, unit_clearance,
-            check_every) -> RolloutResult:
+            check_every, required_clearance, recheck) -> RolloutResult:
     """Every unit's poses from the tractor's and the joints' rollouts, checked; the result of a batch.
 
     ``tractor`` is (P, K+1, 3), ``joints`` (P, K+1, n); a primitive passes when no node 1..K fails.
     """
     K = tractor.shape[1] - 1
     poses = unit_poses(vehicle, tractor, joints)
-    first_fail, exact = check_chain(model, grid, world, poses[:, 1:], joints[:, 1:],
-                                    obstacle_margin=obstacle_margin, joint_margin=joint_margin,
-                                    unit_clearance=unit_clearance, every=check_every)
+    end = np.concatenate([tractor[:, -1], joints[:, -1]], axis=1)
+    worth = None if recheck is None else (lambda idx: recheck(end[idx]))
+    first_fail, exact = _checked(model, grid, world, poses[:, 1:], joints[:, 1:], obstacle_margin, joint_margin,
+                                 unit_clearance, check_every, required_clearance, worth)
     ok = first_fail == K
     fail_node = np.where(ok, K + 1, first_fail + 1)
-    end = np.concatenate([tractor[:, -1], joints[:, -1]], axis=1)
     return RolloutResult(ok=ok, end=end, end_poses=poses[:, -1], fail_node=fail_node, exact_checks=exact)

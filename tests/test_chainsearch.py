@@ -286,3 +286,35 @@ def test_coarse_pass_that_exhausts_hands_over_to_the_fine_primitives():
     assert fine.status is SearchStatus.EXHAUSTED and both.status is SearchStatus.EXHAUSTED
     assert f"{vehicle.total_length:.2f} m primitives exhausted" in both.reason
     assert both.expansions > fine.expansions  # the counters add both passes
+
+
+def test_a_start_closer_than_the_search_margin_but_clear_enough_still_expands():
+    """The start chain keeps 0.12 m from a wall, 0.10 m is required: the search must leave it (issue 9)."""
+    vehicle = agv_with_cart()
+    v = np.zeros((100, 280), np.int8)
+    v[50:, :120] = 100  # a wall along x < 6 m, its face y = 2.5 m: the 0.7 m wide chain on y = 2.03 m keeps 0.12 m
+    grid = OccupancyGrid(v, RES)
+    r = search_chain(grid, vehicle, Pose(3.0, 2.03, 0.0), None, GoalSpec(0, Pose(11.0, 3.0, 0.0), 0.15,
+                                                                        math.radians(3)),
+                     gamma=0.95, allow_reverse=False, step=0.025, obstacle_clearance=0.10,
+                     options=SearchOptions(max_expansions=3000))
+    assert r.status is SearchStatus.FOUND, r.reason
+    assert r.expansions > 1
+    fine = verify(vehicle, grid, r.path, VerifyOptions(step=0.01, obstacle_clearance=0.10))
+    assert fine.passed, fine.summary()
+
+
+@pytest.mark.parametrize("goal,unit", [(Pose(41.0, 45.4, -math.pi / 2), 1), (Pose(41.0, 38.1, -math.pi / 2), 0)])
+def test_yard_start_whose_trailer_keeps_less_than_the_search_margin_is_not_exhausted(goal, unit):
+    """Issue 9's start (20, 25, 0): its trailer keeps 0.125 m, the sub-sampled check 0.18 m. It was "exhausted
+    after 1 expansion"; now every primitive the margin alone rejected is checked again at every node."""
+    from planner.maps import load_map
+    from planner.steering import steering_limit
+
+    grid = load_map(ROOT / "maps" / "yard.yaml")
+    vehicle = load_vehicle("semitrailer")
+    radius = 1.05 / steering_limit(vehicle).gamma_max
+    r = search_chain(grid, vehicle, Pose(20.0, 25.0, 0.0), None, GoalSpec(unit, goal, 0.15, math.radians(3.0)),
+                     gamma=1.0 / radius, allow_reverse=True, step=VerifyOptions().resolved_step(grid),
+                     shot_radius=radius, obstacle_clearance=0.10, options=SearchOptions(max_expansions=60))
+    assert r.status is SearchStatus.EXPANSION_LIMIT, r.reason

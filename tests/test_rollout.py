@@ -132,3 +132,42 @@ def test_rollout_rejects_at_the_first_failing_node():
     out = rollout(model, grid, np.array([[1.0, 5.0, math.pi, 0.0, 0.0]]), np.zeros(1), np.ones(1), 2.0, 0.05,
                   world=world)
     assert not out.ok[0]
+
+
+def _wall_corridor():
+    """14 m x 5 m at 5 cm, a wall from y = 2.5 m: 0.12 m from the side of a 0.7 m wide chain on y = 2.03 m."""
+    values = np.zeros((100, 280), np.int8)
+    values[50:, :] = 100
+    return OccupancyGrid(values, 0.05)
+
+
+def _cart():
+    return Vehicle("agv-cart", Tractor(Body(0.8, 0.3, 0.7), 0.3, 1.0),
+                   (Trailer(1.0, math.radians(80), Body(0.3, 0.6, 0.7), 0.0),))
+
+
+def test_a_margin_that_only_covers_the_subsampling_never_rejects_what_verification_passes():
+    """Issue 9's false "no": a unit 0.12 m from a wall, 0.10 m required, the sub-sampled check keeps 0.1475 m."""
+    from planner.verification import VerifyOptions, verify
+
+    vehicle, grid = _cart(), _wall_corridor()
+    world = ObstacleWorld(grid)
+    model = chain_model(vehicle, grid.resolution)
+    start = np.array([[3.0, 2.03, 0.0, 0.0]])
+    margin = 0.10 + 0.75 * 0.05 + 0.01  # the search's: required + 3/4 of the checked spacing + 1 cm
+    args = (model, grid, start, np.zeros(1), np.ones(1), 1.0, 0.025)
+    assert not rollout(*args, world=world, obstacle_margin=margin, check_every=2).ok[0]
+    assert rollout(*args, world=world, obstacle_margin=margin, check_every=2, required_clearance=0.10).ok[0]
+    # a real shortfall stays a failure, and the second check is told which ones to skip
+    assert not rollout(*args, world=world, obstacle_margin=margin + 0.05, check_every=2,
+                       required_clearance=0.13).ok[0]
+    skipped = rollout(*args, world=world, obstacle_margin=margin, check_every=2, required_clearance=0.10,
+                      recheck=lambda ends: np.zeros(len(ends), bool))
+    assert not skipped.ok[0]
+    # per-unit clearances: the tractor may keep less than the cart
+    assert rollout(*args, world=world, obstacle_margin=np.array([0.05, 0.2]), check_every=2,
+                   required_clearance=np.array([0.05, 0.10])).ok[0]
+    # and verification agrees at the same nodes
+    path = TractorPath(Pose(3.0, 2.03, 0.0), (Segment(0.0, 1, 1.0),))
+    assert verify(vehicle, grid, path, VerifyOptions(step=0.025, obstacle_clearance=0.10), world=world).passed
+    assert not verify(vehicle, grid, path, VerifyOptions(step=0.025, obstacle_clearance=0.13), world=world).passed
