@@ -52,6 +52,14 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   one-trailer chain that may reverse, the best new child lined up in front of the goal (the trailer
   within 45° of the goal heading, inside a cone ahead of it) also tries a
   reversing dock shot (:func:`reverse_dock_shot`).
+* Set-up shots (such a chain only): a dock shot works from a chain lined up
+  in front of the bay, which a search from far away reaches late (issue 9's
+  bay 5 from (20, 25): 1549 expansions). Every second batch, the best node
+  tries a forward Dubins curve to each clear :func:`setup_poses` pose not
+  yet reached (where a driver starts reversing in: pulled past the bay, the
+  chain straight and square to it; ``SearchOptions.setups``), at most
+  ``setup_tries`` times each; a curve the whole chain passes adds its end as
+  an ordinary node, from which the search goes on (bay 5: 213 expansions).
 
 Completeness for the resolution
 -------------------------------
@@ -109,6 +117,7 @@ from .rollout import (
     rollout,
     steered_rollout,
     trailer_steering,
+    unit_poses,
 )
 from .vehicle import Vehicle
 
@@ -121,6 +130,7 @@ __all__ = [
     "goal_reachability",
     "passable_distance",
     "search_chain",
+    "setup_poses",
     "straight_chain_tractor_pose",
 ]
 
@@ -161,6 +171,11 @@ class SearchOptions:
         For a one-trailer chain, reverse primitives steer the trailer at
         ``curvatures`` evenly spaced trailer curvatures
         (:func:`planner.rollout.steered_rollout`) instead of holding a tractor curvature.
+    setups : tuple of (depth, offset)
+        Set-up poses for a reversing dock (:func:`setup_poses`), as fractions
+        of the vehicle's length; () turns set-up shots off.
+    setup_tries : int
+        Forward shots to each set-up pose at most (>= 1).
     """
 
     xy_resolution: float = 0.5
@@ -178,6 +193,9 @@ class SearchOptions:
     steer_reverse: bool = True
     coarse_fraction: float = 0.25
     coarse_share: float = 0.75
+    setups: tuple[tuple[float, float], ...] = ((0.0, 0.45), (0.0, 0.75), (0.0, 1.05),
+                                               (0.25, 0.45), (0.25, 0.75), (0.25, 1.05))
+    setup_tries: int = 10
 
     def __post_init__(self):
         for name in ("xy_resolution", "yaw_resolution", "joint_resolution"):
@@ -199,6 +217,10 @@ class SearchOptions:
             raise ConfigError("coarse_fraction", self.coarse_fraction, "must be a number >= 0 (0: no coarse pass)")
         if not (math.isfinite(self.coarse_share) and 0.0 < self.coarse_share < 1.0):
             raise ConfigError("coarse_share", self.coarse_share, "must be a number between 0 and 1 (exclusive)")
+        if not (isinstance(self.setup_tries, int) and self.setup_tries >= 1):
+            raise ConfigError("setup_tries", self.setup_tries, "must be an integer >= 1")
+        if not all(len(p) == 2 and all(math.isfinite(v) and v >= 0.0 for v in p) for p in self.setups):
+            raise ConfigError("setups", self.setups, "must be (depth, offset) pairs of numbers >= 0")
         if not (isinstance(self.batch, int) and self.batch >= 1):
             raise ConfigError("batch", self.batch, "must be an integer >= 1")
         if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
@@ -254,6 +276,34 @@ def straight_chain_tractor_pose(vehicle: Vehicle, unit: int, pose: Pose) -> Pose
     """The tractor pose that puts ``unit``'s axle at ``pose`` with every joint straight."""
     ahead = float(np.sum(vehicle.hitch_offsets[:unit] + vehicle.tongues[:unit]))
     return Pose(pose.x + ahead * math.cos(pose.yaw), pose.y + ahead * math.sin(pose.yaw), pose.yaw)
+
+
+def setup_poses(vehicle: Vehicle, unit: int, pose: Pose, fractions) -> list[Pose]:
+    """Tractor poses from which a driver reverses a chain into a bay: pulled past it, straight, square to it.
+
+    ``pose`` is unit ``unit``'s goal in the bay, heading out of it. For each
+    ``(depth, offset)`` in ``fractions`` (fractions of the vehicle's length
+    L), the tractor stands ``depth L`` further out than the straight chain's
+    tractor at the goal and ``offset L`` to either side, heading away from
+    the bay's axis: the two poses (m, rad) per pair, left side first.
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> [(round(p.x, 2), round(p.y, 2)) for p in setup_poses(load_vehicle("semitrailer"), 1,
+    ...                                                       Pose(41.0, 45.4, -math.pi / 2), [(0.25, 0.6)])]
+    [(50.9, 33.88), (31.1, 33.88)]
+    """
+    L = vehicle.total_length
+    at = straight_chain_tractor_pose(vehicle, unit, pose)
+    ca, sa = math.cos(pose.yaw), math.sin(pose.yaw)
+    out = []
+    for depth, offset in fractions:
+        for side in (1.0, -1.0):
+            out.append(Pose(at.x + depth * L * ca - side * offset * L * sa,
+                            at.y + depth * L * sa + side * offset * L * ca,
+                            float(_wrap(pose.yaw + side * math.pi / 2))))
+    return out
 
 
 def _wrap(a):
@@ -447,8 +497,6 @@ def goal_reachability(grid: OccupancyGrid, vehicle: Vehicle, start: Pose, start_
     >>> r.reachable
     False
     """
-    from .rollout import unit_poses
-
     n = vehicle.n_trailers
     theta0 = np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n)
     body = vehicle.bodies[unit]
@@ -706,6 +754,19 @@ def _search_once(
                 & (np.abs(_wrap(last[:, 2] - dock.yaw)) <= math.radians(45.0))
                 & (np.abs(joints[:, -1]) <= math.radians(30.0)))
 
+    # set-up shots: forward curves to where a driver would start reversing into the bay; the
+    # straight chain there must be clear (checked once, at the clearance verification requires)
+    setups: list[Pose] = []
+    if dock is not None and o.setups:
+        cands = setup_poses(vehicle, gu, gpose, o.setups)
+        st = np.array([[c.x, c.y, c.yaw] + [0.0] * n for c in cands])
+        fail, _ = check_chain(model, grid, world, unit_poses(vehicle, st[:, :3], st[:, 3:])[:, None],
+                              st[:, None, 3:], obstacle_margin=required, joint_margin=joint_margin,
+                              unit_clearance=unit_clearance)
+        setups = [c for c, f in zip(cands, fail) if f == 1]
+    setup_tries = [0] * len(setups)
+    setup_metric = CurveMetric(shot_radius or 1.0 / gamma, False)
+
     def heuristic(poses_u: np.ndarray) -> np.ndarray:
         return o.heuristic_weight * np.maximum(metric.distances(poses_u, gpose) / scale,
                                                dijkstra(centres_of(poses_u)))
@@ -717,7 +778,6 @@ def _search_once(
             ok &= np.all(np.abs(joints) <= goal.align_tolerance, axis=1)
         return ok
 
-    from .rollout import unit_poses
     root_state = np.concatenate([[start.x, start.y, start.yaw], theta0])
     root_poses = unit_poses(vehicle, root_state[None, :3], root_state[None, 3:])[0]
     h0 = heuristic(root_poses[None, gu])[0]
@@ -790,6 +850,42 @@ def _search_once(
         open_ = np.array([k not in closed for k in key_of(ends)], bool)
         return open_ | at_goal(unit_poses(vehicle, ends[:, :3], ends[:, 3:])[:, gu], ends[:, 3:])
 
+    def setup_shots(node: int, seq: int) -> int:
+        """Forward Dubins curves from ``node`` to every set-up pose not yet reached; those that pass are nodes."""
+        nonlocal shots, exact_checks
+        st = states[node]
+        here = Pose(float(st[0]), float(st[1]), float(st[2]))
+        for j in [j for j, t in enumerate(setup_tries) if 0 <= t < o.setup_tries]:
+            setup_tries[j] += 1
+            shots += 1
+            segs = setup_metric.segments(here, setups[j])
+            if not segs:
+                continue
+            traj = simulate(vehicle, TractorPath(here, segs), step=step, initial_joint_angles=st[3:])
+            fail, ex = check_chain(model, grid, world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
+                                   obstacle_margin=margin, joint_margin=joint_margin,
+                                   unit_clearance=unit_clearance, every=every, required_clearance=required)
+            exact_checks += ex
+            if fail[0] != len(traj.s) - 1:
+                continue
+            setup_tries[j] = -1  # reached: the search goes on from there
+            end = np.concatenate([traj.poses[-1, 0], traj.joint_angles[-1]])
+            k = key_of(end[None])[0]
+            g = g_cost[node] + sum(sg.length * (1.0 + o.steer_cost * abs(sg.curvature) / gamma) for sg in segs) \
+                + (o.switch_cost if node_dir[node] < 0 else 0.0)
+            hv = float(heuristic(traj.poses[-1:, gu])[0])
+            if k in closed or best_g.get(k, math.inf) <= g or not math.isfinite(hv):
+                continue
+            best_g[k] = g
+            states.append(end)
+            parent.append(node)
+            motion.append(tuple((sg.curvature, sg.direction, sg.length) for sg in segs))
+            node_dir.append(1.0)
+            g_cost.append(g)
+            heapq.heappush(heap, (g + hv, seq, len(states) - 1, k))
+            seq += 1
+        return seq
+
     while heap:
         if o.max_expansions is not None and expansions >= o.max_expansions:
             return done(SearchStatus.EXPANSION_LIMIT,
@@ -823,6 +919,8 @@ def _search_once(
             if segs is not None:
                 return done(SearchStatus.FOUND, f"found after {expansions} expansions (analytic shot)",
                             path_to(best, segs))
+        if setups and batches % 2 == 0:
+            seq = setup_shots(best, seq)
         src = np.array([states[b] for b in batch])
         B = len(batch)
         out = rollout(model, grid, np.repeat(src, n_prim, axis=0), np.tile(prim_k, B), np.tile(prim_d, B),

@@ -318,3 +318,28 @@ def test_yard_start_whose_trailer_keeps_less_than_the_search_margin_is_not_exhau
                      gamma=1.0 / radius, allow_reverse=True, step=VerifyOptions().resolved_step(grid),
                      shot_radius=radius, obstacle_clearance=0.10, options=SearchOptions(max_expansions=60))
     assert r.status is SearchStatus.EXPANSION_LIMIT, r.reason
+
+
+def test_semitrailer_docks_from_issue_9s_start_through_a_set_up_pose():
+    """Bay 5 from (20, 25, 0): a forward curve to a set-up pose (pulled past the bay, the chain straight) lets
+    the search dock within a few hundred expansions (213 measured); without set-up shots 400 are not enough."""
+    from planner.maps import load_map
+    from planner.steering import steering_limit
+
+    grid = load_map(ROOT / "maps" / "yard.yaml")
+    vehicle = load_vehicle("semitrailer")
+    start, goal = Pose(20.0, 25.0, 0.0), Pose(41.0, 45.4, -math.pi / 2)
+    request = PlanRequest(start=start, goal=goal, goal_unit="last", allow_reverse=True, time_limit=300.0,
+                          max_iterations=2000, max_attempts=2, max_expansions=400)
+    result = plan(grid, vehicle, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain"
+    fine = _reverified(vehicle, grid, result)
+    axle = fine.trajectory.poses[-1, 1]
+    assert math.hypot(axle[0] - goal.x, axle[1] - goal.y) <= 0.15 + 1e-9
+    radius = request.radius_margin / steering_limit(vehicle).gamma_max
+    without = search_chain(grid, vehicle, start, None, GoalSpec(1, goal, 0.15, math.radians(3.0)),
+                           gamma=1.0 / radius, allow_reverse=True, step=VerifyOptions().resolved_step(grid),
+                           shot_radius=radius, obstacle_clearance=0.10,
+                           options=SearchOptions(max_expansions=400, setups=()))
+    assert without.status is SearchStatus.EXPANSION_LIMIT
