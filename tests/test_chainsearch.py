@@ -235,6 +235,32 @@ def test_cli_docks_the_cart_with_goal_unit_last_and_start_joints(tmp_path, capsy
     assert data["chain"]["joint_angles"][0][0] == pytest.approx(math.radians(4), abs=1e-9)
 
 
+def _yard_dock(start: Pose, goal: Pose, cap: int, **options):
+    """plan() docking the semitrailer's trailer at ``goal`` (stage 2 within ``cap`` expansions), checked at 1 cm,
+    and search_chain alone on the same query with ``options`` changed."""
+    from planner.maps import load_map
+    from planner.steering import steering_limit
+
+    grid = load_map(ROOT / "maps" / "yard.yaml")
+    vehicle = load_vehicle("semitrailer")
+    request = PlanRequest(start=start, goal=goal, goal_unit="last", allow_reverse=True, time_limit=300.0,
+                          max_iterations=2000, max_attempts=2, max_expansions=cap)
+    result = plan(grid, vehicle, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain"
+    assert result.statistics.expansions <= cap
+    report = _reverified(vehicle, grid, result)
+    axle = report.trajectory.poses[-1, 1]
+    assert math.hypot(axle[0] - goal.x, axle[1] - goal.y) <= 0.15 + 1e-9
+    assert abs((axle[2] - goal.yaw + math.pi) % (2 * math.pi) - math.pi) <= math.radians(3.0) + 1e-9
+    assert any(s.direction < 0 for s in result.path.segments)  # it reverses in
+    radius = request.radius_margin / steering_limit(vehicle).gamma_max
+    return search_chain(grid, vehicle, start, None, GoalSpec(1, goal, 0.15, math.radians(3.0)),
+                        gamma=1.0 / radius, allow_reverse=True, step=VerifyOptions().resolved_step(grid),
+                        shot_radius=radius, obstacle_clearance=0.10,
+                        options=SearchOptions(max_expansions=cap, **options))
+
+
 def test_semitrailer_reverses_into_a_yard_bay_within_a_few_hundred_expansions():
     """Issue 9's yard manoeuvre: the 16.5 m semitrailer backs its trailer into bay 3 (goal on the trailer).
 
@@ -243,29 +269,7 @@ def test_semitrailer_reverses_into_a_yard_bay_within_a_few_hundred_expansions():
     within a few hundred expansions (81 measured), where the fine primitives
     alone do not.
     """
-    from planner.maps import load_map
-    from planner.steering import steering_limit
-
-    grid = load_map(ROOT / "maps" / "yard.yaml")
-    vehicle = load_vehicle("semitrailer")
-    start, goal = Pose(39.0, 34.0, 0.0), Pose(29.0, 45.4, -math.pi / 2)
-    request = PlanRequest(start=start, goal=goal, goal_unit="last", allow_reverse=True, time_limit=300.0,
-                          max_iterations=2000, max_attempts=2, max_expansions=600)
-    result = plan(grid, vehicle, request)
-    assert result.status is PlanStatus.SUCCESS, result.reason
-    assert result.statistics.stage == "chain"
-    assert result.statistics.expansions <= 600
-    report = verify(vehicle, grid, result.path, VerifyOptions(step=0.01))
-    assert report.passed
-    axle = report.trajectory.poses[-1, 1]
-    assert math.hypot(axle[0] - goal.x, axle[1] - goal.y) <= 0.15 + 1e-9
-    assert abs((axle[2] - goal.yaw + math.pi) % (2 * math.pi) - math.pi) <= math.radians(3.0) + 1e-9
-    assert any(s.direction < 0 for s in result.path.segments)  # it reverses in
-    # the same cap with the fine primitives only does not get there
-    radius = request.radius_margin / steering_limit(vehicle).gamma_max
-    fine = search_chain(grid, vehicle, start, None, GoalSpec(1, goal, 0.15, math.radians(3.0)),
-                        gamma=1.0 / radius, allow_reverse=True, step=VerifyOptions().resolved_step(grid),
-                        shot_radius=radius, options=SearchOptions(max_expansions=600, coarse_fraction=0.0))
+    fine = _yard_dock(Pose(39.0, 34.0, 0.0), Pose(29.0, 45.4, -math.pi / 2), 600, coarse_fraction=0.0)
     assert fine.status is SearchStatus.EXPANSION_LIMIT
 
 
@@ -323,23 +327,5 @@ def test_yard_start_whose_trailer_keeps_less_than_the_search_margin_is_not_exhau
 def test_semitrailer_docks_from_issue_9s_start_through_a_set_up_pose():
     """Bay 5 from (20, 25, 0): a forward curve to a set-up pose (pulled past the bay, the chain straight) lets
     the search dock within a few hundred expansions (213 measured); without set-up shots 400 are not enough."""
-    from planner.maps import load_map
-    from planner.steering import steering_limit
-
-    grid = load_map(ROOT / "maps" / "yard.yaml")
-    vehicle = load_vehicle("semitrailer")
-    start, goal = Pose(20.0, 25.0, 0.0), Pose(41.0, 45.4, -math.pi / 2)
-    request = PlanRequest(start=start, goal=goal, goal_unit="last", allow_reverse=True, time_limit=300.0,
-                          max_iterations=2000, max_attempts=2, max_expansions=400)
-    result = plan(grid, vehicle, request)
-    assert result.status is PlanStatus.SUCCESS, result.reason
-    assert result.statistics.stage == "chain"
-    fine = _reverified(vehicle, grid, result)
-    axle = fine.trajectory.poses[-1, 1]
-    assert math.hypot(axle[0] - goal.x, axle[1] - goal.y) <= 0.15 + 1e-9
-    radius = request.radius_margin / steering_limit(vehicle).gamma_max
-    without = search_chain(grid, vehicle, start, None, GoalSpec(1, goal, 0.15, math.radians(3.0)),
-                           gamma=1.0 / radius, allow_reverse=True, step=VerifyOptions().resolved_step(grid),
-                           shot_radius=radius, obstacle_clearance=0.10,
-                           options=SearchOptions(max_expansions=400, setups=()))
+    without = _yard_dock(Pose(20.0, 25.0, 0.0), Pose(41.0, 45.4, -math.pi / 2), 400, setups=())
     assert without.status is SearchStatus.EXPANSION_LIMIT
