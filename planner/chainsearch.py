@@ -102,13 +102,14 @@ import heapq
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from .errors import ConfigError
 from .kinematics import simulate, steady_curvatures
 from .maps import OccupancyGrid
-from .path import Pose, Segment, TractorPath
+from .path import Pose, Segment, TractorPath, merge_pieces
 from .rollout import (
     ChainModel,
     chain_model,
@@ -501,12 +502,9 @@ def goal_reachability(grid: OccupancyGrid, vehicle: Vehicle, start: Pose, start_
     theta0 = np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n)
     body = vehicle.bodies[unit]
     inscribed = min(body.half_width, body.half_length)
-    centre = np.array([goal.x + body.center_offset * math.cos(goal.yaw),
-                       goal.y + body.center_offset * math.sin(goal.yaw)])
-    lookup = passable_distance(grid, centre, inscribed, cell)
+    lookup = _goal_distance(grid, vehicle, unit, goal, cell)
     now = unit_poses(vehicle, np.array([start.x, start.y, start.yaw]), theta0)[unit]
-    here = now[:2] + body.center_offset * np.array([math.cos(now[2]), math.sin(now[2])])
-    if math.isfinite(float(lookup(here[None])[0])):
+    if math.isfinite(float(lookup(_centres(body, now[None]))[0])):
         return Reachability(True, "", lookup)
     return Reachability(False, f"no path: the {_unit_name(unit)}'s body ({2 * inscribed:.2f} m wide) cannot get "
                         f"from its start to its goal at any resolution: obstacles cut them apart (2-D distance "
@@ -597,40 +595,39 @@ def search_chain(
     -------
     SearchResult
     """
+    import time
+
     if world is None:  # undecided bounds would fail: a "no" must not come from the cheap bound alone
         from .collision import ObstacleWorld
 
         world = ObstacleWorld(grid)
-    kw: dict = {"gamma": gamma, "allow_reverse": allow_reverse, "step": step, "world": world,
-                "shot_radius": shot_radius, "obstacle_clearance": obstacle_clearance,
-                "unit_clearance": unit_clearance, "remaining": remaining, "clock": clock,
-                "model": model or chain_model(vehicle, grid.resolution), "distance_to_goal": distance_to_goal}
+    n = vehicle.n_trailers
+    query = _Query(
+        grid, vehicle, start,
+        np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n), goal,
+        gamma=gamma, allow_reverse=allow_reverse, step=step, world=world, shot_radius=shot_radius,
+        obstacle_clearance=np.broadcast_to(np.asarray(obstacle_clearance, float), (vehicle.n_units,)),
+        unit_clearance=unit_clearance, remaining=remaining, clock=clock or time.perf_counter,
+        model=model or chain_model(vehicle, grid.resolution),
+        distance_to_goal=distance_to_goal or _goal_distance(grid, vehicle, goal.unit, goal.pose,
+                                                            options.xy_resolution))
     fine = _fine_primitive_length(options, gamma)
     coarse = options.coarse_fraction * vehicle.total_length
     if options.primitive_length is not None or coarse < 1.25 * fine:
-        return _search_once(grid, vehicle, start, start_joints, goal, options=options, **kw)
-    if distance_to_goal is None:  # one Dijkstra for both passes
-        body = vehicle.bodies[goal.unit]
-        g = goal.pose
-        kw["distance_to_goal"] = passable_distance(
-            grid, (g.x + body.center_offset * math.cos(g.yaw), g.y + body.center_offset * math.sin(g.yaw)),
-            min(body.half_width, body.half_length), options.xy_resolution)
+        return _search_once(query, options)
     # the coarse pass may miss what only fine motions reach without exhausting: it gets
     # coarse_share of the budget (time and max_expansions), the fine pass the rest
     cap = options.max_expansions
-    coarse_kw = dict(kw)
+    coarse_query = query
     if remaining is not None:
         keep = (1.0 - options.coarse_share) * remaining()
-        coarse_kw["remaining"] = lambda: remaining() - keep
-    first = _search_once(grid, vehicle, start, start_joints, goal,
-                         options=replace(options, primitive_length=coarse,
-                                         max_expansions=None if cap is None
-                                         else max(1, int(options.coarse_share * cap))), **coarse_kw)
+        coarse_query = replace(query, remaining=lambda: remaining() - keep)
+    first = _search_once(coarse_query, replace(options, primitive_length=coarse,
+                                               max_expansions=None if cap is None
+                                               else max(1, int(options.coarse_share * cap))))
     if first.status is SearchStatus.FOUND or first.status is SearchStatus.UNREACHABLE:
         return first
-    second = _search_once(grid, vehicle, start, start_joints, goal,
-                          options=replace(options, max_expansions=None if cap is None else cap - first.expansions),
-                          **kw)
+    second = _search_once(query, replace(options, max_expansions=None if cap is None else cap - first.expansions))
     how = "exhausted" if first.status is SearchStatus.EXHAUSTED else "stopped"
     passes = f"; before it, {coarse:.2f} m primitives {how} after {first.expansions} expansions"
     return replace(second, reason=second.reason + passes, expansions=first.expansions + second.expansions,
@@ -639,43 +636,56 @@ def search_chain(
                    exact_checks=first.exact_checks + second.exact_checks, elapsed=first.elapsed + second.elapsed)
 
 
+@dataclass(frozen=True)
+class _Query:
+    """What one query gives both passes of :func:`search_chain` (its parameters, resolved)."""
+
+    grid: OccupancyGrid
+    vehicle: Vehicle
+    start: Pose
+    start_joints: np.ndarray  # (n,) rad
+    goal: GoalSpec
+    gamma: float
+    allow_reverse: bool
+    step: float
+    world: Any
+    shot_radius: float | None
+    obstacle_clearance: np.ndarray  # (units,) m
+    unit_clearance: float
+    remaining: Callable[[], float] | None
+    clock: Callable[[], float]
+    model: ChainModel
+    distance_to_goal: Callable[[np.ndarray], np.ndarray]
+
+
+def _goal_distance(grid: OccupancyGrid, vehicle: Vehicle, unit: int, goal: Pose, cell: float):
+    """:func:`passable_distance` to the goal of ``unit``'s body centre, for a body that fits its inscribed disc."""
+    body = vehicle.bodies[unit]
+    return passable_distance(grid, _centres(body, goal.as_array()[None])[0], min(body.half_width, body.half_length),
+                             cell)
+
+
+def _centres(body, poses: np.ndarray) -> np.ndarray:
+    """Body centres (N, 2) of one unit at its axle poses (N, 3) (m)."""
+    return poses[:, :2] + body.center_offset * np.stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])], -1)
+
+
 def _fine_primitive_length(o: SearchOptions, gamma: float) -> float:
     """The default primitive length (m): 1.1 cell diagonals or one heading bin at gamma, the larger."""
     return o.primitive_length or max(1.1 * math.sqrt(2.0) * o.xy_resolution, o.yaw_resolution / gamma)
 
 
-def _search_once(
-    grid: OccupancyGrid,
-    vehicle: Vehicle,
-    start: Pose,
-    start_joints,
-    goal: GoalSpec,
-    *,
-    gamma: float,
-    allow_reverse: bool,
-    step: float,
-    options: SearchOptions = SearchOptions(),
-    world=None,
-    shot_radius: float | None = None,
-    obstacle_clearance: float | Sequence[float] = 0.0,
-    unit_clearance: float = 0.0,
-    remaining: Callable[[], float] | None = None,
-    clock: Callable[[], float] | None = None,
-    model: ChainModel | None = None,
-    distance_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
-) -> SearchResult:
+def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
     """One search at one primitive length (see :func:`search_chain`)."""
-    import time
-
     from .planning import CurveMetric
 
-    clock = clock or time.perf_counter
+    grid, vehicle, start, goal, model, world, step = q.grid, q.vehicle, q.start, q.goal, q.model, q.world, q.step
+    gamma, allow_reverse, unit_clearance, remaining, clock = q.gamma, q.allow_reverse, q.unit_clearance, \
+        q.remaining, q.clock
     t0 = clock()
     n = vehicle.n_trailers
-    model = model or chain_model(vehicle, grid.resolution)
-    o = options
     res_text = o.resolution_text()
-    theta0 = np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n)
+    theta0 = q.start_joints
     gu = int(goal.unit)
     gpose = goal.pose
     K = max(1, math.ceil(_fine_primitive_length(o, gamma) / step - 1e-9))
@@ -683,7 +693,7 @@ def _search_once(
     # obstacles are checked every ~cell; the margin covers a body point's motion in between
     every = max(1, math.floor(grid.resolution / step + 1e-9))
     spacing = every * step
-    required = np.broadcast_to(np.asarray(obstacle_clearance, float), (vehicle.n_units,))
+    required = q.obstacle_clearance
     margin = required + 0.75 * spacing + 0.01
     joint_margin = 1e-3
     kappas = np.linspace(-gamma, gamma, o.curvatures)
@@ -715,12 +725,7 @@ def _search_once(
     # --- heuristics, once per query
     body = vehicle.bodies[gu]
     inscribed = min(body.half_width, body.half_length)
-    g_centre = np.array([gpose.x + body.center_offset * math.cos(gpose.yaw),
-                         gpose.y + body.center_offset * math.sin(gpose.yaw)])
-    dijkstra = distance_to_goal or passable_distance(grid, g_centre, inscribed, o.xy_resolution)
-
-    def centres_of(poses_u):
-        return poses_u[:, :2] + body.center_offset * np.stack([np.cos(poses_u[:, 2]), np.sin(poses_u[:, 2])], -1)
+    dijkstra = q.distance_to_goal
 
     g_unit = steady_curvatures(vehicle, gamma)[gu]
     unit_radius = 1.0 / g_unit if (math.isfinite(g_unit) and g_unit > 0) else 0.05
@@ -729,7 +734,7 @@ def _search_once(
         unit_radius = max(unit_radius, 1.0 / max_trailer_curvature(vehicle))
     metric = CurveMetric(max(unit_radius, 0.05), allow_reverse)
     scale = _speed_ratio_bound(vehicle, gu, gamma)
-    shot_metric = CurveMetric(shot_radius or 1.0 / gamma, allow_reverse)
+    shot_metric = CurveMetric(q.shot_radius or 1.0 / gamma, allow_reverse)
     shot_target = straight_chain_tractor_pose(vehicle, gu, gpose)
     shot_range = o.shot_range if o.shot_range is not None else 3.0 * vehicle.total_length + 10.0
     # the last trailer's pose with the chain straight at the goal: what a reversing dock steers for
@@ -765,11 +770,11 @@ def _search_once(
                               unit_clearance=unit_clearance)
         setups = [c for c, f in zip(cands, fail) if f == 1]
     setup_tries = [0] * len(setups)
-    setup_metric = CurveMetric(shot_radius or 1.0 / gamma, False)
+    setup_metric = CurveMetric(q.shot_radius or 1.0 / gamma, False)
 
     def heuristic(poses_u: np.ndarray) -> np.ndarray:
         return o.heuristic_weight * np.maximum(metric.distances(poses_u, gpose) / scale,
-                                               dijkstra(centres_of(poses_u)))
+                                               dijkstra(_centres(body, poses_u)))
 
     def at_goal(poses_u: np.ndarray, joints: np.ndarray) -> np.ndarray:
         ok = (np.hypot(poses_u[:, 0] - gpose.x, poses_u[:, 1] - gpose.y) <= goal.position_tolerance) \
@@ -817,13 +822,7 @@ def _search_once(
             node = parent[node]
         segs.reverse()
         segs.extend((s.curvature, s.direction, s.length) for s in extra)
-        merged: list[list] = []
-        for k, d, u in segs:
-            if merged and merged[-1][0] == k and merged[-1][1] == d:
-                merged[-1][2] += u
-            else:
-                merged.append([k, d, u])
-        return TractorPath(start, tuple(Segment(k, d, u) for k, d, u in merged) or (Segment(0.0, 1, 0.0),))
+        return TractorPath.from_pieces(start, segs)
 
     def try_shot(node: int):
         st = states[node]
@@ -949,13 +948,7 @@ def _search_once(
             cost_all = np.concatenate([cost_all, np.tile(steer_cost, B)])
             hstep = length / curv.shape[1]
             for row in curv:
-                merged: list[list] = []
-                for c in row.tolist():
-                    if merged and merged[-1][0] == c:
-                        merged[-1][2] += hstep
-                    else:
-                        merged.append([c, -1, hstep])
-                segs_all.append(tuple((c, d, u) for c, d, u in merged))
+                segs_all.append(tuple(tuple(p) for p in merge_pieces((c, -1, hstep) for c in row.tolist())))
         good = np.flatnonzero(ok_all)
         if not good.size:
             continue

@@ -38,6 +38,7 @@ __all__ = [
     "arc_nodes",
     "TractorPath",
     "SampledPath",
+    "merge_pieces",
 ]
 
 
@@ -207,6 +208,23 @@ class PathNodes:
         return float(self.s[-1]) if len(self.s) else 0.0
 
 
+def merge_pieces(pieces) -> list[list]:
+    """Consecutive ``(curvature, direction, length)`` pieces of one curvature and direction joined (m).
+
+    Examples
+    --------
+    >>> merge_pieces([(0.1, 1, 1.0), (0.1, 1, 0.5), (0.1, -1, 2.0)])
+    [[0.1, 1, 1.5], [0.1, -1, 2.0]]
+    """
+    merged: list[list] = []
+    for k, d, u in pieces:
+        if merged and merged[-1][0] == k and merged[-1][1] == d:
+            merged[-1][2] += u
+        else:
+            merged.append([k, d, u])
+    return merged
+
+
 def nodes_from_arcs(starts, curvature, direction, lengths, step, s0=None) -> PathNodes:
     starts = np.asarray(starts, dtype=float).reshape(-1, 3)
     curvature = np.asarray(curvature, dtype=float)
@@ -323,6 +341,21 @@ class TractorPath:
             [s.length for s in segs],
             step,
         )
+
+    @classmethod
+    def from_pieces(cls, start: Pose, pieces) -> TractorPath:
+        """A path of ``(curvature, direction, length)`` pieces, joined by :func:`merge_pieces`.
+
+        Pieces of zero length left after joining are dropped; with none left
+        the path is one zero-length straight.
+
+        Examples
+        --------
+        >>> TractorPath.from_pieces(Pose(0, 0, 0), [(0.0, 1, 1.0), (0.0, 1, 2.0), (0.5, -1, 0.0)]).segments
+        (Segment(curvature=0.0, direction=1, length=3.0),)
+        """
+        segments = tuple(Segment(float(k), int(d), float(u)) for k, d, u in merge_pieces(pieces) if u > 0.0)
+        return cls(start, segments or (Segment(0.0, 1, 0.0),))
 
     def then(self, *segments: Segment) -> TractorPath:
         """This path followed by ``segments``.

@@ -22,7 +22,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from .path import Pose, Segment, TractorPath, arc_pose, wrap_angle
+from .path import Pose, TractorPath, arc_pose, merge_pieces, wrap_angle
 
 __all__ = ["SegmentRecovery", "path_from_states"]
 
@@ -195,7 +195,7 @@ class SegmentRecovery:
         rough: list[list] = []
         for sliver in (_COARSE_SLIVER, _FINE_SLIVER):
             pieces = self._bisect(pa, pb, total, sliver)
-            rough = _merge([p for p in pieces if p[0] is not None])
+            rough = merge_pieces([p for p in pieces if p[0] is not None])
             word = [(k, d) for k, d, _ in rough]
             fitted = _fit_lengths(pa, pb, word, [u for _, _, u in rough])
             if fitted is not None and self._deviation(fitted, total) <= _REPLAY_TOL:
@@ -208,7 +208,7 @@ class SegmentRecovery:
         k = self.k
         # nearly empty segments are where the word is unreliable: drop them, then
         # let a turn of either sense at either end take up the slack
-        core = _merge([list(p) for p in rough if p[2] >= _COARSE_SLIVER]) or rough
+        core = merge_pieces([list(p) for p in rough if p[2] >= _COARSE_SLIVER]) or rough
         for head in ((), (k,), (-k,)):
             for tail in ((), (k,), (-k,)):
                 w = ([(h, core[0][1]) for h in head] + [(kk, d) for kk, d, _ in core]
@@ -228,7 +228,7 @@ class SegmentRecovery:
                 if fallback:
                     fallback[-1][2] += u
                 continue
-            fallback = _merge(fallback + [[kk, d, u]])
+            fallback = merge_pieces(fallback + [[kk, d, u]])
         return fallback
 
 
@@ -252,16 +252,6 @@ def _merge_lengths(word, lengths):
     return out
 
 
-def _merge(pieces) -> list[list]:
-    merged: list[list] = []
-    for k, d, u in pieces:
-        if merged and merged[-1][0] == k and merged[-1][1] == d:
-            merged[-1][2] += u
-        else:
-            merged.append([k, d, u])
-    return merged
-
-
 def path_from_states(recovery: SegmentRecovery, start: Pose, states: Sequence[Pose3]) -> TractorPath:
     """The tractor path through ``states`` (``(x, y, yaw)`` tuples), edge by edge.
 
@@ -279,6 +269,4 @@ def path_from_states(recovery: SegmentRecovery, start: Pose, states: Sequence[Po
     pieces = []
     for pa, pb in zip(states, states[1:]):
         pieces.extend(recovery.segments(pa, pb))
-    merged = [s for s in _merge(pieces) if s[2] > 0.0]
-    segments = tuple(Segment(float(k), int(d), float(u)) for k, d, u in merged)
-    return TractorPath(start, segments or (Segment(0.0, 1, 0.0),))
+    return TractorPath.from_pieces(start, pieces)
