@@ -101,7 +101,7 @@ import enum
 import heapq
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -134,6 +134,11 @@ __all__ = [
     "setup_poses",
     "straight_chain_tractor_pose",
 ]
+
+
+def _ranged(default, low=None, high=None, *, low_open: bool = False, high_open: bool = False, whole: bool = False):
+    """A field whose range :class:`SearchOptions` checks with :mod:`planner.validate` (None too, if the default)."""
+    return field(default=default, metadata={"range": (low, high, low_open, high_open, whole)})
 
 
 @dataclass(frozen=True)
@@ -179,54 +184,45 @@ class SearchOptions:
         Forward shots to each set-up pose at most (>= 1).
     """
 
-    xy_resolution: float = 0.5
-    yaw_resolution: float = math.radians(7.5)
-    joint_resolution: float = math.radians(15.0)
-    curvatures: int = 5
-    primitive_length: float | None = None
-    reverse_cost: float = 1.5
-    steer_cost: float = 0.05
-    switch_cost: float = 2.0
-    heuristic_weight: float = 2.0
-    batch: int = 8
-    shot_range: float | None = None
-    max_expansions: int | None = None
+    xy_resolution: float = _ranged(0.5, 0.0, low_open=True)
+    yaw_resolution: float = _ranged(math.radians(7.5), 0.0, low_open=True)
+    joint_resolution: float = _ranged(math.radians(15.0), 0.0, low_open=True)
+    curvatures: int = _ranged(5, 3, whole=True)  # and odd: one straight primitive
+    primitive_length: float | None = _ranged(None, 0.0, low_open=True)
+    reverse_cost: float = _ranged(1.5, 1.0)
+    steer_cost: float = _ranged(0.05, 0.0)
+    switch_cost: float = _ranged(2.0, 0.0)
+    heuristic_weight: float = _ranged(2.0, 1.0)
+    batch: int = _ranged(8, 1, whole=True)
+    shot_range: float | None = _ranged(None, 0.0, low_open=True)
+    max_expansions: int | None = _ranged(None, 1, whole=True)
     steer_reverse: bool = True
-    coarse_fraction: float = 0.25
-    coarse_share: float = 0.75
+    coarse_fraction: float = _ranged(0.25, 0.0)
+    coarse_share: float = _ranged(0.75, 0.0, 1.0, low_open=True, high_open=True)
     setups: tuple[tuple[float, float], ...] = ((0.0, 0.45), (0.0, 0.75), (0.0, 1.05),
                                                (0.25, 0.45), (0.25, 0.75), (0.25, 1.05))
-    setup_tries: int = 10
+    setup_tries: int = _ranged(10, 1, whole=True)
 
     def __post_init__(self):
-        for name in ("xy_resolution", "yaw_resolution", "joint_resolution"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(name, value, "must be a positive number")
-        if not (isinstance(self.curvatures, int) and self.curvatures >= 3 and self.curvatures % 2 == 1):
-            raise ConfigError("curvatures", self.curvatures, "must be an odd integer >= 3")
-        if self.primitive_length is not None and not (math.isfinite(self.primitive_length)
-                                                      and self.primitive_length > 0):
-            raise ConfigError("primitive_length", self.primitive_length, "must be a positive number of metres")
-        for name in ("reverse_cost", "heuristic_weight"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 1.0):
-                raise ConfigError(name, getattr(self, name), "must be a number >= 1")
-        for name in ("steer_cost", "switch_cost"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
-                raise ConfigError(name, getattr(self, name), "must be a number >= 0")
-        if not (math.isfinite(self.coarse_fraction) and self.coarse_fraction >= 0.0):
-            raise ConfigError("coarse_fraction", self.coarse_fraction, "must be a number >= 0 (0: no coarse pass)")
-        if not (math.isfinite(self.coarse_share) and 0.0 < self.coarse_share < 1.0):
-            raise ConfigError("coarse_share", self.coarse_share, "must be a number between 0 and 1 (exclusive)")
-        if not (isinstance(self.setup_tries, int) and self.setup_tries >= 1):
-            raise ConfigError("setup_tries", self.setup_tries, "must be an integer >= 1")
-        if not all(len(p) == 2 and all(math.isfinite(v) and v >= 0.0 for v in p) for p in self.setups):
-            raise ConfigError("setups", self.setups, "must be (depth, offset) pairs of numbers >= 0")
-        if not (isinstance(self.batch, int) and self.batch >= 1):
-            raise ConfigError("batch", self.batch, "must be an integer >= 1")
-        if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
-                                                    and self.max_expansions >= 1):
-            raise ConfigError("max_expansions", self.max_expansions, "must be a positive integer")
+        from . import validate as val
+
+        for f in fields(self):
+            value, rule = getattr(self, f.name), f.metadata.get("range")
+            if rule is None or (value is None and f.default is None):
+                continue
+            low, high, low_open, high_open, whole = rule
+            if whole:
+                val.integer(value, f.name, ConfigError, low=low, high=high)
+            else:
+                val.real(value, f.name, ConfigError, low=low, high=high, low_open=low_open, high_open=high_open)
+        if self.curvatures % 2 == 0:
+            raise ConfigError("curvatures", self.curvatures, "must be odd (one straight primitive)")
+        val.boolean(self.steer_reverse, "steer_reverse", ConfigError)
+        for i, pair in enumerate(self.setups):
+            if len(pair) != 2:
+                raise ConfigError(f"setups[{i}]", pair, "must be a (depth, offset) pair")
+            for name, v in zip(("depth", "offset"), pair):
+                val.real(v, f"setups[{i}].{name}", ConfigError, low=0.0)
 
     def resolution_text(self) -> str:
         return (f"{self.xy_resolution:g} m / {math.degrees(self.yaw_resolution):g}° resolution "

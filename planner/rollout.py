@@ -411,11 +411,11 @@ def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvatur
     Returns
     -------
     RolloutResult
+        Per primitive: passed or not, the first failing node, the final chain state and unit poses.
 
     Examples
     --------
     >>> from planner.vehicle import load_vehicle
-    >>> from planner.maps import OccupancyGrid
     >>> v = load_vehicle("auriga-alpha-like")
     >>> grid = OccupancyGrid(np.zeros((200, 200), dtype=np.int8), 0.1)
     >>> r = rollout(chain_model(v, 0.1), grid, np.array([[10.0, 10.0, 0.0, 0.0, 0.0]]),
