@@ -60,6 +60,16 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   chain straight and square to it; ``SearchOptions.setups``), at most
   ``setup_tries`` times each; a curve the whole chain passes adds its end as
   an ordinary node, from which the search goes on (bay 5: 213 expansions).
+* A tractor goal in front of a bay (such a chain; the straight chain's
+  trailer rear within a trailer width of an obstacle): a reversing dock ends
+  with the chain bent, so the tractor cannot arrive square to the bay from a
+  dock. The search first docks the trailer (goal: the straight chain's
+  trailer pose) with ``shunt_share`` of the budget, then shunts: a forward
+  Dubins curve onto the bay's axis ``shunts`` vehicle lengths out, and the
+  dock controller straight back until the tractor is at its goal
+  (:func:`_dock_then_shunt`; issue 9's ``--goal 41,38.1,-90``: 237
+  expansions). Without a shunt that passes, the tractor's goal is searched
+  directly with the rest, and that search alone decides ``EXHAUSTED``.
 
 Completeness for the resolution
 -------------------------------
@@ -136,6 +146,9 @@ __all__ = [
 ]
 
 
+_JOINT_MARGIN = 1e-3  # rad kept inside each effective joint limit, against rounding differences with verification
+
+
 def _ranged(default, low=None, high=None, *, low_open: bool = False, high_open: bool = False, whole: bool = False):
     """A field whose range :class:`SearchOptions` checks with :mod:`planner.validate` (None too, if the default)."""
     return field(default=default, metadata={"range": (low, high, low_open, high_open, whole)})
@@ -182,6 +195,12 @@ class SearchOptions:
         of the vehicle's length; () turns set-up shots off.
     setup_tries : int
         Forward shots to each set-up pose at most (>= 1).
+    shunts : tuple of float
+        For a tractor goal of a one-trailer chain that may reverse: depths
+        (vehicle lengths) of the shunt after docking the trailer first
+        (:func:`search_chain`); () searches the tractor's goal directly.
+    shunt_share : float
+        Share of the budget and of ``max_expansions`` docking the trailer first may use.
     """
 
     xy_resolution: float = _ranged(0.5, 0.0, low_open=True)
@@ -202,6 +221,8 @@ class SearchOptions:
     setups: tuple[tuple[float, float], ...] = ((0.0, 0.45), (0.0, 0.75), (0.0, 1.05),
                                                (0.25, 0.45), (0.25, 0.75), (0.25, 1.05))
     setup_tries: int = _ranged(10, 1, whole=True)
+    shunts: tuple[float, ...] = (1.5, 2.0, 1.25, 1.0)
+    shunt_share: float = _ranged(0.5, 0.0, 1.0, low_open=True, high_open=True)
 
     def __post_init__(self):
         from . import validate as val
@@ -218,6 +239,8 @@ class SearchOptions:
         if self.curvatures % 2 == 0:
             raise ConfigError("curvatures", self.curvatures, "must be odd (one straight primitive)")
         val.boolean(self.steer_reverse, "steer_reverse", ConfigError)
+        for i, depth in enumerate(self.shunts):
+            val.real(depth, f"shunts[{i}]", ConfigError, low=0.0, low_open=True)
         for i, pair in enumerate(self.setups):
             if len(pair) != 2:
                 raise ConfigError(f"setups[{i}]", pair, "must be a (depth, offset) pair")
@@ -607,7 +630,25 @@ def search_chain(
         model=model or chain_model(vehicle, grid.resolution),
         distance_to_goal=distance_to_goal or _goal_distance(grid, vehicle, goal.unit, goal.pose,
                                                             options.xy_resolution))
-    fine = _fine_primitive_length(options, gamma)
+    if goal.unit == 0 and n == 1 and allow_reverse and options.steer_reverse and options.shunts \
+            and _trailer_backs_onto_something(grid, vehicle, goal.pose):
+        docked = _dock_then_shunt(query, options)
+        if docked.status is SearchStatus.FOUND:
+            return docked
+        cap = options.max_expansions
+        rest = _two_passes(query, replace(options, max_expansions=None if cap is None
+                                          else max(1, cap - docked.expansions)))
+        return replace(rest, reason=f"{rest.reason}; before it, {docked.reason}",
+                       expansions=docked.expansions + rest.expansions, rollouts=docked.rollouts + rest.rollouts,
+                       analytic_shots=docked.analytic_shots + rest.analytic_shots,
+                       exact_checks=docked.exact_checks + rest.exact_checks, elapsed=docked.elapsed + rest.elapsed)
+    return _two_passes(query, options)
+
+
+def _two_passes(query: _Query, options: SearchOptions) -> SearchResult:
+    """The coarse pass when the vehicle is long enough, then the fine one (see :func:`search_chain`)."""
+    vehicle, remaining = query.vehicle, query.remaining
+    fine = _fine_primitive_length(options, query.gamma)
     coarse = options.coarse_fraction * vehicle.total_length
     if options.primitive_length is not None or coarse < 1.25 * fine:
         return _search_once(query, options)
@@ -661,6 +702,91 @@ def _goal_distance(grid: OccupancyGrid, vehicle: Vehicle, unit: int, goal: Pose,
                              cell)
 
 
+def _check_spacing(q: _Query) -> tuple[int, np.ndarray]:
+    """Obstacles are checked every ~cell: that node stride, and the per-unit margin (m) covering the motion between."""
+    every = max(1, math.floor(q.grid.resolution / q.step + 1e-9))
+    return every, q.obstacle_clearance + 0.75 * every * q.step + 0.01
+
+
+def _trailer_backs_onto_something(grid: OccupancyGrid, vehicle: Vehicle, tractor: Pose) -> bool:
+    """Whether the trailer's rear, the chain straight behind ``tractor``, is within a trailer width of an obstacle.
+
+    That is a tractor goal in front of a bay or a dock, where the trailer must reverse in.
+    """
+    axle = unit_poses(vehicle, tractor.as_array(), np.zeros(1))[1]
+    body = vehicle.bodies[1]
+    back = body.center_offset - body.half_length
+    rear = axle[:2] + back * np.array([math.cos(axle[2]), math.sin(axle[2])])
+    return bool(grid.distance_at(rear[None])[0] < 2.0 * body.half_width)
+
+
+def _dock_then_shunt(q: _Query, o: SearchOptions) -> SearchResult:
+    """A tractor goal in front of a bay: dock the trailer, pull forward onto the bay's axis, reverse straight back.
+
+    A reversing dock ends with the chain bent (the trailer is steered by the
+    joint), so a tractor goal, which wants the tractor square to the bay,
+    is first searched as the trailer's goal with the chain straight, with
+    ``shunt_share`` of the budget and of ``max_expansions``. From the docked
+    chain the tractor drives a forward Dubins curve to the bay's axis
+    ``d`` vehicle lengths out (``d`` in ``shunts``; the trailer straightens
+    behind it), then reverses along the axis with the dock controller until
+    the tractor is at its goal, as a driver shunts. Returns the search's
+    result: FOUND with the whole path, or its counters with no path.
+    """
+    from .planning import CurveMetric
+
+    vehicle, goal, step = q.vehicle, q.goal, q.step
+    tg = goal.pose
+    trailer = unit_poses(vehicle, tg.as_array(), np.zeros(1))[1]
+    dock = Pose(float(trailer[0]), float(trailer[1]), float(trailer[2]))
+    cap = o.max_expansions
+    sub_q = replace(q, goal=GoalSpec(1, dock, goal.position_tolerance, goal.heading_tolerance),
+                    distance_to_goal=_goal_distance(q.grid, vehicle, 1, dock, o.xy_resolution))
+    if q.remaining is not None:
+        remaining, keep = q.remaining, (1.0 - o.shunt_share) * q.remaining()
+        sub_q = replace(sub_q, remaining=lambda: remaining() - keep)
+    sub = _two_passes(sub_q, replace(o, max_expansions=None if cap is None else max(1, int(o.shunt_share * cap))))
+    if sub.status is not SearchStatus.FOUND or sub.path is None:
+        return replace(sub, path=None, reason=f"docking the trailer first: {sub.reason}")
+    every, margin = _check_spacing(q)
+    metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, False)
+    docked = simulate(vehicle, sub.path, step=step, initial_joint_angles=q.start_joints)
+    here = Pose(*(float(v) for v in docked.poses[-1, 0]))
+    exact = sub.exact_checks
+    length = vehicle.total_length
+    for d in o.shunts:
+        out = Pose(tg.x + d * length * math.cos(tg.yaw), tg.y + d * length * math.sin(tg.yaw), tg.yaw)
+        forward = metric.segments(here, out)
+        if not forward:
+            continue
+        pulled = simulate(vehicle, TractorPath(here, forward), step=step,
+                          initial_joint_angles=docked.joint_angles[-1])
+        back = reverse_dock_shot(vehicle, np.concatenate([pulled.poses[-1, 0], pulled.joint_angles[-1]]), dock,
+                                 gamma=q.gamma, step=step, max_length=2.0 * (d + 1.0) * length, stop_unit=0)
+        if back is None:
+            continue
+        traj = simulate(vehicle, TractorPath(here, tuple(forward) + back), step=step,
+                        initial_joint_angles=docked.joint_angles[-1])
+        end = traj.poses[-1, 0]
+        if (math.hypot(end[0] - tg.x, end[1] - tg.y) > goal.position_tolerance
+                or abs(float(_wrap(end[2] - tg.yaw))) > goal.heading_tolerance
+                or (goal.align_tolerance is not None
+                    and float(np.max(np.abs(traj.joint_angles[-1]))) > goal.align_tolerance)):
+            continue
+        fail, ex = check_chain(q.model, q.grid, q.world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
+                               obstacle_margin=margin, joint_margin=_JOINT_MARGIN, unit_clearance=q.unit_clearance,
+                               every=every, required_clearance=q.obstacle_clearance)
+        exact += ex
+        if fail[0] == len(traj.s) - 1:
+            path = TractorPath.from_pieces(q.start, [(s.curvature, s.direction, s.length) for s in
+                                                     sub.path.segments + tuple(forward) + back])
+            return replace(sub, path=path, exact_checks=exact, analytic_shots=sub.analytic_shots + 1,
+                           reason=f"{sub.reason}: the trailer docked, then a shunt {d:g} vehicle lengths "
+                                  "forward onto the bay's axis and straight back")
+    return replace(sub, status=SearchStatus.EXPANSION_LIMIT, path=None, exact_checks=exact,
+                   reason=f"docking the trailer first: {sub.reason}, but no shunt brought the tractor to its goal")
+
+
 def _centres(body, poses: np.ndarray) -> np.ndarray:
     """Body centres (N, 2) of one unit at its axle poses (N, 3) (m)."""
     return poses[:, :2] + body.center_offset * np.stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])], -1)
@@ -687,11 +813,9 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
     K = max(1, math.ceil(_fine_primitive_length(o, gamma) / step - 1e-9))
     length = K * step
     # obstacles are checked every ~cell; the margin covers a body point's motion in between
-    every = max(1, math.floor(grid.resolution / step + 1e-9))
-    spacing = every * step
+    every, margin = _check_spacing(q)
     required = q.obstacle_clearance
-    margin = required + 0.75 * spacing + 0.01
-    joint_margin = 1e-3
+    joint_margin = _JOINT_MARGIN
     kappas = np.linspace(-gamma, gamma, o.curvatures)
     # reversing a single trailer: primitives steer the trailer (stable), not the tractor (it jack-knifes)
     steered = allow_reverse and n == 1 and o.steer_reverse

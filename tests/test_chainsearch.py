@@ -329,3 +329,36 @@ def test_semitrailer_docks_from_issue_9s_start_through_a_set_up_pose():
     the search dock within a few hundred expansions (213 measured); without set-up shots 400 are not enough."""
     without = _yard_dock(Pose(20.0, 25.0, 0.0), Pose(41.0, 45.4, -math.pi / 2), 400, setups=())
     assert without.status is SearchStatus.EXPANSION_LIMIT
+
+
+def test_issue_9s_tractor_goal_in_front_of_a_bay_docks_the_trailer_and_shunts():
+    """`plan --start 20,25,0 --goal 41,38.1,-90 --allow-reverse` (goal on the tractor, its trailer in bay 5).
+
+    A reversing dock ends with the chain bent, so the tractor cannot stand
+    square to the bay straight from a dock; the search docks the trailer
+    first (with the chain straight at the goal as its target), then pulls
+    forward onto the bay's axis and reverses straight back. Without the shunt
+    the same cap is not enough.
+    """
+    from planner.maps import load_map
+    from planner.steering import steering_limit
+
+    grid = load_map(ROOT / "maps" / "yard.yaml")
+    vehicle = load_vehicle("semitrailer")
+    start, goal = Pose(20.0, 25.0, 0.0), Pose(41.0, 38.1, -math.pi / 2)
+    request = PlanRequest(start=start, goal=goal, allow_reverse=True, time_limit=300.0, max_iterations=1500,
+                          max_attempts=1, max_expansions=1000)
+    result = plan(grid, vehicle, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain" and "shunt" in result.reason
+    fine = _reverified(vehicle, grid, result)
+    tractor = fine.trajectory.poses[-1, 0]
+    assert math.hypot(tractor[0] - goal.x, tractor[1] - goal.y) <= 0.15 + 1e-9
+    assert abs(math.remainder(tractor[2] - goal.yaw, 2 * math.pi)) <= math.radians(3.0) + 1e-9
+    assert result.path.segments[-1].direction == -1
+    radius = request.radius_margin / steering_limit(vehicle).gamma_max
+    direct = search_chain(grid, vehicle, start, None, GoalSpec(0, goal, 0.15, math.radians(3.0)),
+                          gamma=1.0 / radius, allow_reverse=True, step=VerifyOptions().resolved_step(grid),
+                          shot_radius=radius, obstacle_clearance=0.10,
+                          options=SearchOptions(max_expansions=1000, shunts=()))
+    assert direct.status is SearchStatus.EXPANSION_LIMIT
