@@ -55,7 +55,7 @@ __all__ = ["PlanStatus", "PlanRequest", "Attempt", "PlanStatistics", "PlanResult
 
 class PlanStatus(str, enum.Enum):
     SUCCESS = "success"
-    NO_PATH = "no_path"  # no tractor path found within the budget
+    NO_PATH = "no_path"  # no tractor path before the time budget or the counts ran out
     INVALID_START = "invalid_start"
     INVALID_GOAL = "invalid_goal"
     START_OUTSIDE_MAP = "start_outside_map"
@@ -568,6 +568,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     best_failed: VerificationReport | None = None
     found_any = False
     stage1_note = ""
+    counted: list[bool] = []  # per no-path attempt: did max_iterations (not its time share) stop it?
 
     run_in = run_in_length(vehicle, request.align_tolerance) if align else 0.0
     target = _pre_goal(tractor_goal, run_in) if run_in > 0 else tractor_goal
@@ -619,6 +620,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         if status is TractorStatus.GOAL_OUTSIDE_MAP:
             return finish(PlanStatus.GOAL_OUTSIDE_MAP, tractor.reason, attempts=attempts)
         if tractor.path is None:
+            counted.append(request.max_iterations is not None and tractor.planning_time < share)
             # the repairs may have closed the way: give some of it back
             state, note = repair(None, RepairState(radius, clearance, tuple(forbidden), reverse), request.repair)
             attempts.append(Attempt(k, status.value, None, None, radius, clearance, tuple(forbidden),
@@ -678,8 +680,8 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         if stage1_note:
             return (PlanStatus.VERIFICATION_FAILED if found_any else PlanStatus.NO_PATH), stage1_note
         if not found_any:
-            return PlanStatus.NO_PATH, (f"no tractor path found in {budget.elapsed():.2f} s "
-                                        f"({len(attempts)} attempt(s))")
+            return PlanStatus.NO_PATH, _no_tractor_path(request, counted, n_attempts, stage1_budget, stage2,
+                                                        budget.elapsed())
         v = best_failed.first_violation() if best_failed is not None else None
         why = v.describe(best_failed.unit_names) if v is not None and best_failed is not None else "no verified path"
         return PlanStatus.VERIFICATION_FAILED, f"{len(attempts)} attempt(s), none passed verification; last: {why}"
@@ -728,6 +730,28 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     why = miss or (first_bad.describe(report.unit_names) if first_bad is not None else "failed")
     return finish(PlanStatus.VERIFICATION_FAILED, f"the chain search's path failed verification: {why} "
                   f"({stage1_text})", report=report, attempts=attempts, first=first_solution)
+
+
+def _no_tractor_path(request: PlanRequest, counted: list[bool], n_attempts: int, stage1_budget: float,
+                     stage2: bool, elapsed: float) -> str:
+    """Stage 1's no-path reason, naming what stopped it: the iteration count or the time budget.
+
+    ``counted[k]`` says whether attempt ``k`` ended at ``max_iterations``
+    rather than at its share of the budget. Fewer attempts than
+    ``n_attempts``, or a last attempt (handed all that was left) stopped by
+    the clock, means the budget ran out. Times in s.
+    """
+    n, k = len(counted), sum(counted)
+    clock = (f"stage 1's {stage1_budget:.2f} s share of the {request.time_limit:g} s time budget" if stage2
+             else f"the {request.time_limit:g} s time budget")
+    counts = f"max_iterations {request.max_iterations}"
+    if n < n_attempts or not n or not counted[-1]:
+        return (f"no tractor path before {clock} ran out ({n} attempt(s), {elapsed:.2f} s"
+                + (f"; {k} stopped at {counts})" if k else ")"))
+    if k == n:
+        return f"no tractor path in {n} attempt(s), each stopped at {counts} ({elapsed:.2f} s)"
+    return (f"no tractor path in {n} attempt(s) ({elapsed:.2f} s): {k} stopped at {counts}, "
+            f"{n - k} at their share of {clock}")
 
 
 def _goal_miss(report: VerificationReport, unit: int, request: PlanRequest) -> str:

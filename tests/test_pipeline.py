@@ -73,6 +73,35 @@ def test_unreachable_goal_gives_no_path_within_budget(auriga):
     assert elapsed < 1.0 + 30.0  # a guard against hanging, loose enough for any load
 
 
+def test_no_path_reason_names_the_iteration_count_that_stopped_it(auriga):
+    # every attempt ends at max_iterations long before the cap: the reason must say so, not quote the 300 s
+    result = plan(yard(walled_goal=True), auriga, PlanRequest(
+        start=START, goal=Pose(36.0, 26.0, 0.0), time_limit=300.0, chain_search=False, max_iterations=50,
+        max_attempts=3))
+    assert result.status is PlanStatus.NO_PATH, result.reason
+    assert result.reason.startswith("no tractor path in 3 attempt(s), each stopped at max_iterations 50 ("), \
+        result.reason
+    assert "300" not in result.reason and "budget" not in result.reason
+
+
+@pytest.mark.parametrize("counted,stage2,expected", [
+    ([True, True], False, "no tractor path in 2 attempt(s), each stopped at max_iterations 7 (1.50 s)"),
+    ([True], False, "no tractor path before the 9 s time budget ran out (1 attempt(s), 1.50 s; 1 stopped at "
+                    "max_iterations 7)"),
+    ([True, False], True, "no tractor path before stage 1's 4.50 s share of the 9 s time budget ran out "
+                          "(2 attempt(s), 1.50 s; 1 stopped at max_iterations 7)"),
+    ([False, True], False, "no tractor path in 2 attempt(s) (1.50 s): 1 stopped at max_iterations 7, 1 at their "
+                           "share of the 9 s time budget"),
+    ([], True, "no tractor path before stage 1's 4.50 s share of the 9 s time budget ran out (0 attempt(s), "
+               "1.50 s)"),
+])
+def test_no_path_reason_says_whether_counts_or_the_clock_stopped_stage_1(counted, stage2, expected):
+    from planner.pipeline import _no_tractor_path
+
+    request = PlanRequest(start=START, goal=GOAL, time_limit=9.0, max_iterations=7)
+    assert _no_tractor_path(request, counted, 2, 4.5, stage2, 1.5) == expected
+
+
 def test_walled_in_goal_is_search_exhausted_before_any_planning(auriga):
     # with it, the goal's unit cannot get out even as a disc: a real "no", with no attempt spent
     result = plan(yard(walled_goal=True), auriga, PlanRequest(start=START, goal=Pose(36.0, 26.0, 0.0),
