@@ -4,6 +4,7 @@ Usage::
 
     python examples/review_recording.py [OUTDIR] [--map warehouse] [--query 0]
                                         [--vehicle tugger-train] [--time-limit 5] [--verify-only]
+                                        [--iterations N] [--max-expansions N]
 
 OUTDIR defaults to a new temporary folder. Written there:
 
@@ -15,7 +16,9 @@ OUTDIR defaults to a new temporary folder. Written there:
 The map is ``maps/NAME.yaml`` when the repository has it, else built by
 :mod:`planner.scenarios`. With ``--verify-only`` (or when planning is not
 available) a hand-made path, straight from the query's start, is verified instead.
-Runs headless (no display needed).
+Runs headless (no display needed). ``--iterations`` (each OMPL run) and
+``--max-expansions`` (the chain search) end the plan on counts, as ``plan``'s
+options of the same names do; bad values exit 2 with one line on stderr.
 """
 
 from __future__ import annotations
@@ -59,9 +62,23 @@ def main(argv=None) -> int:
     parser.add_argument("--iterations", type=int, default=None,
                         help="stop each planner run after this many iterations (reproducible on any machine)")
     parser.add_argument("--verify-only", action="store_true", help="verify a hand-made path, do not plan")
+    from planner.cliargs import add_max_expansions_arg
+
+    add_max_expansions_arg(parser)
     args = parser.parse_args(argv)
+    from planner.errors import TrailerPlannerError
+
+    try:
+        return _review(args)
+    except TrailerPlannerError as exc:
+        print(f"review_recording: {exc}", file=sys.stderr)
+        return 2
+
+
+def _review(args) -> int:
 
     from planner import scenarios
+    from planner.cliargs import PLAN_FLAGS, check_counts, cli_names
     from planner.path import Pose
     from planner.steering import steering_limit
     from planner.trajectory import speed_profile
@@ -70,6 +87,12 @@ def main(argv=None) -> int:
     from viz.plots import plot_plan, plot_profiles
     from viz.recording import record_limits, record_plan, record_verification
 
+    check_counts(args)
+    with cli_names(dict(PLAN_FLAGS, time_limit="--time-limit")):  # the request's checks, named as options
+        from planner.pipeline import PlanRequest
+
+        PlanRequest(start=Pose(0.0, 0.0, 0.0), goal=Pose(0.0, 0.0, 0.0), time_limit=args.time_limit,
+                    seed=args.seed, max_iterations=args.iterations, max_expansions=args.max_expansions)
     out = Path(args.outdir) if args.outdir else Path(tempfile.mkdtemp(prefix="trailer-planner-review-"))
     out.mkdir(parents=True, exist_ok=True)
     grid = load_scenario_map(args.map)
@@ -87,7 +110,8 @@ def main(argv=None) -> int:
             try:
                 result = plan(grid, vehicle, PlanRequest(start=Pose(*start), goal=Pose(*goal),
                                                          time_limit=args.time_limit, seed=args.seed,
-                                                         max_iterations=args.iterations))
+                                                         max_iterations=args.iterations,
+                                                         max_expansions=args.max_expansions))
             except NotImplementedError:
                 result = None
             if result is not None:

@@ -12,8 +12,12 @@ from collections.abc import Sequence
 
 from .bench.command import register as register_bench
 from .cli_swept import register as register_swept
+from .cliargs import PLAN_FLAGS as _PLAN_FLAGS
 from .cliargs import add_map_args as _add_map_args
+from .cliargs import add_max_expansions_arg as _add_max_expansions_arg
+from .cliargs import check_counts as _check_counts
 from .cliargs import check_outputs as _check_outputs
+from .cliargs import cli_names as _cli_names
 from .cliargs import have as _have
 from .cliargs import json_text as _json_text
 from .cliargs import load_map_arg as _load_map_arg
@@ -219,33 +223,9 @@ def _write_plan_outputs(result, grid, args, prov) -> list[str]:
 
 
 _OUTPUTS = ("out", "csv", "geojson", "rrd", "png", "nav_path", "dxf")
-# PlanRequest / VerifyOptions fields as the command line names them
-_PLAN_FLAGS = {"time_limit": "--time", "seed": "--seed", "max_iterations": "--iterations",
-               "tractor_clearance": "--tractor-clearance", "obstacle_clearance": "--clearance",
-               "planner": "--planner", "radius_margin": "--radius-margin",
-               "tractor_obstacle_clearance": "--clearance-tractor",
-               "trailer_obstacle_clearance": "--clearance-trailers",
-               "goal_unit": "--goal-unit", "max_expansions": "--max-expansions",
-               "initial_joint_angles": "--start-joints"}
 _VERIFY_FLAGS = {"step": "--step", "obstacle_clearance": "--clearance", "unit_clearance": "--unit-clearance",
                  "tractor_obstacle_clearance": "--clearance-tractor",
                  "trailer_obstacle_clearance": "--clearance-trailers"}
-
-
-class _cli_names:
-    """Re-raise a library ConfigError under the command-line option's name (``time_limit`` -> ``--time``)."""
-
-    def __init__(self, flags: dict):
-        self.flags = flags
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        name = exc.field.split("[")[0] if exc_type is not None and issubclass(exc_type, InputError) else None
-        if name in self.flags:  # initial_joint_angles[1] -> --start-joints
-            raise type(exc)(self.flags[name], exc.value, exc.reason, exc.source) from None
-        return False
 
 
 def plan_payload(result, prov: dict, map_name: str) -> dict:
@@ -336,8 +316,7 @@ def _request_from_args(args, start, goal, vehicle=None):
         unit = _goal_unit_arg(getattr(args, "goal_unit", None))
         if isinstance(unit, int) and unit > vehicle.n_trailers:
             raise InputError("--goal-unit", unit, f"the vehicle has units 0..{vehicle.n_trailers}")
-        if getattr(args, "max_expansions", None) is not None and args.max_expansions < 1:
-            raise InputError("--max-expansions", args.max_expansions, "must be a positive integer")
+        _check_counts(args)
         extra = {"goal_unit": unit,
                  "initial_joint_angles": _joints_arg(getattr(args, "start_joints", None), vehicle),
                  "max_expansions": getattr(args, "max_expansions", None)}
@@ -617,7 +596,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal-unit", metavar="tractor|last|N", default="tractor",
                    help="the unit whose axle pose --goal is (last: the last trailer)")
     p.add_argument("--start-joints", metavar="DEG,DEG,...", help="joint angles at the start, one per trailer (deg)")
-    p.add_argument("--max-expansions", type=int, help="stop the chain search after N expansions (deterministic)")
+    _add_max_expansions_arg(p)
     _add_plan_outputs(p)
     p.set_defaults(func=_cmd_plan)
 
@@ -650,8 +629,7 @@ def _build_parser() -> argparse.ArgumentParser:
     # counts, not the clock, end the default demo, so it gives the same path on a loaded machine
     p.add_argument("--iterations", type=int, default=1000,
                    help="stop each OMPL run after this many iterations (bit-exact runs)")
-    p.add_argument("--max-expansions", type=int, default=20000,
-                   help="stop the chain search after N expansions (deterministic)")
+    _add_max_expansions_arg(p, default=20000)
     p.set_defaults(func=_cmd_demo)
 
     register_bench(sub)  # the suite, in planner/bench/ with its scenarios, is imported only when it runs

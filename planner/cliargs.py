@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 
-from .errors import OptionalDependencyError
+from .errors import InputError, OptionalDependencyError
 
 # optional package each output option needs: (module, pip name, what it is for)
 _NEEDS = {"rrd": ("rerun", "rerun-sdk", "--rrd recordings"), "png": ("matplotlib", "matplotlib", "--png pictures"),
@@ -58,3 +58,43 @@ def load_map_arg(args):
 
     return load_any(args.map, resolution=getattr(args, "resolution", None),
                     unknown_is_occupied=not getattr(args, "unknown_free", False))
+
+
+# PlanRequest / VerifyOptions fields as the command line names them
+PLAN_FLAGS = {"time_limit": "--time", "seed": "--seed", "max_iterations": "--iterations",
+              "tractor_clearance": "--tractor-clearance", "obstacle_clearance": "--clearance",
+              "planner": "--planner", "radius_margin": "--radius-margin",
+              "tractor_obstacle_clearance": "--clearance-tractor",
+              "trailer_obstacle_clearance": "--clearance-trailers",
+              "goal_unit": "--goal-unit", "max_expansions": "--max-expansions",
+              "initial_joint_angles": "--start-joints"}
+MAX_EXPANSIONS_HELP = "stop the chain search after N expansions (deterministic)"
+
+
+class cli_names:
+    """Re-raise a library ConfigError under the command-line option's name (``time_limit`` -> ``--time``)."""
+
+    def __init__(self, flags: dict):
+        self.flags = flags
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        name = exc.field.split("[")[0] if exc_type is not None and issubclass(exc_type, InputError) else None
+        if name in self.flags:  # initial_joint_angles[1] -> --start-joints
+            raise type(exc)(self.flags[name], exc.value, exc.reason, exc.source) from None
+        return False
+
+
+def add_max_expansions_arg(p, default: int | None = None) -> None:
+    """``--max-expansions N``: the chain search's (stage 2's) expansion count, as ``plan`` takes it."""
+    p.add_argument("--max-expansions", type=int, default=default, metavar="N", help=MAX_EXPANSIONS_HELP)
+
+
+def check_counts(args) -> None:
+    """``--iterations`` and ``--max-expansions``, where given, must be >= 1 (the upper limit is PlanRequest's)."""
+    for name, flag in (("iterations", "--iterations"), ("max_expansions", "--max-expansions")):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            raise InputError(flag, value, "must be a positive integer")

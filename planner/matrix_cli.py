@@ -13,6 +13,7 @@ from __future__ import annotations
 import signal
 import sys
 
+from .cliargs import PLAN_FLAGS, check_counts, cli_names
 from .errors import ConfigError, InputError, OptionalDependencyError
 
 __all__ = ["register"]
@@ -21,6 +22,7 @@ __all__ = ["register"]
 def register(sub) -> None:
     """Add the ``matrix`` subcommand to the CLI's subparsers."""
     from .cliargs import add_map_args as _add_map_args
+    from .cliargs import add_max_expansions_arg
     from .verification import DEFAULT_OBSTACLE_CLEARANCE
 
     p = sub.add_parser("matrix", help="plan every station pair for every vehicle (a feasibility matrix)")
@@ -43,6 +45,7 @@ def register(sub) -> None:
     p.add_argument("--time", type=float, default=5.0, help="time budget per plan in s, repairs included")
     p.add_argument("--seed", type=int, default=0, help="base seed; each pair's seed is derived from it")
     p.add_argument("--iterations", type=int, help="stop each OMPL run after this many iterations (reproducible)")
+    add_max_expansions_arg(p)
     p.add_argument("--allow-reverse", action="store_true", help="Reeds-Shepp: allow reversing")
     p.add_argument("--align", action="store_true", help="arrive with every joint straight (a run-in)")
     p.add_argument("--clearance", type=float, default=DEFAULT_OBSTACLE_CLEARANCE,
@@ -60,11 +63,10 @@ def _request(args) -> dict:
         raise InputError("--time", args.time, "must be a positive number of seconds")
     if args.seed < 0:
         raise InputError("--seed", args.seed, "must be an integer >= 0")
-    if args.iterations is not None and args.iterations < 1:
-        raise InputError("--iterations", args.iterations, "must be a positive integer")
+    check_counts(args)
     return {"planner": args.planner, "time_limit": args.time, "seed": args.seed, "allow_reverse": args.allow_reverse,
             "align": args.align, "obstacle_clearance": args.clearance, "tractor_clearance": args.tractor_clearance,
-            "max_iterations": args.iterations}
+            "max_iterations": args.iterations, "max_expansions": args.max_expansions}
 
 
 def _summary(table) -> list[str]:
@@ -127,7 +129,8 @@ def _cmd_matrix(args) -> int:
     request = _request(args)
     stations = load_stations(args.stations)
     grid = _load_map_arg(args)
-    vehicles, _, _, _ = matrices.check_inputs(grid, args.vehicle, stations, request)
+    with cli_names(PLAN_FLAGS):  # a request field the template refuses is named as its option
+        vehicles, _, _, _ = matrices.check_inputs(grid, args.vehicle, stations, request)
     journal = args.journal or f"{args.out}.journal.jsonl"
     if args.png:
         if not have("matplotlib"):  # asked for before hours of planning, not after

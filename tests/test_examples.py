@@ -1,6 +1,7 @@
 """The README's first command and the examples run, headless, as a user would run them."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -9,6 +10,8 @@ from pathlib import Path
 from planner.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
+# the examples import the checkout's package, as they do when run from it
+ENV = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
 # counts decide the plans, so a loaded machine gives the same outcome; the time limit is only a cap
 COUNTED = ["--iterations", "1000", "--max-expansions", "20000"]
 
@@ -45,3 +48,15 @@ def test_cli_verify_writes_recording_and_picture(tmp_path, capsys):
     assert report["passed"] and report["provenance"]["config"]["vehicle"] == "tugger-train"
     assert (tmp_path / "v.rrd").stat().st_size > 10_000
     assert (tmp_path / "v.png").stat().st_size > 10_000
+
+
+def test_review_example_refuses_bad_counts_like_plan(tmp_path):
+    # the same options, checks and words as `plan`: one line on stderr, exit 2, nothing written
+    for option, value, says in (("--max-expansions", "0", "must be a positive integer"),
+                                ("--max-expansions", "10000000000", "must be an integer in [1, 1000000000]"),
+                                ("--iterations", "-2", "must be a positive integer")):
+        proc = subprocess.run([sys.executable, str(ROOT / "examples" / "review_recording.py"), str(tmp_path / "out"),
+                               option, value], capture_output=True, text=True, timeout=300, env=ENV)
+        err = proc.stderr.strip()
+        assert proc.returncode == 2 and err == f"review_recording: {option} = {value}: {says}", err
+        assert not (tmp_path / "out").exists()

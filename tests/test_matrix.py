@@ -206,7 +206,7 @@ def test_cli_matrix_writes_every_output_and_resumes_a_finished_run(cluster, tmp_
                                                 "pairs": {"from_tags": ["staging"], "to_tags": ["aisle"]}})
     out = tmp_path / "m.csv"
     args = ["matrix", "--map", str(MAP), "--vehicle", VEHICLE, "--stations", str(st), "--iterations", "400",
-            "--time", "60", "--scheduler", cluster.scheduler.address, "--out", str(out),
+            "--max-expansions", "20000", "--time", "60", "--scheduler", cluster.scheduler.address, "--out", str(out),
             "--json", str(tmp_path / "m.json"), "--png", str(tmp_path / "m.png"), "--no-progress"]
     assert main(args) == 0
     printed = capsys.readouterr().out
@@ -216,6 +216,9 @@ def test_cli_matrix_writes_every_output_and_resumes_a_finished_run(cluster, tmp_
     payload = json.loads((tmp_path / "m.json").read_text())
     assert payload["provenance"]["config"]["command"] == "matrix" and len(payload["rows"]) == 2
     assert payload["provenance"]["config"]["dask_distributed"] == distributed.__version__
+    # both counts are the request's, recorded with the outputs
+    for request in (payload["request"], payload["provenance"]["config"]["request"]):
+        assert (request["max_iterations"], request["max_expansions"]) == (400, 20000)
     for name in ("m-auriga-alpha-like.png", "m-map.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the journal exists: running again needs --resume, which then plans nothing
@@ -318,6 +321,20 @@ def test_without_dask_scheduler_says_how_to_install_the_extra(tmp_path, capsys, 
     monkeypatch.setattr(m, "_have_dask", lambda: False)
     err = _bad(tmp_path, capsys, STATIONS, "--scheduler", "tcp://127.0.0.1:8786")
     assert "trailer-planner[cluster]" in err and "--scheduler" in err
+
+
+@pytest.mark.parametrize("option,value,says", [
+    ("--max-expansions", "0", "must be a positive integer"),
+    ("--max-expansions", "-5", "must be a positive integer"),
+    ("--max-expansions", "10000000000", "[1, 1000000000]"),
+    ("--iterations", "10000000000", "[1, 1000000000]"),
+])
+def test_counts_out_of_range_are_bad_input_named_as_options(tmp_path, capsys, option, value, says):
+    # the same checks and words as `plan` gives for the same options
+    err = _bad(tmp_path, capsys, STATIONS, option, value)
+    assert f"{option} = {value}" in err and says in err, err
+    rc = main(["plan", "--map", str(MAP), "--vehicle", VEHICLE, "--start", "8,5,0", "--goal", "26,6,0", option, value])
+    assert rc == 2 and capsys.readouterr().err.strip() == err
 
 
 def test_pairs_naming_unknown_stations_are_bad_input(tmp_path, capsys):

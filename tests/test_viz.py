@@ -391,9 +391,11 @@ def test_viz_imports_without_its_packages_and_says_what_is_missing():
 def test_review_example_writes_a_recording_and_pictures(tmp_path):
     # an iteration count, not a wall-clock budget, decides the plan: the same result on a loaded machine
     done = subprocess.run([sys.executable, str(REPO / "examples" / "review_recording.py"), str(tmp_path),
-                           "--iterations", "1000", "--time-limit", "600"], capture_output=True, text=True,
+                           "--iterations", "1000", "--max-expansions", "20000", "--time-limit", "600"],
+                          capture_output=True, text=True,
                           timeout=600, cwd=tmp_path,
-                          env=dict(os.environ, MPLBACKEND="", DISPLAY=""))
+                          env=dict(os.environ, MPLBACKEND="", DISPLAY="",
+                                   PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")))
     assert done.returncode == 0, done.stderr
     assert "plan: success" in done.stdout, done.stdout
     for name in ("plan.rrd", "limits.rrd", "swept_path.png", "profiles.png"):
