@@ -128,6 +128,13 @@ def test_bad_scenario_is_one_line_and_exit_2(tmp_path, capsys):
     ("map: warehouse\nvehicle: tugger-train\nrequest: {start: 1}\nquick: {}\n", "request.start"),
     ("map: warehouse\nvehicle: tugger-train\nspeed: 3\n", "speed"),
     ("map: warehouse\nvehicle: tugger-train\nquick: {time_limit: true}\n", "quick.time_limit"),
+    ("map: warehouse\nvehicle: tugger-train\nrequest: {max_expansions: 0}\nquick: {}\n", "request.max_expansions"),
+    ("map: warehouse\nvehicle: tugger-train\nrequest: {max_iterations: 1.5}\nquick: {}\n", "request.max_iterations"),
+    ("map: warehouse\nvehicle: tugger-train\nrequest: {max_expansion: 9}\nquick: {}\n", "request.max_expansion"),
+    ("map: warehouse\nvehicle: tugger-train\nquick: {max_expansions: -1}\n", "quick.max_expansions"),
+    ("map: warehouse\nvehicle: tugger-train\nquick: {max_iterations: 10000000000}\n", "quick.max_iterations"),
+    ("map: warehouse\nvehicle: tugger-train\nquick: {max_expansion: 9}\n", "quick.max_expansion"),
+    ("map: warehouse\nvehicle: tugger-train\nquick: {chain_search: false}\n", "quick.chain_search"),
     ("map: warehouse\nvehicle: tugger-train\nqueries:\n"
      "  - {start: {x: 1, y: 2, yaw_deg: .nan}, goal: {x: 1, y: 2, yaw_deg: 0}}\nquick: {}\n",
      "queries[0].start.yaw_deg"),
@@ -138,6 +145,19 @@ def test_scenario_errors_name_the_field(tmp_path, text, field):
     with pytest.raises(ConfigError) as info:
         scenario.load_scenario(path, "quick")
     assert info.value.field == field
+
+
+def test_counts_come_from_the_request_and_each_suite(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("map: warehouse\nvehicle: tugger-train\n"
+                    "request: {max_iterations: 500, max_expansions: 3000, allow_reverse: true}\n"
+                    "quick: {seeds: 1, max_expansions: 20000}\nfull: {seeds: 1}\n", encoding="utf-8")
+    quick, full = scenario.load_scenario(path, "quick"), scenario.load_scenario(path, "full")
+    assert quick.request == {"max_iterations": 500, "max_expansions": 20000, "allow_reverse": True}
+    assert full.request == {"max_iterations": 500, "max_expansions": 3000, "allow_reverse": True}
+    # each plan task carries them to the PlanRequest it builds
+    request = tasks.plan_request(tasks.plan_tasks([quick])[0])
+    assert (request.max_iterations, request.max_expansions, request.allow_reverse) == (500, 20000, True)
 
 
 def test_bundled_scenarios_load_for_both_suites():

@@ -13,11 +13,22 @@ map, a vehicle, queries and how to run them::
                               #    goal_unit: last, start_joints_deg: [0, 0]}
     request: {tractor_clearance: 0.1}   # further PlanRequest fields (SI units; no *_deg)
     quick: {planners: [bitstar, rrtconnect], seeds: 3, time_limit: 2.0, queries: [0, 2]}
-    full:  {planners: all, seeds: 10, time_limit: 5.0}
+    full:  {planners: all, seeds: 10, time_limit: 5.0, max_iterations: 2000, max_expansions: 20000}
 
 ``seeds`` is a count (seeds 0..N-1) or a list; ``planners: all`` means every
 planner OMPL offers here; ``queries`` inside ``quick``/``full`` picks queries by
 index. A file without a ``quick`` block is run only by ``--full``.
+
+``request`` may set ``allow_reverse``, ``align``, ``radius_margin``,
+``tractor_clearance``, ``obstacle_clearance``, ``unit_clearance``,
+``max_attempts``, ``max_iterations``, ``max_expansions``, ``improve_time`` and
+``verify_step``; any other key is an error. The counts end runs the same on
+any machine: ``max_iterations`` stops each OMPL run (stage 1) after that many
+iterations, ``max_expansions`` the chain search (stage 2) after that many node
+expansions; ``time_limit`` then only caps a run. A suite block may set
+``max_iterations`` and ``max_expansions`` too, for that suite only (it wins
+over ``request``); both are integers in [1, 10^9], checked as
+:class:`planner.PlanRequest` checks them.
 
 Per query, ``goal_unit`` says whose pose the goal is: ``tractor`` (default,
 the tractor's axle), ``last`` (the last trailer's axle, as when docking) or a
@@ -44,12 +55,14 @@ SUITES = ("quick", "full")
 #: The named goal units; an integer (unit index, 0 = tractor) is also accepted.
 GOAL_UNITS = ("tractor", "last")
 _SCENARIO_KEYS = {"name", "description", "map", "vehicle", "queries", "request", "quick", "full"}
-_SUITE_KEYS = {"planners", "seeds", "time_limit", "queries"}
+# the counts may differ per suite (quick on counts, full on the clock, say)
+_SUITE_COUNTS = {"max_iterations", "max_expansions"}
+_SUITE_KEYS = {"planners", "seeds", "time_limit", "queries"} | _SUITE_COUNTS
 _QUERY_KEYS = {"start", "goal", "label", "goal_unit", "start_joints_deg"}
 # PlanRequest fields a scenario may set besides start, goal, planner, time_limit and seed
 _REQUEST_KEYS = {
     "allow_reverse", "align", "radius_margin", "tractor_clearance", "obstacle_clearance", "unit_clearance",
-    "max_attempts", "max_iterations", "improve_time", "verify_step",
+    "max_attempts", "max_iterations", "max_expansions", "improve_time", "verify_step",
 }
 
 
@@ -116,7 +129,8 @@ class Scenario:
     time_limit : float
         Budget of each plan (s), repairs included.
     request : dict
-        Further :class:`planner.PlanRequest` fields.
+        Further :class:`planner.PlanRequest` fields: the file's ``request``
+        with this suite's ``max_iterations`` / ``max_expansions`` over it.
     source : str
         The scenario file.
     """
@@ -302,7 +316,8 @@ def load_scenario(path: str | os.PathLike, suite: str = "quick") -> Scenario | N
     if block is None:
         return None
     if not isinstance(block, dict):
-        raise ConfigError(suite, block, "must be a mapping of planners, seeds, time_limit, queries", source)
+        raise ConfigError(suite, block, "must be a mapping of planners, seeds, time_limit, queries, "
+                          "max_iterations, max_expansions", source)
     bad = sorted(set(block) - _SUITE_KEYS)
     if bad:
         raise ConfigError(f"{suite}.{bad[0]}", block[bad[0]],
@@ -318,6 +333,13 @@ def load_scenario(path: str | os.PathLike, suite: str = "quick") -> Scenario | N
     from planner import Pose
     from planner.pipeline import PlanRequest
 
+    counts = {k: block[k] for k in sorted(_SUITE_COUNTS & set(block))}
+    for key, value in counts.items():
+        try:
+            PlanRequest(start=Pose(0, 0, 0), goal=Pose(1, 0, 0), **{key: value})
+        except ConfigError as exc:
+            raise ConfigError(f"{suite}.{key}", exc.value, exc.reason, source) from None
+    request = dict(request, **counts)
     try:
         PlanRequest(start=Pose(0, 0, 0), goal=Pose(1, 0, 0), time_limit=float(time_limit), **request)
     except TypeError as exc:
