@@ -123,18 +123,24 @@ def _review(args) -> int:
         report = verify(vehicle, grid, hand_made_path(start, max(5.0, along)))
         print(f"verified a hand-made path: {'PASS' if report.passed else 'FAIL'}")
 
+    from planner.files import new_run_id
+    from planner.outputs import provenance
+
+    # the pictures carry one run id and what made them, as the CLI's do
+    prov = provenance(run_id=new_run_id(), command="examples/review_recording.py", map=args.map, query=args.query,
+                      vehicle=args.vehicle, request=None if result is None else result.request.to_dict())
     written = []
     if result is not None:
         summary = record_plan(result, grid, out / "plan.rrd")
         report = result.report
-        written.append(plot_plan(result, grid, out / "swept_path.png"))
+        written.append(plot_plan(result, grid, out / "swept_path.png", provenance=prov))
     else:
         summary = record_verification(report, grid, out / "plan.rrd", speed_trajectory=speed_profile(report.trajectory))
-        written.append(plot_plan(report, grid, out / "swept_path.png"))
+        written.append(plot_plan(report, grid, out / "swept_path.png", provenance=prov))
     written.insert(0, summary.path)
     print(f"recording: {summary.steps} steps logged in {summary.log_seconds:.3f} s")
     if report is not None:
-        written.append(plot_profiles(report, out / "profiles.png", grid=grid))
+        written.append(plot_profiles(report, out / "profiles.png", grid=grid, provenance=prov))
     written.append(record_limits(steering_limit(vehicle), vehicle, out / "limits.rrd").path)
     for path in written:
         print(path)

@@ -112,10 +112,9 @@ def _cmd_verify(args) -> int:
     options = replace(options, steering_limit=steering_limit(vehicle).gamma_max)
     report = verify(vehicle, grid, path, options)
     run_id = new_run_id()
-    prov = provenance(command="verify", map=args.map, vehicle=args.vehicle, path=args.path,
+    prov = provenance(run_id=run_id, command="verify", map=args.map, vehicle=args.vehicle, path=args.path,
                       step=args.step, clearance=args.clearance, unit_clearance=args.unit_clearance,
                       clearance_tractor=args.clearance_tractor, clearance_trailers=args.clearance_trailers)
-    prov["run_id"] = run_id
     with OutputSet(run_id) as outputs:  # every file rendered first, then all renamed together
         _stage_exchange_outputs(outputs, path, report, args, prov)
         if args.geojson is not None:
@@ -352,8 +351,8 @@ def _cmd_plan(args) -> int:
     finally:
         if progress is not None:
             progress.close()
-    prov = provenance(command="plan", map=args.map, vehicle=args.vehicle, request=request.to_dict())
-    prov["run_id"] = new_run_id()
+    prov = provenance(run_id=new_run_id(), command="plan", map=args.map, vehicle=args.vehicle,
+                      request=request.to_dict())
     written = _write_plan_outputs(result, grid, args, prov)
     print(_format_plan(result))
     for w in written:
@@ -389,8 +388,8 @@ def _cmd_demo(args) -> int:
     request = PlanRequest(start=start, goal=goal, seed=args.seed, time_limit=args.time,
                           max_iterations=args.iterations, max_expansions=args.max_expansions)
     result = plan(grid, vehicle, request)
-    prov = provenance(command="demo", map=str(map_yaml), vehicle=DEMO["vehicle"], request=request.to_dict())
-    prov["run_id"] = new_run_id()
+    prov = provenance(run_id=new_run_id(), command="demo", map=str(map_yaml), vehicle=DEMO["vehicle"],
+                      request=request.to_dict())
     args.map = str(map_yaml)
     args.out = str(out / "plan.json")
     args.csv = str(out / "plan.csv")
@@ -440,6 +439,7 @@ def _pose_check_from_args(args, grid):
 
 
 def _cmd_show(args) -> int:
+    from .files import new_run_id
     from .outputs import provenance
 
     if args.pose is not None and args.vehicle is None:
@@ -454,8 +454,8 @@ def _cmd_show(args) -> int:
     check = _pose_check_from_args(args, grid) if args.pose is not None else None
     from viz.plots import plot_pose
 
-    prov = provenance(command="show", map=args.map, vehicle=args.vehicle, pose=args.pose, joints=args.joints,
-                      window=args.window,
+    prov = provenance(run_id=new_run_id(), command="show", map=args.map, vehicle=args.vehicle, pose=args.pose,
+                      joints=args.joints, window=args.window,
                       clearance=args.clearance, clearance_tractor=args.clearance_tractor,
                       clearance_trailers=args.clearance_trailers)
     plot_pose(grid, check, args.png, provenance=prov, window=window)

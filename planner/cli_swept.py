@@ -50,15 +50,14 @@ def _cmd_turn_test(args) -> int:
     run_id = _prepare(args, ("geojson", "png"))
     vehicle = load_vehicle(args.vehicle)
     result = turn_test(vehicle, args.standard)
-    prov = provenance(command="turn-test", vehicle=args.vehicle, standard=args.standard)
-    prov["run_id"] = run_id
+    prov = provenance(run_id=run_id, command="turn-test", vehicle=args.vehicle, standard=args.standard)
     with OutputSet(run_id) as outputs:  # every file rendered first, then all renamed together
         if args.geojson is not None and result.runs:
             outputs.add(args.geojson, _json_text(dict(_turn_geojson(result), provenance=prov)))
         if args.png is not None:
             from viz.swept_plots import plot_turn_test
 
-            outputs.add_file(args.png, lambda tmp: plot_turn_test(result, tmp))
+            outputs.add_file(args.png, lambda tmp: plot_turn_test(result, tmp, provenance=prov))
         outputs.publish()
     _print_result(result, prov, args.json)
     return 0 if result.passed else 1
@@ -85,9 +84,8 @@ def _cmd_template(args) -> int:
     real(args.radius, "--radius", InputError, low=0.0, low_open=True, high=100.0, unit="m")
     vehicle = load_vehicle(args.vehicle)
     template = turning_template(vehicle, math.radians(args.angle), args.radius, direction=-1 if args.right else 1)
-    prov = provenance(command="template", vehicle=args.vehicle, angle_deg=args.angle, radius=args.radius,
+    prov = provenance(run_id=run_id, command="template", vehicle=args.vehicle, angle_deg=args.angle, radius=args.radius,
                       right=args.right)
-    prov["run_id"] = run_id
     with OutputSet(run_id) as outputs:
         if args.geojson is not None:
             outputs.add(args.geojson, _json_text(dict(template.to_geojson(), provenance=prov)))
@@ -96,7 +94,7 @@ def _cmd_template(args) -> int:
         if args.png is not None:
             from viz.swept_plots import plot_template
 
-            outputs.add_file(args.png, lambda tmp: plot_template(template, tmp))
+            outputs.add_file(args.png, lambda tmp: plot_template(template, tmp, provenance=prov))
         outputs.publish()
     _print_result(template, prov, args.json)
     return 0 if template.ok else 1
@@ -132,10 +130,9 @@ def _cmd_follow(args) -> int:
                             corner_tolerance=args.corner_tolerance, verify=verify_options)
     result = follow_line(vehicle, grid, line, options)
     report = result.report
-    prov = provenance(command="follow", map=args.map, vehicle=args.vehicle, line=args.line,
+    prov = provenance(run_id=run_id, command="follow", map=args.map, vehicle=args.vehicle, line=args.line,
                       lookahead=args.lookahead, tolerance=args.tolerance, corner_tolerance=args.corner_tolerance,
                       clearance=args.clearance, unit_clearance=args.unit_clearance)
-    prov["run_id"] = run_id
     with OutputSet(run_id) as outputs:  # every file rendered first, then all renamed together
         if args.geojson is not None:
             gj = report.to_geojson()
@@ -156,7 +153,7 @@ def _cmd_follow(args) -> int:
                            vehicle=vehicle_to_dict(vehicle), map=str(args.map), provenance=prov)
             outputs.add(args.out, _json_text(payload, indent=1))
         if args.csv is not None:
-            outputs.add(args.csv, samples_csv(report.trajectory))
+            outputs.add(args.csv, samples_csv(report.trajectory, provenance=prov))
         if args.rrd is not None:
             from viz.recording import record_verification
 
@@ -164,7 +161,7 @@ def _cmd_follow(args) -> int:
         if args.png is not None:
             from viz.swept_plots import plot_follow
 
-            outputs.add_file(args.png, lambda tmp: plot_follow(result, grid, tmp))
+            outputs.add_file(args.png, lambda tmp: plot_follow(result, grid, tmp, provenance=prov))
         outputs.publish()
     _print_result(result, prov, args.json)
     return 0 if result.ok else 1

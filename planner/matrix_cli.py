@@ -121,7 +121,7 @@ def _cmd_matrix(args) -> int:
         raise InputError("--max-chunk", args.max_chunk, "must be an integer >= 1")
     if not args.connect_timeout > 0:
         raise InputError("--connect-timeout", args.connect_timeout, "must be a positive number of seconds")
-    from .files import check_output_path
+    from .files import check_output_path, new_run_id
 
     for name in ("out", "json", "png", "journal"):
         if getattr(args, name):
@@ -169,8 +169,8 @@ def _cmd_matrix(args) -> int:
         if client is not None:
             client.close()
 
-    prov = provenance(command="matrix", map=args.map, vehicles=list(args.vehicle), stations=args.stations,
-                      request=table.request, workers=table.workers, backend=table.backend,
+    prov = provenance(run_id=new_run_id(), command="matrix", map=args.map, vehicles=list(args.vehicle),
+                      stations=args.stations, request=table.request, workers=table.workers, backend=table.backend,
                       scheduler=args.scheduler, journal=journal, dask_distributed=_dask_version())
     written = [write_atomic(args.out, table.to_csv())]
     if args.json:
@@ -181,7 +181,7 @@ def _cmd_matrix(args) -> int:
     if args.png:
         from viz.matrix_plots import plot_matrix
 
-        written.extend(plot_matrix(table, grid, args.png))
+        written.extend(plot_matrix(table, grid, args.png, provenance=prov))
     print(f"matrix: {len(table.stations)} stations, {len(table.vehicles)} vehicle(s), {len(table)} rows")
     for line in _summary(table):
         print(line)

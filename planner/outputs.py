@@ -21,7 +21,12 @@ import numpy as np
 
 from .files import write_atomic
 
-__all__ = ["provenance", "write_atomic", "write_json", "to_jsonable"]
+__all__ = ["PNG_PROVENANCE", "PNG_RUN_ID", "png_text", "provenance", "provenance_comment", "write_atomic",
+           "write_json", "to_jsonable"]
+
+#: PNG text-chunk keywords (tEXt/iTXt, read back with ``PIL.Image.open(f).text``)
+PNG_PROVENANCE = "trailer-planner provenance"
+PNG_RUN_ID = "trailer-planner run id"
 
 
 def _version(dist: str) -> str | None:
@@ -31,8 +36,19 @@ def _version(dist: str) -> str | None:
         return None
 
 
-def provenance(**config: Any) -> dict:
-    """Versions of this package and its numeric dependencies, plus ``config`` echoed."""
+def provenance(*, run_id: str | None = None, **config: Any) -> dict:
+    """Versions of this package and its numeric dependencies, plus ``config`` echoed.
+
+    ``run_id`` (:func:`planner.files.new_run_id`), when given, is the
+    ``"run_id"`` key: one id shared by every file of a run, so a mix of two
+    runs' files (an interrupted publish) shows.
+
+    Examples
+    --------
+    >>> p = provenance(run_id="0123abcd0123abcd", command="plan", seed=3)
+    >>> p["run_id"], p["config"], sorted(p)
+    ('0123abcd0123abcd', {'command': 'plan', 'seed': 3}, ['config', 'run_id', 'versions'])
+    """
     versions = {
         name: _version(name)
         for name in ("trailer-planner", "numpy", "scipy", "shapely", "python-fcl", "ompl", "rerun-sdk",
@@ -44,7 +60,48 @@ def provenance(**config: Any) -> dict:
 
         versions["trailer-planner"] = __version__
     versions["python"] = platform.python_version()
-    return {"versions": versions, "config": to_jsonable(config)}
+    out = {"versions": versions, "config": to_jsonable(config)}
+    if run_id is not None:
+        out["run_id"] = str(run_id)
+    return out
+
+
+def _compact(prov: dict) -> str:
+    return json.dumps(to_jsonable(prov), separators=(",", ":"), allow_nan=False)
+
+
+def provenance_comment(prov: dict) -> str:
+    """The ``# provenance: {...}`` line a text output (CSV) carries: the provenance, run id included, as JSON.
+
+    Examples
+    --------
+    >>> provenance_comment({"versions": {}, "config": {}, "run_id": "ab12"})
+    '# provenance: {"versions":{},"config":{},"run_id":"ab12"}\\n'
+    """
+    return "# provenance: " + _compact(prov) + "\n"
+
+
+def png_text(prov: dict | None) -> dict[str, str]:
+    """What a PNG's text chunks hold: ``Software``, the run id (:data:`PNG_RUN_ID`), the provenance JSON.
+
+    The run id has a chunk of its own (as well as its place in the JSON) so a
+    picture can be matched to its run's other files with any PNG reader.
+
+    Examples
+    --------
+    >>> sorted(png_text({"versions": {}, "config": {}, "run_id": "ab12"}))
+    ['Software', 'trailer-planner provenance', 'trailer-planner run id']
+    >>> png_text({"versions": {}, "config": {}, "run_id": "ab12"})[PNG_RUN_ID]
+    'ab12'
+    """
+    from . import __version__
+
+    meta = {"Software": f"trailer-planner {__version__}"}
+    if prov is not None:
+        if prov.get("run_id") is not None:
+            meta[PNG_RUN_ID] = str(prov["run_id"])
+        meta[PNG_PROVENANCE] = _compact(prov)
+    return meta
 
 
 def to_jsonable(value: Any) -> Any:

@@ -33,7 +33,7 @@ import numpy as np
 
 from .errors import PathError
 from .kinematics import ChainTrajectory
-from .outputs import to_jsonable, write_atomic
+from .outputs import provenance_comment, to_jsonable, write_atomic
 from .path import Pose, SampledPath, Segment, TractorPath
 from .validate import LIMITS, read_json, real
 
@@ -221,15 +221,16 @@ def samples_csv(traj: ChainTrajectory, speed: np.ndarray | None = None, time: np
         Keep every ``every``-th node (and the last).
     provenance : dict, optional
         With it the file opens with ``#`` comment lines: what the columns are
-        in, and the provenance (versions, seed, configuration) as one line of
-        JSON. pandas reads it with ``comment="#"``, and so does
+        in, and the provenance (versions, seed, configuration and the run's
+        ``run_id``, :func:`planner.outputs.provenance_comment`) as one line
+        of JSON. pandas reads it with ``comment="#"``, and so does
         :func:`planner.navpath.load_xy_csv`.
     """
     idx = np.unique(np.concatenate([np.arange(0, len(traj.s), every), [len(traj.s) - 1]]))
     out = io.StringIO()
     if provenance is not None:
         out.write("# trailer-planner sampled path: lengths m, yaw rad, curvature 1/m, t s, speed m/s, theta deg\n")
-        out.write("# provenance: " + json.dumps(to_jsonable(provenance), separators=(",", ":")) + "\n")
+        out.write(provenance_comment(provenance))
     w = csv.writer(out, lineterminator="\n")
     head = ["s", "x", "y", "yaw", "curvature", "direction"]
     timed = time is not None and speed is not None

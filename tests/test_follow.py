@@ -171,6 +171,15 @@ def test_cli_follow(tmp_path, grid, capsys):
     assert all(p.stat().st_size > 500 for p in outs.values())
     saved = json.loads(outs["json"].read_text())
     assert saved["follow"]["status"] == "followed" and saved["report"]["passed"]
+    # one run id in the JSON, the CSV's provenance comment and the PNG's text chunk (read back)
+    from PIL import Image
+
+    from planner.outputs import PNG_RUN_ID
+
+    run_id = saved["provenance"]["run_id"]
+    comment = outs["csv"].read_text().splitlines()[1]
+    assert json.loads(comment[len("# provenance: "):])["run_id"] == run_id
+    assert Image.open(outs["png"]).text[PNG_RUN_ID] == run_id and len(run_id) == 16
     assert "follow: FOLLOWED" in capsys.readouterr().out
     kinked = tmp_path / "k.csv"
     kinked.write_text("0,0\n30,0\n30,30\n")

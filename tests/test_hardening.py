@@ -260,13 +260,24 @@ def test_an_error_while_staging_leaves_the_previous_run_untouched(tmp_path):
 
 def test_one_run_id_in_every_machine_readable_output(files, capsys):
     out = files / "o"
+    from PIL import Image
+
+    from planner.outputs import PNG_PROVENANCE, PNG_RUN_ID
+
     code = main(["verify", "--map", str(files / "m.yaml"), "--vehicle", "auriga-alpha-like", str(files / "p.json"),
-                 "--out", str(out / "v.json"), "--geojson", str(out / "v.geojson"), "--csv", str(out / "v.csv")])
+                 "--out", str(out / "v.json"), "--geojson", str(out / "v.geojson"), "--csv", str(out / "v.csv"),
+                 "--png", str(out / "v.png")])
     capsys.readouterr()
     assert code == 0
     run_json = json.loads((out / "v.json").read_text())["provenance"]["run_id"]
     run_geo = json.loads((out / "v.geojson").read_text())["run_id"]
     assert run_json == run_geo and len(run_json) == 16
+    # read back: the CSV's provenance comment and the PNG's text chunks name the same run
+    comment = (out / "v.csv").read_text().splitlines()[1]
+    assert comment.startswith("# provenance: ")
+    assert json.loads(comment[len("# provenance: "):])["run_id"] == run_json
+    text = Image.open(out / "v.png").text
+    assert text[PNG_RUN_ID] == run_json and json.loads(text[PNG_PROVENANCE])["run_id"] == run_json
 
 
 def test_check_output_path_cases(tmp_path):

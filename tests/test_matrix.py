@@ -219,8 +219,13 @@ def test_cli_matrix_writes_every_output_and_resumes_a_finished_run(cluster, tmp_
     # both counts are the request's, recorded with the outputs
     for request in (payload["request"], payload["provenance"]["config"]["request"]):
         assert (request["max_iterations"], request["max_expansions"]) == (400, 20000)
+    from PIL import Image
+
+    from planner.outputs import PNG_RUN_ID
+
     for name in ("m-auriga-alpha-like.png", "m-map.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert Image.open(tmp_path / name).text[PNG_RUN_ID] == payload["provenance"]["run_id"]
     # the journal exists: running again needs --resume, which then plans nothing
     assert main(args) == 2
     assert "--resume" in capsys.readouterr().err

@@ -65,6 +65,10 @@ def test_show_draws_the_map_and_the_chain(tmp_path, capsys, warehouse_yaml):
     out = capsys.readouterr().out
     assert "1200 x 800 cells at 0.05 m, x 0.00 .. 60.00 m, y 0.00 .. 40.00 m" in out
     plain = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    from planner.outputs import PNG_PROVENANCE, PNG_RUN_ID
+
+    text = Image.open(png).text
+    assert len(text[PNG_RUN_ID]) == 16 and json.loads(text[PNG_PROVENANCE])["run_id"] == text[PNG_RUN_ID]
     free_png = tmp_path / "free.png"
     assert main(["show", warehouse_yaml, "--vehicle", "tugger-train", "--pose", FREE_POSE,
                  "--png", str(free_png)]) == 0

@@ -108,6 +108,11 @@ def test_cli_template(tmp_path, capsys):
     assert code == 0
     assert png.stat().st_size > 10_000 and dxf.stat().st_size > 1000 and gj.stat().st_size > 1000
     assert json.loads(gj.read_text())["provenance"]["config"]["radius"] == 6.0
+    from PIL import Image
+
+    from planner.outputs import PNG_RUN_ID
+
+    assert Image.open(png).text[PNG_RUN_ID] == json.loads(gj.read_text())["provenance"]["run_id"]
     import ezdxf
 
     stored = dict(ezdxf.readfile(str(dxf)).header.custom_vars)["trailer-planner"]

@@ -100,7 +100,15 @@ def test_cli_turn_test(tmp_path, capsys):
     png = tmp_path / "tt.png"
     assert main(["turn-test", "semitrailer", "--png", str(png), "--geojson", str(tmp_path / "t.geojson")]) == 0
     assert png.stat().st_size > 10_000
-    assert json.loads((tmp_path / "t.geojson").read_text())["type"] == "FeatureCollection"
+    geojson = json.loads((tmp_path / "t.geojson").read_text())
+    assert geojson["type"] == "FeatureCollection"
+    from PIL import Image
+
+    from planner.outputs import PNG_PROVENANCE, PNG_RUN_ID
+
+    text = Image.open(png).text  # the picture names its run, read back
+    assert text[PNG_RUN_ID] == geojson["provenance"]["run_id"]
+    assert json.loads(text[PNG_PROVENANCE])["config"]["standard"] == "eu-annulus"
     capsys.readouterr()
     assert main(["turn-test", str(LENGTHENED), "--json"]) == 1
     out = json.loads(capsys.readouterr().out)

@@ -402,3 +402,14 @@ def test_review_example_writes_a_recording_and_pictures(tmp_path):
         assert (tmp_path / name).stat().st_size > 10_000, name
     data = read_rrd(tmp_path / "plan.rrd")
     assert "/world/map" in data and "/report/summary" in data
+    # both pictures name one run and the counts that ended the plan (PNG text chunks, read back)
+    import json
+
+    from PIL import Image
+
+    from planner.outputs import PNG_PROVENANCE, PNG_RUN_ID
+
+    texts = [Image.open(tmp_path / name).text for name in ("swept_path.png", "profiles.png")]
+    assert texts[0][PNG_RUN_ID] == texts[1][PNG_RUN_ID] and len(texts[0][PNG_RUN_ID]) == 16
+    request = json.loads(texts[0][PNG_PROVENANCE])["config"]["request"]
+    assert (request["max_iterations"], request["max_expansions"]) == (1000, 20000)

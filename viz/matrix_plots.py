@@ -44,12 +44,12 @@ def _mpl():
     return Figure, FigureCanvasAgg
 
 
-def _save(fig, canvas_cls, path) -> Path:
-    from planner.outputs import write_atomic
+def _save(fig, canvas_cls, path, provenance: dict | None = None) -> Path:
+    from planner.outputs import png_text, write_atomic
 
     canvas_cls(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15)
+    fig.savefig(buf, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15, metadata=png_text(provenance))
     return write_atomic(path, buf.getvalue())
 
 
@@ -80,7 +80,7 @@ def _grids(table, vehicle):
     return names, status, travel
 
 
-def plot_heatmap(table, vehicle: str, png_path: str | os.PathLike) -> Path:
+def plot_heatmap(table, vehicle: str, png_path: str | os.PathLike, *, provenance: dict | None = None) -> Path:
     """Two panels for one vehicle: the outcome of every pair, and the travel time (s) of the feasible ones."""
     from matplotlib.patches import Patch
 
@@ -130,7 +130,7 @@ def plot_heatmap(table, vehicle: str, png_path: str | os.PathLike) -> Path:
         ax.set_yticklabels(names, fontsize=fs)
         ax.set_xlabel("to")
         ax.set_ylabel("from")
-    return _save(fig, Canvas, png_path)
+    return _save(fig, Canvas, png_path, provenance)
 
 
 def _draw_grid(ax, grid):
@@ -147,7 +147,7 @@ def _draw_grid(ax, grid):
     ax.set_ylim(y0, y1)
 
 
-def plot_stations(table, grid, png_path: str | os.PathLike) -> Path:
+def plot_stations(table, grid, png_path: str | os.PathLike, *, provenance: dict | None = None) -> Path:
     """The map with every station (heading arrow, name) coloured by the share of its pairs that are feasible."""
     from matplotlib import colormaps
 
@@ -181,12 +181,16 @@ def plot_stations(table, grid, png_path: str | os.PathLike) -> Path:
     ax.set_ylabel("y (m)")
     ax.set_title(f"{len(table.stations)} stations; colour: share of pairs to/from it that are feasible "
                  f"({', '.join(table.vehicles)}); square: reached by a trailer", fontsize=9)
-    return _save(fig, Canvas, png_path)
+    return _save(fig, Canvas, png_path, provenance)
 
 
-def plot_matrix(table, grid, png_path: str | os.PathLike) -> list[Path]:
-    """Write ``STEM-<vehicle>.png`` for every vehicle and ``STEM-map.png``; returns the paths."""
+def plot_matrix(table, grid, png_path: str | os.PathLike, *, provenance: dict | None = None) -> list[Path]:
+    """Write ``STEM-<vehicle>.png`` for every vehicle and ``STEM-map.png``; returns the paths.
+
+    ``provenance`` (with the run id) goes into every picture's PNG text chunks
+    (:func:`planner.outputs.png_text`).
+    """
     paths = picture_paths(png_path, table.vehicles)
-    written = [plot_heatmap(table, v, paths[v]) for v in table.vehicles]
-    written.append(plot_stations(table, grid, paths["__map__"]))
+    written = [plot_heatmap(table, v, paths[v], provenance=provenance) for v in table.vehicles]
+    written.append(plot_stations(table, grid, paths["__map__"], provenance=provenance))
     return written

@@ -50,16 +50,13 @@ def _rgb(colour, alpha: float | None = None):
 
 
 def png_metadata(provenance: dict | None) -> dict[str, str]:
-    """PNG text chunks: ``Software`` and the provenance (versions, seed, configuration) as JSON."""
-    import json
+    """PNG text chunks: ``Software``, the run id and the provenance (versions, seed, configuration) as JSON.
 
-    from planner import __version__
-    from planner.outputs import to_jsonable
+    What goes in is :func:`planner.outputs.png_text`'s to decide; this only draws.
+    """
+    from planner.outputs import png_text
 
-    meta = {"Software": f"trailer-planner {__version__}"}
-    if provenance is not None:
-        meta["trailer-planner provenance"] = json.dumps(to_jsonable(provenance), separators=(",", ":"))
-    return meta
+    return png_text(provenance)
 
 
 def _save(fig, canvas_cls, png_path, provenance: dict | None = None) -> Path:
@@ -504,7 +501,7 @@ def _shade_spans(ax, violations, colour, label):
         ax.axvspan(a, max(b, a + 1e-3), color=_rgb(colour), alpha=0.18, zorder=0, label=label if k == 0 else None)
 
 
-def plot_profiles(report, png_path: str | os.PathLike, *, grid=None) -> Path:
+def plot_profiles(report, png_path: str | os.PathLike, *, grid=None, provenance: dict | None = None) -> Path:
     """Joint angles (deg) against their limits, and obstacle clearance per unit, over s; save as PNG.
 
     Parameters
@@ -516,6 +513,8 @@ def plot_profiles(report, png_path: str | os.PathLike, *, grid=None) -> Path:
         The map of the report. With it the lower panel shows every unit's
         clearance lower bound (distance field at its covering circles, every
         ~5 cm); without it only each unit's exact minimum clearance (marked).
+    provenance : dict, optional
+        Stored in the PNG's text metadata (:func:`png_metadata`), run id included.
 
     Returns
     -------
@@ -578,4 +577,4 @@ def plot_profiles(report, png_path: str | os.PathLike, *, grid=None) -> Path:
     ax2.grid(True, lw=0.3, alpha=0.6)
     ax2.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     ax2.set_xlim(float(s[0]), float(s[-1]) if s[-1] > s[0] else float(s[0]) + 1.0)
-    return _save(fig, Canvas, png_path)
+    return _save(fig, Canvas, png_path, provenance)

@@ -43,7 +43,7 @@ def _chain(ax, vehicle, poses, idx):
             ax.add_patch(Polygon(corners[k, u], closed=True, fc="none", ec=_rgb(unit_colour(u)), lw=1.0, zorder=5))
 
 
-def _finish(fig, ax, canvas, png_path, title, xy):
+def _finish(fig, ax, canvas, png_path, title, xy, provenance: dict | None = None):
     lo, hi = xy.min(axis=0), xy.max(axis=0)
     pad = 0.06 * float(max(hi - lo)) + 1.0
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
@@ -56,13 +56,14 @@ def _finish(fig, ax, canvas, png_path, title, xy):
     handles, labels = ax.get_legend_handles_labels()
     if handles:
         ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9)
-    return _save(fig, canvas, png_path)
+    return _save(fig, canvas, png_path, provenance)
 
 
-def plot_turn_test(result, png_path: str | os.PathLike) -> Path:
+def plot_turn_test(result, png_path: str | os.PathLike, *, provenance: dict | None = None) -> Path:
     """The annulus, the settled full turn's envelope of every unit, and the extreme points, for one direction each.
 
     Two panels (left and right turn) when the test ran; the circles only when it could not.
+    ``provenance`` (with the run id) goes into the PNG's text chunks (:func:`viz.plots.png_metadata`).
     """
     Figure, Canvas = _import_matplotlib()
     from matplotlib.patches import Circle
@@ -106,11 +107,14 @@ def plot_turn_test(result, png_path: str | os.PathLike) -> Path:
     fig.suptitle(f"{result.vehicle.name}: {std.name} turning-circle test — {result.status.value.upper()}; "
                  f"tractor curvature {result.tractor_curvature:.4f} 1/m "
                  f"(lock {result.steering_lock:.3f}, γ0m {result.gamma_max:.3f})", fontsize=10)
-    return _save(fig, Canvas, png_path)
+    return _save(fig, Canvas, png_path, provenance)
 
 
-def plot_template(template, png_path: str | os.PathLike) -> Path:
-    """A turning template: envelopes, outer front corner and inner rear wheel paths, width and off-tracking."""
+def plot_template(template, png_path: str | os.PathLike, *, provenance: dict | None = None) -> Path:
+    """A turning template: envelopes, outer front corner and inner rear wheel paths, width and off-tracking.
+
+    ``provenance`` (with the run id) goes into the PNG's text chunks (:func:`viz.plots.png_metadata`).
+    """
     Figure, Canvas = _import_matplotlib()
 
     report = template.report
@@ -162,11 +166,14 @@ def plot_template(template, png_path: str | os.PathLike) -> Path:
     length = float(template.vehicle.total_length)
     near = (traj.s >= template.turn_start_s - length) & (traj.s <= template.turn_end_s + length)
     pts = np.concatenate([traj.poses[near, :, :2].reshape(-1, 2), template.outer_front_corner[near]])
-    return _finish(fig, ax, Canvas, png_path, title, pts)
+    return _finish(fig, ax, Canvas, png_path, title, pts, provenance)
 
 
-def plot_follow(result, grid, png_path: str | os.PathLike) -> Path:
-    """A followed line on its map: the drawn line, the tractor's path, envelopes, corners, largest deviation."""
+def plot_follow(result, grid, png_path: str | os.PathLike, *, provenance: dict | None = None) -> Path:
+    """A followed line on its map: the drawn line, the tractor's path, envelopes, corners, largest deviation.
+
+    ``provenance`` (with the run id) goes into the PNG's text chunks (:func:`viz.plots.png_metadata`).
+    """
     Figure, Canvas = _import_matplotlib()
 
     report = result.report
@@ -194,4 +201,4 @@ def plot_follow(result, grid, png_path: str | os.PathLike) -> Path:
     title = (f"{report.vehicle.name} following {Path(result.line.source).name}: {result.status.value.upper()}, "
              f"look-ahead {result.lookahead:.2f} m")
     pts = np.concatenate([traj.poses[:, :, :2].reshape(-1, 2), result.line.points])
-    return _finish(fig, ax, Canvas, png_path, title, pts)
+    return _finish(fig, ax, Canvas, png_path, title, pts, provenance)
