@@ -175,8 +175,8 @@ def joint_contacts(vehicle: Vehicle) -> tuple[JointContact, ...]:
 def effective_joint_limits(vehicle: Vehicle) -> np.ndarray:
     """Each joint's effective limit (rad): the smaller of its stop and its body-contact angle.
 
-    This is the mechanical joint limit theta_m of deck eq. (7) once the bodies
-    are taken into account; the steering analysis and verification both use it.
+    This is the mechanical joint limit theta_m of eq. (7) of Martínez et al.
+    (2008) once the bodies are taken into account; the steering analysis and verification both use it.
 
     Parameters
     ----------

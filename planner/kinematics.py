@@ -8,7 +8,8 @@ angle along the tractor's arc length ``s``.
 
 Model
 -----
-Deck eqs. (2) and (3, corrected) of Martínez et al. (2008), written per unit
+Eqs. (2) and (3) of Martínez et al. (IEEE TCST 16(4), 2008), eq. (3) read as
+the absolute yaw rate of unit i (the README's "Conventions"), written per unit
 of the tractor's arc length. The hitch point h_i moves with unit i-1's body;
 trailer i's heading obeys ``dphi_i/ds = (n_i . dh_i/ds) / L_if`` with
 ``n_i = (-sin phi_i, cos phi_i)``. With ``z = exp(i phi_i)`` and the hitch
@@ -67,7 +68,7 @@ class ChainTrajectory:
     curvature, direction : ndarray (N,)
         The tractor's steering curvature (1/m) and direction at each node.
     speed_ratio : ndarray (N, n+1)
-        v_i / |v_0| (signed), deck eq. (2).
+        v_i / |v_0| (signed), eq. (2) of the paper.
     """
 
     s: np.ndarray
@@ -187,9 +188,9 @@ def _propagate_joint(a, b, ds, lb, lf, theta0):
 
         dzeta/ds = (c - conj(c) zeta**2) / (2 L_f) - i b zeta,
 
-    deck eq. (3, corrected) minus the towing unit's own rotation. It is solved
-    as the linear system ``A = [[-i b/2, c/(2 L_f)], [conj c/(2 L_f), i b/2]]``
-    with a two-term Magnus step for A linear over each step.
+    eq. (3) of the paper (read as the absolute rate) minus the towing unit's
+    own rotation. It is solved as the linear system
+    ``A = [[-i b/2, c/(2 L_f)], [conj c/(2 L_f), i b/2]]`` with a two-term Magnus step for A linear over each step.
 
     Returns ``exp(i theta_i)`` at every node (complex, shape (N,)).
     """
@@ -264,7 +265,7 @@ def simulate(
         if np.abs(theta).max() > 3.0:  # a jack-knife past +-pi: keep the angle continuous
             theta = np.unwrap(theta)
         joints[:, i] = theta
-        # deck eqs. (2) and (3, corrected), per unit of tractor arc length
+        # the paper's eqs. (2) and (3, as the absolute yaw rate), per unit of tractor arc length
         a, b = a * cos_t - lbs[i] * b * sin_t, -(a * sin_t + lbs[i] * b * cos_t) / lfs[i]
         speed[:, i + 1] = a
 
@@ -291,7 +292,7 @@ def simulate(
 
 
 def steady_curvatures(vehicle: Vehicle, gamma0: float) -> np.ndarray:
-    """Steady curvature of every unit for a constant tractor curvature, deck eq. (5).
+    """Steady curvature of every unit for a constant tractor curvature, eq. (5) of the paper.
 
     Returns shape (n+1,) (1/m); ``nan`` from the first unit with no equilibrium on.
 
@@ -317,8 +318,8 @@ def steady_curvatures(vehicle: Vehicle, gamma0: float) -> np.ndarray:
 def steady_joint_angles(vehicle: Vehicle, gamma0: float) -> np.ndarray:
     """Forward-stable equilibrium joint angles theta_is^(1) (rad) for curvature ``gamma0``.
 
-    theta_is = -atan(gamma_(i-1)s L_(i-1)b) - atan(gamma_is L_if) (deck, steady
-    response); a left turn (gamma0 > 0) gives negative angles. ``nan`` where
+    theta_is = -atan(gamma_(i-1)s L_(i-1)b) - atan(gamma_is L_if) (the paper's
+    steady response); a left turn (gamma0 > 0) gives negative angles. ``nan`` where
     no equilibrium exists.
 
     Parameters

@@ -2,8 +2,8 @@
 
 A trailer cuts inside a turn; the distance of its axle from the tractor's
 own path, measured exactly to the path's constant-curvature arcs, is what a
-reviewer reads as off-tracking (steady value R_0 - R_i from deck eq. (5) on
-a long arc, which ``tests/test_verification.py`` checks).
+reviewer reads as off-tracking (steady value R_0 - R_i from eq. (5) of
+Martínez et al., IEEE TCST 2008, on a long arc, which ``tests/test_verification.py`` checks).
 """
 
 from __future__ import annotations

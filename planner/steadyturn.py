@@ -1,7 +1,7 @@
 """Closed forms of the steady turn: every unit's radii about the common turning centre.
 
 In a steady turn (constant tractor curvature, the chain settled) every unit
-rotates about the same centre. The axle radii follow deck eq. (5) as
+rotates about the same centre. The axle radii follow eq. (5) of Martínez et al. (IEEE TCST 2008) as
 ``R_i^2 = R_(i-1)^2 + L_(i-1)b^2 - L_if^2``. A unit's body rectangle then sweeps
 an annulus whose outer radius is reached at an outer corner and whose inner
 radius is the distance from the centre to the rectangle. These are the
@@ -39,7 +39,7 @@ __all__ = [
 
 
 def steady_axle_radii(vehicle: Vehicle, tractor_radius: float) -> np.ndarray:
-    """Axle radius of every unit in a steady turn, deck eq. (5): R_i^2 = R_(i-1)^2 + L_(i-1)b^2 - L_if^2.
+    """Axle radius of every unit in a steady turn: R_i^2 = R_(i-1)^2 + L_(i-1)b^2 - L_if^2 (Martínez et al., eq. (5)).
 
     Parameters
     ----------

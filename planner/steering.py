@@ -1,20 +1,29 @@
-"""The tractor's steering limit gamma_0m (Martínez et al., IEEE TCST 16(4), 2008).
+"""The tractor's steering limit gamma_0m.
 
-Algorithm 1 of the deck, with the corrections of ``shared/reference/kinematics.md``:
+After J. L. Martínez, J. Morales, A. Mandow, A. García-Cerezo, "Steering
+Limitations for a Vehicle Pulling Passive Trailers", IEEE Transactions on
+Control Systems Technology 16(4):809-818, 2008; equation numbers below are the
+paper's. Notation and sign conventions: the README's "Vehicles" section
+(:mod:`planner.vehicle`); the chain's motion: :mod:`planner.kinematics`.
 
 1. Steady analysis, for i = n down to 1, limits on the curvature of unit i-1:
-   the equilibrium limit (6), the mechanical limit (7) and the limit
-   back-propagated from unit i (8); eq. (9) takes the smallest. The tractor's
+   the equilibrium limit, eq. (6), the mechanical limit, eq. (7), and the
+   limit back-propagated from unit i, eq. (8), the inverse of the steady
+   curvature relation, eq. (5); eq. (9) takes the smallest. The tractor's
    steering lock caps the result.
 2. Dynamic analysis, when some hitch 1..n-1 is off-axle: the chain starts in
-   the forward-stable equilibrium for -gamma, the tractor steps to +gamma, and
-   the chain is simulated until it settles. gamma is feasible when every
-   |theta_i(s)| stays within its limit and no two unit bodies overlap. The
-   largest feasible gamma is found by bisection to a stated tolerance (the
-   deck's fixed-decrement loop always lands at least one decrement low).
+   the forward-stable steady state for -gamma, the tractor steps to +gamma,
+   and the chain is simulated (eqs. (2) and (3), the latter read as the
+   absolute yaw rate of unit i, as the README's "Conventions" says) until it
+   settles. gamma is feasible when every |theta_i(s)| stays within its limit
+   and no two unit bodies overlap. The largest feasible gamma is found by
+   bisection to a stated tolerance; a loop that lowers gamma by a fixed step
+   before its first test would always end at least one step low.
 
 The mechanical limit of a joint is the smaller of its stop ``joint_limit`` and
 the angle at which the adjacent bodies touch (:mod:`planner.interunit`).
+``trailer-planner limits VEHICLE`` prints every joint's bounds, eqs. (6)-(9)
+(the README's "``limits --json`` keys" lists them).
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """The vehicle: a tractor and n passive trailers, and how it is described in YAML.
 
-Notation follows Martínez et al. (IEEE TCST 16(4), 2008) as summarised in
-``shared/reference/kinematics.md``: unit 0 is the tractor, units 1..n are
+Notation follows Martínez et al., "Steering Limitations for a Vehicle Pulling
+Passive Trailers" (IEEE TCST 16(4):809-818, 2008) and the README's "Vehicles"
+section: unit 0 is the tractor, units 1..n are
 trailers. Each unit has an axle reference point. ``hitch_offset`` of unit i-1
 is L_(i-1)b, the distance from its axle *back* to hitch i (negative: the hitch
 is ahead of the axle, like a fifth wheel). ``tongue`` of trailer i is L_if, from
@@ -9,7 +10,7 @@ hitch i back to trailer i's axle. Lengths are metres, angles radians; the YAML
 edge carries degrees in fields that say so (``joint_limit_deg``).
 
 Joint-angle sign (used everywhere in this package): theta_i = phi_i - phi_(i-1),
-counter-clockwise positive, the deck's sign. In a steady left turn (curvature
+counter-clockwise positive, the paper's sign. In a steady left turn (curvature
 > 0) every theta_i is negative.
 """
 

@@ -195,7 +195,7 @@ class VerifyOptions:
     initial_joint_angles : tuple of float or None
         Joint angles at the start (rad); default a straight chain.
     steering_limit : float or None
-        gamma_0m (1/m, deck eq. (9)) of the vehicle: the report warns where the
+        gamma_0m (1/m, eq. (9) of Martínez et al. 2008) of the vehicle: the report warns where the
         path steers tighter (see :attr:`VerificationReport.warnings`). ``None``:
         no such check (verification itself never runs the steering analysis).
     """
@@ -640,7 +640,7 @@ def verify(
 
 
 def _curvature_warnings(gamma: float | None, traj: ChainTrajectory) -> tuple[str, ...]:
-    """Say when the path steers tighter than gamma_0m (deck eq. (9)) though the joints stayed in their limits.
+    """Say when the path steers tighter than gamma_0m (eq. (9)) though the joints stayed in their limits.
 
     Such a path passes when it is short enough for the chain not to reach its
     steady angles; it is not a Dubins/Reeds-Shepp path of the planner's radius.

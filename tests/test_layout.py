@@ -1,18 +1,25 @@
-"""The house rules of the source tree, read from the imports (``ast``, nothing is imported).
+"""The house rules of the source tree, read from the sources (``ast``; only ``planner`` itself is imported).
 
 * One way: a planner module imports only modules earlier in :data:`ORDER`
   (at module level or inside functions), so there is no cycle; the README's
   Layout picture is this list.
-* One adapter per outside library: ompl only in ``planner/planning.py``, fcl
-  only in ``planner/collision.py``; rerun and matplotlib only in ``viz/``
-  (today rerun in ``viz/recording.py``, matplotlib in ``viz/plots.py``).
-* ``viz`` depends on planner, never the reverse, except the CLI, which loads
-  it lazily for ``--rrd`` / ``--png``.
+* One adapter per outside library (:data:`ADAPTERS`): ompl only in
+  ``planner/planning.py``, fcl only in ``planner/collision.py``; rerun and
+  matplotlib in any module of ``viz/`` and nowhere in ``planner/``.
+* ``viz`` depends on planner, never the reverse, except the command-line
+  modules (``cli``, ``cli_swept``, ``matrix_cli``), which load it lazily
+  (inside a function) for ``--rrd`` / ``--png``; ``viz`` never plans or checks
+  collisions.
+* The lazy exports of ``planner/__init__.py`` resolve and are all visible to
+  type checkers.
+* Docstrings and comments cite what a user has (the paper, the README, the
+  package's modules), not the developers' reference notes.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -165,6 +172,22 @@ def test_viz_draws_and_the_library_computes():
     assert "viz.recording" not in deps
     assert not any(name.startswith("planner.") and name.split(".")[1] in ("planning", "collision")
                    for p in _sources("viz") for name, _ in _imports(p)), "viz must not plan or check collisions"
+
+
+# words that point at the developers' notes (shared/reference, shared/seed, "the deck") rather than at the paper
+# (a robot's deck, the platform a load sits on, is another word)
+_PRIVATE_CITATIONS = re.compile(r"shared/(?:reference|seed)|(?<!robot's )\bdeck\b", re.IGNORECASE)
+# modules another helper of this round owns; their citations are handed over in its report, not edited here
+_CITATIONS_ELSEWHERE = {"planner/chainsearch.py", "planner/rollout.py"}
+
+
+def test_sources_cite_the_paper_not_the_developers_notes():
+    files = [*_sources("planner"), *_sources("viz"), *sorted((ROOT / "planner" / "presets").glob("*.yaml"))]
+    wrong = [f"{p.relative_to(ROOT).as_posix()}:{k}: {line.strip()}" for p in files
+             if p.relative_to(ROOT).as_posix() not in _CITATIONS_ELSEWHERE
+             for k, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1)
+             if _PRIVATE_CITATIONS.search(line)]
+    assert len(files) > 40 and not wrong, "\n".join(wrong)
 
 
 def test_lazy_exports_resolve_and_type_checkers_see_each_of_them():

@@ -1,8 +1,8 @@
 # SYNTHETIC. Not the real Auriga-alpha robot: its dimensions are not public.
 # Hitch and tongue lengths are chosen so that the steering-limit algorithm
-# reproduces the figures of Martinez et al. (IEEE TCST 16(4), 2008) as quoted in
-# the seed deck: joint limits 68 deg and 43.6 deg, gamma_0m = 0.41 1/m, steady
-# angles 39 deg and 34 deg at the limit (shared/reference/kinematics.md).
+# reproduces the figures Martinez et al. (IEEE TCST 16(4), 2008) give for the
+# robot: joint limits 68 deg and 43.6 deg, gamma_0m = 0.41 1/m, steady angles
+# 39 deg and 34 deg at the limit (tests/test_steering.py checks all four).
 # Body sizes are plausible for a ~1 m tracked mobile robot and its carts.
 name: auriga-alpha-like
 description: "Auriga-alpha-like tracked robot with 2 carts (synthetic geometry)"
