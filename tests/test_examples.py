@@ -30,7 +30,7 @@ def test_demo_writes_every_output(tmp_path, capsys):
 
 def test_api_example_runs(tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / "plan_api.py"), str(tmp_path),
-                           *COUNTED, "--time-limit", "300"], capture_output=True, text=True, timeout=600)
+                           *COUNTED, "--time-limit", "300"], capture_output=True, text=True, timeout=600, env=ENV)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert proc.stdout.startswith("success")
     rows = (tmp_path / "trajectory.csv").read_text().splitlines()
