@@ -30,7 +30,7 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   direction.
 * Heuristic: ``heuristic_weight`` times the larger of (a) OMPL's Dubins or
   Reeds-Shepp distance of the goal unit to its goal at that unit's steady
-  radius under gamma_0m (deck eq. 5), divided by the largest ratio of that
+  radius under gamma_0m (eq. (5) of Martínez et al., IEEE TCST 16(4), 2008), divided by the largest ratio of that
   unit's speed to the tractor's in steady turns (1 for on-axle hitches; off-
   axle hitches can exceed 1; transients are not bounded, so this part is
   approximately admissible). For a trailer goal with steered reverse
@@ -390,7 +390,7 @@ def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
 
 
 def _speed_ratio_bound(vehicle: Vehicle, unit: int, gamma: float) -> float:
-    """Largest steady |v_unit / v_0| under |gamma_0| <= gamma (deck eq. 2 with eq. 5)."""
+    """Largest steady |v_unit / v_0| under |gamma_0| <= gamma (eqs. (2) and (5) of the paper)."""
     g = steady_curvatures(vehicle, gamma)
     ratio = 1.0
     for i in range(unit):

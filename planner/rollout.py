@@ -166,7 +166,7 @@ def _joint_chain(vehicle: Vehicle, a, b, h, theta0):
         theta[:, 1:] = np.angle(zeta)
         joints[:, :, i] = theta
         cos_t, sin_t = np.cos(theta), np.sin(theta)
-        # deck eqs. (2) and (3, corrected), per unit of tractor arc length
+        # Martínez et al. (2008) eqs. (2) and (3, as the absolute yaw rate), per unit of tractor arc length
         a, b = a * cos_t - lbs[i] * b * sin_t, -(a * sin_t + lbs[i] * b * cos_t) / lfs[i]
     return joints
 
@@ -446,7 +446,7 @@ def trailer_steering(vehicle: Vehicle, theta, kappa_t, gamma: float, *, clip: fl
     The reversing trailer behaves like a car driven backwards whose steering
     is the joint angle: its curvature is tan(theta) / L_1f, so the reference
     is ``theta_ref = atan(kappa_t L_1f)``, clipped to ``clip`` (default 0.6 of
-    the joint limit, at most 40°). Deck eq. (3, corrected) in reverse,
+    the joint limit, at most 40°). Martínez et al. (2008) eq. (3), as the absolute yaw rate, in reverse,
     ``dtheta/ds = (sin theta + gamma_0 L_0b cos theta) / L_1f + gamma_0``, is
     solved for the gamma_0 that gives ``dtheta/ds = -g (theta - theta_ref)``
     with g = 4 / (0.75 max(L_1f, 3 m)), then clipped to |gamma_0| <= ``gamma``.

@@ -177,14 +177,11 @@ def test_viz_draws_and_the_library_computes():
 # words that point at the developers' notes (shared/reference, shared/seed, "the deck") rather than at the paper
 # (a robot's deck, the platform a load sits on, is another word)
 _PRIVATE_CITATIONS = re.compile(r"shared/(?:reference|seed)|(?<!robot's )\bdeck\b", re.IGNORECASE)
-# modules another helper of this round owns; their citations are handed over in its report, not edited here
-_CITATIONS_ELSEWHERE = {"planner/chainsearch.py", "planner/rollout.py"}
 
 
 def test_sources_cite_the_paper_not_the_developers_notes():
     files = [*_sources("planner"), *_sources("viz"), *sorted((ROOT / "planner" / "presets").glob("*.yaml"))]
     wrong = [f"{p.relative_to(ROOT).as_posix()}:{k}: {line.strip()}" for p in files
-             if p.relative_to(ROOT).as_posix() not in _CITATIONS_ELSEWHERE
              for k, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1)
              if _PRIVATE_CITATIONS.search(line)]
     assert len(files) > 40 and not wrong, "\n".join(wrong)
