@@ -75,7 +75,8 @@ def section_rollout(args):
 
     rows = []
     cases = [("tugger-train (4 carts)", "warehouse", Pose(18.0, 5.3, 0.0)),
-             ("semitrailer", "yard", Pose(30.0, 25.0, 0.0))]
+             ("semitrailer", "yard", Pose(30.0, 25.0, 0.0)),
+             ("semitrailer", "yard", Pose(20.0, 25.0, 0.0))]  # issue 9's start: its trailer keeps 0.125 m
     for name, map_name, at in cases:
         vehicle = load_vehicle(name.split(" ")[0])
         grid = load_map(ROOT / "maps" / f"{map_name}.yaml")
@@ -94,12 +95,16 @@ def section_rollout(args):
                                   at.yaw + rng.uniform(-0.15, 0.15, P), rng.uniform(-0.2, 0.2, (P, n))])
         kappa = np.tile(np.linspace(-gamma, gamma, 5), P // 5)
         direction = np.repeat([1.0, -1.0], P // 2)
-        for label, w in (("distance field + fcl", world), ("distance field only", None)):
+        # the search's margins at 0.10 m required: 0.10 + 0.75 spacing + 1 cm, and with ``required`` the
+        # second, exact check of what only that margin rejects
+        margin = 0.10 + 0.75 * every * step + 0.01
+        for label, w, required in (("distance field + fcl", world, None), ("distance field only", None, None),
+                                   ("field + fcl + exact second check", world, 0.10)):
             rollout(model, grid, states, kappa, direction, length, step, world=w, check_every=every)
             count, exact, t = 0, 0, time.perf_counter()
             while time.perf_counter() - t < args.seconds:
                 out = rollout(model, grid, states, kappa, direction, length, step, world=w, check_every=every,
-                              obstacle_margin=0.05)
+                              obstacle_margin=margin, required_clearance=required)
                 count += P
                 exact += out.exact_checks
             dt = time.perf_counter() - t
