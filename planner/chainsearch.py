@@ -30,7 +30,7 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   direction.
 * Heuristic: ``heuristic_weight`` times the larger of (a) OMPL's Dubins or
   Reeds-Shepp distance of the goal unit to its goal at that unit's steady
-  radius under gamma_0m (deck eq. 5), divided by the largest ratio of that
+  radius under gamma_0m (eq. (5) of Martínez et al., IEEE TCST 16(4), 2008), divided by the largest ratio of that
   unit's speed to the tractor's in steady turns (1 for on-axle hitches; off-
   axle hitches can exceed 1; transients are not bounded, so this part is
   approximately admissible). For a trailer goal with steered reverse
@@ -52,6 +52,24 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   one-trailer chain that may reverse, the best new child lined up in front of the goal (the trailer
   within 45° of the goal heading, inside a cone ahead of it) also tries a
   reversing dock shot (:func:`reverse_dock_shot`).
+* Set-up shots (such a chain only): a dock shot works from a chain lined up
+  in front of the bay, which a search from far away reaches late (issue 9's
+  bay 5 from (20, 25): 1549 expansions). Every second batch, the best node
+  tries a forward Dubins curve to each clear :func:`setup_poses` pose not
+  yet reached (where a driver starts reversing in: pulled past the bay, the
+  chain straight and square to it; ``SearchOptions.setups``), at most
+  ``setup_tries`` times each; a curve the whole chain passes adds its end as
+  an ordinary node, from which the search goes on (bay 5: 213 expansions).
+* A tractor goal in front of a bay (such a chain; the straight chain's
+  trailer rear within a trailer width of an obstacle): a reversing dock ends
+  with the chain bent, so the tractor cannot arrive square to the bay from a
+  dock. The search first docks the trailer (goal: the straight chain's
+  trailer pose) with ``shunt_share`` of the budget, then shunts: a forward
+  Dubins curve onto the bay's axis ``shunts`` vehicle lengths out, and the
+  dock controller straight back until the tractor is at its goal
+  (:func:`_dock_then_shunt`; issue 9's ``--goal 41,38.1,-90``: 237
+  expansions). Without a shunt that passes, the tractor's goal is searched
+  directly with the rest, and that search alone decides ``EXHAUSTED``.
 
 Completeness for the resolution
 -------------------------------
@@ -61,6 +79,25 @@ still find a path). The 2-D Dijkstra only prunes what no unit placement can
 reach: a cell is passable unless the distance field proves an obstacle
 within the goal unit's inscribed radius of every point of the cell, so a
 goal whose unit cannot get out (walled in) is answered at once.
+
+What the claim rests on, check by check, against :func:`planner.verification.verify`
+(which samples the path at the same node spacing, ``step``):
+
+* obstacles: the rollout checks every ~cell with a margin that covers the
+  motion between checked nodes (``obstacle_clearance + 0.75 spacing + 1 cm``).
+  A primitive that only this margin rejects (no joint limit, no certain
+  contact, no exact distance below the required clearance) is checked again
+  at every node against each unit's own required clearance + 1e-9 m, where
+  the child could still matter (not in the closed set, or at the goal), so
+  the search never rejects a primitive that verification would pass;
+* joint limits: 1e-3 rad inside each effective limit (against rounding
+  differences from verification's own simulation);
+* curvature: primitives keep |kappa| <= ``gamma``, which the pipeline sets to
+  the stage-1 radius (``radius_margin`` / gamma_0m); part of the resolution;
+* the closed set: a child is dropped when a cheaper node reached its bin
+  (Hybrid A*), although its continuous state differs: part of the resolution;
+* analytic and dock shots, the dock candidates' cone and the heuristic's
+  weight only order the search or add paths; they never prune.
 
 Determinism: no randomness, ties broken by insertion order; the same inputs
 give the same path in any process on any machine, as long as neither the
@@ -73,15 +110,16 @@ from __future__ import annotations
 import enum
 import heapq
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
 
 from .errors import ConfigError
 from .kinematics import simulate, steady_curvatures
 from .maps import OccupancyGrid
-from .path import Pose, Segment, TractorPath
+from .path import Pose, Segment, TractorPath, merge_pieces
 from .rollout import (
     ChainModel,
     chain_model,
@@ -90,6 +128,7 @@ from .rollout import (
     rollout,
     steered_rollout,
     trailer_steering,
+    unit_poses,
 )
 from .vehicle import Vehicle
 
@@ -102,8 +141,17 @@ __all__ = [
     "goal_reachability",
     "passable_distance",
     "search_chain",
+    "setup_poses",
     "straight_chain_tractor_pose",
 ]
+
+
+_JOINT_MARGIN = 1e-3  # rad kept inside each effective joint limit, against rounding differences with verification
+
+
+def _ranged(default, low=None, high=None, *, low_open: bool = False, high_open: bool = False, whole: bool = False):
+    """A field whose range :class:`SearchOptions` checks with :mod:`planner.validate` (None too, if the default)."""
+    return field(default=default, metadata={"range": (low, high, low_open, high_open, whole)})
 
 
 @dataclass(frozen=True)
@@ -142,49 +190,62 @@ class SearchOptions:
         For a one-trailer chain, reverse primitives steer the trailer at
         ``curvatures`` evenly spaced trailer curvatures
         (:func:`planner.rollout.steered_rollout`) instead of holding a tractor curvature.
+    setups : tuple of (depth, offset)
+        Set-up poses for a reversing dock (:func:`setup_poses`), as fractions
+        of the vehicle's length; () turns set-up shots off.
+    setup_tries : int
+        Forward shots to each set-up pose at most (>= 1).
+    shunts : tuple of float
+        For a tractor goal of a one-trailer chain that may reverse: depths
+        (vehicle lengths) of the shunt after docking the trailer first
+        (:func:`search_chain`); () searches the tractor's goal directly.
+    shunt_share : float
+        Share of the budget and of ``max_expansions`` docking the trailer first may use.
     """
 
-    xy_resolution: float = 0.5
-    yaw_resolution: float = math.radians(7.5)
-    joint_resolution: float = math.radians(15.0)
-    curvatures: int = 5
-    primitive_length: float | None = None
-    reverse_cost: float = 1.5
-    steer_cost: float = 0.05
-    switch_cost: float = 2.0
-    heuristic_weight: float = 2.0
-    batch: int = 8
-    shot_range: float | None = None
-    max_expansions: int | None = None
+    xy_resolution: float = _ranged(0.5, 0.0, low_open=True)
+    yaw_resolution: float = _ranged(math.radians(7.5), 0.0, low_open=True)
+    joint_resolution: float = _ranged(math.radians(15.0), 0.0, low_open=True)
+    curvatures: int = _ranged(5, 3, whole=True)  # and odd: one straight primitive
+    primitive_length: float | None = _ranged(None, 0.0, low_open=True)
+    reverse_cost: float = _ranged(1.5, 1.0)
+    steer_cost: float = _ranged(0.05, 0.0)
+    switch_cost: float = _ranged(2.0, 0.0)
+    heuristic_weight: float = _ranged(2.0, 1.0)
+    batch: int = _ranged(8, 1, whole=True)
+    shot_range: float | None = _ranged(None, 0.0, low_open=True)
+    max_expansions: int | None = _ranged(None, 1, whole=True)
     steer_reverse: bool = True
-    coarse_fraction: float = 0.25
-    coarse_share: float = 0.75
+    coarse_fraction: float = _ranged(0.25, 0.0)
+    coarse_share: float = _ranged(0.75, 0.0, 1.0, low_open=True, high_open=True)
+    setups: tuple[tuple[float, float], ...] = ((0.0, 0.45), (0.0, 0.75), (0.0, 1.05),
+                                               (0.25, 0.45), (0.25, 0.75), (0.25, 1.05))
+    setup_tries: int = _ranged(10, 1, whole=True)
+    shunts: tuple[float, ...] = (1.5, 2.0, 1.25, 1.0)
+    shunt_share: float = _ranged(0.5, 0.0, 1.0, low_open=True, high_open=True)
 
     def __post_init__(self):
-        for name in ("xy_resolution", "yaw_resolution", "joint_resolution"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(name, value, "must be a positive number")
-        if not (isinstance(self.curvatures, int) and self.curvatures >= 3 and self.curvatures % 2 == 1):
-            raise ConfigError("curvatures", self.curvatures, "must be an odd integer >= 3")
-        if self.primitive_length is not None and not (math.isfinite(self.primitive_length)
-                                                      and self.primitive_length > 0):
-            raise ConfigError("primitive_length", self.primitive_length, "must be a positive number of metres")
-        for name in ("reverse_cost", "heuristic_weight"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 1.0):
-                raise ConfigError(name, getattr(self, name), "must be a number >= 1")
-        for name in ("steer_cost", "switch_cost"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
-                raise ConfigError(name, getattr(self, name), "must be a number >= 0")
-        if not (math.isfinite(self.coarse_fraction) and self.coarse_fraction >= 0.0):
-            raise ConfigError("coarse_fraction", self.coarse_fraction, "must be a number >= 0 (0: no coarse pass)")
-        if not (math.isfinite(self.coarse_share) and 0.0 < self.coarse_share < 1.0):
-            raise ConfigError("coarse_share", self.coarse_share, "must be a number between 0 and 1 (exclusive)")
-        if not (isinstance(self.batch, int) and self.batch >= 1):
-            raise ConfigError("batch", self.batch, "must be an integer >= 1")
-        if self.max_expansions is not None and not (isinstance(self.max_expansions, int)
-                                                    and self.max_expansions >= 1):
-            raise ConfigError("max_expansions", self.max_expansions, "must be a positive integer")
+        from . import validate as val
+
+        for f in fields(self):
+            value, rule = getattr(self, f.name), f.metadata.get("range")
+            if rule is None or (value is None and f.default is None):
+                continue
+            low, high, low_open, high_open, whole = rule
+            if whole:
+                val.integer(value, f.name, ConfigError, low=low, high=high)
+            else:
+                val.real(value, f.name, ConfigError, low=low, high=high, low_open=low_open, high_open=high_open)
+        if self.curvatures % 2 == 0:
+            raise ConfigError("curvatures", self.curvatures, "must be odd (one straight primitive)")
+        val.boolean(self.steer_reverse, "steer_reverse", ConfigError)
+        for i, depth in enumerate(self.shunts):
+            val.real(depth, f"shunts[{i}]", ConfigError, low=0.0, low_open=True)
+        for i, pair in enumerate(self.setups):
+            if len(pair) != 2:
+                raise ConfigError(f"setups[{i}]", pair, "must be a (depth, offset) pair")
+            for name, v in zip(("depth", "offset"), pair):
+                val.real(v, f"setups[{i}].{name}", ConfigError, low=0.0)
 
     def resolution_text(self) -> str:
         return (f"{self.xy_resolution:g} m / {math.degrees(self.yaw_resolution):g}° resolution "
@@ -235,6 +296,34 @@ def straight_chain_tractor_pose(vehicle: Vehicle, unit: int, pose: Pose) -> Pose
     """The tractor pose that puts ``unit``'s axle at ``pose`` with every joint straight."""
     ahead = float(np.sum(vehicle.hitch_offsets[:unit] + vehicle.tongues[:unit]))
     return Pose(pose.x + ahead * math.cos(pose.yaw), pose.y + ahead * math.sin(pose.yaw), pose.yaw)
+
+
+def setup_poses(vehicle: Vehicle, unit: int, pose: Pose, fractions) -> list[Pose]:
+    """Tractor poses from which a driver reverses a chain into a bay: pulled past it, straight, square to it.
+
+    ``pose`` is unit ``unit``'s goal in the bay, heading out of it. For each
+    ``(depth, offset)`` in ``fractions`` (fractions of the vehicle's length
+    L), the tractor stands ``depth L`` further out than the straight chain's
+    tractor at the goal and ``offset L`` to either side, heading away from
+    the bay's axis: the two poses (m, rad) per pair, left side first.
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> [(round(p.x, 2), round(p.y, 2)) for p in setup_poses(load_vehicle("semitrailer"), 1,
+    ...                                                       Pose(41.0, 45.4, -math.pi / 2), [(0.25, 0.6)])]
+    [(50.9, 33.88), (31.1, 33.88)]
+    """
+    L = vehicle.total_length
+    at = straight_chain_tractor_pose(vehicle, unit, pose)
+    ca, sa = math.cos(pose.yaw), math.sin(pose.yaw)
+    out = []
+    for depth, offset in fractions:
+        for side in (1.0, -1.0):
+            out.append(Pose(at.x + depth * L * ca - side * offset * L * sa,
+                            at.y + depth * L * sa + side * offset * L * ca,
+                            float(_wrap(pose.yaw + side * math.pi / 2))))
+    return out
 
 
 def _wrap(a):
@@ -301,7 +390,7 @@ def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
 
 
 def _speed_ratio_bound(vehicle: Vehicle, unit: int, gamma: float) -> float:
-    """Largest steady |v_unit / v_0| under |gamma_0| <= gamma (deck eq. 2 with eq. 5)."""
+    """Largest steady |v_unit / v_0| under |gamma_0| <= gamma (eqs. (2) and (5) of the paper)."""
     g = steady_curvatures(vehicle, gamma)
     ratio = 1.0
     for i in range(unit):
@@ -428,18 +517,13 @@ def goal_reachability(grid: OccupancyGrid, vehicle: Vehicle, start: Pose, start_
     >>> r.reachable
     False
     """
-    from .rollout import unit_poses
-
     n = vehicle.n_trailers
     theta0 = np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n)
     body = vehicle.bodies[unit]
     inscribed = min(body.half_width, body.half_length)
-    centre = np.array([goal.x + body.center_offset * math.cos(goal.yaw),
-                       goal.y + body.center_offset * math.sin(goal.yaw)])
-    lookup = passable_distance(grid, centre, inscribed, cell)
+    lookup = _goal_distance(grid, vehicle, unit, goal, cell)
     now = unit_poses(vehicle, np.array([start.x, start.y, start.yaw]), theta0)[unit]
-    here = now[:2] + body.center_offset * np.array([math.cos(now[2]), math.sin(now[2])])
-    if math.isfinite(float(lookup(here[None])[0])):
+    if math.isfinite(float(lookup(_centres(body, now[None]))[0])):
         return Reachability(True, "", lookup)
     return Reachability(False, f"no path: the {_unit_name(unit)}'s body ({2 * inscribed:.2f} m wide) cannot get "
                         f"from its start to its goal at any resolution: obstacles cut them apart (2-D distance "
@@ -462,7 +546,7 @@ def search_chain(
     options: SearchOptions = SearchOptions(),
     world=None,
     shot_radius: float | None = None,
-    obstacle_clearance: float = 0.0,
+    obstacle_clearance: float | Sequence[float] = 0.0,
     unit_clearance: float = 0.0,
     remaining: Callable[[], float] | None = None,
     clock: Callable[[], float] | None = None,
@@ -504,11 +588,17 @@ def search_chain(
         search simulates the chain exactly as verification will.
     options : SearchOptions
     world : ObstacleWorld, optional
-        Exact distances where the distance-field bound is undecided.
+        Exact distances where the distance-field bound is undecided (built
+        for ``grid`` when not given).
     shot_radius : float, optional
         Turning radius of analytic shots (m); default 1 / gamma.
-    obstacle_clearance, unit_clearance : float
-        Clearances verification will require (m); the search keeps a little more.
+    obstacle_clearance : float or sequence of float
+        The obstacle clearance verification will require of every unit, or
+        of each unit (m). The search checks every ~cell with a margin that
+        covers the motion in between; a primitive that only this margin
+        rejects is checked again at every node against exactly this clearance.
+    unit_clearance : float
+        Clearance between units verification will require (m).
     remaining : callable, optional
         Seconds left in the caller's budget; the search stops when <= 0,
         checked once per batch.
@@ -524,36 +614,57 @@ def search_chain(
     -------
     SearchResult
     """
-    kw: dict = {"gamma": gamma, "allow_reverse": allow_reverse, "step": step, "world": world,
-                "shot_radius": shot_radius, "obstacle_clearance": obstacle_clearance,
-                "unit_clearance": unit_clearance, "remaining": remaining, "clock": clock,
-                "model": model or chain_model(vehicle, grid.resolution), "distance_to_goal": distance_to_goal}
-    fine = _fine_primitive_length(options, gamma)
+    import time
+
+    if world is None:  # undecided bounds would fail: a "no" must not come from the cheap bound alone
+        from .collision import ObstacleWorld
+
+        world = ObstacleWorld(grid)
+    n = vehicle.n_trailers
+    query = _Query(
+        grid, vehicle, start,
+        np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n), goal,
+        gamma=gamma, allow_reverse=allow_reverse, step=step, world=world, shot_radius=shot_radius,
+        obstacle_clearance=np.broadcast_to(np.asarray(obstacle_clearance, float), (vehicle.n_units,)),
+        unit_clearance=unit_clearance, remaining=remaining, clock=clock or time.perf_counter,
+        model=model or chain_model(vehicle, grid.resolution),
+        distance_to_goal=distance_to_goal or _goal_distance(grid, vehicle, goal.unit, goal.pose,
+                                                            options.xy_resolution))
+    if goal.unit == 0 and n == 1 and allow_reverse and options.steer_reverse and options.shunts \
+            and _trailer_backs_onto_something(grid, vehicle, goal.pose):
+        docked = _dock_then_shunt(query, options)
+        if docked.status is SearchStatus.FOUND:
+            return docked
+        cap = options.max_expansions
+        rest = _two_passes(query, replace(options, max_expansions=None if cap is None
+                                          else max(1, cap - docked.expansions)))
+        return replace(rest, reason=f"{rest.reason}; before it, {docked.reason}",
+                       expansions=docked.expansions + rest.expansions, rollouts=docked.rollouts + rest.rollouts,
+                       analytic_shots=docked.analytic_shots + rest.analytic_shots,
+                       exact_checks=docked.exact_checks + rest.exact_checks, elapsed=docked.elapsed + rest.elapsed)
+    return _two_passes(query, options)
+
+
+def _two_passes(query: _Query, options: SearchOptions) -> SearchResult:
+    """The coarse pass when the vehicle is long enough, then the fine one (see :func:`search_chain`)."""
+    vehicle, remaining = query.vehicle, query.remaining
+    fine = _fine_primitive_length(options, query.gamma)
     coarse = options.coarse_fraction * vehicle.total_length
     if options.primitive_length is not None or coarse < 1.25 * fine:
-        return _search_once(grid, vehicle, start, start_joints, goal, options=options, **kw)
-    if distance_to_goal is None:  # one Dijkstra for both passes
-        body = vehicle.bodies[goal.unit]
-        g = goal.pose
-        kw["distance_to_goal"] = passable_distance(
-            grid, (g.x + body.center_offset * math.cos(g.yaw), g.y + body.center_offset * math.sin(g.yaw)),
-            min(body.half_width, body.half_length), options.xy_resolution)
+        return _search_once(query, options)
     # the coarse pass may miss what only fine motions reach without exhausting: it gets
     # coarse_share of the budget (time and max_expansions), the fine pass the rest
     cap = options.max_expansions
-    coarse_kw = dict(kw)
+    coarse_query = query
     if remaining is not None:
         keep = (1.0 - options.coarse_share) * remaining()
-        coarse_kw["remaining"] = lambda: remaining() - keep
-    first = _search_once(grid, vehicle, start, start_joints, goal,
-                         options=replace(options, primitive_length=coarse,
-                                         max_expansions=None if cap is None
-                                         else max(1, int(options.coarse_share * cap))), **coarse_kw)
+        coarse_query = replace(query, remaining=lambda: remaining() - keep)
+    first = _search_once(coarse_query, replace(options, primitive_length=coarse,
+                                               max_expansions=None if cap is None
+                                               else max(1, int(options.coarse_share * cap))))
     if first.status is SearchStatus.FOUND or first.status is SearchStatus.UNREACHABLE:
         return first
-    second = _search_once(grid, vehicle, start, start_joints, goal,
-                          options=replace(options, max_expansions=None if cap is None else cap - first.expansions),
-                          **kw)
+    second = _search_once(query, replace(options, max_expansions=None if cap is None else cap - first.expansions))
     how = "exhausted" if first.status is SearchStatus.EXHAUSTED else "stopped"
     passes = f"; before it, {coarse:.2f} m primitives {how} after {first.expansions} expansions"
     return replace(second, reason=second.reason + passes, expansions=first.expansions + second.expansions,
@@ -562,52 +673,149 @@ def search_chain(
                    exact_checks=first.exact_checks + second.exact_checks, elapsed=first.elapsed + second.elapsed)
 
 
+@dataclass(frozen=True)
+class _Query:
+    """What one query gives both passes of :func:`search_chain` (its parameters, resolved)."""
+
+    grid: OccupancyGrid
+    vehicle: Vehicle
+    start: Pose
+    start_joints: np.ndarray  # (n,) rad
+    goal: GoalSpec
+    gamma: float
+    allow_reverse: bool
+    step: float
+    world: Any
+    shot_radius: float | None
+    obstacle_clearance: np.ndarray  # (units,) m
+    unit_clearance: float
+    remaining: Callable[[], float] | None
+    clock: Callable[[], float]
+    model: ChainModel
+    distance_to_goal: Callable[[np.ndarray], np.ndarray]
+
+
+def _goal_distance(grid: OccupancyGrid, vehicle: Vehicle, unit: int, goal: Pose, cell: float):
+    """:func:`passable_distance` to the goal of ``unit``'s body centre, for a body that fits its inscribed disc."""
+    body = vehicle.bodies[unit]
+    return passable_distance(grid, _centres(body, goal.as_array()[None])[0], min(body.half_width, body.half_length),
+                             cell)
+
+
+def _check_spacing(q: _Query) -> tuple[int, np.ndarray]:
+    """Obstacles are checked every ~cell: that node stride, and the per-unit margin (m) covering the motion between."""
+    every = max(1, math.floor(q.grid.resolution / q.step + 1e-9))
+    return every, q.obstacle_clearance + 0.75 * every * q.step + 0.01
+
+
+def _trailer_backs_onto_something(grid: OccupancyGrid, vehicle: Vehicle, tractor: Pose) -> bool:
+    """Whether the trailer's rear, the chain straight behind ``tractor``, is within a trailer width of an obstacle.
+
+    That is a tractor goal in front of a bay or a dock, where the trailer must reverse in.
+    """
+    axle = unit_poses(vehicle, tractor.as_array(), np.zeros(1))[1]
+    body = vehicle.bodies[1]
+    back = body.center_offset - body.half_length
+    rear = axle[:2] + back * np.array([math.cos(axle[2]), math.sin(axle[2])])
+    return bool(grid.distance_at(rear[None])[0] < 2.0 * body.half_width)
+
+
+def _dock_then_shunt(q: _Query, o: SearchOptions) -> SearchResult:
+    """A tractor goal in front of a bay: dock the trailer, pull forward onto the bay's axis, reverse straight back.
+
+    A reversing dock ends with the chain bent (the trailer is steered by the
+    joint), so a tractor goal, which wants the tractor square to the bay,
+    is first searched as the trailer's goal with the chain straight, with
+    ``shunt_share`` of the budget and of ``max_expansions``. From the docked
+    chain the tractor drives a forward Dubins curve to the bay's axis
+    ``d`` vehicle lengths out (``d`` in ``shunts``; the trailer straightens
+    behind it), then reverses along the axis with the dock controller until
+    the tractor is at its goal, as a driver shunts. Returns the search's
+    result: FOUND with the whole path, or its counters with no path.
+    """
+    from .planning import CurveMetric
+
+    vehicle, goal, step = q.vehicle, q.goal, q.step
+    tg = goal.pose
+    trailer = unit_poses(vehicle, tg.as_array(), np.zeros(1))[1]
+    dock = Pose(float(trailer[0]), float(trailer[1]), float(trailer[2]))
+    cap = o.max_expansions
+    sub_q = replace(q, goal=GoalSpec(1, dock, goal.position_tolerance, goal.heading_tolerance),
+                    distance_to_goal=_goal_distance(q.grid, vehicle, 1, dock, o.xy_resolution))
+    if q.remaining is not None:
+        remaining, keep = q.remaining, (1.0 - o.shunt_share) * q.remaining()
+        sub_q = replace(sub_q, remaining=lambda: remaining() - keep)
+    sub = _two_passes(sub_q, replace(o, max_expansions=None if cap is None else max(1, int(o.shunt_share * cap))))
+    if sub.status is not SearchStatus.FOUND or sub.path is None:
+        return replace(sub, path=None, reason=f"docking the trailer first: {sub.reason}")
+    every, margin = _check_spacing(q)
+    metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, False)
+    docked = simulate(vehicle, sub.path, step=step, initial_joint_angles=q.start_joints)
+    here = Pose(*(float(v) for v in docked.poses[-1, 0]))
+    exact = sub.exact_checks
+    length = vehicle.total_length
+    for d in o.shunts:
+        out = Pose(tg.x + d * length * math.cos(tg.yaw), tg.y + d * length * math.sin(tg.yaw), tg.yaw)
+        forward = metric.segments(here, out)
+        if not forward:
+            continue
+        pulled = simulate(vehicle, TractorPath(here, forward), step=step,
+                          initial_joint_angles=docked.joint_angles[-1])
+        back = reverse_dock_shot(vehicle, np.concatenate([pulled.poses[-1, 0], pulled.joint_angles[-1]]), dock,
+                                 gamma=q.gamma, step=step, max_length=2.0 * (d + 1.0) * length, stop_unit=0)
+        if back is None:
+            continue
+        traj = simulate(vehicle, TractorPath(here, tuple(forward) + back), step=step,
+                        initial_joint_angles=docked.joint_angles[-1])
+        end = traj.poses[-1, 0]
+        if (math.hypot(end[0] - tg.x, end[1] - tg.y) > goal.position_tolerance
+                or abs(float(_wrap(end[2] - tg.yaw))) > goal.heading_tolerance
+                or (goal.align_tolerance is not None
+                    and float(np.max(np.abs(traj.joint_angles[-1]))) > goal.align_tolerance)):
+            continue
+        fail, ex = check_chain(q.model, q.grid, q.world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
+                               obstacle_margin=margin, joint_margin=_JOINT_MARGIN, unit_clearance=q.unit_clearance,
+                               every=every, required_clearance=q.obstacle_clearance)
+        exact += ex
+        if fail[0] == len(traj.s) - 1:
+            path = TractorPath.from_pieces(q.start, [(s.curvature, s.direction, s.length) for s in
+                                                     sub.path.segments + tuple(forward) + back])
+            return replace(sub, path=path, exact_checks=exact, analytic_shots=sub.analytic_shots + 1,
+                           reason=f"{sub.reason}: the trailer docked, then a shunt {d:g} vehicle lengths "
+                                  "forward onto the bay's axis and straight back")
+    return replace(sub, status=SearchStatus.EXPANSION_LIMIT, path=None, exact_checks=exact,
+                   reason=f"docking the trailer first: {sub.reason}, but no shunt brought the tractor to its goal")
+
+
+def _centres(body, poses: np.ndarray) -> np.ndarray:
+    """Body centres (N, 2) of one unit at its axle poses (N, 3) (m)."""
+    return poses[:, :2] + body.center_offset * np.stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])], -1)
+
+
 def _fine_primitive_length(o: SearchOptions, gamma: float) -> float:
     """The default primitive length (m): 1.1 cell diagonals or one heading bin at gamma, the larger."""
     return o.primitive_length or max(1.1 * math.sqrt(2.0) * o.xy_resolution, o.yaw_resolution / gamma)
 
 
-def _search_once(
-    grid: OccupancyGrid,
-    vehicle: Vehicle,
-    start: Pose,
-    start_joints,
-    goal: GoalSpec,
-    *,
-    gamma: float,
-    allow_reverse: bool,
-    step: float,
-    options: SearchOptions = SearchOptions(),
-    world=None,
-    shot_radius: float | None = None,
-    obstacle_clearance: float = 0.0,
-    unit_clearance: float = 0.0,
-    remaining: Callable[[], float] | None = None,
-    clock: Callable[[], float] | None = None,
-    model: ChainModel | None = None,
-    distance_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
-) -> SearchResult:
+def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
     """One search at one primitive length (see :func:`search_chain`)."""
-    import time
-
     from .planning import CurveMetric
 
-    clock = clock or time.perf_counter
+    grid, vehicle, start, goal, model, world, step = q.grid, q.vehicle, q.start, q.goal, q.model, q.world, q.step
+    gamma, allow_reverse, unit_clearance, remaining, clock = q.gamma, q.allow_reverse, q.unit_clearance, \
+        q.remaining, q.clock
     t0 = clock()
     n = vehicle.n_trailers
-    model = model or chain_model(vehicle, grid.resolution)
-    o = options
     res_text = o.resolution_text()
-    theta0 = np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n)
+    theta0 = q.start_joints
     gu = int(goal.unit)
     gpose = goal.pose
     K = max(1, math.ceil(_fine_primitive_length(o, gamma) / step - 1e-9))
     length = K * step
     # obstacles are checked every ~cell; the margin covers a body point's motion in between
-    every = max(1, math.floor(grid.resolution / step + 1e-9))
-    spacing = every * step
-    margin = obstacle_clearance + 0.75 * spacing + 0.01
-    joint_margin = 1e-3
+    every, margin = _check_spacing(q)
+    required = q.obstacle_clearance
+    joint_margin = _JOINT_MARGIN
     kappas = np.linspace(-gamma, gamma, o.curvatures)
     # reversing a single trailer: primitives steer the trailer (stable), not the tractor (it jack-knifes)
     steered = allow_reverse and n == 1 and o.steer_reverse
@@ -637,12 +845,7 @@ def _search_once(
     # --- heuristics, once per query
     body = vehicle.bodies[gu]
     inscribed = min(body.half_width, body.half_length)
-    g_centre = np.array([gpose.x + body.center_offset * math.cos(gpose.yaw),
-                         gpose.y + body.center_offset * math.sin(gpose.yaw)])
-    dijkstra = distance_to_goal or passable_distance(grid, g_centre, inscribed, o.xy_resolution)
-
-    def centres_of(poses_u):
-        return poses_u[:, :2] + body.center_offset * np.stack([np.cos(poses_u[:, 2]), np.sin(poses_u[:, 2])], -1)
+    dijkstra = q.distance_to_goal
 
     g_unit = steady_curvatures(vehicle, gamma)[gu]
     unit_radius = 1.0 / g_unit if (math.isfinite(g_unit) and g_unit > 0) else 0.05
@@ -651,7 +854,7 @@ def _search_once(
         unit_radius = max(unit_radius, 1.0 / max_trailer_curvature(vehicle))
     metric = CurveMetric(max(unit_radius, 0.05), allow_reverse)
     scale = _speed_ratio_bound(vehicle, gu, gamma)
-    shot_metric = CurveMetric(shot_radius or 1.0 / gamma, allow_reverse)
+    shot_metric = CurveMetric(q.shot_radius or 1.0 / gamma, allow_reverse)
     shot_target = straight_chain_tractor_pose(vehicle, gu, gpose)
     shot_range = o.shot_range if o.shot_range is not None else 3.0 * vehicle.total_length + 10.0
     # the last trailer's pose with the chain straight at the goal: what a reversing dock steers for
@@ -676,9 +879,22 @@ def _search_once(
                 & (np.abs(_wrap(last[:, 2] - dock.yaw)) <= math.radians(45.0))
                 & (np.abs(joints[:, -1]) <= math.radians(30.0)))
 
+    # set-up shots: forward curves to where a driver would start reversing into the bay; the
+    # straight chain there must be clear (checked once, at the clearance verification requires)
+    setups: list[Pose] = []
+    if dock is not None and o.setups:
+        cands = setup_poses(vehicle, gu, gpose, o.setups)
+        st = np.array([[c.x, c.y, c.yaw] + [0.0] * n for c in cands])
+        fail, _ = check_chain(model, grid, world, unit_poses(vehicle, st[:, :3], st[:, 3:])[:, None],
+                              st[:, None, 3:], obstacle_margin=required, joint_margin=joint_margin,
+                              unit_clearance=unit_clearance)
+        setups = [c for c, f in zip(cands, fail) if f == 1]
+    setup_tries = [0] * len(setups)
+    setup_metric = CurveMetric(q.shot_radius or 1.0 / gamma, False)
+
     def heuristic(poses_u: np.ndarray) -> np.ndarray:
         return o.heuristic_weight * np.maximum(metric.distances(poses_u, gpose) / scale,
-                                               dijkstra(centres_of(poses_u)))
+                                               dijkstra(_centres(body, poses_u)))
 
     def at_goal(poses_u: np.ndarray, joints: np.ndarray) -> np.ndarray:
         ok = (np.hypot(poses_u[:, 0] - gpose.x, poses_u[:, 1] - gpose.y) <= goal.position_tolerance) \
@@ -687,7 +903,6 @@ def _search_once(
             ok &= np.all(np.abs(joints) <= goal.align_tolerance, axis=1)
         return ok
 
-    from .rollout import unit_poses
     root_state = np.concatenate([[start.x, start.y, start.yaw], theta0])
     root_poses = unit_poses(vehicle, root_state[None, :3], root_state[None, 3:])[0]
     h0 = heuristic(root_poses[None, gu])[0]
@@ -727,13 +942,7 @@ def _search_once(
             node = parent[node]
         segs.reverse()
         segs.extend((s.curvature, s.direction, s.length) for s in extra)
-        merged: list[list] = []
-        for k, d, u in segs:
-            if merged and merged[-1][0] == k and merged[-1][1] == d:
-                merged[-1][2] += u
-            else:
-                merged.append([k, d, u])
-        return TractorPath(start, tuple(Segment(k, d, u) for k, d, u in merged) or (Segment(0.0, 1, 0.0),))
+        return TractorPath.from_pieces(start, segs)
 
     def try_shot(node: int):
         st = states[node]
@@ -749,10 +958,52 @@ def _search_once(
             return None
         fail, ex = check_chain(model, grid, world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
                                obstacle_margin=margin, joint_margin=joint_margin,
-                               unit_clearance=unit_clearance, every=every)
+                               unit_clearance=unit_clearance, every=every, required_clearance=required)
         nonlocal exact_checks
         exact_checks += ex
         return segs if fail[0] == len(traj.s) - 1 else None
+
+    def worth(ends: np.ndarray) -> np.ndarray:
+        # a primitive that failed only on the sub-sampling margin is checked again exactly
+        # only where its child could matter: not in the closed set, or at the goal
+        open_ = np.array([k not in closed for k in key_of(ends)], bool)
+        return open_ | at_goal(unit_poses(vehicle, ends[:, :3], ends[:, 3:])[:, gu], ends[:, 3:])
+
+    def setup_shots(node: int, seq: int) -> int:
+        """Forward Dubins curves from ``node`` to every set-up pose not yet reached; those that pass are nodes."""
+        nonlocal shots, exact_checks
+        st = states[node]
+        here = Pose(float(st[0]), float(st[1]), float(st[2]))
+        for j in [j for j, t in enumerate(setup_tries) if 0 <= t < o.setup_tries]:
+            setup_tries[j] += 1
+            shots += 1
+            segs = setup_metric.segments(here, setups[j])
+            if not segs:
+                continue
+            traj = simulate(vehicle, TractorPath(here, segs), step=step, initial_joint_angles=st[3:])
+            fail, ex = check_chain(model, grid, world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
+                                   obstacle_margin=margin, joint_margin=joint_margin,
+                                   unit_clearance=unit_clearance, every=every, required_clearance=required)
+            exact_checks += ex
+            if fail[0] != len(traj.s) - 1:
+                continue
+            setup_tries[j] = -1  # reached: the search goes on from there
+            end = np.concatenate([traj.poses[-1, 0], traj.joint_angles[-1]])
+            k = key_of(end[None])[0]
+            g = g_cost[node] + sum(sg.length * (1.0 + o.steer_cost * abs(sg.curvature) / gamma) for sg in segs) \
+                + (o.switch_cost if node_dir[node] < 0 else 0.0)
+            hv = float(heuristic(traj.poses[-1:, gu])[0])
+            if k in closed or best_g.get(k, math.inf) <= g or not math.isfinite(hv):
+                continue
+            best_g[k] = g
+            states.append(end)
+            parent.append(node)
+            motion.append(tuple((sg.curvature, sg.direction, sg.length) for sg in segs))
+            node_dir.append(1.0)
+            g_cost.append(g)
+            heapq.heappush(heap, (g + hv, seq, len(states) - 1, k))
+            seq += 1
+        return seq
 
     while heap:
         if o.max_expansions is not None and expansions >= o.max_expansions:
@@ -787,11 +1038,14 @@ def _search_once(
             if segs is not None:
                 return done(SearchStatus.FOUND, f"found after {expansions} expansions (analytic shot)",
                             path_to(best, segs))
+        if setups and batches % 2 == 0:
+            seq = setup_shots(best, seq)
         src = np.array([states[b] for b in batch])
         B = len(batch)
         out = rollout(model, grid, np.repeat(src, n_prim, axis=0), np.tile(prim_k, B), np.tile(prim_d, B),
                       length, step, world=world, obstacle_margin=margin, joint_margin=joint_margin,
-                      unit_clearance=unit_clearance, check_every=every)
+                      unit_clearance=unit_clearance, check_every=every, required_clearance=required,
+                      recheck=worth)
         rollouts += B * n_prim
         exact_checks += out.exact_checks
         ok_all, end_all, poses_all = out.ok, out.end, out.end_poses
@@ -803,7 +1057,7 @@ def _search_once(
             sout, curv = steered_rollout(model, grid, np.repeat(src, n_steer, axis=0), np.tile(steer_kt, B),
                                          length, step, gamma, world=world, obstacle_margin=margin,
                                          joint_margin=joint_margin, unit_clearance=unit_clearance,
-                                         check_every=every)
+                                         check_every=every, required_clearance=required, recheck=worth)
             rollouts += B * n_steer
             exact_checks += sout.exact_checks
             ok_all = np.concatenate([ok_all, sout.ok])
@@ -814,13 +1068,7 @@ def _search_once(
             cost_all = np.concatenate([cost_all, np.tile(steer_cost, B)])
             hstep = length / curv.shape[1]
             for row in curv:
-                merged: list[list] = []
-                for c in row.tolist():
-                    if merged and merged[-1][0] == c:
-                        merged[-1][2] += hstep
-                    else:
-                        merged.append([c, -1, hstep])
-                segs_all.append(tuple((c, d, u) for c, d, u in merged))
+                segs_all.append(tuple(tuple(p) for p in merge_pieces((c, -1, hstep) for c in row.tolist())))
         good = np.flatnonzero(ok_all)
         if not good.size:
             continue

@@ -61,7 +61,7 @@ __all__ = ["PlanStatus", "PlanRequest", "Attempt", "PlanStatistics", "PlanResult
 
 class PlanStatus(str, enum.Enum):
     SUCCESS = "success"
-    NO_PATH = "no_path"  # no tractor path found within the budget
+    NO_PATH = "no_path"  # no tractor path before the time budget or the counts ran out
     INVALID_START = "invalid_start"
     INVALID_GOAL = "invalid_goal"
     START_OUTSIDE_MAP = "start_outside_map"
@@ -547,9 +547,9 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
                                   yaw_resolution=request.search_heading_resolution,
                                   joint_resolution=request.search_joint_resolution,
                                   max_expansions=max_expansions),
-            # the search keeps the largest clearance any unit needs; verification then checks each unit's own
+            # each unit's own clearance, as verification requires it (a larger one could make a false "no")
             world=world, shot_radius=search_radius,
-            obstacle_clearance=max(options.required_clearance(u) for u in range(vehicle.n_units)),
+            obstacle_clearance=tuple(options.required_clearance(u) for u in range(vehicle.n_units)),
             unit_clearance=request.unit_clearance, remaining=remaining,
             distance_to_goal=reach.distance if reach is not None else None)
         # a probe and the full search both count
@@ -571,6 +571,8 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     settled: SearchResult | None = None
     probe_reason = ""
     probed = False
+    handed_over = False  # stage 1 stopped on a no-path attempt after a repair, not on the clock
+    counted: list[bool] = []  # per no-path attempt: did max_iterations (not its time share) stop it?
 
     run_in = run_in_length(vehicle, request.align_tolerance) if align else 0.0
     target = _pre_goal(tractor_goal, run_in) if run_in > 0 else tractor_goal
@@ -658,12 +660,14 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         if status is TractorStatus.GOAL_OUTSIDE_MAP:
             return finish(PlanStatus.GOAL_OUTSIDE_MAP, tractor.reason, attempts=attempts)
         if tractor.path is None:
+            counted.append(request.max_iterations is not None and tractor.planning_time < share)
             if stage2 and k > 0:
                 # the repairs closed the way (or a fresh seed found nothing either): shrinking the
                 # discs again rarely paid for its OMPL run on the quick suite; the chain search does
                 attempts.append(Attempt(k, status.value, None, None, radius, clearance, tuple(forbidden),
                                         request.seed + k, tractor.planning_time,
                                         "no tractor path: hand over to the chain search"))
+                handed_over = True
                 break
             # the repairs may have closed the way: give some of it back
             state, note = repair(None, RepairState(radius, clearance, tuple(forbidden), reverse), request.repair)
@@ -739,9 +743,12 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     def stage1_summary() -> tuple[PlanStatus, str]:
         if stage1_note:
             return (PlanStatus.VERIFICATION_FAILED if found_any else PlanStatus.NO_PATH), stage1_note
+        if not found_any and handed_over:
+            return PlanStatus.NO_PATH, (f"no tractor path in {len(counted)} attempt(s) ({budget.elapsed():.2f} s), "
+                                        "then handed over to the chain search")
         if not found_any:
-            return PlanStatus.NO_PATH, (f"no tractor path found in {budget.elapsed():.2f} s "
-                                        f"({len(attempts)} attempt(s))")
+            return PlanStatus.NO_PATH, _no_tractor_path(request, counted, n_attempts, stage1_budget, stage2,
+                                                        budget.elapsed())
         v = best_failed.first_violation() if best_failed is not None else None
         why = v.describe(best_failed.unit_names) if v is not None and best_failed is not None else "no verified path"
         return PlanStatus.VERIFICATION_FAILED, f"{len(attempts)} attempt(s), none passed verification; last: {why}"
@@ -782,6 +789,28 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
 def _first_violation_text(report: VerificationReport) -> str:
     v = report.first_violation()
     return v.describe(report.unit_names) if v is not None else "no verified path"
+
+
+def _no_tractor_path(request: PlanRequest, counted: list[bool], n_attempts: int, stage1_budget: float,
+                     stage2: bool, elapsed: float) -> str:
+    """Stage 1's no-path reason, naming what stopped it: the iteration count or the time budget.
+
+    ``counted[k]`` says whether attempt ``k`` ended at ``max_iterations``
+    rather than at its share of the budget. Fewer attempts than
+    ``n_attempts``, or a last attempt (handed all that was left) stopped by
+    the clock, means the budget ran out. Times in s.
+    """
+    n, k = len(counted), sum(counted)
+    clock = (f"stage 1's {stage1_budget:.2f} s share of the {request.time_limit:g} s time budget" if stage2
+             else f"the {request.time_limit:g} s time budget")
+    counts = f"max_iterations {request.max_iterations}"
+    if n < n_attempts or not n or not counted[-1]:
+        return (f"no tractor path before {clock} ran out ({n} attempt(s), {elapsed:.2f} s"
+                + (f"; {k} stopped at {counts})" if k else ")"))
+    if k == n:
+        return f"no tractor path in {n} attempt(s), each stopped at {counts} ({elapsed:.2f} s)"
+    return (f"no tractor path in {n} attempt(s) ({elapsed:.2f} s): {k} stopped at {counts}, "
+            f"{n - k} at their share of {clock}")
 
 
 def _goal_miss(report: VerificationReport, unit: int, request: PlanRequest) -> str:

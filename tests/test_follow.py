@@ -171,6 +171,15 @@ def test_cli_follow(tmp_path, grid, capsys):
     assert all(p.stat().st_size > 500 for p in outs.values())
     saved = json.loads(outs["json"].read_text())
     assert saved["follow"]["status"] == "followed" and saved["report"]["passed"]
+    # one run id in the JSON, the CSV's provenance comment and the PNG's text chunk (read back)
+    from PIL import Image
+
+    from planner.outputs import PNG_RUN_ID
+
+    run_id = saved["provenance"]["run_id"]
+    comment = outs["csv"].read_text().splitlines()[1]
+    assert json.loads(comment[len("# provenance: "):])["run_id"] == run_id
+    assert Image.open(outs["png"]).text[PNG_RUN_ID] == run_id and len(run_id) == 16
     assert "follow: FOLLOWED" in capsys.readouterr().out
     kinked = tmp_path / "k.csv"
     kinked.write_text("0,0\n30,0\n30,30\n")
@@ -199,13 +208,16 @@ def test_drawn_line_on_the_yard_map_is_followed_and_verified():
 
 
 def test_swept_path_example_runs(tmp_path):
+    import os
     import subprocess
     import sys
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
+    # the example imports the checkout's package, as when it is run from the checkout
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.run([sys.executable, str(root / "examples" / "swept_path_api.py"), str(tmp_path)],
-                          capture_output=True, text=True, timeout=300, cwd=root)
+                          capture_output=True, text=True, timeout=300, cwd=root, env=env)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("turn test: pass") and lines[2].startswith("follow: followed")
