@@ -168,7 +168,7 @@ class PlanRequest:
     chain_search: bool = True
     stage1_share: float = 0.5
     stage1_attempts: int = 4
-    probe_expansions: int = 300
+    probe_expansions: int = 700
     max_expansions: int | None = None
     search_resolution: float = 0.5
     search_heading_resolution: float = math.radians(7.5)
@@ -594,13 +594,13 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     def probe(k: int, failure: str, note: str) -> tuple[PlanResult | None, bool]:
         """After stage 1's first failed attempt: a chain search bound by a count, before the repairs.
 
-        On the quick suite most queries stage 2 solves at all take < 300 expansions, while a
-        repair costs a whole OMPL run and converges in fewer than half the runs. Only the
-        count bounds it (and the budget): stopped on the clock, the full search would start
-        afresh and repeat it, which on a loaded machine cost more than it saved. On the
-        count the repairs go on and the full search later starts afresh. When stage 1's
-        share has no room for a probe and a repair (a quarter of the budget), it hands over
-        at once.
+        Stage 2 solves the quick suite's queries in 6-330 expansions (docking and one real
+        map up to ~3,000), the Nav2 warehouse's north corridor in 669, while a repair costs a
+        whole OMPL run and converges in fewer than half the runs. Only the count bounds it
+        (and the budget): stopped on the clock, the full search would start afresh and
+        repeat it, which on a loaded machine cost more than it saved. On the count the
+        repairs go on and the full search later starts afresh. When stage 1's share has no
+        room for a probe and a repair (a quarter of the budget), it hands over at once.
 
         Returns the plan when the probe's path passed, and whether to hand over now.
         """

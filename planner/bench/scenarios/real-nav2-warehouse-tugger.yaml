@@ -9,14 +9,14 @@ map: ../maps/nav2_bringup/warehouse.yaml
 vehicle: tugger-train
 # the north-corridor goal leaves the last cart 8 cm from a column: below the default 0.10 m
 request: {obstacle_clearance: 0.05}
-# Queries 0, 3 and 4 all have solutions (verified paths, 2026-12-16), but within 10 s they are solved
-# only sometimes (0) or not at all (3, 4), so they stay here as open targets:
-# - 0: stage 1 finds a verified path in ~1 of 2 runs; stage 2 alone does not finish within 10 s.
-# - 3 (past the column into the north corridor): stage 2 alone finds a path after 40,917 expansions
-#   (339 s at load ~3); stage 1 with a 60 or 120 s budget did in 2 of 3 runs (seed 1 both times; attempt 3, at 25.9 and 10.4 s).
-# - 4 (an 81 m path: south, west along the bottom wall, up the west aisle, east, down aisle 1):
-#   stage 2 finds it after 27,138 expansions (2.89 m primitives exhaust after 139; 73-133 s);
-#   stage 1 did not within 60 s (2 seeds, 16 attempts).
+# Queries 0, 3 and 4 all have solutions (verified paths found by long runs, 2026-12-16):
+# - 0: solved within 10 s only sometimes (stage 1, ~1 run in 4); stage 2 alone does not finish in 10 s.
+# - 3 (past the column into the north corridor): since the chain search's honest clearances, stage 2
+#   finds it in 669 expansions (3.3-3.8 s alone; 7.9-8.1 s within plan(), 4 of 4 runs, load 1.7).
+# - 4 (an 81 m path: south, west along the bottom wall, up the west aisle, east, down aisle 1): not
+#   within 10 s (2,100-3,200 expansions in 10 s). Before that change stage 2 found it after 27,138
+#   expansions (the 2.89 m primitives exhaust after 139;
+#   73-133 s); stage 1 did not within 60 s (2 seeds, 16 attempts).
 queries:
   - {label: cross aisle to the far end of aisle 2, start: {x: -2, y: 1.5, yaw_deg: 0}, goal: {x: 2, y: -18, yaw_deg: -90}}
   - {label: aisle 1 to aisle 2, start: {x: -5.5, y: -6, yaw_deg: 90}, goal: {x: 2, y: -16, yaw_deg: -90}}
