@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 from .bench.command import register as register_bench
 from .cli_swept import register as register_swept
+from .cliargs import add_chain_outputs as _add_chain_outputs
 from .cliargs import add_map_args as _add_map_args
 from .cliargs import check_outputs as _check_outputs
 from .cliargs import have as _have
@@ -518,15 +519,6 @@ def _cmd_check_pose(args) -> int:
     return 0 if check.passed else 1
 
 
-def _add_plan_outputs(p):
-    p.add_argument("--out", metavar="PATH.json", help="write the path, chain, trajectory and report as JSON")
-    p.add_argument("--csv", metavar="FILE", help="write the trajectory samples as CSV (# provenance header)")
-    p.add_argument("--geojson", metavar="FILE", help="write envelopes, tracks, start and goal as RFC 7946 GeoJSON")
-    p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
-    p.add_argument("--png", metavar="FILE", help="write a swept-path picture")
-    _add_exchange_outputs(p)
-
-
 def _add_exchange_outputs(p):
     p.add_argument("--nav-path", metavar="FILE.yaml",
                    help="write the tractor path as nav_msgs/Path YAML (as `ros2 topic echo` prints it)")
@@ -589,11 +581,8 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_clearance_args(p)
     p.add_argument("--unit-clearance", type=float, default=0.0, help="required clearance between units in m")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("--geojson", metavar="OUT", help="write envelopes, tracks and violations as RFC 7946 GeoJSON")
-    p.add_argument("--out", metavar="PATH.json", help="write the path with the chain's poses and the report")
-    p.add_argument("--csv", metavar="FILE", help="write the sampled path and chain as CSV")
-    p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
-    p.add_argument("--png", metavar="FILE", help="write a swept-path picture")
+    _add_chain_outputs(p, out="write the path with the chain's poses and the report",
+                       geojson="write envelopes, tracks and violations as RFC 7946 GeoJSON")
     _add_exchange_outputs(p)
     p.set_defaults(func=_cmd_verify)
 
@@ -618,7 +607,10 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="the unit whose axle pose --goal is (last: the last trailer)")
     p.add_argument("--start-joints", metavar="DEG,DEG,...", help="joint angles at the start, one per trailer (deg)")
     p.add_argument("--max-expansions", type=int, help="stop the chain search after N expansions (deterministic)")
-    _add_plan_outputs(p)
+    _add_chain_outputs(p, out="write the path, chain, trajectory and report as JSON",
+                       csv="write the trajectory samples as CSV (# provenance header)",
+                       geojson="write envelopes, tracks, start and goal as RFC 7946 GeoJSON")
+    _add_exchange_outputs(p)
     p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("show", help="draw a map with a metric grid, and the chain at a pose (exit 1 if not free)")

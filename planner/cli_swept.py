@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .cliargs import add_map_args
+from .cliargs import add_chain_outputs, add_map_args
 from .cliargs import check_outputs as _check_outputs
 from .cliargs import json_text as _json_text
 from .cliargs import load_map_arg as _load_map_arg
@@ -33,6 +33,33 @@ def _prepare(args, names) -> str:
     return new_run_id()
 
 
+def _provenance(run_id: str, **config) -> dict:
+    """Versions and ``config`` (see :func:`planner.outputs.provenance`), and the run id of the files written."""
+    from .outputs import provenance
+
+    return dict(provenance(**config), run_id=run_id)
+
+
+def _write_outputs(args, run_id: str, texts: dict, files: dict) -> None:
+    """Render every output the options ask for, then rename them all together (:class:`~planner.files.OutputSet`).
+
+    ``texts`` maps an option (``"geojson"``) to a function returning the file's
+    text, ``files`` one to a ``write(tmp)`` that renders the file itself; an
+    option not given, or mapped to ``None`` (nothing to write), is skipped
+    without rendering anything.
+    """
+    from .files import OutputSet
+
+    with OutputSet(run_id) as outputs:
+        for name, text in texts.items():
+            if getattr(args, name) is not None and text is not None:
+                outputs.add(getattr(args, name), text())
+        for name, write in files.items():
+            if getattr(args, name) is not None and write is not None:
+                outputs.add_file(getattr(args, name), write)
+        outputs.publish()
+
+
 def _print_result(result, prov: dict, as_json: bool) -> None:
     """A swept-path result on stdout: its JSON with the provenance, or its text summary."""
     if as_json:
@@ -42,26 +69,26 @@ def _print_result(result, prov: dict, as_json: bool) -> None:
 
 
 def _cmd_turn_test(args) -> int:
-    from .files import OutputSet
-    from .outputs import provenance
     from .turntest import turn_test
     from .vehicle import load_vehicle
 
     run_id = _prepare(args, ("geojson", "png"))
     vehicle = load_vehicle(args.vehicle)
     result = turn_test(vehicle, args.standard)
-    prov = provenance(command="turn-test", vehicle=args.vehicle, standard=args.standard)
-    prov["run_id"] = run_id
-    with OutputSet(run_id) as outputs:  # every file rendered first, then all renamed together
-        if args.geojson is not None and result.runs:
-            outputs.add(args.geojson, _json_text(dict(_turn_geojson(result), provenance=prov)))
-        if args.png is not None:
-            from viz.swept_plots import plot_turn_test
-
-            outputs.add_file(args.png, lambda tmp: plot_turn_test(result, tmp))
-        outputs.publish()
+    prov = _provenance(run_id, command="turn-test", vehicle=args.vehicle, standard=args.standard)
+    _write_outputs(args, run_id,
+                   texts={"geojson": (lambda: _json_text(dict(_turn_geojson(result), provenance=prov)))
+                          if result.runs else None},
+                   files={"png": lambda tmp: _swept_plots().plot_turn_test(result, tmp)})
     _print_result(result, prov, args.json)
     return 0 if result.passed else 1
+
+
+def _swept_plots():
+    """:mod:`viz.swept_plots`, imported only when a picture is drawn (matplotlib is optional)."""
+    from viz import swept_plots
+
+    return swept_plots
 
 
 def _turn_geojson(result) -> dict:
@@ -74,8 +101,6 @@ def _turn_geojson(result) -> dict:
 
 
 def _cmd_template(args) -> int:
-    from .files import OutputSet
-    from .outputs import provenance
     from .template import turning_template, write_template_dxf
     from .validate import real
     from .vehicle import load_vehicle
@@ -85,19 +110,12 @@ def _cmd_template(args) -> int:
     real(args.radius, "--radius", InputError, low=0.0, low_open=True, high=100.0, unit="m")
     vehicle = load_vehicle(args.vehicle)
     template = turning_template(vehicle, math.radians(args.angle), args.radius, direction=-1 if args.right else 1)
-    prov = provenance(command="template", vehicle=args.vehicle, angle_deg=args.angle, radius=args.radius,
-                      right=args.right)
-    prov["run_id"] = run_id
-    with OutputSet(run_id) as outputs:
-        if args.geojson is not None:
-            outputs.add(args.geojson, _json_text(dict(template.to_geojson(), provenance=prov)))
-        if args.dxf is not None:
-            outputs.add_file(args.dxf, lambda tmp: write_template_dxf(template, tmp, prov))
-        if args.png is not None:
-            from viz.swept_plots import plot_template
-
-            outputs.add_file(args.png, lambda tmp: plot_template(template, tmp))
-        outputs.publish()
+    prov = _provenance(run_id, command="template", vehicle=args.vehicle, angle_deg=args.angle, radius=args.radius,
+                       right=args.right)
+    _write_outputs(args, run_id,
+                   texts={"geojson": lambda: _json_text(dict(template.to_geojson(), provenance=prov))},
+                   files={"dxf": lambda tmp: write_template_dxf(template, tmp, prov),
+                          "png": lambda tmp: _swept_plots().plot_template(template, tmp)})
     _print_result(template, prov, args.json)
     return 0 if template.ok else 1
 
@@ -105,10 +123,8 @@ def _cmd_template(args) -> int:
 def _cmd_follow(args) -> int:
     from dataclasses import replace
 
-    from .files import OutputSet
     from .follow import FollowOptions, follow_line
     from .lineio import load_line
-    from .outputs import provenance
     from .pathio import chain_to_dict, path_to_dict, samples_csv
     from .steering import steering_limit
     from .vehicle import load_vehicle, vehicle_to_dict
@@ -132,40 +148,38 @@ def _cmd_follow(args) -> int:
                             corner_tolerance=args.corner_tolerance, verify=verify_options)
     result = follow_line(vehicle, grid, line, options)
     report = result.report
-    prov = provenance(command="follow", map=args.map, vehicle=args.vehicle, line=args.line,
-                      lookahead=args.lookahead, tolerance=args.tolerance, corner_tolerance=args.corner_tolerance,
-                      clearance=args.clearance, unit_clearance=args.unit_clearance)
-    prov["run_id"] = run_id
-    with OutputSet(run_id) as outputs:  # every file rendered first, then all renamed together
-        if args.geojson is not None:
-            gj = report.to_geojson()
-            gj["features"].append({"type": "Feature", "properties": {"name": "drawn line"},
-                                   "geometry": {"type": "LineString", "coordinates": line.points.tolist()}})
-            for c in result.corners:
-                gj["features"].append({"type": "Feature",
-                                       "properties": {"untrackable_corner": True, "radius": c.radius,
-                                                      "lock_radius": c.lock_radius, "station": c.station},
-                                       "geometry": {"type": "Point", "coordinates": [c.x, c.y]}})
-            gj["provenance"] = prov  # a GeoJSON foreign member (RFC 7946, 6.1)
-            outputs.add(args.geojson, _json_text(gj))
-        if args.out is not None:
-            payload = path_to_dict(result.path)
-            follow = result.to_dict()
-            follow.pop("report", None)
-            payload.update(chain=chain_to_dict(report.trajectory), report=report.to_dict(), follow=follow,
-                           vehicle=vehicle_to_dict(vehicle), map=str(args.map), provenance=prov)
-            outputs.add(args.out, _json_text(payload, indent=1))
-        if args.csv is not None:
-            outputs.add(args.csv, samples_csv(report.trajectory))
-        if args.rrd is not None:
-            from viz.recording import record_verification
+    prov = _provenance(run_id, command="follow", map=args.map, vehicle=args.vehicle, line=args.line,
+                       lookahead=args.lookahead, tolerance=args.tolerance, corner_tolerance=args.corner_tolerance,
+                       clearance=args.clearance, unit_clearance=args.unit_clearance)
 
-            outputs.add_file(args.rrd, lambda tmp: record_verification(report, grid, tmp))
-        if args.png is not None:
-            from viz.swept_plots import plot_follow
+    def geojson() -> str:
+        gj = report.to_geojson()
+        gj["features"].append({"type": "Feature", "properties": {"name": "drawn line"},
+                               "geometry": {"type": "LineString", "coordinates": line.points.tolist()}})
+        for c in result.corners:
+            gj["features"].append({"type": "Feature",
+                                   "properties": {"untrackable_corner": True, "radius": c.radius,
+                                                  "lock_radius": c.lock_radius, "station": c.station},
+                                   "geometry": {"type": "Point", "coordinates": [c.x, c.y]}})
+        gj["provenance"] = prov  # a GeoJSON foreign member (RFC 7946, 6.1)
+        return _json_text(gj)
 
-            outputs.add_file(args.png, lambda tmp: plot_follow(result, grid, tmp))
-        outputs.publish()
+    def payload() -> str:
+        out = path_to_dict(result.path)
+        follow = result.to_dict()
+        follow.pop("report", None)
+        out.update(chain=chain_to_dict(report.trajectory), report=report.to_dict(), follow=follow,
+                   vehicle=vehicle_to_dict(vehicle), map=str(args.map), provenance=prov)
+        return _json_text(out, indent=1)
+
+    def recording(tmp) -> None:
+        from viz.recording import record_verification
+
+        record_verification(report, grid, tmp)
+
+    _write_outputs(args, run_id,
+                   texts={"geojson": geojson, "out": payload, "csv": lambda: samples_csv(report.trajectory)},
+                   files={"rrd": recording, "png": lambda tmp: _swept_plots().plot_follow(result, grid, tmp)})
     _print_result(result, prov, args.json)
     return 0 if result.ok else 1
 
@@ -209,9 +223,7 @@ def register(sub) -> None:
                    help="obstacle clearance every unit must keep, m (0 allows touching)")
     p.add_argument("--unit-clearance", type=float, default=0.0, help="required clearance between units in m")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--geojson", metavar="OUT", help="write envelopes, the drawn line and its corners as GeoJSON")
-    p.add_argument("--out", metavar="PATH.json", help="write the tractor path with the chain and the report")
-    p.add_argument("--csv", metavar="FILE", help="write the sampled path and chain as CSV")
-    p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
-    p.add_argument("--png", metavar="FILE", help="draw the followed line on the map")
+    add_chain_outputs(p, out="write the tractor path with the chain and the report",
+                      geojson="write envelopes, the drawn line and its corners as GeoJSON",
+                      png="draw the followed line on the map")
     p.set_defaults(func=_cmd_follow)

@@ -1,4 +1,4 @@
-"""What every command-line module shares: map options, output checks, JSON text.
+"""What every command-line module shares: map and output options, output checks, JSON text.
 
 ``cli``, ``cli_swept`` and ``matrix_cli`` all import from here, so none of them
 imports another and the command modules stay free of cycles.
@@ -50,6 +50,21 @@ def add_map_args(p, required: bool = True) -> None:
         p.add_argument("--map", required=True, help="map_server YAML, or an image with --resolution")
     p.add_argument("--resolution", type=float, help="m/pixel when the map is a plain image")
     p.add_argument("--unknown-free", action="store_true", help="treat unknown cells as free (default: occupied)")
+
+
+def add_chain_outputs(p, *, out: str, geojson: str, csv: str = "write the sampled path and chain as CSV",
+                      png: str = "write a swept-path picture") -> None:
+    """``--out``, ``--csv``, ``--geojson``, ``--rrd`` and ``--png`` on a sub-command parser.
+
+    The files of a command whose result is a chain checked along a path
+    (``plan``, ``verify``, ``follow``); the help texts say what this command
+    puts in them. Each names a file to write (see :func:`check_outputs`).
+    """
+    p.add_argument("--out", metavar="PATH.json", help=out)
+    p.add_argument("--csv", metavar="FILE", help=csv)
+    p.add_argument("--geojson", metavar="FILE", help=geojson)
+    p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
+    p.add_argument("--png", metavar="FILE", help=png)
 
 
 def load_map_arg(args):
