@@ -158,6 +158,26 @@ def _view_limits(points: np.ndarray, grid, margin_fraction=0.08, min_margin=1.5)
     return lo, hi
 
 
+def _map_figure(Figure, grid, lo, hi, legend_width: float):
+    """An 11 in wide figure whose one equal-aspect axes shows ``lo``..``hi`` (m), with the map drawn if given.
+
+    ``legend_width`` (in) is kept beside the axes for the legend; the height
+    follows the view's aspect, within 4.5-15 in.
+    """
+    aspect = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9))
+    width = 11.0
+    height = float(np.clip((width - legend_width) * aspect, 3.5, 14.0)) + 1.0
+    fig = Figure(figsize=(width, height), layout="constrained")
+    ax = fig.add_subplot()
+    ax.set_aspect("equal")
+    ax.set_facecolor((0.93, 0.93, 0.93))
+    if grid is not None:
+        _draw_map(ax, grid)
+        outline = _map_outline(grid)
+        ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
+    return fig, ax
+
+
 def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str | None = None,
               provenance: dict | None = None, ends=None) -> Path:
     """Draw the swept path of a plan or a verification on its map and save it as PNG.
@@ -217,17 +237,7 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
         focus.append(np.array([[req.start.x, req.start.y], [req.goal.x, req.goal.y]]))
     points = np.concatenate(focus) if focus else np.zeros((1, 2))
     lo, hi = _view_limits(points, grid)
-    aspect = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9))
-    width = 11.0
-    height = float(np.clip((width - 3.6) * aspect, 3.5, 14.0)) + 1.0
-    fig = Figure(figsize=(width, height), layout="constrained")
-    ax = fig.add_subplot()
-    ax.set_aspect("equal")
-    ax.set_facecolor((0.93, 0.93, 0.93))
-    if grid is not None:
-        _draw_map(ax, grid)
-        outline = _map_outline(grid)
-        ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
+    fig, ax = _map_figure(Figure, grid, lo, hi, legend_width=3.6)
 
     vehicle = report.vehicle if report is not None else (result.vehicle if result is not None else None)
     names = tuple(report.unit_names) if report is not None else (
@@ -412,15 +422,7 @@ def plot_pose(grid, check, png_path: str | os.PathLike, *, title: str | None = N
         lo, hi = outline.min(axis=0), outline.max(axis=0)
         pad = 0.02 * float(max(hi - lo))
         lo, hi = lo - pad, hi + pad
-    aspect = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9))
-    width = 11.0
-    height = float(np.clip((width - 3.0) * aspect, 3.5, 14.0)) + 1.0
-    fig = Figure(figsize=(width, height), layout="constrained")
-    ax = fig.add_subplot()
-    ax.set_aspect("equal")
-    ax.set_facecolor((0.93, 0.93, 0.93))
-    _draw_map(ax, grid)
-    ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
+    fig, ax = _map_figure(Figure, grid, lo, hi, legend_width=3.0)
     ox, oy, oyaw = map(float, grid.origin)
     ax.plot([ox], [oy], "+", color=(0.1, 0.3, 0.8), ms=10, mew=1.5, zorder=3,
             label=f"map origin ({ox:g}, {oy:g}, {math.degrees(oyaw):g}°)")
