@@ -29,6 +29,7 @@ from .maps import OccupancyGrid
 from .path import Pose, Segment, TractorPath
 from .vehicle import Vehicle
 from .verification import (
+    UnitClearance,
     VerificationReport,
     VerifyOptions,
     Violation,
@@ -41,21 +42,21 @@ __all__ = ["PoseCheck", "UnitVerdict", "check_pose", "plan_end_checks"]
 
 @dataclass(frozen=True)
 class UnitVerdict:
-    """One unit at the pose: its footprint, its clearance and whether it is free.
+    """One unit at the pose: its footprint, its nearest obstacle and whether it is free.
 
-    ``corners`` is ``(4, 2)`` (m, world frame); ``clearance`` the signed
-    distance to the nearest obstacle (m, negative inside one); ``required``
-    what this unit must keep; ``free`` False when any check fails for it.
+    ``corners`` is ``(4, 2)`` (m, world frame); ``nearest`` the unit's
+    clearance record from the verification (``nearest.clearance``: signed
+    distance to the nearest obstacle, m, negative inside one; ``body_xy``,
+    ``obstacle_xy``: the nearest points); ``required`` what this unit must
+    keep; ``free`` False when any check fails for it.
     """
 
     unit: int
     name: str
     corners: np.ndarray = field(repr=False)
-    clearance: float
+    nearest: UnitClearance
     required: float
     free: bool
-    body_xy: tuple[float, float] | None = None
-    obstacle_xy: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,8 @@ class PoseCheck:
                  + f": {'FREE' if self.passed else 'NOT FREE'}"]
         for u in self.units:
             verdict = "free" if u.free else "NOT FREE"
-            lines.append(f"  {u.name:<12} {verdict:<9} clearance {u.clearance:8.3f} m (needs {u.required:.3f} m)")
+            lines.append(f"  {u.name:<12} {verdict:<9} clearance {u.nearest.clearance:8.3f} m "
+                         f"(needs {u.required:.3f} m)")
         for v in self.violations:
             lines.append("  violation  " + v.describe(self.report.unit_names))
         return "\n".join(lines)
@@ -90,9 +92,9 @@ class PoseCheck:
             "passed": self.passed,
             "pose": {"x": self.pose.x, "y": self.pose.y, "yaw": self.pose.yaw},
             "joint_angles_deg": [math.degrees(t) for t in self.joint_angles],
-            "units": [{"unit": u.unit, "name": u.name, "free": u.free, "clearance": u.clearance,
-                       "required": u.required, "corners": u.corners, "body_xy": u.body_xy,
-                       "obstacle_xy": u.obstacle_xy} for u in self.units],
+            "units": [{"unit": u.unit, "name": u.name, "free": u.free, "clearance": u.nearest.clearance,
+                       "required": u.required, "corners": u.corners, "body_xy": u.nearest.body_xy,
+                       "obstacle_xy": u.nearest.obstacle_xy} for u in self.units],
             "violations": [v.describe(self.report.unit_names) for v in self.violations],
         })
 
@@ -137,11 +139,8 @@ def check_pose(grid: OccupancyGrid, vehicle: Vehicle, pose: Pose, joint_angles=N
         bad.add(v.unit)
         if v.other is not None and v.kind is ViolationKind.UNIT_UNIT:
             bad.add(v.other)
-    units = []
-    for u in range(vehicle.n_units):
-        c = report.obstacle_clearance[u]
-        units.append(UnitVerdict(u, report.unit_names[u], corners[u].copy(), float(c.clearance),
-                                 opts.required_clearance(u), u not in bad, c.body_xy, c.obstacle_xy))
+    units = [UnitVerdict(u, report.unit_names[u], corners[u].copy(), report.obstacle_clearance[u],
+                         opts.required_clearance(u), u not in bad) for u in range(vehicle.n_units)]
     return PoseCheck(report.passed, pose, angles, tuple(units), report.violations, report)
 
 

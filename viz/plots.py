@@ -349,8 +349,9 @@ def _draw_chain(ax, check, label: str | None = None):
     for u in check.units:
         colour = FREE_COLOUR if u.free else BLOCKED_COLOUR
         ax.add_patch(Polygon(u.corners, closed=True, fc=colour + (0.35,), ec=colour, lw=1.4, zorder=7))
-        if not u.free and u.body_xy is not None and u.clearance < u.required:
-            ax.plot([u.body_xy[0]], [u.body_xy[1]], "x", color=BLOCKED_COLOUR, ms=8, mew=2, zorder=9)
+        near = u.nearest
+        if not u.free and near.body_xy is not None and near.clearance < u.required:
+            ax.plot([near.body_xy[0]], [near.body_xy[1]], "x", color=BLOCKED_COLOUR, ms=8, mew=2, zorder=9)
     hitches = check.report.trajectory.hitches[0]
     if len(hitches):
         ax.plot(hitches[:, 0], hitches[:, 1], ".", color="0.1", ms=4, zorder=8)
