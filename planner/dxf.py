@@ -42,7 +42,8 @@ import numpy as np
 
 from .errors import OptionalDependencyError
 
-__all__ = ["DxfLayer", "dxf_text", "layer_slug", "read_provenance", "report_layers", "write_dxf", "write_report_dxf"]
+__all__ = ["DxfLayer", "dxf_text", "layer_slug", "read_provenance", "report_layers", "rings", "write_dxf",
+           "write_report_dxf"]
 
 _XRECORD = "TRAILER_PLANNER"
 _CHUNK = 250  # characters per DXF string group (a string tag holds at most 255)
@@ -61,6 +62,8 @@ class DxfLayer:
     polylines, outlines : tuple of (N, 2) arrays
         Open polylines and closed outlines.
     circles : tuple of (x, y, radius)
+    points : tuple of (x, y)
+        Single marked points (DXF ``POINT``).
     texts : tuple of (x, y, text)
     """
 
@@ -69,6 +72,7 @@ class DxfLayer:
     polylines: tuple[np.ndarray, ...] = ()
     outlines: tuple[np.ndarray, ...] = ()
     circles: tuple[tuple[float, float, float], ...] = ()
+    points: tuple[tuple[float, float], ...] = ()
     texts: tuple[tuple[float, float, str], ...] = ()
 
 
@@ -126,6 +130,8 @@ def dxf_text(layers: Sequence[DxfLayer], *, provenance: dict | None = None, text
                 msp.add_lwpolyline(pts.tolist(), close=True, dxfattribs=attribs)
         for x, y, r in layer.circles:
             msp.add_circle((float(x), float(y)), float(r), dxfattribs=attribs)
+        for x, y in layer.points:
+            msp.add_point((float(x), float(y)), dxfattribs=attribs)
         for x, y, text in layer.texts:
             msp.add_text(str(text), height=text_height, dxfattribs=attribs).set_placement((float(x), float(y)))
     if provenance is not None:
@@ -153,7 +159,8 @@ def layer_slug(name: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in name.upper())
 
 
-def _rings(geometry) -> list[np.ndarray]:
+def rings(geometry) -> list[np.ndarray]:
+    """Every ring of a (Multi)Polygon, exteriors and holes, as ``(N, 2)`` arrays without the closing point."""
     polys = [geometry] if geometry.geom_type == "Polygon" else list(getattr(geometry, "geoms", []))
     out = []
     for p in polys:
@@ -185,7 +192,7 @@ def report_layers(report) -> list[DxfLayer]:
     layers: list[DxfLayer] = []
     for u, env in enumerate(report.envelopes):
         layers.append(DxfLayer(f"TP_ENVELOPE_{layer_slug(names[u])}", colour=1 + u % 6,
-                               outlines=tuple(_rings(env))))
+                               outlines=tuple(rings(env))))
     for u in range(vehicle.n_units):
         poses = traj.poses[:, u]
         half = 0.5 * vehicle.bodies[u].wheel_track

@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .dxf import DxfLayer, layer_slug, rings, write_dxf
 from .errors import ConfigError
 from .kinematics import simulate
 from .maps import OccupancyGrid
@@ -56,7 +57,8 @@ from .validate import LIMITS, real
 from .vehicle import Vehicle
 from .verification import VerificationReport
 
-__all__ = ["SweptWidth", "TemplateStatus", "TurningTemplate", "turning_template"]
+__all__ = ["SweptWidth", "TemplateStatus", "TurningTemplate", "template_layers", "turning_template",
+           "write_template_dxf"]
 
 _SETTLE = 0.01  # m: the chain has settled when every trailer axle is this close to the exit line
 
@@ -348,67 +350,47 @@ def turning_template(
     )
 
 
-def write_template_dxf(template: TurningTemplate, path, provenance: dict | None = None) -> Path:
-    """Write the template as DXF (metres, one layer per item) through ezdxf, atomically.
+def template_layers(template: TurningTemplate) -> list[DxfLayer]:
+    """The template's drawing as :class:`~planner.dxf.DxfLayer` values (m, world frame).
 
-    Layers: ``ENVELOPE_<unit>`` (closed polylines of each unit's swept
-    envelope, holes included), ``TRACTOR_PATH``, ``OUTER_FRONT_CORNER``,
-    ``INNER_REAR_WHEEL``, ``ANNOTATION`` (the maximum swept width as a line,
-    the maximum off-tracking as a point, and their values as text).
-    ``provenance`` (versions, configuration) is stored as JSON in the custom
-    header property ``trailer-planner``.
+    ``ENVELOPE_<UNIT>`` (closed outlines of each unit's swept envelope, holes
+    included), ``TRACTOR_PATH``, ``OUTER_FRONT_CORNER``, ``INNER_REAR_WHEEL``
+    (polylines, a vertex every ~5 cm), ``ANNOTATION`` (the maximum swept width
+    as a line with its value, and with trailers the point of maximum
+    off-tracking with its value).
+    """
+    names = template.report.unit_names
+    layers = [DxfLayer(f"ENVELOPE_{layer_slug(names[u])}", colour=1 + u % 6, outlines=tuple(rings(env)))
+              for u, env in enumerate(template.envelopes)]
+    every = max(1, round(0.05 / template.report.step))
+    lines = {"TRACTOR_PATH": template.report.trajectory.poses[::every, 0, :2],
+             "OUTER_FRONT_CORNER": template.outer_front_corner[::every],
+             "INNER_REAR_WHEEL": template.inner_rear_wheel[::every]}
+    layers += [DxfLayer(name, colour=colour, polylines=(xy,)) for colour, (name, xy) in enumerate(lines.items(), 7)]
+    w = template.swept_width_at
+    mid = (0.5 * (w.inner[0] + w.outer[0]), 0.5 * (w.inner[1] + w.outer[1]))
+    texts = [(*mid, f"max swept width {w.width:.2f} m")]
+    points: tuple[tuple[float, float], ...] = ()
+    if template.vehicle.n_trailers:
+        point = template.off_tracking_point()
+        points = (point,)
+        texts.append((*point, f"max off-tracking {template.max_off_tracking:.2f} m"))
+    layers.append(DxfLayer("ANNOTATION", colour=2, polylines=(np.array([w.inner, w.outer]),), points=points,
+                           texts=tuple(texts)))
+    return layers
+
+
+def write_template_dxf(template: TurningTemplate, path, provenance: dict | None = None) -> Path:
+    """Write :func:`template_layers` as DXF in metres with :func:`planner.dxf.write_dxf`, atomically.
+
+    Texts are 4 % of the chain's length high (at least 0.25 m); ``provenance``
+    (versions, configuration) is stored as :func:`planner.dxf.write_dxf` stores
+    it (read back by :func:`planner.dxf.read_provenance`).
 
     Raises
     ------
     OptionalDependencyError
         When ezdxf (the ``dxf`` extra) is not installed.
     """
-    import io
-
-    from .errors import OptionalDependencyError
-    from .outputs import write_atomic
-
-    try:
-        import ezdxf
-    except ImportError as exc:
-        raise OptionalDependencyError("ezdxf", "--dxf templates") from exc
-    doc = ezdxf.new("R2010", setup=True)
-    doc.units = ezdxf.units.M
-    if provenance is not None:
-        import json
-
-        from .outputs import to_jsonable
-
-        doc.header.custom_vars.append("trailer-planner", json.dumps(to_jsonable(provenance)))
-    msp = doc.modelspace()
-    names = template.report.unit_names
-    for u, env in enumerate(template.envelopes):
-        layer = f"ENVELOPE_{names[u].upper().replace(' ', '_')}"
-        doc.layers.add(layer, color=1 + u % 6)
-        for poly in getattr(env, "geoms", [env]):
-            if poly.is_empty or not hasattr(poly, "exterior"):
-                continue
-            for ring in [poly.exterior, *poly.interiors]:
-                msp.add_lwpolyline(list(ring.coords)[:-1], close=True, dxfattribs={"layer": layer})
-    every = max(1, round(0.05 / template.report.step))
-    lines = {"TRACTOR_PATH": template.report.trajectory.poses[::every, 0, :2],
-             "OUTER_FRONT_CORNER": template.outer_front_corner[::every],
-             "INNER_REAR_WHEEL": template.inner_rear_wheel[::every]}
-    for colour, (layer, xy) in enumerate(lines.items(), start=7):
-        doc.layers.add(layer, color=colour)
-        msp.add_lwpolyline(xy.tolist(), dxfattribs={"layer": layer})
-    doc.layers.add("ANNOTATION", color=2)
-    w = template.swept_width_at
-    msp.add_line(w.inner, w.outer, dxfattribs={"layer": "ANNOTATION"})
-    height = max(0.25, 0.04 * template.vehicle.total_length)
-    mid = (0.5 * (w.inner[0] + w.outer[0]), 0.5 * (w.inner[1] + w.outer[1]))
-    msp.add_text(f"max swept width {w.width:.2f} m", height=height,
-                 dxfattribs={"layer": "ANNOTATION", "insert": mid})
-    if template.vehicle.n_trailers:
-        point = template.off_tracking_point()
-        msp.add_point(point, dxfattribs={"layer": "ANNOTATION"})
-        msp.add_text(f"max off-tracking {template.max_off_tracking:.2f} m", height=height,
-                     dxfattribs={"layer": "ANNOTATION", "insert": point})
-    stream = io.StringIO()
-    doc.write(stream)
-    return write_atomic(path, stream.getvalue())
+    return write_dxf(path, template_layers(template), provenance=provenance,
+                     text_height=max(0.25, 0.04 * template.vehicle.total_length))

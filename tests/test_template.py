@@ -101,6 +101,42 @@ def test_outputs(quarter, tmp_path):
     assert d["status"] == "ok" and d["angle_deg"] == pytest.approx(90.0)
 
 
+def test_template_dxf_reads_back_with_its_layers_and_entities(quarter, tmp_path):
+    ezdxf = pytest.importorskip("ezdxf")
+    from planner.dxf import read_provenance
+
+    path = write_template_dxf(quarter, tmp_path / "t.dxf", provenance={"seed": 1, "config": {"radius": 12.0}})
+    doc = ezdxf.readfile(str(path))
+    audit = doc.audit()
+    assert not audit.errors and not audit.fixes  # CAD tools open it without repairs
+    assert doc.units == 6  # metres ($INSUNITS)
+    assert read_provenance(doc) == {"seed": 1, "config": {"radius": 12.0}}
+    msp = doc.modelspace()
+    kinds = {}
+    for e in msp:
+        kinds.setdefault(e.dxf.layer, []).append(e.dxftype())
+    # one closed outline per envelope ring, one polyline per tracked point, the annotation's four items
+    assert kinds == {"ENVELOPE_TRACTOR": ["LWPOLYLINE"], "ENVELOPE_TRAILER_1": ["LWPOLYLINE"],
+                     "TRACTOR_PATH": ["LWPOLYLINE"], "OUTER_FRONT_CORNER": ["LWPOLYLINE"],
+                     "INNER_REAR_WHEEL": ["LWPOLYLINE"], "ANNOTATION": ["LWPOLYLINE", "POINT", "TEXT", "TEXT"]}
+    colours = {layer.dxf.name: layer.dxf.color for layer in doc.layers}
+    assert [colours[n] for n in ("ENVELOPE_TRACTOR", "ENVELOPE_TRAILER_1", "TRACTOR_PATH", "OUTER_FRONT_CORNER",
+                                 "INNER_REAR_WHEEL", "ANNOTATION")] == [1, 2, 7, 8, 9, 2]
+    assert all(e.closed for e in msp.query('LWPOLYLINE[layer=="ENVELOPE_TRACTOR"]'))
+    # the geometry is the template's, in metres
+    corner = np.array(msp.query('LWPOLYLINE[layer=="OUTER_FRONT_CORNER"]')[0].get_points("xy"))
+    assert np.allclose(corner[0], quarter.outer_front_corner[0], atol=1e-9)
+    assert np.allclose(corner[-1], quarter.outer_front_corner[::max(1, round(0.05 / quarter.report.step))][-1],
+                       atol=1e-9)
+    width = np.array(msp.query('LWPOLYLINE[layer=="ANNOTATION"]')[0].get_points("xy"))
+    assert np.linalg.norm(width[1] - width[0]) == pytest.approx(quarter.max_swept_width, abs=1e-9)
+    point = msp.query('POINT[layer=="ANNOTATION"]')[0].dxf.location
+    assert (point.x, point.y) == pytest.approx(quarter.off_tracking_point(), abs=1e-9)
+    texts = sorted(e.dxf.text for e in msp.query('TEXT[layer=="ANNOTATION"]'))
+    assert texts == [f"max off-tracking {quarter.max_off_tracking:.2f} m",
+                     f"max swept width {quarter.max_swept_width:.2f} m"]
+
+
 def test_cli_template(tmp_path, capsys):
     png, dxf, gj = tmp_path / "t.png", tmp_path / "t.dxf", tmp_path / "t.geojson"
     code = main(["template", "tugger-train", "--angle", "90", "--radius", "6", "--png", str(png),
@@ -110,8 +146,10 @@ def test_cli_template(tmp_path, capsys):
     assert json.loads(gj.read_text())["provenance"]["config"]["radius"] == 6.0
     import ezdxf
 
-    stored = dict(ezdxf.readfile(str(dxf)).header.custom_vars)["trailer-planner"]
-    assert json.loads(stored)["config"]["angle_deg"] == 90.0
+    from planner.dxf import read_provenance
+
+    stored = read_provenance(ezdxf.readfile(str(dxf)))  # the one DXF writer's provenance record
+    assert stored["config"]["angle_deg"] == 90.0 and stored["run_id"]
     assert "maximum swept width" in capsys.readouterr().out
     assert main(["template", "semitrailer", "--angle", "90", "--radius", "7", "--json"]) == 1
     assert json.loads(capsys.readouterr().out)["status"] == "below_limit"
