@@ -4,6 +4,7 @@ Usage::
 
     python examples/review_recording.py [OUTDIR] [--map warehouse] [--query 0]
                                         [--vehicle tugger-train] [--time-limit 5] [--verify-only]
+                                        [--iterations N] [--max-expansions N]
 
 OUTDIR defaults to a new temporary folder. Written there:
 
@@ -15,7 +16,9 @@ OUTDIR defaults to a new temporary folder. Written there:
 The map is ``maps/NAME.yaml`` when the repository has it, else built by
 :mod:`planner.scenarios`. With ``--verify-only`` (or when planning is not
 available) a hand-made path, straight from the query's start, is verified instead.
-Runs headless (no display needed).
+Runs headless (no display needed). ``--iterations`` (each OMPL run) and
+``--max-expansions`` (the chain search) end the plan on counts, as ``plan``'s
+options of the same names do; bad values exit 2 with one line on stderr.
 """
 
 from __future__ import annotations
@@ -59,9 +62,23 @@ def main(argv=None) -> int:
     parser.add_argument("--iterations", type=int, default=None,
                         help="stop each planner run after this many iterations (reproducible on any machine)")
     parser.add_argument("--verify-only", action="store_true", help="verify a hand-made path, do not plan")
+    from planner.cliargs import add_max_expansions_arg
+
+    add_max_expansions_arg(parser)
     args = parser.parse_args(argv)
+    from planner.errors import TrailerPlannerError
+
+    try:
+        return _review(args)
+    except TrailerPlannerError as exc:
+        print(f"review_recording: {exc}", file=sys.stderr)
+        return 2
+
+
+def _review(args) -> int:
 
     from planner import scenarios
+    from planner.cliargs import PLAN_FLAGS, check_counts, cli_names
     from planner.path import Pose
     from planner.steering import steering_limit
     from planner.trajectory import speed_profile
@@ -70,6 +87,12 @@ def main(argv=None) -> int:
     from viz.plots import plot_plan, plot_profiles
     from viz.recording import record_limits, record_plan, record_verification
 
+    check_counts(args)
+    with cli_names(dict(PLAN_FLAGS, time_limit="--time-limit")):  # the request's checks, named as options
+        from planner.pipeline import PlanRequest
+
+        PlanRequest(start=Pose(0.0, 0.0, 0.0), goal=Pose(0.0, 0.0, 0.0), time_limit=args.time_limit,
+                    seed=args.seed, max_iterations=args.iterations, max_expansions=args.max_expansions)
     out = Path(args.outdir) if args.outdir else Path(tempfile.mkdtemp(prefix="trailer-planner-review-"))
     out.mkdir(parents=True, exist_ok=True)
     grid = load_scenario_map(args.map)
@@ -87,7 +110,8 @@ def main(argv=None) -> int:
             try:
                 result = plan(grid, vehicle, PlanRequest(start=Pose(*start), goal=Pose(*goal),
                                                          time_limit=args.time_limit, seed=args.seed,
-                                                         max_iterations=args.iterations))
+                                                         max_iterations=args.iterations,
+                                                         max_expansions=args.max_expansions))
             except NotImplementedError:
                 result = None
             if result is not None:
@@ -99,18 +123,24 @@ def main(argv=None) -> int:
         report = verify(vehicle, grid, hand_made_path(start, max(5.0, along)))
         print(f"verified a hand-made path: {'PASS' if report.passed else 'FAIL'}")
 
+    from planner.files import new_run_id
+    from planner.outputs import provenance
+
+    # the pictures carry one run id and what made them, as the CLI's do
+    prov = provenance(run_id=new_run_id(), command="examples/review_recording.py", map=args.map, query=args.query,
+                      vehicle=args.vehicle, request=None if result is None else result.request.to_dict())
     written = []
     if result is not None:
         summary = record_plan(result, grid, out / "plan.rrd")
         report = result.report
-        written.append(plot_plan(result, grid, out / "swept_path.png"))
+        written.append(plot_plan(result, grid, out / "swept_path.png", provenance=prov))
     else:
         summary = record_verification(report, grid, out / "plan.rrd", speed_trajectory=speed_profile(report.trajectory))
-        written.append(plot_plan(report, grid, out / "swept_path.png"))
+        written.append(plot_plan(report, grid, out / "swept_path.png", provenance=prov))
     written.insert(0, summary.path)
     print(f"recording: {summary.steps} steps logged in {summary.log_seconds:.3f} s")
     if report is not None:
-        written.append(plot_profiles(report, out / "profiles.png", grid=grid))
+        written.append(plot_profiles(report, out / "profiles.png", grid=grid, provenance=prov))
     written.append(record_limits(steering_limit(vehicle), vehicle, out / "limits.rrd").path)
     for path in written:
         print(path)

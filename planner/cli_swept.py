@@ -33,13 +33,6 @@ def _prepare(args, names) -> str:
     return new_run_id()
 
 
-def _provenance(run_id: str, **config) -> dict:
-    """Versions and ``config`` (see :func:`planner.outputs.provenance`), and the run id of the files written."""
-    from .outputs import provenance
-
-    return dict(provenance(**config), run_id=run_id)
-
-
 def _write_outputs(args, run_id: str, texts: dict, files: dict) -> None:
     """Render every output the options ask for, then rename them all together (:class:`~planner.files.OutputSet`).
 
@@ -69,17 +62,18 @@ def _print_result(result, prov: dict, as_json: bool) -> None:
 
 
 def _cmd_turn_test(args) -> int:
+    from .outputs import provenance
     from .turntest import turn_test
     from .vehicle import load_vehicle
 
     run_id = _prepare(args, ("geojson", "png"))
     vehicle = load_vehicle(args.vehicle)
     result = turn_test(vehicle, args.standard)
-    prov = _provenance(run_id, command="turn-test", vehicle=args.vehicle, standard=args.standard)
+    prov = provenance(run_id=run_id, command="turn-test", vehicle=args.vehicle, standard=args.standard)
     _write_outputs(args, run_id,
                    texts={"geojson": (lambda: _json_text(dict(_turn_geojson(result), provenance=prov)))
                           if result.runs else None},
-                   files={"png": lambda tmp: _swept_plots().plot_turn_test(result, tmp)})
+                   files={"png": lambda tmp: _swept_plots().plot_turn_test(result, tmp, provenance=prov)})
     _print_result(result, prov, args.json)
     return 0 if result.passed else 1
 
@@ -101,6 +95,7 @@ def _turn_geojson(result) -> dict:
 
 
 def _cmd_template(args) -> int:
+    from .outputs import provenance
     from .template import turning_template, write_template_dxf
     from .validate import real
     from .vehicle import load_vehicle
@@ -110,12 +105,12 @@ def _cmd_template(args) -> int:
     real(args.radius, "--radius", InputError, low=0.0, low_open=True, high=100.0, unit="m")
     vehicle = load_vehicle(args.vehicle)
     template = turning_template(vehicle, math.radians(args.angle), args.radius, direction=-1 if args.right else 1)
-    prov = _provenance(run_id, command="template", vehicle=args.vehicle, angle_deg=args.angle, radius=args.radius,
-                       right=args.right)
+    prov = provenance(run_id=run_id, command="template", vehicle=args.vehicle, angle_deg=args.angle,
+                      radius=args.radius, right=args.right)
     _write_outputs(args, run_id,
                    texts={"geojson": lambda: _json_text(dict(template.to_geojson(), provenance=prov))},
                    files={"dxf": lambda tmp: write_template_dxf(template, tmp, prov),
-                          "png": lambda tmp: _swept_plots().plot_template(template, tmp)})
+                          "png": lambda tmp: _swept_plots().plot_template(template, tmp, provenance=prov)})
     _print_result(template, prov, args.json)
     return 0 if template.ok else 1
 
@@ -125,6 +120,7 @@ def _cmd_follow(args) -> int:
 
     from .follow import FollowOptions, follow_line
     from .lineio import load_line
+    from .outputs import provenance
     from .pathio import chain_to_dict, path_to_dict, samples_csv
     from .steering import steering_limit
     from .vehicle import load_vehicle, vehicle_to_dict
@@ -148,9 +144,9 @@ def _cmd_follow(args) -> int:
                             corner_tolerance=args.corner_tolerance, verify=verify_options)
     result = follow_line(vehicle, grid, line, options)
     report = result.report
-    prov = _provenance(run_id, command="follow", map=args.map, vehicle=args.vehicle, line=args.line,
-                       lookahead=args.lookahead, tolerance=args.tolerance, corner_tolerance=args.corner_tolerance,
-                       clearance=args.clearance, unit_clearance=args.unit_clearance)
+    prov = provenance(run_id=run_id, command="follow", map=args.map, vehicle=args.vehicle, line=args.line,
+                      lookahead=args.lookahead, tolerance=args.tolerance, corner_tolerance=args.corner_tolerance,
+                      clearance=args.clearance, unit_clearance=args.unit_clearance)
 
     def geojson() -> str:
         gj = report.to_geojson()
@@ -178,8 +174,10 @@ def _cmd_follow(args) -> int:
         record_verification(report, grid, tmp)
 
     _write_outputs(args, run_id,
-                   texts={"geojson": geojson, "out": payload, "csv": lambda: samples_csv(report.trajectory)},
-                   files={"rrd": recording, "png": lambda tmp: _swept_plots().plot_follow(result, grid, tmp)})
+                   texts={"geojson": geojson, "out": payload,
+                          "csv": lambda: samples_csv(report.trajectory, provenance=prov)},
+                   files={"rrd": recording,
+                          "png": lambda tmp: _swept_plots().plot_follow(result, grid, tmp, provenance=prov)})
     _print_result(result, prov, args.json)
     return 0 if result.ok else 1
 
