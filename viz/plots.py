@@ -79,7 +79,7 @@ def _unpack(result_or_report):
 
 
 def _draw_map(ax, grid):
-    """The occupancy grid at its origin and resolution: free white, occupied black, unknown grey."""
+    """The occupancy grid at its origin and resolution (free white, occupied black, unknown grey), outlined."""
     from matplotlib.colors import ListedColormap
     from matplotlib.transforms import Affine2D
 
@@ -95,6 +95,8 @@ def _draw_map(ax, grid):
     )
     # row 0 is at the origin (origin="lower"); the map frame is rotated by yaw about it
     im.set_transform(Affine2D().rotate(yaw).translate(ox, oy) + ax.transData)
+    outline = _map_outline(grid)
+    ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
     return im
 
 
@@ -170,8 +172,6 @@ def _map_figure(Figure, grid, lo, hi, legend_width: float):
     ax.set_facecolor((0.93, 0.93, 0.93))
     if grid is not None:
         _draw_map(ax, grid)
-        outline = _map_outline(grid)
-        ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
     return fig, ax
 
 

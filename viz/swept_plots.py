@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .plots import _draw_map, _import_matplotlib, _map_outline, _rgb, _save
+from .plots import _draw_map, _import_matplotlib, _rgb, _save
 from .recording import unit_colour
 
 __all__ = ["plot_follow", "plot_template", "plot_turn_test"]
@@ -41,6 +41,16 @@ def _chain(ax, vehicle, poses, idx):
     for k in range(len(idx)):
         for u in range(corners.shape[1]):
             ax.add_patch(Polygon(corners[k, u], closed=True, fc="none", ec=_rgb(unit_colour(u)), lw=1.0, zorder=5))
+
+
+def _swept_figure(Figure, report, grid=None):
+    """An 11 x 8 in figure with one axes: the map (when given) and every unit's swept envelope of ``report``."""
+    fig = Figure(figsize=(11.0, 8.0), layout="constrained")
+    ax = fig.add_subplot()
+    if grid is not None:
+        _draw_map(ax, grid)
+    _envelopes(ax, report.envelopes, report.unit_names)
+    return fig, ax
 
 
 def _finish(fig, ax, canvas, png_path, title, xy, provenance: dict | None = None):
@@ -117,11 +127,8 @@ def plot_template(template, png_path: str | os.PathLike, *, provenance: dict | N
     """
     Figure, Canvas = _import_matplotlib()
 
-    report = template.report
-    traj = report.trajectory
-    fig = Figure(figsize=(11.0, 8.0), layout="constrained")
-    ax = fig.add_subplot()
-    _envelopes(ax, report.envelopes, report.unit_names)
+    traj = template.report.trajectory
+    fig, ax = _swept_figure(Figure, template.report)
     middle = 0.5 * (template.turn_start_s + template.turn_end_s)
     idx = np.unique(np.searchsorted(traj.s, [0.0, template.turn_start_s, middle,
                                              template.turn_end_s, traj.s[-1]]).clip(0, len(traj.s) - 1))
@@ -178,13 +185,7 @@ def plot_follow(result, grid, png_path: str | os.PathLike, *, provenance: dict |
 
     report = result.report
     traj = report.trajectory
-    fig = Figure(figsize=(11.0, 8.0), layout="constrained")
-    ax = fig.add_subplot()
-    if grid is not None:
-        _draw_map(ax, grid)
-        outline = _map_outline(grid)
-        ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
-    _envelopes(ax, report.envelopes, report.unit_names)
+    fig, ax = _swept_figure(Figure, report, grid)
     ax.plot(*result.line.points.T, color="tab:purple", lw=2.0, ls=":", zorder=6, label="drawn line")
     ax.plot(traj.poses[:, 0, 0], traj.poses[:, 0, 1], color="0.15", lw=1.0, zorder=6, label="tractor path")
     x, y = result.deviation_xy
