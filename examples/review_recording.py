@@ -66,13 +66,10 @@ def main(argv=None) -> int:
 
     add_max_expansions_arg(parser)
     args = parser.parse_args(argv)
-    from planner.errors import TrailerPlannerError
+    from planner.errors import exit_status
 
-    try:
-        return _review(args)
-    except TrailerPlannerError as exc:
-        print(f"review_recording: {exc}", file=sys.stderr)
-        return 2
+    # bad input: one line on stderr and exit 2, as the trailer-planner command does
+    return exit_status("review_recording", lambda: _review(args))
 
 
 def _review(args) -> int:

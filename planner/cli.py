@@ -22,7 +22,7 @@ from .cliargs import cli_names as _cli_names
 from .cliargs import have as _have
 from .cliargs import json_text as _json_text
 from .cliargs import load_map_arg as _load_map_arg
-from .errors import ConfigError, InputError, TrailerPlannerError
+from .errors import ConfigError, InputError, exit_status
 from .matrix_cli import register as register_matrix
 
 __all__ = ["main"]
@@ -701,35 +701,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = _build_parser()
     argv = _join_number_lists(sys.argv[1:] if argv is None else argv)
-    try:
-        unknown = _unknown_option(parser, argv)
-        if unknown:
-            raise _UsageError(unknown)
-        args = parser.parse_args(argv)
-        return int(args.func(args) or 0)
-    except _UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return 2
-    except TrailerPlannerError as exc:  # bad input, a missing optional dependency, ...
-        print(f"trailer-planner: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:
-        # the reader (e.g. `| head`) went away: stop quietly, as Unix tools do
-        import os
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
-    except OSError as exc:  # e.g. the disk filled up while writing an output checked before
-        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
-        print(f"trailer-planner: cannot write{where}: {exc.strerror or type(exc).__name__}", file=sys.stderr)
-        return 2
-    except MemoryError:
-        print("trailer-planner: out of memory (the inputs are within the supported ranges, but this machine "
-              "has too little memory for them)", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("trailer-planner: interrupted", file=sys.stderr)
-        return 130
+    def run() -> int:
+        try:
+            unknown = _unknown_option(parser, argv)
+            if unknown:
+                raise _UsageError(unknown)
+            args = parser.parse_args(argv)
+        except _UsageError as exc:
+            print(str(exc), file=sys.stderr)
+            return 2
+        return int(args.func(args) or 0)
+
+    return exit_status("trailer-planner", run)
 
 
 if __name__ == "__main__":

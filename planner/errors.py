@@ -9,6 +9,8 @@ exceptions: they come back as result values with a status.
 from __future__ import annotations
 
 import reprlib
+import sys
+from collections.abc import Callable
 from typing import Any
 
 __all__ = [
@@ -19,6 +21,7 @@ __all__ = [
     "PathError",
     "ConfigError",
     "OptionalDependencyError",
+    "exit_status",
 ]
 
 
@@ -91,3 +94,54 @@ class OptionalDependencyError(TrailerPlannerError, ImportError):
         self.package = package
         self.feature = feature
         super().__init__(f"{feature} needs the '{package}' package: pip install '{package}'")
+
+
+def exit_status(prog: str, command: Callable[[], int]) -> int:
+    """Run a command-line entry point and turn what it raises into the project's exit codes.
+
+    Every entry point (``trailer-planner``, ``python -m planner.bench``, the
+    examples) keeps the same promise: bad input is one line on stderr naming
+    the field and the value, no traceback.
+
+    Parameters
+    ----------
+    prog : str
+        The program name that starts every message.
+    command : callable
+        Runs the command and returns its exit status.
+
+    Returns
+    -------
+    int
+        ``command``'s status; 2 for a :class:`TrailerPlannerError`, an output
+        that cannot be written, or too little memory; 130 when interrupted;
+        141 when the reader of stdout went away (as Unix tools do).
+
+    Examples
+    --------
+    >>> def bad() -> int:
+    ...     raise InputError("time_limit", -1, "must be positive")
+    >>> exit_status("demo", bad)  # prints "demo: time_limit = -1: must be positive" on stderr
+    2
+    """
+    try:
+        return command()
+    except TrailerPlannerError as exc:  # bad input, a missing optional dependency, ...
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except OSError as exc:  # e.g. the disk filled up while writing an output checked before
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"{prog}: cannot write{where}: {exc.strerror or type(exc).__name__}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"{prog}: out of memory (the inputs are within the supported ranges, but this machine "
+              "has too little memory for them)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130

@@ -18,7 +18,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from planner.errors import ConfigError, TrailerPlannerError
+from planner.errors import ConfigError, exit_status
 
 __all__ = ["add_arguments", "run_from_args", "register", "main"]
 
@@ -108,11 +108,4 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m planner.bench
     parser = argparse.ArgumentParser(prog=prog, description="Benchmark planning speed and reliability.")
     add_arguments(parser)
     args = parser.parse_args(argv)
-    try:
-        return run_from_args(args)
-    except TrailerPlannerError as exc:
-        print(f"{parser.prog}: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{parser.prog}: interrupted", file=sys.stderr)
-        return 130
+    return exit_status(parser.prog, lambda: run_from_args(args))
