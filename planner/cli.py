@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from .bench.command import register as register_bench
 from .cli_swept import register as register_swept
 from .cliargs import PLAN_FLAGS as _PLAN_FLAGS
+from .cliargs import add_chain_outputs as _add_chain_outputs
 from .cliargs import add_map_args as _add_map_args
 from .cliargs import add_max_expansions_arg as _add_max_expansions_arg
 from .cliargs import check_counts as _check_counts
@@ -21,7 +22,7 @@ from .cliargs import cli_names as _cli_names
 from .cliargs import have as _have
 from .cliargs import json_text as _json_text
 from .cliargs import load_map_arg as _load_map_arg
-from .errors import ConfigError, InputError, TrailerPlannerError
+from .errors import ConfigError, InputError, exit_status
 from .matrix_cli import register as register_matrix
 
 __all__ = ["main"]
@@ -497,15 +498,6 @@ def _cmd_check_pose(args) -> int:
     return 0 if check.passed else 1
 
 
-def _add_plan_outputs(p):
-    p.add_argument("--out", metavar="PATH.json", help="write the path, chain, trajectory and report as JSON")
-    p.add_argument("--csv", metavar="FILE", help="write the trajectory samples as CSV (# provenance header)")
-    p.add_argument("--geojson", metavar="FILE", help="write envelopes, tracks, start and goal as RFC 7946 GeoJSON")
-    p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
-    p.add_argument("--png", metavar="FILE", help="write a swept-path picture")
-    _add_exchange_outputs(p)
-
-
 def _add_exchange_outputs(p):
     p.add_argument("--nav-path", metavar="FILE.yaml",
                    help="write the tractor path as nav_msgs/Path YAML (as `ros2 topic echo` prints it)")
@@ -568,11 +560,8 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_clearance_args(p)
     p.add_argument("--unit-clearance", type=float, default=0.0, help="required clearance between units in m")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("--geojson", metavar="OUT", help="write envelopes, tracks and violations as RFC 7946 GeoJSON")
-    p.add_argument("--out", metavar="PATH.json", help="write the path with the chain's poses and the report")
-    p.add_argument("--csv", metavar="FILE", help="write the sampled path and chain as CSV")
-    p.add_argument("--rrd", metavar="FILE", help="write a rerun recording")
-    p.add_argument("--png", metavar="FILE", help="write a swept-path picture")
+    _add_chain_outputs(p, out="write the path with the chain's poses and the report",
+                       geojson="write envelopes, tracks and violations as RFC 7946 GeoJSON")
     _add_exchange_outputs(p)
     p.set_defaults(func=_cmd_verify)
 
@@ -597,7 +586,10 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="the unit whose axle pose --goal is (last: the last trailer)")
     p.add_argument("--start-joints", metavar="DEG,DEG,...", help="joint angles at the start, one per trailer (deg)")
     _add_max_expansions_arg(p)
-    _add_plan_outputs(p)
+    _add_chain_outputs(p, out="write the path, chain, trajectory and report as JSON",
+                       csv="write the trajectory samples as CSV (# provenance header)",
+                       geojson="write envelopes, tracks, start and goal as RFC 7946 GeoJSON")
+    _add_exchange_outputs(p)
     p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("show", help="draw a map with a metric grid, and the chain at a pose (exit 1 if not free)")
@@ -709,35 +701,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = _build_parser()
     argv = _join_number_lists(sys.argv[1:] if argv is None else argv)
-    try:
-        unknown = _unknown_option(parser, argv)
-        if unknown:
-            raise _UsageError(unknown)
-        args = parser.parse_args(argv)
-        return int(args.func(args) or 0)
-    except _UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return 2
-    except TrailerPlannerError as exc:  # bad input, a missing optional dependency, ...
-        print(f"trailer-planner: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:
-        # the reader (e.g. `| head`) went away: stop quietly, as Unix tools do
-        import os
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
-    except OSError as exc:  # e.g. the disk filled up while writing an output checked before
-        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
-        print(f"trailer-planner: cannot write{where}: {exc.strerror or type(exc).__name__}", file=sys.stderr)
-        return 2
-    except MemoryError:
-        print("trailer-planner: out of memory (the inputs are within the supported ranges, but this machine "
-              "has too little memory for them)", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("trailer-planner: interrupted", file=sys.stderr)
-        return 130
+    def run() -> int:
+        try:
+            unknown = _unknown_option(parser, argv)
+            if unknown:
+                raise _UsageError(unknown)
+            args = parser.parse_args(argv)
+        except _UsageError as exc:
+            print(str(exc), file=sys.stderr)
+            return 2
+        return int(args.func(args) or 0)
+
+    return exit_status("trailer-planner", run)
 
 
 if __name__ == "__main__":

@@ -79,7 +79,7 @@ def _unpack(result_or_report):
 
 
 def _draw_map(ax, grid):
-    """The occupancy grid at its origin and resolution: free white, occupied black, unknown grey."""
+    """The occupancy grid at its origin and resolution (free white, occupied black, unknown grey), outlined."""
     from matplotlib.colors import ListedColormap
     from matplotlib.transforms import Affine2D
 
@@ -95,6 +95,8 @@ def _draw_map(ax, grid):
     )
     # row 0 is at the origin (origin="lower"); the map frame is rotated by yaw about it
     im.set_transform(Affine2D().rotate(yaw).translate(ox, oy) + ax.transData)
+    outline = _map_outline(grid)
+    ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
     return im
 
 
@@ -153,6 +155,24 @@ def _view_limits(points: np.ndarray, grid, margin_fraction=0.08, min_margin=1.5)
         if np.any(hi <= lo):
             lo, hi = np.array([gx0 - pad, gy0 - pad]), np.array([gx1 + pad, gy1 + pad])
     return lo, hi
+
+
+def _map_figure(Figure, grid, lo, hi, legend_width: float):
+    """An 11 in wide figure whose one equal-aspect axes shows ``lo``..``hi`` (m), with the map drawn if given.
+
+    ``legend_width`` (in) is kept beside the axes for the legend; the height
+    follows the view's aspect, within 4.5-15 in.
+    """
+    aspect = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9))
+    width = 11.0
+    height = float(np.clip((width - legend_width) * aspect, 3.5, 14.0)) + 1.0
+    fig = Figure(figsize=(width, height), layout="constrained")
+    ax = fig.add_subplot()
+    ax.set_aspect("equal")
+    ax.set_facecolor((0.93, 0.93, 0.93))
+    if grid is not None:
+        _draw_map(ax, grid)
+    return fig, ax
 
 
 def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str | None = None,
@@ -214,17 +234,7 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
         focus.append(np.array([[req.start.x, req.start.y], [req.goal.x, req.goal.y]]))
     points = np.concatenate(focus) if focus else np.zeros((1, 2))
     lo, hi = _view_limits(points, grid)
-    aspect = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9))
-    width = 11.0
-    height = float(np.clip((width - 3.6) * aspect, 3.5, 14.0)) + 1.0
-    fig = Figure(figsize=(width, height), layout="constrained")
-    ax = fig.add_subplot()
-    ax.set_aspect("equal")
-    ax.set_facecolor((0.93, 0.93, 0.93))
-    if grid is not None:
-        _draw_map(ax, grid)
-        outline = _map_outline(grid)
-        ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
+    fig, ax = _map_figure(Figure, grid, lo, hi, legend_width=3.6)
 
     vehicle = report.vehicle if report is not None else (result.vehicle if result is not None else None)
     names = tuple(report.unit_names) if report is not None else (
@@ -336,8 +346,9 @@ def _draw_chain(ax, check, label: str | None = None):
     for u in check.units:
         colour = FREE_COLOUR if u.free else BLOCKED_COLOUR
         ax.add_patch(Polygon(u.corners, closed=True, fc=colour + (0.35,), ec=colour, lw=1.4, zorder=7))
-        if not u.free and u.body_xy is not None and u.clearance < u.required:
-            ax.plot([u.body_xy[0]], [u.body_xy[1]], "x", color=BLOCKED_COLOUR, ms=8, mew=2, zorder=9)
+        near = u.nearest
+        if not u.free and near.body_xy is not None and near.clearance < u.required:
+            ax.plot([near.body_xy[0]], [near.body_xy[1]], "x", color=BLOCKED_COLOUR, ms=8, mew=2, zorder=9)
     hitches = check.report.trajectory.hitches[0]
     if len(hitches):
         ax.plot(hitches[:, 0], hitches[:, 1], ".", color="0.1", ms=4, zorder=8)
@@ -409,15 +420,7 @@ def plot_pose(grid, check, png_path: str | os.PathLike, *, title: str | None = N
         lo, hi = outline.min(axis=0), outline.max(axis=0)
         pad = 0.02 * float(max(hi - lo))
         lo, hi = lo - pad, hi + pad
-    aspect = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9))
-    width = 11.0
-    height = float(np.clip((width - 3.0) * aspect, 3.5, 14.0)) + 1.0
-    fig = Figure(figsize=(width, height), layout="constrained")
-    ax = fig.add_subplot()
-    ax.set_aspect("equal")
-    ax.set_facecolor((0.93, 0.93, 0.93))
-    _draw_map(ax, grid)
-    ax.plot(outline[:, 0], outline[:, 1], color="0.4", lw=0.8, zorder=1)
+    fig, ax = _map_figure(Figure, grid, lo, hi, legend_width=3.0)
     ox, oy, oyaw = map(float, grid.origin)
     ax.plot([ox], [oy], "+", color=(0.1, 0.3, 0.8), ms=10, mew=1.5, zorder=3,
             label=f"map origin ({ox:g}, {oy:g}, {math.degrees(oyaw):g}°)")
