@@ -97,7 +97,11 @@ What the claim rests on, check by check, against :func:`planner.verification.ver
 * the closed set: a child is dropped when a cheaper node reached its bin
   (Hybrid A*), although its continuous state differs: part of the resolution;
 * analytic and dock shots, the dock candidates' cone and the heuristic's
-  weight only order the search or add paths; they never prune.
+  weight only order the search or add paths; they never prune. The order
+  still decides which continuous state stands for a bin, so ``EXHAUSTED`` is
+  this search's answer at its resolution, not a proof: a heading-aware
+  heuristic tried on the Nav2 warehouse's query 4 (a path exists, found by
+  this search after ~23,500 expansions) exhausted after ~8,300 instead.
 
 Determinism: no randomness, ties broken by insertion order; the same inputs
 give the same path in any process on any machine, as long as neither the
