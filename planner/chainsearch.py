@@ -623,7 +623,7 @@ def search_chain(
     if world is None:  # undecided bounds would fail: a "no" must not come from the cheap bound alone
         from .collision import ObstacleWorld
 
-        world = ObstacleWorld(grid)
+        world = ObstacleWorld.of(grid)
     n = vehicle.n_trailers
     query = _Query(
         grid, vehicle, start,

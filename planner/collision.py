@@ -138,6 +138,22 @@ class ObstacleWorld:
         ``(4, 4)`` the outside walls, in the frame of :attr:`rectangles`.
     """
 
+    @classmethod
+    def of(cls, grid: OccupancyGrid) -> ObstacleWorld:
+        """The grid's world with the default walls, built once per grid object and kept with it.
+
+        Stored on the grid itself, so it lives exactly as long as the grid
+        (grids compare by identity, and a weak-keyed cache would be kept alive
+        by the world's own reference to its grid); a pickled grid leaves it
+        behind (:meth:`OccupancyGrid.__getstate__`). Building one costs
+        20-70 ms on 200-400 m maps, so every plan on a grid shares it.
+        """
+        world = grid.__dict__.get("_obstacle_world")
+        if world is None:
+            world = cls(grid)
+            grid.__dict__["_obstacle_world"] = world
+        return world
+
     def __init__(self, grid: OccupancyGrid, *, wall_thickness: float | None = None):
         if not isinstance(grid, OccupancyGrid):
             raise TypeError(f"grid must be an OccupancyGrid, got {type(grid).__name__}")

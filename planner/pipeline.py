@@ -492,7 +492,9 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         return finish(PlanStatus.GOAL_OUTSIDE_MAP,
                       f"goal ({request.goal.x:.2f}, {request.goal.y:.2f}) is outside the map {grid.bounds()}")
 
-    world = _world(grid)
+    from .collision import ObstacleWorld
+
+    world = ObstacleWorld.of(grid)
     options = replace(request.verify_options(), steering_limit=limit.gamma_max)
 
     # the chain as it stands at the start must be clear before anything is planned
@@ -831,19 +833,3 @@ def _goal_miss(report: VerificationReport, unit: int, request: PlanRequest) -> s
         if worst > request.align_tolerance:
             return f"not aligned at the goal ({math.degrees(worst):.1f} deg)"
     return ""
-
-
-def _world(grid: OccupancyGrid):
-    """The grid's fcl collision world, built once per grid object and kept with it.
-
-    Stored on the grid itself, so it lives exactly as long as the grid (grids
-    compare by identity, and a weak-keyed cache would be kept alive by the
-    world's own reference to its grid).
-    """
-    from .collision import ObstacleWorld
-
-    world = grid.__dict__.get("_obstacle_world")
-    if world is None:
-        world = ObstacleWorld(grid)
-        grid.__dict__["_obstacle_world"] = world
-    return world

@@ -488,10 +488,10 @@ def test_a_grid_pickles_without_what_planning_cached_on_it():
     import dataclasses
     import pickle
 
-    from planner.pipeline import _world
+    from planner.collision import ObstacleWorld
 
     grid = OccupancyGrid(np.zeros((40, 60), dtype=np.int8), resolution=0.1)
-    _ = grid.distance_field(), _world(grid)  # caches a distance field and an (unpicklable) fcl world
+    _ = grid.distance_field(), ObstacleWorld.of(grid)  # caches a distance field and an (unpicklable) fcl world
     assert "_obstacle_world" in grid.__dict__
     copy = pickle.loads(pickle.dumps(grid))
     assert set(copy.__dict__) == {f.name for f in dataclasses.fields(OccupancyGrid)}
