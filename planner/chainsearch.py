@@ -724,6 +724,20 @@ def _trailer_backs_onto_something(grid: OccupancyGrid, vehicle: Vehicle, tractor
     return bool(grid.distance_at(rear[None])[0] < 2.0 * body.half_width)
 
 
+def _drives_clear(q: _Query, traj) -> tuple[bool, int]:
+    """Whether the whole chain passes the search's checks along a simulated trajectory, and the fcl count.
+
+    The checks of a rollout (:func:`check_chain` at the search's sub-sampling
+    margin, the exact second check at each unit's required clearance), for the
+    curves the search adds whole: analytic and dock shots, set-ups, shunts.
+    """
+    every, margin = _check_spacing(q)
+    fail, exact = check_chain(q.model, q.grid, q.world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
+                              obstacle_margin=margin, joint_margin=_JOINT_MARGIN, unit_clearance=q.unit_clearance,
+                              every=every, required_clearance=q.obstacle_clearance)
+    return bool(fail[0] == len(traj.s) - 1), exact
+
+
 def _dock_then_shunt(q: _Query, o: SearchOptions) -> SearchResult:
     """A tractor goal in front of a bay: dock the trailer, pull forward onto the bay's axis, reverse straight back.
 
@@ -752,7 +766,6 @@ def _dock_then_shunt(q: _Query, o: SearchOptions) -> SearchResult:
     sub = _two_passes(sub_q, replace(o, max_expansions=None if cap is None else max(1, int(o.shunt_share * cap))))
     if sub.status is not SearchStatus.FOUND or sub.path is None:
         return replace(sub, path=None, reason=f"docking the trailer first: {sub.reason}")
-    every, margin = _check_spacing(q)
     metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, False)
     docked = simulate(vehicle, sub.path, step=step, initial_joint_angles=q.start_joints)
     here = Pose(*(float(v) for v in docked.poses[-1, 0]))
@@ -777,11 +790,9 @@ def _dock_then_shunt(q: _Query, o: SearchOptions) -> SearchResult:
                 or (goal.align_tolerance is not None
                     and float(np.max(np.abs(traj.joint_angles[-1]))) > goal.align_tolerance)):
             continue
-        fail, ex = check_chain(q.model, q.grid, q.world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
-                               obstacle_margin=margin, joint_margin=_JOINT_MARGIN, unit_clearance=q.unit_clearance,
-                               every=every, required_clearance=q.obstacle_clearance)
+        clear, ex = _drives_clear(q, traj)
         exact += ex
-        if fail[0] == len(traj.s) - 1:
+        if clear:
             path = TractorPath.from_pieces(q.start, [(s.curvature, s.direction, s.length) for s in
                                                      sub.path.segments + tuple(forward) + back])
             return replace(sub, path=path, exact_checks=exact, analytic_shots=sub.analytic_shots + 1,
@@ -960,12 +971,18 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
                         initial_joint_angles=st[3:])
         if not at_goal(traj.poses[-1:, gu], traj.joint_angles[-1:])[0]:
             return None
-        fail, ex = check_chain(model, grid, world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
-                               obstacle_margin=margin, joint_margin=joint_margin,
-                               unit_clearance=unit_clearance, every=every, required_clearance=required)
+        clear, ex = _drives_clear(q, traj)
         nonlocal exact_checks
         exact_checks += ex
-        return segs if fail[0] == len(traj.s) - 1 else None
+        return segs if clear else None
+
+    def add_node(state: np.ndarray, from_node: int, segs: tuple, direction: float, g: float) -> int:
+        states.append(state)
+        parent.append(from_node)
+        motion.append(segs)
+        node_dir.append(direction)
+        g_cost.append(g)
+        return len(states) - 1
 
     def worth(ends: np.ndarray) -> np.ndarray:
         # a primitive that failed only on the sub-sampling margin is checked again exactly
@@ -985,11 +1002,9 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
             if not segs:
                 continue
             traj = simulate(vehicle, TractorPath(here, segs), step=step, initial_joint_angles=st[3:])
-            fail, ex = check_chain(model, grid, world, traj.poses[None, 1:], traj.joint_angles[None, 1:],
-                                   obstacle_margin=margin, joint_margin=joint_margin,
-                                   unit_clearance=unit_clearance, every=every, required_clearance=required)
+            clear, ex = _drives_clear(q, traj)
             exact_checks += ex
-            if fail[0] != len(traj.s) - 1:
+            if not clear:
                 continue
             setup_tries[j] = -1  # reached: the search goes on from there
             end = np.concatenate([traj.poses[-1, 0], traj.joint_angles[-1]])
@@ -1000,12 +1015,8 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
             if k in closed or best_g.get(k, math.inf) <= g or not math.isfinite(hv):
                 continue
             best_g[k] = g
-            states.append(end)
-            parent.append(node)
-            motion.append(tuple((sg.curvature, sg.direction, sg.length) for sg in segs))
-            node_dir.append(1.0)
-            g_cost.append(g)
-            heapq.heappush(heap, (g + hv, seq, len(states) - 1, k))
+            child = add_node(end, node, tuple((sg.curvature, sg.direction, sg.length) for sg in segs), 1.0, g)
+            heapq.heappush(heap, (g + hv, seq, child, k))
             seq += 1
         return seq
 
@@ -1086,12 +1097,9 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
         goal_hit = at_goal(unit_end, ends[:, 3:])
         if goal_hit.any():
             first = int(np.flatnonzero(goal_hit)[np.argmin(g_new[goal_hit])])
-            states.append(ends[first])
-            parent.append(int(owner[first]))
-            motion.append(segs_all[good[first]])
-            node_dir.append(float(dirs_good[first]))
-            g_cost.append(float(g_new[first]))
-            return done(SearchStatus.FOUND, f"found after {expansions} expansions", path_to(len(states) - 1))
+            child = add_node(ends[first], int(owner[first]), segs_all[good[first]], float(dirs_good[first]),
+                             float(g_new[first]))
+            return done(SearchStatus.FOUND, f"found after {expansions} expansions", path_to(child))
         keys = key_of(ends)
         fresh = [i for i, k in enumerate(keys) if k not in closed and best_g.get(k, math.inf) > g_new[i]]
         if not fresh:
@@ -1112,24 +1120,16 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
                 segs = reverse_dock_shot(vehicle, ends[i], dock, gamma=gamma, step=step,
                                          max_length=2.0 * shot_range, stop_unit=gu)
                 if segs is not None and _accept(ends[i], segs) is not None:
-                    states.append(ends[i])
-                    parent.append(int(owner[i]))
-                    motion.append(segs_all[good[i]])
-                    node_dir.append(float(dirs_good[i]))
-                    g_cost.append(float(g_new[i]))
+                    child = add_node(ends[i], int(owner[i]), segs_all[good[i]], float(dirs_good[i]), float(g_new[i]))
                     return done(SearchStatus.FOUND, f"found after {expansions} expansions (reversing dock shot)",
-                                path_to(len(states) - 1, segs))
+                                path_to(child, segs))
         for i, hv in zip(fresh, h.tolist()):
             if not math.isfinite(hv):
                 continue
             k = keys[i]
             best_g[k] = float(g_new[i])
-            states.append(ends[i])
-            parent.append(int(owner[i]))
-            motion.append(segs_all[good[i]])
-            node_dir.append(float(dirs_good[i]))
-            g_cost.append(float(g_new[i]))
-            heapq.heappush(heap, (float(g_new[i]) + hv, seq, len(states) - 1, k))
+            child = add_node(ends[i], int(owner[i]), segs_all[good[i]], float(dirs_good[i]), float(g_new[i]))
+            heapq.heappush(heap, (float(g_new[i]) + hv, seq, child, k))
             seq += 1
     return done(SearchStatus.EXHAUSTED, f"no path at {res_text}: the search exhausted every reachable "
                 f"state after {expansions} expansions")
