@@ -40,7 +40,13 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   radius would ignore the goal heading altogether, and the search found
   docks only with it. And (b) the obstacle-aware 2-D distance of the
   goal unit's body centre to its goal position, by Dijkstra over a grid of
-  ``xy_resolution`` cells, computed once per query. With a weight > 1 the
+  ``xy_resolution`` cells, computed once per query. For a tractor goal with
+  a turning radius of at least 4 cells, also (c) a heading-aware distance of
+  the tractor's pose on a lattice of arcs over cells and heading bins twice
+  the closed set's (:func:`heading_distance`): in 5-6 m aisles a 4 m-radius tractor cannot
+  turn round, which (a) and (b) each miss (issue 9's Nav2 warehouse: the
+  search flooded an aisle's far end, 2-D-close to a goal it must enter from
+  the other end). (c) orders the search only; it is not a bound. With a weight > 1 the
   search is not optimal (bounded suboptimality); it stays complete.
 * Analytic expansion: from the best node of a batch within ``shot_range`` of
   the goal (every batch near the goal, every fifth at the edge of the range),
@@ -142,7 +148,9 @@ __all__ = [
     "SearchOptions",
     "SearchResult",
     "SearchStatus",
+    "goal_heading_distance",
     "goal_reachability",
+    "heading_distance",
     "passable_distance",
     "search_chain",
     "setup_poses",
@@ -337,6 +345,21 @@ def _wrap(a):
 # ---------------------------------------------------------------- heuristics
 
 
+def _passable_cells(grid: OccupancyGrid, radius: float, f: int) -> np.ndarray:
+    """Cells of ``f`` x ``f`` map cells (R, C) where some map cell may hold a point ``radius`` (m) from obstacles.
+
+    The distance to the obstacle area of any point of a map cell is at most
+    ``field - res / 2 + res * sqrt(2) / 2`` (a centre-to-centre field, see
+    :meth:`OccupancyGrid.distance_field`), so a cell marked False is certainly blocked.
+    """
+    res = grid.resolution
+    ok = grid.distance_field() - 0.5 * res + 0.5 * math.sqrt(2.0) * res >= radius
+    R, C = -(-grid.rows // f), -(-grid.cols // f)
+    pad = np.zeros((R * f, C * f), bool)
+    pad[:grid.rows, :grid.cols] = ok
+    return np.asarray(pad.reshape(R, f, C, f).any(axis=(1, 3)))
+
+
 def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
     """Obstacle-aware 2-D distance (m) to ``goal_xy`` of a point that keeps ``radius`` from obstacles.
 
@@ -356,13 +379,8 @@ def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
 
     res = grid.resolution
     f = max(1, round(cell / res))
-    field = grid.distance_field()
-    upper = field - 0.5 * res + 0.5 * math.sqrt(2.0) * res
-    ok = upper >= radius
-    R, C = -(-grid.rows // f), -(-grid.cols // f)
-    pad = np.zeros((R * f, C * f), bool)
-    pad[:grid.rows, :grid.cols] = ok
-    coarse = np.asarray(pad.reshape(R, f, C, f).any(axis=(1, 3)))
+    coarse = _passable_cells(grid, radius, f)
+    R, C = coarse.shape
     size = f * res
     ids = np.arange(R * C).reshape(R, C)
     rows, cols, weights = [], [], []
@@ -388,6 +406,133 @@ def passable_distance(grid: OccupancyGrid, goal_xy, radius: float, cell: float):
         inside = (cells[:, 0] >= 0) & (cells[:, 0] < R) & (cells[:, 1] >= 0) & (cells[:, 1] < C)
         out = np.full(len(cells), np.inf)
         out[inside] = dist[cells[inside, 0], cells[inside, 1]]
+        return out
+
+    return lookup
+
+
+def heading_distance(grid: OccupancyGrid, vehicle: Vehicle, goal: Pose, radius: float, cell: float,
+                     yaw_bins: int, allow_reverse: bool, reverse_cost: float = 1.0, max_nodes: int = 150_000):
+    """Obstacle-aware distance (m) of the tractor's axle pose to ``goal``, heading included.
+
+    The 2-D distance of :func:`passable_distance` ignores the heading: a
+    tractor that must arrive heading down a 5 m aisle looks close to it from
+    the aisle's far end, where it cannot turn round (a U-turn needs about
+    ``2 radius`` plus its width). Here the tractor is a car on a lattice of
+    ``cell`` squares and ``yaw_bins`` headings: arcs of radius ``radius`` (m)
+    turning left or right by a whole number of bins, and a straight run, forward
+    (and with ``allow_reverse``, reverse at ``reverse_cost`` per m). A node is
+    passable when both end discs of the tractor's body (its inscribed radius,
+    centred half a width in from either end) lie in cells that
+    :func:`passable_distance`'s rule lets hold such a disc, so a node a clear
+    pose rounds to is passable. Dijkstra runs back from the goal's node. On a
+    map larger than ``max_nodes`` nodes the cells grow to fit.
+
+    It is a lattice's distance, not a bound: rounding to cells can make it
+    longer or shorter than the continuous one (less one coarse diagonal for the
+    rounding of the end cells), and it only orders the search, never prunes.
+    Returns a function ``poses (N, 3) -> (N,)`` (m); poses the lattice cannot
+    link to the goal (its rounding, or truly cut off) get 0, so there the
+    other parts of the heuristic decide alone.
+
+    Examples
+    --------
+    >>> from planner.vehicle import load_vehicle
+    >>> cells = np.full((60, 200), 100, dtype=np.int8); cells[10:50, :] = 0   # a 20 m x 4 m corridor
+    >>> grid = OccupancyGrid(cells, 0.1)
+    >>> d = heading_distance(grid, load_vehicle("tugger-train"), Pose(15.0, 3.0, 0.0), 4.0, 0.5, 48, False)
+    >>> ahead, turned = d(np.array([[5.0, 3.0, 0.0], [5.0, 3.0, math.pi]]))
+    >>> bool(8.0 < ahead <= 10.0), float(turned)   # 10 m less a cell diagonal; facing away, no U-turn fits
+    (True, 0.0)
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    res = grid.resolution
+    H = int(yaw_bins)
+    # large maps get larger cells: the lattice's size (and time, ~1.6 us a node) stays bounded
+    cell = max(cell, math.sqrt(grid.width_m * grid.height_m * H / max_nodes))
+    f = max(1, round(cell / res))
+    size = f * res
+    body = vehicle.bodies[0]
+    inscribed = min(body.half_width, body.half_length)
+    coarse = _passable_cells(grid, inscribed, f)
+    R, C = coarse.shape
+    bin_w = 2.0 * math.pi / H
+    # cell centres in the world and every node's heading
+    rr, cc, hh = np.meshgrid(np.arange(R), np.arange(C), np.arange(H), indexing="ij")
+    centre_rc = np.column_stack([rr.ravel() * f + 0.5 * (f - 1), cc.ravel() * f + 0.5 * (f - 1)])
+    xy = grid.cell_to_world(centre_rc)
+    yaw = hh.ravel() * bin_w
+    N = R * C * H
+    ends = (body.center_offset + (body.half_length - inscribed) * np.array([-1.0, 1.0])
+            if body.half_length > inscribed else np.array([body.center_offset]))
+
+    def clear(px, py, pyaw):
+        good = np.ones(len(px), bool)
+        for e in ends:
+            rc = grid.world_to_cell(np.column_stack([px + e * np.cos(pyaw), py + e * np.sin(pyaw)])) // f
+            inside = (rc[:, 0] >= 0) & (rc[:, 0] < R) & (rc[:, 1] >= 0) & (rc[:, 1] < C)
+            hit = np.zeros(len(px), bool)
+            hit[inside] = coarse[rc[inside, 0], rc[inside, 1]]
+            good &= hit
+        return good
+
+    node_ok = clear(xy[:, 0], xy[:, 1], yaw)
+    # primitives: a straight run of ~3 cells, and arcs turning by the bins closest to that length
+    run = 3.0 * size
+    turn_bins = max(1, round(run / radius / bin_w))
+    arc = turn_bins * bin_w * radius
+    prims = [(0.0, 0, run), (0.0, 0, size), (1.0 / radius, turn_bins, arc), (-1.0 / radius, -turn_bins, arc)]
+    rows, cols, weights = [], [], []
+    src = np.flatnonzero(node_ok)
+    x0, y0, t0 = xy[src, 0], xy[src, 1], yaw[src]
+    for direction, factor in ((1.0, 1.0), (-1.0, reverse_cost)) if allow_reverse else ((1.0, 1.0),):
+        for k, db, length in prims:
+            # the end node must be passable too; a primitive longer than a cell is checked at its middle
+            ok_e = np.ones(len(src), bool)
+            for frac in (0.5, 1.0) if length > size else (1.0,):
+                s = direction * frac * length
+                if k == 0.0:
+                    px, py, pt = x0 + s * np.cos(t0), y0 + s * np.sin(t0), t0
+                else:
+                    pt = t0 + k * s
+                    px = x0 + (np.sin(pt) - np.sin(t0)) / k
+                    py = y0 - (np.cos(pt) - np.cos(t0)) / k
+                if frac < 1.0:
+                    ok_e &= clear(px, py, pt)
+            rc = grid.world_to_cell(np.column_stack([px, py])) // f
+            inside = (rc[:, 0] >= 0) & (rc[:, 0] < R) & (rc[:, 1] >= 0) & (rc[:, 1] < C)
+            hb = (np.round(t0 / bin_w).astype(np.int64) + int(direction) * db) % H
+            keep = ok_e & inside
+            dst = (rc[keep, 0] * C + rc[keep, 1]) * H + hb[keep]
+            keep_dst = node_ok[dst]
+            rows.append(src[keep][keep_dst])
+            cols.append(dst[keep_dst])
+            weights.append(np.full(int(keep_dst.sum()), factor * length))
+    # backwards from the goal: the graph transposed
+    graph = coo_matrix((np.concatenate(weights), (np.concatenate(cols), np.concatenate(rows))),
+                       shape=(N, N)).tocsr()
+    # the goal's cell and its neighbours, within a heading bin: the lattice's steps cannot hit one node
+    grc = grid.world_to_cell(np.array([[goal.x, goal.y]]))[0] // f
+    gh = round(goal.yaw / bin_w)
+    seeds = sorted({((int(grc[0]) + dr) * C + int(grc[1]) + dc) * H + (gh + dh) % H
+                    for dr in (-1, 0, 1) for dc in (-1, 0, 1) for dh in (-1, 0, 1)
+                    if 0 <= grc[0] + dr < R and 0 <= grc[1] + dc < C})
+    seeds = [i for i in seeds if node_ok[i]]
+    if not seeds:
+        dist = np.full(N, np.inf)
+    else:
+        dist = dijkstra(graph, directed=True, indices=seeds, min_only=True)
+    table = np.where(np.isfinite(dist), np.maximum(dist - size * math.sqrt(2.0), 0.0), 0.0).reshape(R, C, H)
+
+    def lookup(poses: np.ndarray) -> np.ndarray:
+        p = np.asarray(poses, float).reshape(-1, 3)
+        cells = grid.world_to_cell(p[:, :2]) // f
+        inside = (cells[:, 0] >= 0) & (cells[:, 0] < R) & (cells[:, 1] >= 0) & (cells[:, 1] < C)
+        hb = np.round(p[:, 2] / bin_w).astype(np.int64) % H
+        out = np.zeros(len(p))
+        out[inside] = table[cells[inside, 0], cells[inside, 1], hb[inside]]
         return out
 
     return lookup
@@ -556,6 +701,7 @@ def search_chain(
     clock: Callable[[], float] | None = None,
     model: ChainModel | None = None,
     distance_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
+    heading_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> SearchResult:
     """Search a tractor path in the chain's state (module docstring).
 
@@ -613,6 +759,10 @@ def search_chain(
     distance_to_goal : callable, optional
         The goal unit's 2-D distance lookup, if already computed
         (:func:`goal_reachability` with the same cell size).
+    heading_to_goal : callable, optional
+        For a tractor goal, :func:`heading_distance` with this query's
+        radius (1 / ``gamma``), cells, heading bins, reversing and reverse
+        cost, if already computed.
 
     Returns
     -------
@@ -633,7 +783,10 @@ def search_chain(
         unit_clearance=unit_clearance, remaining=remaining, clock=clock or time.perf_counter,
         model=model or chain_model(vehicle, grid.resolution),
         distance_to_goal=distance_to_goal or _goal_distance(grid, vehicle, goal.unit, goal.pose,
-                                                            options.xy_resolution))
+                                                            options.xy_resolution),
+        heading_to_goal=None if not _heading_pays(goal.unit, gamma, options) else (
+            heading_to_goal or goal_heading_distance(grid, vehicle, goal, gamma=gamma, allow_reverse=allow_reverse,
+                                                     options=options)))
     if goal.unit == 0 and n == 1 and allow_reverse and options.steer_reverse and options.shunts \
             and _trailer_backs_onto_something(grid, vehicle, goal.pose):
         docked = _dock_then_shunt(query, options)
@@ -697,6 +850,33 @@ class _Query:
     clock: Callable[[], float]
     model: ChainModel
     distance_to_goal: Callable[[np.ndarray], np.ndarray]
+    heading_to_goal: Callable[[np.ndarray], np.ndarray] | None  # tractor goals only
+
+
+def goal_heading_distance(grid: OccupancyGrid, vehicle: Vehicle, goal: GoalSpec, *, gamma: float,
+                          allow_reverse: bool, options: SearchOptions = SearchOptions()):
+    """:func:`heading_distance` as :func:`search_chain` uses it for this goal, or None where it does not.
+
+    For a caller that searches one query more than once (a probe, then the
+    full search) and passes it as ``heading_to_goal``.
+    """
+    if not _heading_pays(goal.unit, gamma, options):
+        return None
+    # twice the closed set's cells and bins: a guide, 8 times cheaper than at the search's resolution
+    # (~0.06 s on the Nav2 warehouse), and measured no worse in expansions on the tugger's queries
+    return heading_distance(grid, vehicle, goal.pose, 1.0 / gamma, 2.0 * options.xy_resolution,
+                            max(4, round(math.pi / options.yaw_resolution)), allow_reverse, options.reverse_cost)
+
+
+def _heading_pays(unit: int, gamma: float, o: SearchOptions) -> bool:
+    """Whether :func:`heading_distance` orders this search: a tractor goal, and a turning radius of 4 cells or more.
+
+    With a tighter radius a U-turn fits in a few cells and the lattice's
+    rounding dominates its distances (measured: on the AGV maps, r = 1.6 m at
+    0.5 m cells, the depot's queries took 4-8 times the expansions with it).
+    Cells are the closed set's ``xy_resolution``.
+    """
+    return unit == 0 and 1.0 / gamma >= 4.0 * o.xy_resolution
 
 
 def _goal_distance(grid: OccupancyGrid, vehicle: Vehicle, unit: int, goal: Pose, cell: float):
@@ -759,7 +939,7 @@ def _dock_then_shunt(q: _Query, o: SearchOptions) -> SearchResult:
     dock = Pose(float(trailer[0]), float(trailer[1]), float(trailer[2]))
     cap = o.max_expansions
     sub_q = replace(q, goal=GoalSpec(1, dock, goal.position_tolerance, goal.heading_tolerance),
-                    distance_to_goal=_goal_distance(q.grid, vehicle, 1, dock, o.xy_resolution))
+                    distance_to_goal=_goal_distance(q.grid, vehicle, 1, dock, o.xy_resolution), heading_to_goal=None)
     if q.remaining is not None:
         remaining, keep = q.remaining, (1.0 - o.shunt_share) * q.remaining()
         sub_q = replace(sub_q, remaining=lambda: remaining() - keep)
@@ -907,9 +1087,14 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
     setup_tries = [0] * len(setups)
     setup_metric = CurveMetric(q.shot_radius or 1.0 / gamma, False)
 
+    yaw_bins = max(1, round(2 * math.pi / o.yaw_resolution))
+    lattice = q.heading_to_goal if gu == 0 else None
+
     def heuristic(poses_u: np.ndarray) -> np.ndarray:
-        return o.heuristic_weight * np.maximum(metric.distances(poses_u, gpose) / scale,
-                                               dijkstra(_centres(body, poses_u)))
+        h = np.maximum(metric.distances(poses_u, gpose) / scale, dijkstra(_centres(body, poses_u)))
+        if lattice is not None:
+            h = np.where(np.isfinite(h), np.maximum(h, lattice(poses_u)), h)
+        return o.heuristic_weight * h
 
     def at_goal(poses_u: np.ndarray, joints: np.ndarray) -> np.ndarray:
         ok = (np.hypot(poses_u[:, 0] - gpose.x, poses_u[:, 1] - gpose.y) <= goal.position_tolerance) \
@@ -935,7 +1120,6 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
     motion: list[tuple] = [()]  # the tractor segments (curvature, direction, length) that led to each node
     node_dir = [0.0]
     g_cost = [0.0]
-    yaw_bins = max(1, round(2 * math.pi / o.yaw_resolution))
 
     def key_of(st: np.ndarray):
         xb = np.floor(st[:, 0] / o.xy_resolution).astype(np.int64)

@@ -511,6 +511,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         SearchOptions,
         SearchResult,
         SearchStatus,
+        goal_heading_distance,
         goal_reachability,
         search_chain,
         straight_chain_tractor_pose,
@@ -538,22 +539,26 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     # stage 2 keeps the mission's radius whatever stage 1's repairs made of it
     search_radius = radius
 
+    heading: list = []  # the heading-aware distance, built by the first search (probe or full) for both
+
     def chain_search(max_expansions: int | None, remaining) -> SearchResult:
         # the same turning radius as stage 1 (radius_margin / gamma_0m), so |kappa| <= gamma_0m with the margin
+        spec = GoalSpec(unit, request.goal, request.goal_position_tolerance, request.goal_heading_tolerance,
+                        request.align_tolerance if request.align else None)
+        opts = SearchOptions(xy_resolution=request.search_resolution,
+                             yaw_resolution=request.search_heading_resolution,
+                             joint_resolution=request.search_joint_resolution, max_expansions=max_expansions)
+        if not heading:
+            heading.append(goal_heading_distance(grid, vehicle, spec, gamma=1.0 / search_radius,
+                                                 allow_reverse=request.allow_reverse, options=opts))
         found = search_chain(
-            grid, vehicle, request.start, request.initial_joint_angles,
-            GoalSpec(unit, request.goal, request.goal_position_tolerance, request.goal_heading_tolerance,
-                     request.align_tolerance if request.align else None),
-            gamma=1.0 / search_radius, allow_reverse=request.allow_reverse, step=step,
-            options=SearchOptions(xy_resolution=request.search_resolution,
-                                  yaw_resolution=request.search_heading_resolution,
-                                  joint_resolution=request.search_joint_resolution,
-                                  max_expansions=max_expansions),
+            grid, vehicle, request.start, request.initial_joint_angles, spec,
+            gamma=1.0 / search_radius, allow_reverse=request.allow_reverse, step=step, options=opts,
             # each unit's own clearance, as verification requires it (a larger one could make a false "no")
             world=world, shot_radius=search_radius,
             obstacle_clearance=tuple(options.required_clearance(u) for u in range(vehicle.n_units)),
             unit_clearance=request.unit_clearance, remaining=remaining,
-            distance_to_goal=reach.distance if reach is not None else None)
+            distance_to_goal=reach.distance if reach is not None else None, heading_to_goal=heading[0])
         # a probe and the full search both count
         for key, value in (("expansions", found.expansions), ("analytic_shots", found.analytic_shots),
                            ("rollouts", found.rollouts), ("search_time", found.elapsed)):

@@ -14,7 +14,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planner.chainsearch import GoalSpec, SearchOptions, SearchStatus, search_chain
+from planner.chainsearch import (
+    GoalSpec,
+    SearchOptions,
+    SearchStatus,
+    goal_heading_distance,
+    heading_distance,
+    passable_distance,
+    search_chain,
+)
 from planner.maps import OccupancyGrid
 from planner.path import Pose
 from planner.pipeline import PlanRequest, PlanStatus, plan
@@ -364,3 +372,61 @@ def test_issue_9s_tractor_goal_in_front_of_a_bay_docks_the_trailer_and_shunts():
                           shot_radius=radius, obstacle_clearance=0.10,
                           options=SearchOptions(max_expansions=1000, shunts=()))
     assert direct.status is SearchStatus.EXPANSION_LIMIT
+
+
+def _corridor_off_a_hall() -> OccupancyGrid:
+    """A 12 m x 12 m hall (x 0-12 m) with a 4 m wide, 18 m long corridor east of it (x 12-30 m, y 4-8 m)."""
+    v = np.full((_cells(12), _cells(30)), 100, np.int8)
+    v[_cells(0.5):_cells(11.5), _cells(0.5):_cells(12)] = 0
+    v[_cells(4):_cells(8), _cells(12):_cells(29.5)] = 0
+    return OccupancyGrid(v, RES)
+
+
+def test_heading_distance_sends_a_tractor_facing_away_back_to_where_it_can_turn():
+    """In a 4 m corridor a 4 m-radius tractor cannot turn round: facing away from its goal it must drive
+    back into the hall and return, which the 2-D distance cannot see (issue 9's Nav2 aisles)."""
+    grid = _corridor_off_a_hall()
+    vehicle = load_vehicle("tugger-train")
+    goal = Pose(27.0, 6.0, 0.0)
+    d = heading_distance(grid, vehicle, goal, 4.0, 0.5, 48, False)
+    flat = passable_distance(grid, (goal.x, goal.y), 0.5, 0.5)
+    here = np.array([[20.0, 6.0]])
+    toward, away = d(np.array([[20.0, 6.0, 0.0], [20.0, 6.0, math.pi]]))
+    # straight on, less the lattice's rounding (a cell diagonal) and its goal region (a cell)
+    assert 7.0 - 0.5 * (1.0 + math.sqrt(2.0)) - 1e-9 <= toward <= 7.0 + 1e-9
+    # facing west: 8 m back to the hall, a turn there (~2 pi r / 2), and 15 m back east at the least
+    assert away >= 8.0 + 15.0 + math.pi * 4.0 - 2.0
+    assert away > 3.0 * float(flat(here)[0])
+    # deterministic, and the same call gives the same table
+    again = heading_distance(grid, vehicle, goal, 4.0, 0.5, 48, False)
+    assert np.array_equal(d(np.array([[20.0, 6.0, math.pi]])), again(np.array([[20.0, 6.0, math.pi]])))
+
+
+def test_heading_distance_is_used_only_for_a_tractor_goal_with_a_radius_of_four_cells():
+    """Tighter radii round too coarsely (the AGV maps took 4-8 times the expansions with it)."""
+    grid = _corridor_off_a_hall()
+    vehicle = load_vehicle("tugger-train")
+    tractor = GoalSpec(0, Pose(27.0, 6.0, 0.0), 0.15, math.radians(3.0))
+    assert goal_heading_distance(grid, vehicle, tractor, gamma=0.25, allow_reverse=False) is not None
+    assert goal_heading_distance(grid, vehicle, tractor, gamma=0.6, allow_reverse=False) is None
+    trailer = GoalSpec(1, Pose(27.0, 6.0, 0.0), 0.15, math.radians(3.0))
+    assert goal_heading_distance(grid, vehicle, trailer, gamma=0.25, allow_reverse=False) is None
+
+
+def test_nav2_warehouse_aisle_to_aisle_within_a_hundred_and_twenty_expansions():
+    """The Nav2 warehouse's aisle 1 to aisle 2 (tugger train): 78 expansions with the heading-aware
+    distance, 142 without (stage 2 alone, as the pipeline calls it)."""
+    from planner.maps import load_map
+    from planner.steering import steering_limit
+
+    grid = load_map(ROOT / "planner" / "bench" / "maps" / "nav2_bringup" / "warehouse.yaml")
+    vehicle = load_vehicle("tugger-train")
+    radius = 1.05 / steering_limit(vehicle).gamma_max
+    found = search_chain(grid, vehicle, Pose(-5.5, -6.0, math.pi / 2), None,
+                         GoalSpec(0, Pose(2.0, -16.0, -math.pi / 2), 0.15, math.radians(3.0)),
+                         gamma=1.0 / radius, allow_reverse=False, step=VerifyOptions().resolved_step(grid),
+                         shot_radius=radius, obstacle_clearance=0.05,
+                         options=SearchOptions(max_expansions=120))
+    assert found.status is SearchStatus.FOUND, found.reason
+    checked = verify(vehicle, grid, found.path, VerifyOptions(obstacle_clearance=0.05, step=0.01))
+    assert checked.passed
