@@ -5,7 +5,8 @@
 Sections
 --------
 rollout   primitive rollouts per second, (primitives, steps, units) batches of 8 nodes x 10 primitives,
-          with the distance-field bound and fcl where it cannot decide (4-cart tugger on the warehouse,
+          with the distance-field bound and exact distances where it cannot decide (numpy over the
+          world's rectangles, fcl for fewer than a dozen boxes; 4-cart tugger on the warehouse,
           semitrailer on the yard, steered reverse for the semitrailer)
 search    expansions per second of search_chain alone on fixed queries (deterministic, max_expansions)
 tugger    plan() on the warehouse tugger's bundled queries x seeds within 2 s: verified, stage, time
@@ -98,8 +99,8 @@ def section_rollout(args):
         # the search's margins at 0.10 m required: 0.10 + 0.75 spacing + 1 cm, and with ``required`` the
         # second, exact check of what only that margin rejects
         margin = 0.10 + 0.75 * every * step + 0.01
-        for label, w, required in (("distance field + fcl", world, None), ("distance field only", None, None),
-                                   ("field + fcl + exact second check", world, 0.10)):
+        for label, w, required in (("distance field + exact", world, None), ("distance field only", None, None),
+                                   ("field + exact + exact second check", world, 0.10)):
             rollout(model, grid, states, kappa, direction, length, step, world=w, check_every=every)
             count, exact, t = 0, 0, time.perf_counter()
             while time.perf_counter() - t < args.seconds:
@@ -117,10 +118,10 @@ def section_rollout(args):
                 steered_rollout(model, grid, states, kt, length, step, gamma, world=world, check_every=every)
                 count += P
             dt = time.perf_counter() - t
-            rows.append((name, map_name, f"{length:.2f} m", "steered reverse, field + fcl",
+            rows.append((name, map_name, f"{length:.2f} m", "steered reverse, field + exact",
                          f"{count / dt:,.0f}", f"{1e6 * dt / count:.0f}", ""))
     print("Primitive rollouts (batches of 80: 8 nodes x 10 primitives, half forward, half reverse)")
-    _table(("vehicle", "map", "primitive", "checks", "rollouts/s", "us/rollout", "fcl boxes/rollout"), rows)
+    _table(("vehicle", "map", "primitive", "checks", "rollouts/s", "us/rollout", "exact boxes/rollout"), rows)
 
 
 def section_search(args):

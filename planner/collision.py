@@ -28,6 +28,7 @@ import fcl
 import numpy as np
 
 from planner.errors import ConfigError, VehicleError
+from planner.geometry import box_corners
 from planner.maps import OccupancyGrid
 from planner.validate import real
 
@@ -43,6 +44,9 @@ __all__ = [
 # report deeper penetrations, but fcl's AABB tree splits along the longest
 # axis, and once z outgrows the obstacles' footprint queries get 5-10x slower.
 PENETRATION_CAP = 1.0
+
+# below this many boxes :meth:`ObstacleWorld.distance_within` asks fcl (measured crossover ~10)
+_FEW_BOXES = 12
 
 
 @dataclass(frozen=True, eq=False)
@@ -283,6 +287,107 @@ class ObstacleWorld:
             p_obst[beyond, :2] = centers[beyond]
         return DistanceResult(dist, p_body[:, :2].copy(), p_obst[:, :2].copy(), colliding)
 
+    def distance_within(self, centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float,
+                        reach: float) -> np.ndarray:
+        """Exact distance [m] from each oriented box to the obstacles and the outside, where below ``reach``.
+
+        The unsigned distance of :meth:`distance` (0 when touching or
+        overlapping, 0 for a box not wholly inside the map), computed in numpy
+        without fcl: the box against the obstacle rectangles near it (a bucket
+        index of the rectangles, buckets of ``reach`` + the box's
+        circumradius), by :func:`planner.geometry.rect_rect_distance`, and
+        against the map's edges by its corners. For the many boxes a search
+        asks about at once; fcl's manager calls back into Python for every
+        candidate pair (~37 us a box on the Nav2 warehouse). Where the
+        distance is ``reach`` or more the value is only known to be at least
+        ``reach``.
+
+        Parameters
+        ----------
+        centers, yaws, half_length, half_width
+            The boxes, as for :meth:`distance` (m, rad).
+        reach : float
+            Distances of interest lie below this (m, > 0).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N,)`` [m], exact below ``reach``, else ``>= reach``.
+        """
+        centers, yaws = _poses(centers, yaws)
+        n = centers.shape[0]
+        if n < _FEW_BOXES:
+            return self.distance(centers, yaws, half_length, half_width, signed=False).distance
+        out = np.full(n, float(reach))
+        ox, oy, oyaw = self.grid.origin
+        # into the map's own axes, where the rectangles are axis-aligned
+        c, s = math.cos(oyaw), math.sin(oyaw)
+        rel = centers - np.array([ox, oy])
+        local = np.column_stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1]]) + np.array([ox, oy])
+        corners = box_corners(local, yaws - oyaw, half_length, half_width)  # (N, 4, 2)
+        # the outside: a convex box inside the map is nearest the map's edge at a corner
+        x0, y0 = ox, oy
+        x1, y1 = ox + self.grid.width_m, oy + self.grid.height_m
+        edge = np.minimum(np.minimum(corners[..., 0] - x0, x1 - corners[..., 0]),
+                          np.minimum(corners[..., 1] - y0, y1 - corners[..., 1])).min(axis=-1)
+        out = np.minimum(out, np.maximum(edge, 0.0))
+        index = self._buckets(float(reach) + math.hypot(half_length, half_width))
+        size, first, members, shape = index
+        near = out > 0.0
+        if not near.any() or not len(self.rectangles):
+            return out
+        ids = np.flatnonzero(near)
+        box_lo, box_hi = corners.min(axis=1), corners.max(axis=1)  # (N, 2)
+        lo = np.floor((box_lo[ids] - reach - np.array([x0, y0])) / size).astype(np.int64)
+        hi = np.floor((box_hi[ids] + reach - np.array([x0, y0])) / size).astype(np.int64)
+        lo = np.clip(lo, 0, np.array(shape) - 1)
+        hi = np.clip(hi, 0, np.array(shape) - 1)
+        box_of, rect_of = [], []
+        # buckets are at least as large as a box's circumradius and the reach: three at most per axis
+        for dx in (0, 1, 2):
+            for dy in (0, 1, 2):
+                bx, by = lo[:, 0] + dx, lo[:, 1] + dy
+                ok = (bx <= hi[:, 0]) & (by <= hi[:, 1])
+                b = bx[ok] * shape[1] + by[ok]
+                counts = first[b + 1] - first[b]
+                owner = np.repeat(ids[ok], counts)
+                starts = np.repeat(first[b] - np.cumsum(counts) + counts, counts)
+                rect_of.append(members[starts + np.arange(int(counts.sum()))])
+                box_of.append(owner)
+        boxes = np.concatenate(box_of)
+        if not boxes.size:
+            return out
+        rects = self.rectangles[np.concatenate(rect_of)]
+        # the gap between the box's bounding box and a rectangle bounds the distance from below
+        blo, bhi = box_lo[boxes], box_hi[boxes]
+        gap = np.hypot(np.maximum(0.0, np.maximum(rects[:, 0] - bhi[:, 0], blo[:, 0] - rects[:, 2])),
+                       np.maximum(0.0, np.maximum(rects[:, 1] - bhi[:, 1], blo[:, 1] - rects[:, 3])))
+        close = gap < out[boxes]
+        boxes, rects = boxes[close], rects[close]
+        d = _box_rectangle_distance(local[boxes], (yaws - oyaw)[boxes], corners[boxes], half_length, half_width,
+                                    rects)
+        np.minimum.at(out, boxes, d)
+        return out
+
+    def _buckets(self, least: float):
+        """A bucket index of the obstacle rectangles in the map's axes: buckets of side >= ``least`` (m), kept."""
+        cache = self.__dict__.setdefault("_bucket_cache", {})
+        size = max(0.25, math.ceil(least / 0.25) * 0.25)
+        if size not in cache:
+            ox, oy, _ = self.grid.origin
+            shape = (max(1, math.ceil(self.grid.width_m / size)), max(1, math.ceil(self.grid.height_m / size)))
+            r = self.rectangles
+            lo = np.clip(np.floor((r[:, :2] - np.array([ox, oy])) / size).astype(np.int64), 0, np.array(shape) - 1)
+            hi = np.clip(np.floor((r[:, 2:] - np.array([ox, oy])) / size).astype(np.int64), 0, np.array(shape) - 1)
+            pairs = [(bx * shape[1] + by, i) for i, (a, b) in enumerate(zip(lo.tolist(), hi.tolist()))
+                     for bx in range(a[0], b[0] + 1) for by in range(a[1], b[1] + 1)]
+            bucket = np.array([p[0] for p in pairs], np.int64)
+            rect = np.array([p[1] for p in pairs], np.int64)
+            order = np.argsort(bucket, kind="stable")
+            first = np.searchsorted(bucket[order], np.arange(shape[0] * shape[1] + 1))
+            cache[size] = (size, first, rect[order], shape)
+        return cache[size]
+
     def collides(self, centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float) -> np.ndarray:
         """Whether each oriented box touches or overlaps an obstacle or leaves the map.
 
@@ -310,6 +415,40 @@ class ObstacleWorld:
         out |= ~self.grid.contains(centers)
         return out
 
+
+
+def _box_rectangle_distance(centres: np.ndarray, yaws: np.ndarray, corners: np.ndarray, half_length: float,
+                            half_width: float, rects: np.ndarray) -> np.ndarray:
+    """Exact distance [m] between oriented boxes and axis-aligned rectangles, pairwise; 0 where they overlap.
+
+    Overlap by the separating-axis test on the four axes of the pair;
+    otherwise the distance of two disjoint convex polygons, which a vertex of
+    one of them attains: the least of every vertex's distance to the other.
+    ``corners`` (P, 4, 2) are the boxes' (:func:`planner.geometry.box_corners`);
+    ``rects`` (P, 4) ``[x_min, y_min, x_max, y_max]``.
+    """
+    c, s = np.cos(yaws), np.sin(yaws)
+    ac, as_ = np.abs(c), np.abs(s)
+    mid = 0.5 * (rects[:, :2] + rects[:, 2:])
+    half = 0.5 * (rects[:, 2:] - rects[:, :2])
+    rel = centres - mid
+    along = rel[:, 0] * c + rel[:, 1] * s
+    across = -rel[:, 0] * s + rel[:, 1] * c
+    apart = ((np.abs(rel[:, 0]) > half[:, 0] + half_length * ac + half_width * as_)
+             | (np.abs(rel[:, 1]) > half[:, 1] + half_length * as_ + half_width * ac)
+             | (np.abs(along) > half_length + half[:, 0] * ac + half[:, 1] * as_)
+             | (np.abs(across) > half_width + half[:, 0] * as_ + half[:, 1] * ac))
+    # the box's corners against the rectangle
+    gx = np.maximum(np.abs(corners[..., 0] - mid[:, None, 0]) - half[:, None, 0], 0.0)
+    gy = np.maximum(np.abs(corners[..., 1] - mid[:, None, 1]) - half[:, None, 1], 0.0)
+    to_rect = np.hypot(gx, gy).min(axis=1)
+    # the rectangle's corners against the box, in the box's frame
+    rx = np.stack([rects[:, 0], rects[:, 2], rects[:, 2], rects[:, 0]], axis=1) - centres[:, None, 0]
+    ry = np.stack([rects[:, 1], rects[:, 1], rects[:, 3], rects[:, 3]], axis=1) - centres[:, None, 1]
+    u = np.maximum(np.abs(rx * c[:, None] + ry * s[:, None]) - half_length, 0.0)
+    v = np.maximum(np.abs(-rx * s[:, None] + ry * c[:, None]) - half_width, 0.0)
+    to_box = np.hypot(u, v).min(axis=1)
+    return np.where(apart, np.minimum(to_rect, to_box), 0.0)
 
 def _placed_box(centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float):
     """One fcl query box, placed at every pose in turn: yields ``(i, box)``."""

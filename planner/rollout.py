@@ -17,8 +17,10 @@ at once over arrays shaped ``(primitives, steps, units)``:
   :func:`planner.interunit.effective_joint_limits`), every unit's
   distance-field clearance bound with tight covering circles, a certain-
   collision test (an obstacle inside a circle inscribed in the body), exact
-  fcl distances only for the nodes the bound leaves undecided, leaving the
-  map (the distance field and fcl's walls count the outside as an obstacle),
+  distances only for the nodes the bound leaves undecided
+  (:meth:`planner.collision.ObstacleWorld.distance_within`, numpy over the
+  rectangles fcl holds), leaving the map (the distance field and the exact
+  distances count the outside as an obstacle),
   and non-adjacent units' overlap (circumcircles, then exact rectangles).
 
 The checks are the search's own; whatever the search returns is verified
@@ -140,7 +142,7 @@ class RolloutResult:
     fail_node : ndarray (P,) int
         First failing node (1..K), K + 1 where the primitive passed.
     exact_checks : int
-        Boxes handed to fcl.
+        Boxes whose exact distance was computed.
     """
 
     ok: np.ndarray
@@ -195,7 +197,8 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     model : ChainModel
     grid : OccupancyGrid
     world : ObstacleWorld or None
-        Exact fcl distances where the distance-field bound cannot decide;
+        Exact distances (:meth:`~planner.collision.ObstacleWorld.distance_within`) where the
+        distance-field bound cannot decide;
         without it an undecided node fails (conservative).
     poses : ndarray (P, K, n+1, 3)
         Axle poses of every unit at the nodes to check.
@@ -227,7 +230,7 @@ def check_chain(model: ChainModel, grid: OccupancyGrid, world, poses: np.ndarray
     first_fail : ndarray (P,) int
         Index of the first failing node, ``K`` where every node passes.
     exact_checks : int
-        Number of boxes checked with fcl.
+        Number of boxes whose exact distance was computed.
     """
     return _checked(model, grid, world, poses, joints, obstacle_margin, joint_margin, unit_clearance, every,
                     required_clearance, None)
@@ -265,7 +268,7 @@ def _first_failures(model: ChainModel, grid: OccupancyGrid, world, poses: np.nda
                     hard_below: np.ndarray | None) -> tuple[np.ndarray, int, np.ndarray]:
     """:func:`check_chain`'s one pass at per-unit ``margin`` (m).
 
-    Returns the first failing nodes, the fcl count, and which failed
+    Returns the first failing nodes, the exact-check count, and which failed
     motions failed only softly: on clearances, none certain, no exact
     distance below ``hard_below`` (m, per unit; None: no motion is soft).
     """
@@ -353,8 +356,8 @@ def _first_failures(model: ChainModel, grid: OccupancyGrid, world, poses: np.nda
                     continue
                 i, k = idx[0][sel], idx[1][sel]
                 body = vehicle.bodies[u]
-                d = world.distance(centres[i, k, u], pa[i, k, u, 2], body.half_length, body.half_width,
-                                   signed=False).distance
+                reach = max(float(margin[u]), 0.0 if hard_below is None else float(hard_below[u])) + 0.01
+                d = world.distance_within(centres[i, k, u], pa[i, k, u, 2], body.half_length, body.half_width, reach)
                 exact_checks += int(sel.sum())
                 bad = d <= margin[u]
                 exact_bad[i[bad], k[bad]] = True

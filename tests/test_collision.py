@@ -153,6 +153,27 @@ def test_distances_match_shapely(origin):
     assert np.array_equal(world.collides(centres, yaws, hl, hw), ~free)
 
 
+@pytest.mark.parametrize("origin", [(0.0, 0.0, 0.0), (5.0, -2.0, 0.6), (-1.0, 3.0, -2.5)])
+@pytest.mark.parametrize("reach", [0.05, 0.3, 1.0])
+def test_distance_within_matches_shapely_and_fcl_below_its_reach(origin, reach):
+    """The search's numpy distances: exact (shapely's, fcl's) below the reach, at least the reach above it."""
+    grid = random_grid(3, rows=200, cols=240, origin=origin, blobs=30)
+    world = ObstacleWorld(grid)
+    reference = obstacles_with_outside(grid)
+    centres, yaws = random_poses(grid, 800, seed=17, margin=5.0)
+    counts = np.zeros(2, int)
+    for hl, hw in ((0.9, 0.4), (0.25, 0.25), (2.5, 1.2)):
+        got = world.distance_within(centres, yaws, hl, hw, reach)
+        exact = shapely.distance(shapely.polygons(box_corners(centres, yaws, hl, hw)), reference)
+        fcl_d = world.distance(centres, yaws, hl, hw, signed=False).distance
+        below = exact < reach
+        counts += below.sum(), (~below).sum()
+        assert np.abs(got[below] - exact[below]).max() <= TOL
+        assert np.abs(got[below] - fcl_d[below]).max() <= TOL
+        assert np.all(got[~below] >= reach - TOL)
+    assert counts.min() > 20
+
+
 def test_unsigned_distance_reports_zero_and_nan_when_colliding():
     grid = random_grid(2)
     world = ObstacleWorld(grid)
