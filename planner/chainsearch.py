@@ -21,10 +21,11 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   joint angle (:func:`planner.rollout.steered_rollout`); longer chains keep
   constant-curvature reverse arcs.
 * Two primitive lengths: a vehicle whose quarter length is at least 1.25
-  times the default primitive is first searched with primitives of that
-  quarter (``coarse_fraction``, ``coarse_share`` of the budget), then, if
-  that pass has not found a path, with the default length (see
-  :func:`search_chain`). ``EXHAUSTED`` always comes from the fine pass.
+  times the default primitive is searched with primitives of that quarter
+  (``coarse_fraction``, ``coarse_curvatures`` of them) and with the default
+  length at once, the two passes interleaved batch by batch on a count of
+  work (``coarse_share`` to the coarse pass; see :class:`ChainSearch`). The
+  first path found is the answer; ``EXHAUSTED`` always comes from the fine pass.
 * Cost: tractor arc length, times ``reverse_cost`` in reverse, times
   ``1 + steer_cost |kappa| / gamma_0m``, plus ``switch_cost`` per change of
   direction.
@@ -65,17 +66,19 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   yet reached (where a driver starts reversing in: pulled past the bay, the
   chain straight and square to it; ``SearchOptions.setups``), at most
   ``setup_tries`` times each; a curve the whole chain passes adds its end as
-  an ordinary node, from which the search goes on (bay 5: 213 expansions).
+  an ordinary node, from which the search goes on (bay 5: 214 coarse
+  expansions, 261 in all).
 * A tractor goal in front of a bay (such a chain; the straight chain's
   trailer rear within a trailer width of an obstacle): a reversing dock ends
   with the chain bent, so the tractor cannot arrive square to the bay from a
-  dock. The search first docks the trailer (goal: the straight chain's
-  trailer pose) with ``shunt_share`` of the budget, then shunts: a forward
-  Dubins curve onto the bay's axis ``shunts`` vehicle lengths out, and the
-  dock controller straight back until the tractor is at its goal
-  (:func:`_dock_then_shunt`; issue 9's ``--goal 41,38.1,-90``: 237
-  expansions). Without a shunt that passes, the tractor's goal is searched
-  directly with the rest, and that search alone decides ``EXHAUSTED``.
+  dock. The search docks the trailer (goal: the straight chain's trailer
+  pose) alongside the direct search (``shunt_share`` of the work), then
+  shunts: a forward Dubins curve onto the bay's axis ``shunts`` vehicle
+  lengths out, and the dock controller straight back until the tractor is
+  at its goal (:func:`_dock_then_shunt`; issue 9's ``--goal 41,38.1,-90``:
+  570 expansions in all, 238 of them the docking's coarse ones). Without
+  a shunt that passes, the direct search goes on alone, and it alone decides
+  ``EXHAUSTED``.
 
 Completeness for the resolution
 -------------------------------
@@ -109,10 +112,11 @@ What the claim rests on, check by check, against :func:`planner.verification.ver
   heuristic tried on the Nav2 warehouse's query 4 (a path exists, found by
   this search after ~23,500 expansions) exhausted after ~8,300 instead.
 
-Determinism: no randomness, ties broken by insertion order; the same inputs
-give the same path in any process on any machine, as long as neither the
-time budget nor ``max_expansions`` stops the search first (with two passes:
-stops the coarse pass at its share, whereupon the fine pass's path is returned).
+Determinism: no randomness, ties broken by insertion order, passes
+interleaved on counts; the same inputs give the same path in any process on
+any machine, as long as neither the time budget nor ``max_expansions`` stops
+the search first. A search stopped and resumed (:meth:`ChainSearch.run`)
+makes the same expansions as one that ran through.
 """
 
 from __future__ import annotations
@@ -120,7 +124,7 @@ from __future__ import annotations
 import enum
 import heapq
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -143,6 +147,7 @@ from .rollout import (
 from .vehicle import Vehicle
 
 __all__ = [
+    "ChainSearch",
     "GoalSpec",
     "Reachability",
     "SearchOptions",
@@ -157,6 +162,12 @@ __all__ = [
     "straight_chain_tractor_pose",
 ]
 
+
+# What a primitive (or a shot) costs beyond its simulated length, in metres of simulation: the
+# per-batch cost of the heap, the bins and the heuristic. Measured on the Nav2 warehouse's queries 3
+# and 4 (25 ms a batch of 2.89 m primitives, 8.8 ms of 0.78 m ones), so that the interleaving of two
+# passes shares time as it shares this work.
+_ROLLOUT_OVERHEAD = 1.0
 
 _JOINT_MARGIN = 1e-3  # rad kept inside each effective joint limit, against rounding differences with verification
 
@@ -191,13 +202,17 @@ class SearchOptions:
     max_expansions : int or None
         Stop after this many expansions (a deterministic budget, for tests).
     coarse_fraction : float
-        With ``primitive_length`` None, a first pass uses primitives of this
-        fraction of the vehicle's length when that is at least 1.25 times the
-        default length (:func:`search_chain`); 0 turns the pass off.
+        With ``primitive_length`` None, a coarse pass alongside the default
+        one uses primitives of this fraction of the vehicle's length when
+        that is at least 1.25 times the default length (:class:`ChainSearch`);
+        0 turns the pass off.
     coarse_share : float
-        Share of the time budget and of ``max_expansions`` the coarse pass
-        may use; the fine pass gets the rest (and all of it when the coarse
-        pass exhausts early).
+        Share of the work (simulated primitive length, plus an overhead per
+        primitive) the coarse pass gets while both passes run, interleaved
+        (:class:`ChainSearch`); the fine pass gets the rest, and all of it
+        once the coarse pass exhausts.
+    coarse_curvatures : int
+        Number of primitive curvatures of the coarse pass (odd, >= 3).
     steer_reverse : bool
         For a one-trailer chain, reverse primitives steer the trailer at
         ``curvatures`` evenly spaced trailer curvatures
@@ -212,7 +227,7 @@ class SearchOptions:
         (vehicle lengths) of the shunt after docking the trailer first
         (:func:`search_chain`); () searches the tractor's goal directly.
     shunt_share : float
-        Share of the budget and of ``max_expansions`` docking the trailer first may use.
+        Share of the work docking the trailer first gets while it runs alongside the direct search.
     """
 
     xy_resolution: float = _ranged(0.5, 0.0, low_open=True)
@@ -229,7 +244,8 @@ class SearchOptions:
     max_expansions: int | None = _ranged(None, 1, whole=True)
     steer_reverse: bool = True
     coarse_fraction: float = _ranged(0.25, 0.0)
-    coarse_share: float = _ranged(0.75, 0.0, 1.0, low_open=True, high_open=True)
+    coarse_share: float = _ranged(0.9, 0.0, 1.0, low_open=True, high_open=True)
+    coarse_curvatures: int = _ranged(7, 3, whole=True)  # and odd
     setups: tuple[tuple[float, float], ...] = ((0.0, 0.45), (0.0, 0.75), (0.0, 1.05),
                                                (0.25, 0.45), (0.25, 0.75), (0.25, 1.05))
     setup_tries: int = _ranged(10, 1, whole=True)
@@ -248,8 +264,9 @@ class SearchOptions:
                 val.integer(value, f.name, ConfigError, low=low, high=high)
             else:
                 val.real(value, f.name, ConfigError, low=low, high=high, low_open=low_open, high_open=high_open)
-        if self.curvatures % 2 == 0:
-            raise ConfigError("curvatures", self.curvatures, "must be odd (one straight primitive)")
+        for name in ("curvatures", "coarse_curvatures"):
+            if getattr(self, name) % 2 == 0:
+                raise ConfigError(name, getattr(self, name), "must be odd (one straight primitive)")
         val.boolean(self.steer_reverse, "steer_reverse", ConfigError)
         for i, depth in enumerate(self.shunts):
             val.real(depth, f"shunts[{i}]", ConfigError, low=0.0, low_open=True)
@@ -682,44 +699,53 @@ def goal_reachability(grid: OccupancyGrid, vehicle: Vehicle, start: Pose, start_
 # -------------------------------------------------------------------- search
 
 
-def search_chain(
-    grid: OccupancyGrid,
-    vehicle: Vehicle,
-    start: Pose,
-    start_joints,
-    goal: GoalSpec,
-    *,
-    gamma: float,
-    allow_reverse: bool,
-    step: float,
-    options: SearchOptions = SearchOptions(),
-    world=None,
-    shot_radius: float | None = None,
-    obstacle_clearance: float | Sequence[float] = 0.0,
-    unit_clearance: float = 0.0,
-    remaining: Callable[[], float] | None = None,
-    clock: Callable[[], float] | None = None,
-    model: ChainModel | None = None,
-    distance_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
-    heading_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
-) -> SearchResult:
-    """Search a tractor path in the chain's state (module docstring).
+def search_chain(grid: OccupancyGrid, vehicle: Vehicle, start: Pose, start_joints, goal: GoalSpec, *,
+                 gamma: float, allow_reverse: bool, step: float, options: SearchOptions = SearchOptions(),
+                 remaining: Callable[[], float] | None = None, **context) -> SearchResult:
+    """Search a tractor path in the chain's state, in one go (module docstring).
 
-    With ``options.primitive_length`` None, a long vehicle is searched twice
-    at most: first with primitives of a quarter of its length
+    ``ChainSearch(...).run(options.max_expansions, remaining)``: the
+    parameters are those of :class:`ChainSearch`, and ``remaining`` those of
+    :meth:`ChainSearch.run`.
+    """
+    return ChainSearch(grid, vehicle, start, start_joints, goal, gamma=gamma, allow_reverse=allow_reverse,
+                       step=step, options=options, **context).run(options.max_expansions, remaining)
+
+
+class ChainSearch:
+    """A search in the chain's state that can stop and go on where it stopped (module docstring).
+
+    Deterministic: the expansions it makes do not depend on how its work is
+    cut into :meth:`run` calls, so a run bound by a count (a probe) and a
+    later run with more give the same path as one long run.
+
+    With ``options.primitive_length`` None, a long vehicle is searched at
+    two primitive lengths at once: primitives of a quarter of its length
     (``SearchOptions.coarse_fraction``), since a 16.5 m semitrailer that
     docks in 30 m of travel needs some 30 levels of 1.06 m primitives but
-    only 8 of 4.1 m ones. Measured on the eight yard bays (search alone):
-    5 of 8 within 6000 expansions at 1.06 m, 7 of 8 within 3000 at a sixth
-    (2.75 m, ~190 expansions each but one) and at a quarter (~75 each but
-    one); on the warehouse tugger's 4 queries, 2 of 4 within 1500 at 0.78 m,
-    4 of 4 within 360 at a sixth and within 190 at a quarter.
-    The coarse pass gets ``coarse_share`` (3/4) of the budget and of
-    ``max_expansions`` (the yard bay from issue 9's start needs ~1560 coarse
-    expansions, ~1350 fit in half of 10 s at load 4): when it exhausts its
-    open set or uses its share, the fine one (the default length) runs in
-    what is left, so ``EXHAUSTED`` always speaks of the fine resolution.
-    The counters of the result add both passes.
+    only 8 of 4.1 m ones, and the default length. Measured on the eight
+    yard bays (search alone): 5 of 8 within 6000 expansions at 1.06 m, 7 of
+    8 within 3000 at a sixth (2.75 m, ~190 expansions each but one) and at
+    a quarter (~75 each but one); on the warehouse tugger's 4 queries, 2 of
+    4 within 1500 at 0.78 m, 4 of 4 within 360 at a sixth and within 190 at
+    a quarter. But which length fits a narrow place is a matter of
+    discretisation (the Nav2 warehouse's query 0: 838 expansions at
+    0.78 m, none found in 7,500 at 2.89 m), so the two passes run
+    interleaved, batch by batch, the coarse one given ``coarse_share`` (0.9)
+    of the work while both run: simulated metres of primitives and shots,
+    plus about a metre per primitive and shot for the rest of an expansion
+    (measured: the passes then share the time roughly as they share the
+    work, 85-91 % to the coarse pass on the yard bays and the Nav2
+    warehouse). Work is a count, not the clock, so the interleaving is the
+    same on any machine. With 0.75 the fine pass cost the bays' docking
+    twice the time for nothing; the queries it alone solves still get a
+    tenth of the work from the start, where the passes one after the other
+    left them what the coarse pass left of the budget. The first path found
+    is the answer; the coarse pass exhausting leaves the fine one alone,
+    and the fine one exhausting ends the search: ``EXHAUSTED`` always
+    speaks of the fine resolution. The coarse pass expands ``coarse_curvatures``
+    curvatures (7: with 5, its 22 and 44 degree heading steps missed the
+    Nav2 warehouse's U-turns round rack ends). The counters add both passes.
 
     Parameters
     ----------
@@ -737,6 +763,7 @@ def search_chain(
         Node spacing (m) of the rollouts; use verification's step, so the
         search simulates the chain exactly as verification will.
     options : SearchOptions
+        (``max_expansions`` is for :func:`search_chain`; :meth:`run` takes its own.)
     world : ObstacleWorld, optional
         Exact distances where the distance-field bound is undecided (built
         for ``grid`` when not given).
@@ -749,9 +776,6 @@ def search_chain(
         rejects is checked again at every node against exactly this clearance.
     unit_clearance : float
         Clearance between units verification will require (m).
-    remaining : callable, optional
-        Seconds left in the caller's budget; the search stops when <= 0,
-        checked once per batch.
     clock : callable, optional
         For ``elapsed``; default :func:`time.perf_counter`.
     model : ChainModel, optional
@@ -763,71 +787,166 @@ def search_chain(
         For a tractor goal, :func:`heading_distance` with this query's
         radius (1 / ``gamma``), cells, heading bins, reversing and reverse
         cost, if already computed.
-
-    Returns
-    -------
-    SearchResult
     """
-    import time
 
-    if world is None:  # undecided bounds would fail: a "no" must not come from the cheap bound alone
-        from .collision import ObstacleWorld
+    def __init__(self, grid: OccupancyGrid, vehicle: Vehicle, start: Pose, start_joints, goal: GoalSpec, *,
+                 gamma: float, allow_reverse: bool, step: float, options: SearchOptions = SearchOptions(),
+                 world=None, shot_radius: float | None = None, obstacle_clearance: float | Sequence[float] = 0.0,
+                 unit_clearance: float = 0.0, clock: Callable[[], float] | None = None,
+                 model: ChainModel | None = None, distance_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
+                 heading_to_goal: Callable[[np.ndarray], np.ndarray] | None = None):
+        import time
 
-        world = ObstacleWorld.of(grid)
-    n = vehicle.n_trailers
-    query = _Query(
-        grid, vehicle, start,
-        np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n), goal,
-        gamma=gamma, allow_reverse=allow_reverse, step=step, world=world, shot_radius=shot_radius,
-        obstacle_clearance=np.broadcast_to(np.asarray(obstacle_clearance, float), (vehicle.n_units,)),
-        unit_clearance=unit_clearance, remaining=remaining, clock=clock or time.perf_counter,
-        model=model or chain_model(vehicle, grid.resolution),
-        distance_to_goal=distance_to_goal or _goal_distance(grid, vehicle, goal.unit, goal.pose,
-                                                            options.xy_resolution),
-        heading_to_goal=None if not _heading_pays(goal.unit, gamma, options) else (
-            heading_to_goal or goal_heading_distance(grid, vehicle, goal, gamma=gamma, allow_reverse=allow_reverse,
-                                                     options=options)))
-    if goal.unit == 0 and n == 1 and allow_reverse and options.steer_reverse and options.shunts \
-            and _trailer_backs_onto_something(grid, vehicle, goal.pose):
-        docked = _dock_then_shunt(query, options)
-        if docked.status is SearchStatus.FOUND:
-            return docked
-        cap = options.max_expansions
-        rest = _two_passes(query, replace(options, max_expansions=None if cap is None
-                                          else max(1, cap - docked.expansions)))
-        return replace(rest, reason=f"{rest.reason}; before it, {docked.reason}",
-                       expansions=docked.expansions + rest.expansions, rollouts=docked.rollouts + rest.rollouts,
-                       analytic_shots=docked.analytic_shots + rest.analytic_shots,
-                       exact_checks=docked.exact_checks + rest.exact_checks, elapsed=docked.elapsed + rest.elapsed)
-    return _two_passes(query, options)
+        if world is None:  # undecided bounds would fail: a "no" must not come from the cheap bound alone
+            from .collision import ObstacleWorld
+
+            world = ObstacleWorld.of(grid)
+        n = vehicle.n_trailers
+        self._query = _Query(
+            grid, vehicle, start,
+            np.zeros(n) if start_joints is None else np.asarray(start_joints, float).reshape(n), goal,
+            gamma=gamma, allow_reverse=allow_reverse, step=step, world=world, shot_radius=shot_radius,
+            obstacle_clearance=np.broadcast_to(np.asarray(obstacle_clearance, float), (vehicle.n_units,)),
+            unit_clearance=unit_clearance, model=model or chain_model(vehicle, grid.resolution),
+            distance_to_goal=distance_to_goal or _goal_distance(grid, vehicle, goal.unit, goal.pose,
+                                                                options.xy_resolution),
+            heading_to_goal=None if not _heading_pays(goal.unit, gamma, options) else (
+                heading_to_goal or goal_heading_distance(grid, vehicle, goal, gamma=gamma,
+                                                         allow_reverse=allow_reverse, options=options)),
+            tallies=[])
+        self._clock = clock or time.perf_counter
+        self._resolution = options.resolution_text()
+        self._steps = _all_steps(self._query, options)
+        self._final: SearchResult | None = None
+
+    @property
+    def finished(self) -> bool:
+        """Whether the search has its answer (found, exhausted or unreachable): :meth:`run` only repeats it."""
+        return self._final is not None
+
+    def run(self, max_expansions: int | None = None, remaining: Callable[[], float] | None = None) -> SearchResult:
+        """Go on until the search ends, has made ``max_expansions`` in all runs, or ``remaining()`` <= 0 (s).
+
+        The limits are checked once per batch. Returns the search's answer
+        once it has one (every later call returns it again), else a result
+        with status ``EXPANSION_LIMIT`` or ``TIME`` and no path. Counters
+        count every run so far; ``elapsed`` is this call's time (s).
+        """
+        if self._final is not None:
+            return replace(self._final, elapsed=0.0)
+        t0 = self._clock()
+        while True:
+            total = _total(self._query.tallies)
+            if max_expansions is not None and total.expansions >= max_expansions:
+                return self._result(SearchStatus.EXPANSION_LIMIT, None, f"no path within {max_expansions} "
+                                    f"expansions at {self._resolution}", t0)
+            if remaining is not None and remaining() <= 0:
+                return self._result(SearchStatus.TIME, None, f"the budget ran out after {total.expansions} "
+                                    f"expansions at {self._resolution}", t0)
+            try:
+                next(self._steps)
+            except StopIteration as stop:
+                answer: SearchResult = stop.value
+                self._final = self._result(answer.status, answer.path, answer.reason, t0)
+                return self._final
+
+    def _result(self, status: SearchStatus, path: TractorPath | None, reason: str, t0: float) -> SearchResult:
+        total = _total(self._query.tallies)
+        return SearchResult(status, path, reason, total.expansions, total.rollouts, total.analytic_shots,
+                            total.exact_checks, self._clock() - t0, self._resolution, total.closest,
+                            total.closest_distance)
 
 
-def _two_passes(query: _Query, options: SearchOptions) -> SearchResult:
-    """The coarse pass when the vehicle is long enough, then the fine one (see :func:`search_chain`)."""
-    vehicle, remaining = query.vehicle, query.remaining
+@dataclass
+class _Tally:
+    """What one pass has done so far (it adds as it goes); ``work`` its primitives' length and overhead (m)."""
+
+    expansions: int = 0
+    rollouts: int = 0
+    analytic_shots: int = 0
+    exact_checks: int = 0
+    work: float = 0.0
+    closest: tuple[float, float, float] | None = None
+    closest_distance: float = math.inf
+
+
+def _total(tallies: list) -> _Tally:
+    """The sum of a tree of tallies (lists of :class:`_Tally` and of such lists); the closest of all."""
+    out = _Tally()
+    for t in tallies:
+        t = _total(t) if isinstance(t, list) else t
+        out.expansions += t.expansions
+        out.rollouts += t.rollouts
+        out.analytic_shots += t.analytic_shots
+        out.exact_checks += t.exact_checks
+        out.work += t.work
+        if t.closest_distance < out.closest_distance:
+            out.closest, out.closest_distance = t.closest, t.closest_distance
+    return out
+
+
+Steps = Generator[None, None, SearchResult]
+"""A search cut into batches: it yields before each one (where it may be stopped) and returns its answer."""
+
+
+def _part(q: _Query) -> _Query:
+    """A copy of the query whose passes tally apart (for :func:`_interleave`), within the query's own tree."""
+    sub = replace(q, tallies=[])
+    q.tallies.append(sub.tallies)
+    return sub
+
+
+def _interleave(helpers: list[tuple[float, _Query, Steps, str]], authority: tuple[float, _Query, Steps]) -> Steps:
+    """Run searches batch by batch, each next step going to the one with the least work per weight.
+
+    ``helpers`` (weight, query, steps, name) may find a path; one that ends
+    without is dropped and its name and reason noted. The ``authority``'s
+    answer is the answer unless a helper finds a path first. Deterministic:
+    work is a count (simulated metres), and ties go to the earlier search.
+    """
+    runs = [(w, sq, st, name) for w, sq, st, name in helpers] + [(authority[0], authority[1], authority[2], "")]
+    live = list(range(len(runs)))
+    notes: list[str] = []
+    while True:
+        i = min(live, key=lambda j: (_total(runs[j][1].tallies).work / runs[j][0], j))
+        try:
+            next(runs[i][2])
+        except StopIteration as stop:
+            answer: SearchResult = stop.value
+            if answer.status is SearchStatus.FOUND or i == len(runs) - 1:
+                note = "".join(f"; alongside, {n}" for n in notes)
+                return replace(answer, reason=answer.reason + note)
+            notes.append(f"{runs[i][3]} exhausted after {answer.expansions} expansions"
+                         if answer.status is SearchStatus.EXHAUSTED else f"{runs[i][3]}: {answer.reason}")
+            live.remove(i)
+            continue
+        yield
+
+
+def _all_steps(query: _Query, options: SearchOptions) -> Steps:
+    """The whole search: for a tractor goal in front of a bay, docking first alongside the direct search."""
+    n = query.vehicle.n_trailers
+    if query.goal.unit == 0 and n == 1 and query.allow_reverse and options.steer_reverse and options.shunts \
+            and _trailer_backs_onto_something(query.grid, query.vehicle, query.goal.pose):
+        docking, direct = _part(query), _part(query)
+        return (yield from _interleave(
+            [(options.shunt_share, docking, _dock_then_shunt(docking, options), "docking the trailer first")],
+            (1.0 - options.shunt_share, direct, _two_passes(direct, options))))
+    return (yield from _two_passes(query, options))
+
+
+def _two_passes(query: _Query, options: SearchOptions) -> Steps:
+    """The coarse pass when the vehicle is long enough, alongside the fine one (see :class:`ChainSearch`)."""
     fine = _fine_primitive_length(options, query.gamma)
-    coarse = options.coarse_fraction * vehicle.total_length
+    coarse = options.coarse_fraction * query.vehicle.total_length
     if options.primitive_length is not None or coarse < 1.25 * fine:
-        return _search_once(query, options)
-    # the coarse pass may miss what only fine motions reach without exhausting: it gets
-    # coarse_share of the budget (time and max_expansions), the fine pass the rest
-    cap = options.max_expansions
-    coarse_query = query
-    if remaining is not None:
-        keep = (1.0 - options.coarse_share) * remaining()
-        coarse_query = replace(query, remaining=lambda: remaining() - keep)
-    first = _search_once(coarse_query, replace(options, primitive_length=coarse,
-                                               max_expansions=None if cap is None
-                                               else max(1, int(options.coarse_share * cap))))
-    if first.status is SearchStatus.FOUND or first.status is SearchStatus.UNREACHABLE:
-        return first
-    second = _search_once(query, replace(options, max_expansions=None if cap is None else cap - first.expansions))
-    how = "exhausted" if first.status is SearchStatus.EXHAUSTED else "stopped"
-    passes = f"; before it, {coarse:.2f} m primitives {how} after {first.expansions} expansions"
-    return replace(second, reason=second.reason + passes, expansions=first.expansions + second.expansions,
-                   rollouts=first.rollouts + second.rollouts,
-                   analytic_shots=first.analytic_shots + second.analytic_shots,
-                   exact_checks=first.exact_checks + second.exact_checks, elapsed=first.elapsed + second.elapsed)
+        return (yield from _search_once(query, options))
+    rough, exact = _part(query), _part(query)
+    return (yield from _interleave(
+        [(options.coarse_share, rough,
+          _search_once(rough, replace(options, primitive_length=coarse, curvatures=options.coarse_curvatures)),
+          f"{coarse:.2f} m primitives")],
+        (1.0 - options.coarse_share, exact, _search_once(exact, options))))
 
 
 @dataclass(frozen=True)
@@ -846,11 +965,10 @@ class _Query:
     shot_radius: float | None
     obstacle_clearance: np.ndarray  # (units,) m
     unit_clearance: float
-    remaining: Callable[[], float] | None
-    clock: Callable[[], float]
     model: ChainModel
     distance_to_goal: Callable[[np.ndarray], np.ndarray]
     heading_to_goal: Callable[[np.ndarray], np.ndarray] | None  # tractor goals only
+    tallies: list  # every pass's _Tally, in a tree of parts (_part)
 
 
 def goal_heading_distance(grid: OccupancyGrid, vehicle: Vehicle, goal: GoalSpec, *, gamma: float,
@@ -905,7 +1023,7 @@ def _trailer_backs_onto_something(grid: OccupancyGrid, vehicle: Vehicle, tractor
 
 
 def _drives_clear(q: _Query, traj) -> tuple[bool, int]:
-    """Whether the whole chain passes the search's checks along a simulated trajectory, and the fcl count.
+    """Whether the whole chain passes the search's checks along a simulated trajectory, and the exact-check count.
 
     The checks of a rollout (:func:`check_chain` at the search's sub-sampling
     margin, the exact second check at each unit's required clearance), for the
@@ -918,18 +1036,18 @@ def _drives_clear(q: _Query, traj) -> tuple[bool, int]:
     return bool(fail[0] == len(traj.s) - 1), exact
 
 
-def _dock_then_shunt(q: _Query, o: SearchOptions) -> SearchResult:
+def _dock_then_shunt(q: _Query, o: SearchOptions) -> Steps:
     """A tractor goal in front of a bay: dock the trailer, pull forward onto the bay's axis, reverse straight back.
 
     A reversing dock ends with the chain bent (the trailer is steered by the
     joint), so a tractor goal, which wants the tractor square to the bay,
-    is first searched as the trailer's goal with the chain straight, with
-    ``shunt_share`` of the budget and of ``max_expansions``. From the docked
+    is first searched as the trailer's goal with the chain straight,
+    alongside the direct search (``shunt_share`` of the work). From the docked
     chain the tractor drives a forward Dubins curve to the bay's axis
     ``d`` vehicle lengths out (``d`` in ``shunts``; the trailer straightens
     behind it), then reverses along the axis with the dock controller until
-    the tractor is at its goal, as a driver shunts. Returns the search's
-    result: FOUND with the whole path, or its counters with no path.
+    the tractor is at its goal, as a driver shunts. Returns FOUND with the
+    whole path, or why not.
     """
     from .planning import CurveMetric
 
@@ -937,19 +1055,16 @@ def _dock_then_shunt(q: _Query, o: SearchOptions) -> SearchResult:
     tg = goal.pose
     trailer = unit_poses(vehicle, tg.as_array(), np.zeros(1))[1]
     dock = Pose(float(trailer[0]), float(trailer[1]), float(trailer[2]))
-    cap = o.max_expansions
     sub_q = replace(q, goal=GoalSpec(1, dock, goal.position_tolerance, goal.heading_tolerance),
                     distance_to_goal=_goal_distance(q.grid, vehicle, 1, dock, o.xy_resolution), heading_to_goal=None)
-    if q.remaining is not None:
-        remaining, keep = q.remaining, (1.0 - o.shunt_share) * q.remaining()
-        sub_q = replace(sub_q, remaining=lambda: remaining() - keep)
-    sub = _two_passes(sub_q, replace(o, max_expansions=None if cap is None else max(1, int(o.shunt_share * cap))))
+    sub = yield from _two_passes(sub_q, o)
     if sub.status is not SearchStatus.FOUND or sub.path is None:
-        return replace(sub, path=None, reason=f"docking the trailer first: {sub.reason}")
+        return replace(sub, path=None)
+    tally = _Tally()
+    q.tallies.append(tally)
     metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, False)
     docked = simulate(vehicle, sub.path, step=step, initial_joint_angles=q.start_joints)
     here = Pose(*(float(v) for v in docked.poses[-1, 0]))
-    exact = sub.exact_checks
     length = vehicle.total_length
     for d in o.shunts:
         out = Pose(tg.x + d * length * math.cos(tg.yaw), tg.y + d * length * math.sin(tg.yaw), tg.yaw)
@@ -971,15 +1086,15 @@ def _dock_then_shunt(q: _Query, o: SearchOptions) -> SearchResult:
                     and float(np.max(np.abs(traj.joint_angles[-1]))) > goal.align_tolerance)):
             continue
         clear, ex = _drives_clear(q, traj)
-        exact += ex
+        tally.exact_checks += ex
+        tally.analytic_shots += 1
         if clear:
             path = TractorPath.from_pieces(q.start, [(s.curvature, s.direction, s.length) for s in
                                                      sub.path.segments + tuple(forward) + back])
-            return replace(sub, path=path, exact_checks=exact, analytic_shots=sub.analytic_shots + 1,
-                           reason=f"{sub.reason}: the trailer docked, then a shunt {d:g} vehicle lengths "
-                                  "forward onto the bay's axis and straight back")
-    return replace(sub, status=SearchStatus.EXPANSION_LIMIT, path=None, exact_checks=exact,
-                   reason=f"docking the trailer first: {sub.reason}, but no shunt brought the tractor to its goal")
+            return replace(sub, path=path, reason=f"{sub.reason}: the trailer docked, then a shunt {d:g} vehicle "
+                                                  "lengths forward onto the bay's axis and straight back")
+    return replace(sub, status=SearchStatus.EXPANSION_LIMIT, path=None,
+                   reason=f"{sub.reason}, but no shunt brought the tractor to its goal")
 
 
 def _centres(body, poses: np.ndarray) -> np.ndarray:
@@ -992,14 +1107,14 @@ def _fine_primitive_length(o: SearchOptions, gamma: float) -> float:
     return o.primitive_length or max(1.1 * math.sqrt(2.0) * o.xy_resolution, o.yaw_resolution / gamma)
 
 
-def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
-    """One search at one primitive length (see :func:`search_chain`)."""
+def _search_once(q: _Query, o: SearchOptions) -> Steps:
+    """One search at one primitive length (see :class:`ChainSearch`), cut into batches."""
     from .planning import CurveMetric
 
     grid, vehicle, start, goal, model, world, step = q.grid, q.vehicle, q.start, q.goal, q.model, q.world, q.step
-    gamma, allow_reverse, unit_clearance, remaining, clock = q.gamma, q.allow_reverse, q.unit_clearance, \
-        q.remaining, q.clock
-    t0 = clock()
+    gamma, allow_reverse, unit_clearance = q.gamma, q.allow_reverse, q.unit_clearance
+    tally = _Tally()
+    q.tallies.append(tally)
     n = vehicle.n_trailers
     res_text = o.resolution_text()
     theta0 = q.start_joints
@@ -1029,13 +1144,22 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
     n_steer = len(steer_kt)
 
     expansions = rollouts = shots = exact_checks = batches = 0
+    work = 0.0  # simulated primitive length and overhead (m): what the interleaving of passes balances
 
-    closest = [math.inf, None]
+    closest: list[Any] = [math.inf, None]  # the best heuristic so far and the goal unit's pose there
+
+    def sync() -> None:
+        tally.expansions, tally.rollouts, tally.analytic_shots, tally.exact_checks = \
+            expansions, rollouts, shots, exact_checks
+        tally.work = work
+        if closest[1] is not None:
+            c = closest[1]
+            tally.closest, tally.closest_distance = (float(c[0]), float(c[1]), float(c[2])), float(closest[0])
 
     def done(status, reason, path=None):
-        pose = None if closest[1] is None else tuple(float(v) for v in closest[1])
-        return SearchResult(status, path, reason, expansions, rollouts, shots, exact_checks, clock() - t0,
-                            res_text, pose, closest[0])
+        sync()
+        return SearchResult(status, path, reason, expansions, rollouts, shots, exact_checks, 0.0, res_text,
+                            tally.closest, tally.closest_distance)
 
     # --- heuristics, once per query
     body = vehicle.bodies[gu]
@@ -1143,9 +1267,15 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
         segs.extend((s.curvature, s.direction, s.length) for s in extra)
         return TractorPath.from_pieces(start, segs)
 
+    def charge(segs) -> None:
+        """A shot's work: the curve it simulates (m), and the overhead of one primitive."""
+        nonlocal work
+        work += _ROLLOUT_OVERHEAD + (sum(sg.length for sg in segs) if segs else 0.0)
+
     def try_shot(node: int):
         st = states[node]
         segs = shot_metric.segments(Pose(float(st[0]), float(st[1]), float(st[2])), shot_target)
+        charge(segs)
         if not segs:
             return None
         return _accept(st, segs)
@@ -1183,6 +1313,7 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
             setup_tries[j] += 1
             shots += 1
             segs = setup_metric.segments(here, setups[j])
+            charge(segs)
             if not segs:
                 continue
             traj = simulate(vehicle, TractorPath(here, segs), step=step, initial_joint_angles=st[3:])
@@ -1205,11 +1336,8 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
         return seq
 
     while heap:
-        if o.max_expansions is not None and expansions >= o.max_expansions:
-            return done(SearchStatus.EXPANSION_LIMIT,
-                        f"no path within {o.max_expansions} expansions at {res_text}")
-        if remaining is not None and remaining() <= 0:
-            return done(SearchStatus.TIME, f"the budget ran out after {expansions} expansions at {res_text}")
+        sync()
+        yield  # the caller may stop here (ChainSearch.run)
         batch: list[int] = []
         while heap and len(batch) < o.batch:
             _f, _, node, key = heapq.heappop(heap)
@@ -1235,12 +1363,13 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
             shots += 1
             segs = try_shot(best)
             if segs is not None:
-                return done(SearchStatus.FOUND, f"found after {expansions} expansions (analytic shot)",
-                            path_to(best, segs))
+                return done(SearchStatus.FOUND, f"found after {expansions} expansions of {length:.2f} m "
+                            "primitives (analytic shot)", path_to(best, segs))
         if setups and batches % 2 == 0:
             seq = setup_shots(best, seq)
         src = np.array([states[b] for b in batch])
         B = len(batch)
+        work += B * (n_prim + n_steer) * (length + _ROLLOUT_OVERHEAD)
         out = rollout(model, grid, np.repeat(src, n_prim, axis=0), np.tile(prim_k, B), np.tile(prim_d, B),
                       length, step, world=world, obstacle_margin=margin, joint_margin=joint_margin,
                       unit_clearance=unit_clearance, check_every=every, required_clearance=required,
@@ -1283,7 +1412,8 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
             first = int(np.flatnonzero(goal_hit)[np.argmin(g_new[goal_hit])])
             child = add_node(ends[first], int(owner[first]), segs_all[good[first]], float(dirs_good[first]),
                              float(g_new[first]))
-            return done(SearchStatus.FOUND, f"found after {expansions} expansions", path_to(child))
+            return done(SearchStatus.FOUND, f"found after {expansions} expansions of {length:.2f} m primitives",
+                        path_to(child))
         keys = key_of(ends)
         fresh = [i for i, k in enumerate(keys) if k not in closed and best_g.get(k, math.inf) > g_new[i]]
         if not fresh:
@@ -1303,9 +1433,11 @@ def _search_once(q: _Query, o: SearchOptions) -> SearchResult:
                 shots += 1
                 segs = reverse_dock_shot(vehicle, ends[i], dock, gamma=gamma, step=step,
                                          max_length=2.0 * shot_range, stop_unit=gu)
+                charge(segs)
                 if segs is not None and _accept(ends[i], segs) is not None:
                     child = add_node(ends[i], int(owner[i]), segs_all[good[i]], float(dirs_good[i]), float(g_new[i]))
-                    return done(SearchStatus.FOUND, f"found after {expansions} expansions (reversing dock shot)",
+                    return done(SearchStatus.FOUND, f"found after {expansions} expansions of {length:.2f} m "
+                                "primitives (reversing dock shot)",
                                 path_to(child, segs))
         for i, hv in zip(fresh, h.tolist()):
             if not math.isfinite(hv):

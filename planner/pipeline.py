@@ -507,13 +507,12 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
                       report=standing)
 
     from .chainsearch import (
+        ChainSearch,
         GoalSpec,
         SearchOptions,
         SearchResult,
         SearchStatus,
-        goal_heading_distance,
         goal_reachability,
-        search_chain,
         straight_chain_tractor_pose,
     )
 
@@ -539,30 +538,28 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     # stage 2 keeps the mission's radius whatever stage 1's repairs made of it
     search_radius = radius
 
-    heading: list = []  # the heading-aware distance, built by the first search (probe or full) for both
+    searcher: list[ChainSearch] = []  # one search, made by the probe or the full search, which goes on from it
 
     def chain_search(max_expansions: int | None, remaining) -> SearchResult:
-        # the same turning radius as stage 1 (radius_margin / gamma_0m), so |kappa| <= gamma_0m with the margin
-        spec = GoalSpec(unit, request.goal, request.goal_position_tolerance, request.goal_heading_tolerance,
-                        request.align_tolerance if request.align else None)
-        opts = SearchOptions(xy_resolution=request.search_resolution,
-                             yaw_resolution=request.search_heading_resolution,
-                             joint_resolution=request.search_joint_resolution, max_expansions=max_expansions)
-        if not heading:
-            heading.append(goal_heading_distance(grid, vehicle, spec, gamma=1.0 / search_radius,
-                                                 allow_reverse=request.allow_reverse, options=opts))
-        found = search_chain(
-            grid, vehicle, request.start, request.initial_joint_angles, spec,
-            gamma=1.0 / search_radius, allow_reverse=request.allow_reverse, step=step, options=opts,
-            # each unit's own clearance, as verification requires it (a larger one could make a false "no")
-            world=world, shot_radius=search_radius,
-            obstacle_clearance=tuple(options.required_clearance(u) for u in range(vehicle.n_units)),
-            unit_clearance=request.unit_clearance, remaining=remaining,
-            distance_to_goal=reach.distance if reach is not None else None, heading_to_goal=heading[0])
-        # a probe and the full search both count
-        for key, value in (("expansions", found.expansions), ("analytic_shots", found.analytic_shots),
-                           ("rollouts", found.rollouts), ("search_time", found.elapsed)):
-            search_stats[key] = search_stats.get(key, 0) + value
+        if not searcher:
+            # the same turning radius as stage 1 (radius_margin / gamma_0m), so |kappa| <= gamma_0m with the margin
+            searcher.append(ChainSearch(
+                grid, vehicle, request.start, request.initial_joint_angles,
+                GoalSpec(unit, request.goal, request.goal_position_tolerance, request.goal_heading_tolerance,
+                         request.align_tolerance if request.align else None),
+                gamma=1.0 / search_radius, allow_reverse=request.allow_reverse, step=step,
+                options=SearchOptions(xy_resolution=request.search_resolution,
+                                      yaw_resolution=request.search_heading_resolution,
+                                      joint_resolution=request.search_joint_resolution),
+                # each unit's own clearance, as verification requires it (a larger one could make a false "no")
+                world=world, shot_radius=search_radius,
+                obstacle_clearance=tuple(options.required_clearance(u) for u in range(vehicle.n_units)),
+                unit_clearance=request.unit_clearance,
+                distance_to_goal=reach.distance if reach is not None else None))
+        found = searcher[0].run(max_expansions, remaining)
+        # the counters count the probe's run and the full one's; the time adds up
+        search_stats.update(expansions=found.expansions, analytic_shots=found.analytic_shots,
+                            rollouts=found.rollouts, search_time=search_stats.get("search_time", 0.0) + found.elapsed)
         return found
 
     # stage 1 plans the tractor; a trailer goal becomes the tractor pose of a straight chain, arriving aligned
@@ -602,12 +599,11 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         """After stage 1's first failed attempt: a chain search bound by a count, before the repairs.
 
         Stage 2 solves the quick suite's queries in 6-330 expansions (docking and one real
-        map up to ~3,000), the Nav2 warehouse's north corridor in 669, while a repair costs a
-        whole OMPL run and converges in fewer than half the runs. Only the count bounds it
-        (and the budget): stopped on the clock, the full search would start afresh and
-        repeat it, which on a loaded machine cost more than it saved. On the count the
-        repairs go on and the full search later starts afresh. When stage 1's share has no
-        room for a probe and a repair (a quarter of the budget), it hands over at once.
+        map up to ~3,000), the Nav2 warehouse's queries in 40-1,250, while a repair costs a
+        whole OMPL run and converges in fewer than half the runs. The count bounds it (and the
+        budget); the full search later goes on where the probe stopped (:class:`ChainSearch`),
+        so the probe's work is never repeated. When stage 1's share has no room for a probe
+        and a repair (a quarter of the budget), it hands over at once.
 
         Returns the plan when the probe's path passed, and whether to hand over now.
         """

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from planner.chainsearch import (
+    ChainSearch,
     GoalSpec,
     SearchOptions,
     SearchStatus,
@@ -276,8 +277,8 @@ def test_semitrailer_reverses_into_a_yard_bay_within_a_few_hundred_expansions():
 
     Stage 1 has no room for the aligning run-in, so stage 2 must deliver;
     the coarse pass (primitives of a quarter of the vehicle's length) does
-    within a few hundred expansions (81 measured), where the fine primitives
-    alone do not.
+    within a few hundred expansions (90 in all, 81 of them coarse, measured),
+    where the fine primitives alone do not.
     """
     fine = _yard_dock(Pose(39.0, 34.0, 0.0), Pose(29.0, 45.4, -math.pi / 2), 600, coarse_fraction=0.0)
     assert fine.status is SearchStatus.EXPANSION_LIMIT
@@ -336,7 +337,8 @@ def test_yard_start_whose_trailer_keeps_less_than_the_search_margin_is_not_exhau
 
 def test_semitrailer_docks_from_issue_9s_start_through_a_set_up_pose():
     """Bay 5 from (20, 25, 0): a forward curve to a set-up pose (pulled past the bay, the chain straight) lets
-    the search dock within a few hundred expansions (213 measured); without set-up shots 400 are not enough."""
+    the search dock within a few hundred expansions (261 in all, 214 of them coarse, measured); without set-up
+    shots 400 are not enough (1,309)."""
     without = _yard_dock(Pose(20.0, 25.0, 0.0), Pose(41.0, 45.4, -math.pi / 2), 400, setups=())
     assert without.status is SearchStatus.EXPANSION_LIMIT
 
@@ -413,9 +415,10 @@ def test_heading_distance_is_used_only_for_a_tractor_goal_with_a_radius_of_four_
     assert goal_heading_distance(grid, vehicle, trailer, gamma=0.25, allow_reverse=False) is None
 
 
-def test_nav2_warehouse_aisle_to_aisle_within_a_hundred_and_twenty_expansions():
-    """The Nav2 warehouse's aisle 1 to aisle 2 (tugger train): 78 expansions with the heading-aware
-    distance, 142 without (stage 2 alone, as the pipeline calls it)."""
+def test_nav2_warehouse_aisle_to_aisle_within_two_hundred_expansions():
+    """The Nav2 warehouse's aisle 1 to aisle 2 (tugger train): 158 expansions in all, 120 of them coarse
+    (stage 2 alone, as the pipeline calls it; 142 coarse, and the fine pass after them, before the
+    heading-aware distance and the coarse pass's seven curvatures)."""
     from planner.maps import load_map
     from planner.steering import steering_limit
 
@@ -426,7 +429,77 @@ def test_nav2_warehouse_aisle_to_aisle_within_a_hundred_and_twenty_expansions():
                          GoalSpec(0, Pose(2.0, -16.0, -math.pi / 2), 0.15, math.radians(3.0)),
                          gamma=1.0 / radius, allow_reverse=False, step=VerifyOptions().resolved_step(grid),
                          shot_radius=radius, obstacle_clearance=0.05,
-                         options=SearchOptions(max_expansions=120))
+                         options=SearchOptions(max_expansions=200))
     assert found.status is SearchStatus.FOUND, found.reason
     checked = verify(vehicle, grid, found.path, VerifyOptions(obstacle_clearance=0.05, step=0.01))
     assert checked.passed
+
+
+def _nav2_warehouse_search(start: Pose, goal: Pose, **options):
+    """The Nav2 warehouse with the tugger train, as the pipeline sets up stage 2 (its tractor goal)."""
+    from planner.maps import load_map
+    from planner.steering import steering_limit
+
+    grid = load_map(ROOT / "planner" / "bench" / "maps" / "nav2_bringup" / "warehouse.yaml")
+    vehicle = load_vehicle("tugger-train")
+    radius = 1.05 / steering_limit(vehicle).gamma_max
+    search = ChainSearch(grid, vehicle, start, None, GoalSpec(0, goal, 0.15, math.radians(3.0)),
+                         gamma=1.0 / radius, allow_reverse=False, step=VerifyOptions().resolved_step(grid),
+                         shot_radius=radius, obstacle_clearance=0.05, options=SearchOptions(**options))
+    return grid, vehicle, search
+
+
+def test_a_search_stopped_at_counts_goes_on_to_the_path_one_run_finds():
+    """A probe stopped at its count is not searched again: resumed, the search makes the same expansions."""
+    start, goal = Pose(-5.5, -6.0, math.pi / 2), Pose(2.0, -16.0, -math.pi / 2)
+    _, _, whole = _nav2_warehouse_search(start, goal)
+    one = whole.run(1000)
+    _, _, cut = _nav2_warehouse_search(start, goal)
+    first = cut.run(40)
+    assert first.status is SearchStatus.EXPANSION_LIMIT and first.path is None
+    assert first.expansions >= 40 and not cut.finished
+    assert cut.run(100).status is SearchStatus.EXPANSION_LIMIT
+    last = cut.run(1000)
+    assert last.status is one.status is SearchStatus.FOUND and cut.finished
+    assert last.expansions == one.expansions and last.rollouts == one.rollouts
+    assert last.path.segments == one.path.segments
+    again = cut.run(1)  # an ended search only repeats its answer
+    assert again.path.segments == one.path.segments and again.expansions == one.expansions
+
+
+@pytest.mark.parametrize("start, goal, cap", [
+    # query 0 (cross aisle to the far end of aisle 2): 62 expansions in all (48 coarse); with five coarse
+    # curvatures and the passes one after the other, the coarse pass found nothing in 7,500
+    (Pose(-2.0, 1.5, 0.0), Pose(2.0, -18.0, -math.pi / 2), 200),
+    # query 4 (east side to the far end of aisle 1, a 76 m way round two rack ends): 1,606 in all
+    # (1,224 coarse); it took 23,342 before the heading-aware distance and the seven coarse curvatures
+    (Pose(11.0, -8.0, -math.pi / 2), Pose(-5.5, -18.0, -math.pi / 2), 2000),
+])
+def test_nav2_warehouse_queries_that_missed_ten_seconds_are_found_within_a_few_thousand_expansions(start, goal, cap):
+    grid, vehicle, search = _nav2_warehouse_search(start, goal)
+    found = search.run(cap)
+    assert found.status is SearchStatus.FOUND, found.reason
+    checked = verify(vehicle, grid, found.path, VerifyOptions(obstacle_clearance=0.05, step=0.01))
+    assert checked.passed, checked.summary()
+    end = checked.trajectory.poses[-1, 0]
+    assert math.hypot(end[0] - goal.x, end[1] - goal.y) <= 0.15 + 1e-9
+    assert abs(math.remainder(end[2] - goal.yaw, 2 * math.pi)) <= math.radians(3.0) + 1e-9
+
+
+def test_plan_goes_on_from_its_probe_instead_of_searching_again():
+    """The Nav2 warehouse's north corridor: a 700-expansion probe after stage 1's first attempt, then the
+    full search; it goes on from the probe, so plan() counts what the search alone makes (758)."""
+    from planner.maps import load_map
+
+    start, goal = Pose(2.0, -8.0, math.pi / 2), Pose(0.0, 14.0, 0.0)
+    _, _, alone = _nav2_warehouse_search(start, goal)
+    expected = alone.run(3000)
+    assert expected.status is SearchStatus.FOUND and expected.expansions > 700
+    grid = load_map(ROOT / "planner" / "bench" / "maps" / "nav2_bringup" / "warehouse.yaml")
+    request = PlanRequest(start=start, goal=goal, obstacle_clearance=0.05, time_limit=300.0, max_iterations=1500,
+                          max_attempts=3, probe_expansions=700)
+    result = plan(grid, load_vehicle("tugger-train"), request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain" and "probe" not in result.reason.split(";")[0]
+    assert result.statistics.expansions == expected.expansions
+    assert result.path.segments == expected.path.segments
