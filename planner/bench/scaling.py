@@ -1,6 +1,6 @@
 """Scaling cases: plan time and memory against map size and trailer count on synthetic maps.
 
-A tugger train on square maps of side 25-400 m at 5 cm cells, and with 0-10
+A tugger train on square maps of side 25-280 m at 5 cm cells, and with 0-10
 carts on a 100 m map, with RRT-Connect (which stops at its first solution)
 and BIT* (the default, which keeps shortening it for the request's
 ``improve_time``). Each case is meant to run in a fresh process so that its
@@ -21,7 +21,9 @@ __all__ = ["MAP_SIDES", "TRAILER_COUNTS", "SCALING_RESOLUTION", "SCALING_TRAILER
            "tugger_chain", "synthetic_map", "scaling_tasks", "run_scaling_task"]
 
 
-MAP_SIDES = (25.0, 50.0, 100.0, 200.0, 400.0)
+# 280 m at 5 cm is 31.4 M cells, the largest square within the maps' limit of 33.5 M cells
+# (planner.validate.Limits.max_cells); the 400 m case that limit refuses was left in by mistake
+MAP_SIDES = (25.0, 50.0, 100.0, 200.0, 280.0)
 TRAILER_COUNTS = (0, 1, 3, 5, 10)
 SCALING_RESOLUTION = 0.05
 SCALING_TRAILER_MAP_SIDE = 100.0
@@ -75,7 +77,7 @@ def synthetic_map(side: float, resolution: float = SCALING_RESOLUTION):
     rect(0.15, 0.60, 0.30, 0.65)
     rect(0.55, 0.35, 0.60, 0.80)
     for cx, cy, r in ((0.40, 0.50, 0.05), (0.30, 0.85, 0.03)):
-        # drawn within the disc's bounding box only: a 400 m map has 64 M cells
+        # drawn within the disc's bounding box only: a 280 m map has 31 M cells
         cols = np.flatnonzero(np.abs(centres - cx * side) <= r * side)
         rows = np.flatnonzero(np.abs(centres - cy * side) <= r * side)
         if rows.size and cols.size:
