@@ -9,14 +9,10 @@ map: ../maps/nav2_bringup/warehouse.yaml
 vehicle: tugger-train
 # the north-corridor goal leaves the last cart 8 cm from a column: below the default 0.10 m
 request: {obstacle_clearance: 0.05}
-# Queries 0, 3 and 4 all have solutions (verified paths found by long runs, 2026-12-16):
-# - 0: solved within 10 s only sometimes (stage 1, ~1 run in 4); stage 2 alone does not finish in 10 s.
-# - 3 (past the column into the north corridor): since the chain search's honest clearances, stage 2
-#   finds it in 669 expansions (3.3-3.8 s alone; 7.9-8.1 s within plan(), 4 of 4 runs, load 1.7).
-# - 4 (an 81 m path: south, west along the bottom wall, up the west aisle, east, down aisle 1): not
-#   within 10 s (2,100-3,200 expansions in 10 s). Before that change stage 2 found it after 27,138
-#   expansions (the 2.89 m primitives exhaust after 139;
-#   73-133 s); stage 1 did not within 60 s (2 seeds, 16 attempts).
+# Every query has a solution. Stage 2 alone, count-bound (2026-12-16, the passes interleaved,
+# the heading-aware distance, 7 coarse curvatures): 62 / 158 / 54 / 758 / 1,606 expansions for
+# queries 0-4. Before: query 0 was solved within 10 s in ~1 run in 4 (stage 1), query 4 in none
+# (stage 2 alone then needed 23,342 expansions, 73-133 s), query 3 in ~8 s.
 queries:
   - {label: cross aisle to the far end of aisle 2, start: {x: -2, y: 1.5, yaw_deg: 0}, goal: {x: 2, y: -18, yaw_deg: -90}}
   - {label: aisle 1 to aisle 2, start: {x: -5.5, y: -6, yaw_deg: 90}, goal: {x: 2, y: -16, yaw_deg: -90}}
