@@ -13,7 +13,9 @@ from collections.abc import Sequence
 from .bench.command import register as register_bench
 from .cli_swept import register as register_swept
 from .cliargs import PLAN_FLAGS as _PLAN_FLAGS
+from .cliargs import VERIFY_FLAGS as _VERIFY_FLAGS
 from .cliargs import add_chain_outputs as _add_chain_outputs
+from .cliargs import add_clearance_args as _add_clearance_args
 from .cliargs import add_map_args as _add_map_args
 from .cliargs import add_max_expansions_arg as _add_max_expansions_arg
 from .cliargs import check_counts as _check_counts
@@ -223,9 +225,6 @@ def _write_plan_outputs(result, grid, args, prov) -> list[str]:
 
 
 _OUTPUTS = ("out", "csv", "geojson", "rrd", "png", "nav_path", "dxf")
-_VERIFY_FLAGS = {"step": "--step", "obstacle_clearance": "--clearance", "unit_clearance": "--unit-clearance",
-                 "tractor_obstacle_clearance": "--clearance-tractor",
-                 "trailer_obstacle_clearance": "--clearance-trailers"}
 
 
 def plan_payload(result, prov: dict, map_name: str) -> dict:
@@ -507,17 +506,6 @@ def _add_exchange_outputs(p):
     p.add_argument("--dxf", metavar="FILE.dxf",
                    help="write envelopes, wheel tracks, centre line and tightest point as DXF in metres "
                         "(needs ezdxf: the [dxf] extra)")
-
-
-def _add_clearance_args(p):
-    from .verification import DEFAULT_OBSTACLE_CLEARANCE
-
-    p.add_argument("--clearance", type=float, default=DEFAULT_OBSTACLE_CLEARANCE, metavar="M",
-                   help="obstacle clearance every unit must keep, m (0 allows touching)")
-    p.add_argument("--clearance-tractor", type=float, metavar="M",
-                   help="obstacle clearance of the tractor alone, m (default: --clearance)")
-    p.add_argument("--clearance-trailers", type=float, metavar="M",
-                   help="obstacle clearance of every trailer, m (default: --clearance)")
 
 
 def _planner_arg(text: str) -> str:

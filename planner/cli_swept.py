@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .cliargs import add_chain_outputs, add_map_args
+from .cliargs import VERIFY_FLAGS, add_chain_outputs, add_clearance_args, add_map_args, cli_names
 from .cliargs import check_outputs as _check_outputs
 from .cliargs import json_text as _json_text
 from .cliargs import load_map_arg as _load_map_arg
@@ -130,14 +130,13 @@ def _cmd_follow(args) -> int:
     _positive(args.lookahead, "--lookahead")
     _positive(args.tolerance, "--tolerance")
     _positive(args.corner_tolerance, "--corner-tolerance")
-    for name in ("clearance", "unit_clearance"):
-        from .validate import length
-
-        length(getattr(args, name), "--" + name.replace("_", "-"), InputError, zero=True)
+    with cli_names(VERIFY_FLAGS):
+        verify_options = VerifyOptions(obstacle_clearance=args.clearance, unit_clearance=args.unit_clearance,
+                                       tractor_obstacle_clearance=args.clearance_tractor,
+                                       trailer_obstacle_clearance=args.clearance_trailers)
     vehicle = load_vehicle(args.vehicle)
     grid = _load_map_arg(args)
     line = load_line(args.line)
-    verify_options = VerifyOptions(obstacle_clearance=args.clearance, unit_clearance=args.unit_clearance)
     # gamma_0m lets the report warn where the tractor steers tighter than the chain can hold, as verify does
     verify_options = replace(verify_options, steering_limit=steering_limit(vehicle).gamma_max)
     options = FollowOptions(lookahead=args.lookahead, tolerance=args.tolerance,
@@ -146,7 +145,8 @@ def _cmd_follow(args) -> int:
     report = result.report
     prov = provenance(run_id=run_id, command="follow", map=args.map, vehicle=args.vehicle, line=args.line,
                       lookahead=args.lookahead, tolerance=args.tolerance, corner_tolerance=args.corner_tolerance,
-                      clearance=args.clearance, unit_clearance=args.unit_clearance)
+                      clearance=args.clearance, clearance_tractor=args.clearance_tractor,
+                      clearance_trailers=args.clearance_trailers, unit_clearance=args.unit_clearance)
 
     def geojson() -> str:
         gj = report.to_geojson()
@@ -185,7 +185,6 @@ def _cmd_follow(args) -> int:
 def register(sub) -> None:
     """Add the turn-test, template and follow subcommands to the CLI's subparsers."""
     from .turntest import STANDARDS
-    from .verification import DEFAULT_OBSTACLE_CLEARANCE
 
     p = sub.add_parser("turn-test", help="the EU turning-circle test (12.50 m / 5.30 m annulus); exit 1 on fail")
     p.add_argument("vehicle", help="a preset name or a vehicle YAML file")
@@ -217,8 +216,7 @@ def register(sub) -> None:
     p.add_argument("--tolerance", type=float, metavar="M", help="largest deviation from the line accepted")
     p.add_argument("--corner-tolerance", type=float, default=0.1, metavar="M",
                    help="how far a rounded corner may stay from a drawn vertex, m")
-    p.add_argument("--clearance", type=float, default=DEFAULT_OBSTACLE_CLEARANCE, metavar="M",
-                   help="obstacle clearance every unit must keep, m (0 allows touching)")
+    add_clearance_args(p)
     p.add_argument("--unit-clearance", type=float, default=0.0, help="required clearance between units in m")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_chain_outputs(p, out="write the tractor path with the chain and the report",

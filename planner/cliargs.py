@@ -84,6 +84,21 @@ PLAN_FLAGS = {"time_limit": "--time", "seed": "--seed", "max_iterations": "--ite
               "goal_unit": "--goal-unit", "max_expansions": "--max-expansions",
               "initial_joint_angles": "--start-joints"}
 MAX_EXPANSIONS_HELP = "stop the chain search after N expansions (deterministic)"
+VERIFY_FLAGS = {"step": "--step", "obstacle_clearance": "--clearance", "unit_clearance": "--unit-clearance",
+                "tractor_obstacle_clearance": "--clearance-tractor",
+                "trailer_obstacle_clearance": "--clearance-trailers"}
+
+
+def add_clearance_args(p) -> None:
+    """``--clearance`` (default the library's 0.10 m), ``--clearance-tractor``, ``--clearance-trailers``."""
+    from .verification import DEFAULT_OBSTACLE_CLEARANCE
+
+    p.add_argument("--clearance", type=float, default=DEFAULT_OBSTACLE_CLEARANCE, metavar="M",
+                   help="obstacle clearance every unit must keep, m (0 allows touching)")
+    p.add_argument("--clearance-tractor", type=float, metavar="M",
+                   help="obstacle clearance of the tractor alone, m (default: --clearance)")
+    p.add_argument("--clearance-trailers", type=float, metavar="M",
+                   help="obstacle clearance of every trailer, m (default: --clearance)")
 
 
 class cli_names:

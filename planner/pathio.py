@@ -41,8 +41,9 @@ __all__ = ["load_path", "path_from_dict", "path_to_dict", "chain_to_dict", "samp
 
 FORMAT = "trailer-planner/path"
 _INPUT_KEYS = {"format", "version", "start", "segments", "samples"}
+# what the commands' own JSON outputs carry besides the path (plan, verify, follow --out): read past
 _OUTPUT_KEYS = {"chain", "trajectory", "vehicle", "map", "report", "provenance", "status", "reason", "statistics",
-                "steering_limit", "goal", "joint_angles_at_goal_deg"}
+                "steering_limit", "goal", "joint_angles_at_goal_deg", "follow"}
 _SAMPLE_KEYS = {"s", "x", "y", "yaw", "curvature", "direction", "speed", "t"}
 
 

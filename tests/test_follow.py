@@ -193,6 +193,29 @@ def test_cli_follow(tmp_path, grid, capsys):
     assert main(["follow", "--map", str(map_yaml), "--vehicle", "semitrailer", str(line), "--lookahead", "0"]) == 2
 
 
+def test_cli_follow_out_is_read_back_by_verify_and_takes_per_unit_clearances(tmp_path, grid, capsys):
+    """What follow --out writes, verify reads (its `follow` object is read past, as plan's extras are);
+    --clearance-tractor / --clearance-trailers work as on verify."""
+    map_yaml = save_map(grid, tmp_path / "open.yaml")
+    line = tmp_path / "l.csv"
+    line.write_text("x,y\n" + "\n".join(f"{x},{y}" for x, y in l_line(6.0)))
+    out = tmp_path / "f.json"
+    common = ["--map", str(map_yaml), "--vehicle", "tugger-train"]
+    assert main(["follow", *common, str(line), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["verify", *common, str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["passed"] and report["step"] == pytest.approx(json.loads(out.read_text())["report"]["step"])
+    # a trailer clearance no unit on this map can keep fails the trailers only, exit 1
+    assert main(["follow", *common, str(line), "--clearance-trailers", "50", "--json"]) == 1
+    failed = json.loads(capsys.readouterr().out)
+    units = {v["unit"] for v in failed["report"]["violations"]}
+    assert failed["status"] == "verification_failed" and units and 0 not in units
+    assert main(["follow", *common, str(line), "--clearance-tractor", "-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--clearance-tractor" in err[0]
+
+
 def test_drawn_line_on_the_yard_map_is_followed_and_verified():
     from pathlib import Path
 
