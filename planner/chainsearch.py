@@ -108,9 +108,10 @@ What the claim rests on, check by check, against :func:`planner.verification.ver
 * analytic and dock shots, the dock candidates' cone and the heuristic's
   weight only order the search or add paths; they never prune. The order
   still decides which continuous state stands for a bin, so ``EXHAUSTED`` is
-  this search's answer at its resolution, not a proof: a heading-aware
-  heuristic tried on the Nav2 warehouse's query 4 (a path exists, found by
-  this search after ~23,500 expansions) exhausted after ~8,300 instead.
+  this search's answer at its resolution, not a proof: on the Nav2
+  warehouse's query 4 the fine pass alone exhausts after 8,157 expansions
+  with the heading-aware distance (23,342 without it found a path, and the
+  coarse pass alongside finds one in 1,224).
 
 Determinism: no randomness, ties broken by insertion order, passes
 interleaved on counts; the same inputs give the same path in any process on

@@ -599,7 +599,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         """After stage 1's first failed attempt: a chain search bound by a count, before the repairs.
 
         Stage 2 solves the quick suite's queries in 6-330 expansions (docking and one real
-        map up to ~3,000), the Nav2 warehouse's queries in 40-1,250, while a repair costs a
+        map up to ~3,000), the Nav2 warehouse's queries in 54-1,606 in all, while a repair costs a
         whole OMPL run and converges in fewer than half the runs. The count bounds it (and the
         budget); the full search later goes on where the probe stopped (:class:`ChainSearch`),
         so the probe's work is never repeated. When stage 1's share has no room for a probe
