@@ -745,7 +745,7 @@ class ChainSearch:
     is the answer; the coarse pass exhausting leaves the fine one alone,
     and the fine one exhausting ends the search: ``EXHAUSTED`` always
     speaks of the fine resolution. The coarse pass expands ``coarse_curvatures``
-    curvatures (7: with 5, its 22 and 44 degree heading steps missed the
+    curvatures (7: with 5, its 21 and 42 degree heading steps missed the
     Nav2 warehouse's U-turns round rack ends). The counters add both passes.
 
     Parameters
