@@ -154,6 +154,11 @@ class PlanRequest:
         The smoothing pass every returned path goes through before its final
         verification (:mod:`planner.smoothing.shortcut`); ``enabled=False``
         returns paths as the stages found them.
+    continuous_at_cusps : bool
+        With a steering rate (the tractor's ``lock_to_lock_time``), keep the
+        curvature continuous through cusps too, for vehicles that must not
+        steer standing still. By default it may jump at a cusp, where the
+        vehicle stands and the trajectory gives the steering its time.
     """
 
     start: Pose
@@ -171,6 +176,7 @@ class PlanRequest:
     smoothing: SmoothingOptions = field(default_factory=SmoothingOptions)
     goal_tolerance: GoalTolerance = field(default_factory=GoalTolerance)
     speed: SpeedLimits = field(default_factory=SpeedLimits)
+    continuous_at_cusps: bool = False
 
     def __post_init__(self):
         _check_request(self)
@@ -205,6 +211,7 @@ class PlanRequest:
         out: dict = {"start": _pose_dict(self.start), "goal": _pose_dict(self.goal), "goal_unit": self.goal_unit,
                      "time_limit": self.time_limit, "seed": self.seed, "allow_reverse": self.allow_reverse,
                      "align": self.align, "radius_margin": self.radius_margin, "chain_search": self.chain_search,
+               "continuous_at_cusps": self.continuous_at_cusps,
                      "speed": {f.name: getattr(self.speed, f.name) for f in fields(self.speed)}}
         for name, (group, option) in _FLAT.items():
             value = getattr(getattr(self, group), option)
@@ -226,6 +233,14 @@ class PlanRequest:
     def goal_unit_index(self, vehicle: Vehicle) -> int:
         """``goal_unit`` as a unit index of ``vehicle`` (0 = tractor); :func:`plan` resolves it once."""
         return goal_unit_index(self.goal_unit, vehicle.n_trailers)
+
+    def sharpness(self, vehicle: Vehicle) -> float | None:
+        """The largest ``|dkappa/ds|`` a returned path may have (1/m^2), None when the steering is taken as instant.
+
+        :meth:`planner.model.vehicle.Tractor.sharpness_limit` at ``speed.max_speed``:
+        sigma = 2 max_curvature / (max_speed lock_to_lock_time).
+        """
+        return vehicle.tractor.sharpness_limit(self.speed.max_speed)
 
     def planning_radius(self, limit: SteeringLimit) -> float:
         """The turning radius both stages plan with (m): :meth:`SteeringLimit.planning_radius` of ``radius_margin``."""
@@ -339,7 +354,7 @@ def _check_request(request: PlanRequest) -> None:
     fix("goal_unit", parse_goal_unit(request.goal_unit))
     fix("time_limit", val.seconds(request.time_limit, "time_limit", err))
     fix("seed", val.integer(request.seed, "seed", err, low=0, high=2**31 - 1))
-    for name in ("allow_reverse", "align", "chain_search"):
+    for name in ("allow_reverse", "align", "chain_search", "continuous_at_cusps"):
         fix(name, val.boolean(getattr(request, name), name, err))
     fix("radius_margin", val.real(request.radius_margin, "radius_margin", err, low=1.0, high=100.0))
     for name, kind in (*_GROUPS.items(), ("smoothing", SmoothingOptions), ("speed", SpeedLimits)):

@@ -453,6 +453,8 @@ def _request_from_args(args, start, goal, vehicle=None):
         extra["align_tolerance"] = math.radians(tolerance)
     if getattr(args, "no_smoothing", False):
         extra["smoothing"] = SmoothingOptions(enabled=False)
+    if getattr(args, "continuous_at_cusps", False):
+        extra["continuous_at_cusps"] = True
     with _cli_names(_PLAN_FLAGS):
         return PlanRequest.from_flat(start=start, goal=goal, planner=args.planner, time_limit=args.time, seed=args.seed,
                                      allow_reverse=args.allow_reverse, align=args.align,
@@ -709,6 +711,9 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-smoothing", action="store_true",
                    help="return the path as the stage found it, without the smoothing pass (its weave is still "
                         "reported)")
+    p.add_argument("--continuous-at-cusps", action="store_true",
+                   help="with a steering rate: keep the curvature continuous through cusps too (for vehicles that "
+                        "must not steer standing still)")
     p.add_argument("--radius-margin", type=float, default=1.05, metavar="X",
                    help="plan at this multiple (>= 1) of the minimum turning radius 1/gamma_0m")
     _add_clearance_args(p)
