@@ -27,7 +27,15 @@ import numpy as np
 import pytest
 
 from planner.chain.kinematics import simulate, steady_joint_angles
-from planner.chain.reversing import ReverseLine, ReverseSteering, reverse_equilibrium, reverse_rates, reverse_rollout
+from planner.chain.reversing import _SUBSTEP as SUBSTEP
+from planner.chain.reversing import (
+    ReverseLine,
+    ReverseSteering,
+    clothoid_pieces,
+    reverse_equilibrium,
+    reverse_rates,
+    reverse_rollout,
+)
 from planner.check.verification import VerifyOptions, verify
 from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath
@@ -170,9 +178,104 @@ def test_steered_primitives_of_long_chains_replay_in_simulate(make):
     assert np.array_equal(curv, curv_direct)
     for p in range(len(starts)):
         path = TractorPath(Pose(*starts[p, :3]), tuple(Segment(float(k), -1, length / curv.shape[1]) for k in curv[p]))
-        traj = simulate(vehicle, path, step=step, initial_joint_angles=starts[p, 3:])
+        # the rollout integrates each step in sub-steps of SUBSTEP, as simulate at that node spacing does
+        traj = simulate(vehicle, path, step=SUBSTEP, initial_joint_angles=starts[p, 3:])
         assert np.allclose(traj.joint_angles[-1], out.end[p, 3:], atol=1e-9)
         assert np.allclose(traj.poses[-1, 0], out.end[p, :3], atol=1e-9)
+
+
+@pytest.mark.parametrize("make", VEHICLES)
+def test_steered_primitives_end_where_a_fine_replay_puts_the_chain(make):
+    """The search's chain (5 cm steps) ends where simulate at 1 mm puts it, not where one coarse step would."""
+    vehicle = make()
+    gamma = vehicle.tractor.max_curvature
+    law = ReverseSteering.of(vehicle, gamma)
+    n = vehicle.n_trailers
+    starts = np.array([[0.0, 0.0, 0.0] + [0.04] * n, [0.0, 0.0, 0.0] + [-0.03 * (-1) ** i for i in range(n)]])
+    kts = np.array([0.6 * law.max_curvature, -0.3 * law.max_curvature])
+    step, length = 0.05, 12.0
+    tractor, joints, curv = reverse_rollout(vehicle, starts, kts, length, step, gamma)
+    for p in range(len(starts)):
+        path = TractorPath(Pose(*starts[p, :3]), tuple(Segment(float(k), -1, step) for k in curv[p]))
+        fine = simulate(vehicle, path, step=0.001, initial_joint_angles=starts[p, 3:])
+        assert np.degrees(np.abs(joints[p, -1] - fine.joint_angles[-1])).max() <= 0.01
+
+
+# ------------------------------------------------------------------ a steering-rate limit (issue 21's sigma)
+
+
+def _rate_limited(vehicle: Vehicle, lock_to_lock: float) -> Vehicle:
+    t = vehicle.tractor
+    return Vehicle(vehicle.name, Tractor(t.body, t.hitch_offset, t.max_curvature, lock_to_lock_time=lock_to_lock),
+                   vehicle.trailers)
+
+
+@pytest.mark.parametrize("make", VEHICLES)
+def test_rate_limited_rollouts_keep_the_rate_start_at_curvature0_and_replay_as_clothoids(make):
+    vehicle = _rate_limited(make(), 6.0)
+    sigma = vehicle.tractor.sharpness_limit(1.5)
+    gamma = vehicle.tractor.max_curvature
+    law = ReverseSteering.of(vehicle, gamma)
+    n = vehicle.n_trailers
+    starts = np.array([[0.0, 0.0, 0.0] + [0.05] * n, [1.0, 2.0, 0.5] + [-0.04] * n])
+    kts = np.array([law.max_curvature, -law.max_curvature])
+    k_start = np.array([-0.5 * gamma, 0.3 * gamma])
+    step, length = 0.05, 3.0
+    tractor, joints, curv = reverse_rollout(vehicle, starts, kts, length, step, gamma, sharpness=sigma,
+                                            curvature0=k_start)
+    K = round(length / step)
+    assert curv.shape == (2, K + 1)
+    assert np.array_equal(curv[:, 0], k_start)
+    assert np.all(np.abs(np.diff(curv, axis=1)) <= sigma * step * (1 + 1e-12))
+    assert np.any(np.abs(np.diff(curv, axis=1)) >= sigma * step * (1 - 1e-9))  # the limit did bind
+    for p in range(2):
+        segs = clothoid_pieces(curv[p], step)
+        assert all(b.curvature == a.end_curvature for a, b in zip(segs, segs[1:]))  # continuous curvature
+        assert any(sg.is_clothoid for sg in segs)
+        traj = simulate(vehicle, TractorPath(Pose(*starts[p, :3]), tuple(segs)), step=0.001,
+                        initial_joint_angles=starts[p, 3:])
+        assert np.abs(traj.poses[-1, 0, :2] - tractor[p, -1, :2]).max() <= 1e-6
+        assert np.degrees(np.abs(traj.joint_angles[-1] - joints[p, -1])).max() <= 1e-3
+    # the one-trailer law, under the same limit, through steered_rollout
+    one = _rate_limited(Vehicle("one", vehicle.tractor, vehicle.trailers[-1:]), 6.0)
+    grid = OccupancyGrid(np.zeros((40, 40), np.int8), 1.0, origin=(-20.0, -20.0, 0.0))
+    out, curv1 = steered_rollout(chain_model(one, 1.0), grid, starts[:, :4], kts, length, step, gamma,
+                                 sharpness=sigma, curvature0=k_start)
+    assert curv1.shape == (2, K + 1) and np.array_equal(curv1[:, 0], k_start)
+    assert np.all(np.abs(np.diff(curv1, axis=1)) <= sigma * step * (1 + 1e-12))
+    for p in range(2):
+        traj = simulate(one, TractorPath(Pose(*starts[p, :3]), tuple(clothoid_pieces(curv1[p], step))), step=0.001,
+                        initial_joint_angles=starts[p, 3:4])
+        assert np.abs(traj.poses[-1, 0, :2] - out.end[p, :2]).max() <= 1e-6
+        assert abs(math.degrees(traj.joint_angles[-1, 0] - out.end[p, 3])) <= 1e-3
+
+
+def test_without_a_rate_limit_the_steering_is_unchanged():
+    vehicle = general_two_trailer()
+    gamma = vehicle.tractor.max_curvature
+    starts = np.array([[0.0, 0.0, 0.0, 0.05, -0.02]])
+    kts = np.array([0.01])
+    plain = reverse_rollout(vehicle, starts, kts, 2.0, 0.05, gamma)
+    named = reverse_rollout(vehicle, starts, kts, 2.0, 0.05, gamma, sharpness=None, curvature0=0.1)
+    assert all(np.array_equal(a, b) for a, b in zip(plain, named))
+
+
+def test_the_dock_shot_backs_a_two_trailer_chain_onto_its_bay_with_a_six_second_steering():
+    vehicle = _rate_limited(general_two_trailer(), 6.0)
+    sigma = vehicle.tractor.sharpness_limit(1.5)
+    dock = Pose(0.0, 0.0, -math.pi / 2)
+    state = _chain_behind(vehicle, (1.0, -40.0), -math.pi / 2 + 0.05, np.array([0.03, -0.02]))
+    segs = reverse_dock_shot(vehicle, state, dock, gamma=0.19, step=0.05, max_length=80.0, stop_unit=2,
+                             sharpness=sigma, curvature0=0.05)
+    assert segs is not None and all(s.direction == -1 for s in segs)
+    assert segs[0].curvature == 0.05
+    assert all(b.curvature == a.end_curvature for a, b in zip(segs, segs[1:]))
+    assert max(abs(s.sharpness) for s in segs) <= sigma * (1 + 1e-9)
+    traj = simulate(vehicle, TractorPath(Pose(*state[:3]), segs), step=0.0025, initial_joint_angles=state[3:])
+    last = traj.poses[-1, -1]
+    assert math.hypot(last[0], last[1]) <= 0.10
+    assert abs((last[2] - dock.yaw + math.pi) % (2 * math.pi) - math.pi) <= math.radians(2.0)
+    assert np.degrees(np.abs(traj.joint_angles[-1])).max() <= 2.0
 
 
 def test_the_dock_shot_backs_a_two_trailer_chain_onto_its_bay_axis():

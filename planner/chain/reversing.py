@@ -47,14 +47,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.chain.kinematics import SERIES_MU2, magnus_steps
+from planner.chain.kinematics import SERIES_MU2, joint_rotations, magnus_steps
+from planner.model.path import Segment
 from planner.model.vehicle import Vehicle
 
 __all__ = [
     "ReverseLine",
+    "ReverseStepper",
     "ReverseSteering",
     "TrackResult",
     "first_joint_step",
+    "clothoid_pieces",
+    "rate_limited",
+    "reverse_chain_step",
     "reverse_equilibrium",
     "reverse_rollout",
     "reverse_track",
@@ -161,6 +166,15 @@ class ReverseSteering:
     k0_eq : ndarray (G,)
     gain_joints : ndarray (G, n)
     gain_track : ndarray (G, n + 2)
+    sharpness : float or None
+        With a steering-rate limit sigma (1/m^2), the law's input is the
+        rate of the tractor's curvature and the curvature is one more state:
+        the gains (:attr:`gain_joints_rate` (G, n + 1),
+        :attr:`gain_track_rate` (G, n + 3), the last column on the curvature's
+        error) are the LQR of the chain with that integrator ahead of it,
+        Bryson's weight ``sigma`` on the rate, so the law commands what a
+        steering of that rate can follow (:meth:`curvature_rate`,
+        :meth:`track_rate`). None: no rate limit, no rate gains.
     """
 
     gamma: float
@@ -170,11 +184,15 @@ class ReverseSteering:
     k0_eq: np.ndarray
     gain_joints: np.ndarray
     gain_track: np.ndarray
+    sharpness: float | None = None
+    gain_joints_rate: np.ndarray | None = None
+    gain_track_rate: np.ndarray | None = None
 
     @classmethod
-    def of(cls, vehicle: Vehicle, gamma: float) -> ReverseSteering:
-        """The law for ``vehicle`` at tractor curvatures up to ``gamma`` (1/m), cached per vehicle and ``gamma``."""
-        return _law(vehicle, float(gamma))
+    def of(cls, vehicle: Vehicle, gamma: float, sharpness: float | None = None) -> ReverseSteering:
+        """The law for ``vehicle`` at tractor curvatures up to ``gamma`` (1/m), cached per vehicle and ``gamma``;
+        with ``sharpness`` (1/m^2) its rate gains as well."""
+        return _law(vehicle, float(gamma), None if sharpness is None else float(sharpness))
 
     @property
     def n(self) -> int:
@@ -228,13 +246,52 @@ class ReverseSteering:
         k0 = k0 - np.sum(gain * err, axis=-1)
         return np.clip(k0, -self.gamma, self.gamma)
 
+    def curvature_rate(self, joints, kappa, k_now):
+        """The rate (1/m^2, within ``sharpness``) of the tractor's curvature that holds the last trailer at ``kappa``.
+
+        ``k_now`` (...) is the tractor's present curvature (1/m); the law
+        needs :attr:`sharpness` (``ReverseSteering.of(..., sharpness=...)``).
+        """
+        if self.gain_joints_rate is None or self.sharpness is None:
+            raise ValueError("curvature_rate needs a law made with a sharpness")
+        lo, w = self._table(kappa)
+        err = np.concatenate([np.asarray(joints, float) - self._at(self.theta_eq, lo, w),
+                              (np.asarray(k_now, float) - self._at(self.k0_eq[:, None], lo, w)[..., 0])[..., None]],
+                             axis=-1)
+        rate = -np.sum(self._at(self.gain_joints_rate, lo, w) * err, axis=-1)
+        return np.clip(rate, -self.sharpness, self.sharpness)
+
+    def track_rate(self, joints, lateral, heading, kappa_line, k_now):
+        """:meth:`track_curvature` under the rate limit: the rate (1/m^2) of the tractor's curvature."""
+        if self.gain_track_rate is None or self.sharpness is None:
+            raise ValueError("track_rate needs a law made with a sharpness")
+        lo, w = self._table(kappa_line)
+        err = np.concatenate([np.atleast_1d(np.asarray(lateral, float))[..., None],
+                              np.atleast_1d(np.asarray(heading, float))[..., None],
+                              np.atleast_1d(np.asarray(joints, float) - self._at(self.theta_eq, lo, w)),
+                              np.atleast_1d(np.asarray(k_now, float)
+                                            - self._at(self.k0_eq[:, None], lo, w)[..., 0])[..., None]], axis=-1)
+        rate = -np.sum(self._at(self.gain_track_rate, lo, w) * err, axis=-1)
+        return np.clip(rate, -self.sharpness, self.sharpness)
+
+
+def _with_rate(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of the chain with an integrator ahead of its input: the curvature a state, its rate the input."""
+    m = A.shape[0]
+    A_aug = np.zeros((m + 1, m + 1))
+    A_aug[:m, :m] = A
+    A_aug[:m, m] = B[:, 0]
+    B_aug = np.zeros((m + 1, 1))
+    B_aug[m, 0] = 1.0
+    return A_aug, B_aug
+
 
 def _clips(vehicle: Vehicle) -> np.ndarray:
     return np.array([min(_CLIP_FRACTION * float(t.joint_limit), _CLIP_CAP) for t in vehicle.trailers])
 
 
 @functools.lru_cache(maxsize=64)
-def _law(vehicle: Vehicle, gamma: float) -> ReverseSteering:
+def _law(vehicle: Vehicle, gamma: float, sharpness: float | None = None) -> ReverseSteering:
     n = vehicle.n_trailers
     if n == 0:
         raise ValueError("a reverse steering law needs a chain with trailers")
@@ -258,6 +315,8 @@ def _law(vehicle: Vehicle, gamma: float) -> ReverseSteering:
     k0_eq = np.empty(len(kappas))
     g_joints = np.empty((len(kappas), n))
     g_track = np.empty((len(kappas), n + 2))
+    g_joints_rate = np.empty((len(kappas), n + 1))
+    g_track_rate = np.empty((len(kappas), n + 3))
     scale = _LATERAL_SCALE * max(float(vehicle.tongues[-1]), 3.0)  # Bryson: the lateral error a stage tolerates
     for g, kappa in enumerate(kappas):
         eq = reverse_equilibrium(vehicle, float(kappa))
@@ -265,10 +324,18 @@ def _law(vehicle: Vehicle, gamma: float) -> ReverseSteering:
         theta_eq[g], k0_eq[g] = eq
         A, B = _jacobians(lambda th, u: reverse_rates(vehicle, th, u)[0], theta_eq[g], k0_eq[g])
         g_joints[g] = _lqr(A, B, clips, gamma)
+        if sharpness is not None:
+            g_joints_rate[g] = _lqr(*_with_rate(A, B), np.concatenate([clips, [gamma]]), sharpness)
         x0 = np.concatenate([[0.0, 0.0], theta_eq[g]])
         A, B = _jacobians(lambda x, u, c=float(kappa): _tracking_rates(vehicle, x, u, c), x0, k0_eq[g])
-        g_track[g] = _lqr(A, B, np.concatenate([[scale, _CLIP_CAP], clips]), gamma)
-    return ReverseSteering(float(gamma), kmax, kappas, theta_eq, k0_eq, g_joints, g_track)
+        weights = np.concatenate([[scale, _CLIP_CAP], clips])
+        g_track[g] = _lqr(A, B, weights, gamma)
+        if sharpness is not None:
+            g_track_rate[g] = _lqr(*_with_rate(A, B), np.concatenate([weights, [gamma]]), sharpness)
+    if sharpness is None:
+        return ReverseSteering(float(gamma), kmax, kappas, theta_eq, k0_eq, g_joints, g_track)
+    return ReverseSteering(float(gamma), kmax, kappas, theta_eq, k0_eq, g_joints, g_track, sharpness,
+                           g_joints_rate, g_track_rate)
 
 
 # ------------------------------------------------------------------ integration
@@ -326,54 +393,112 @@ def scalar_first_joint_step(theta: float, k0: float, h: float, lb: float, lf: fl
     return math.atan2(z.imag, z.real)
 
 
-class _Stepper:
-    """One reverse step of length ``h`` at constant tractor curvature for ``P`` chains at once.
+# Longest sub-step (m) over which the chain behind the first trailer is integrated with the two-node
+# Magnus step: that step is exact only for constant coefficients, and the coefficients of joint i > 1
+# (unit i-1's motion) change within a search step; in reverse the error grows like exp(s / L_f),
+# so the search's chain must be integrated as finely as verification's converged replay.
+_SUBSTEP = 0.0025
 
-    Joint 1 sees constant coefficients (the exact step of
-    :func:`first_joint_step`); joint i > 1 sees unit i-1's motion, which
-    changes over the step, and takes the two-node Magnus step of
-    :func:`planner.chain.kinematics.magnus_steps` with unit i-1's rates at the
-    step's two ends, as :func:`planner.chain.kinematics.simulate` does at its
-    nodes, so that ``simulate`` replays the tractor segments to rounding.
+
+def reverse_chain_step(vehicle: Vehicle, theta: np.ndarray, k_start: np.ndarray, k_end: np.ndarray, h: float,
+                       substeps: int) -> np.ndarray:
+    """Joint angles (P, n) after a reverse tractor step of ``h`` m whose curvature moves linearly.
+
+    The tractor's curvature (1/m) goes from ``k_start`` (P,) to ``k_end``
+    (P,) over the step (equal: an arc; else a clothoid). The step is cut
+    into ``substeps`` equal pieces and every joint is propagated over them
+    with :func:`planner.chain.kinematics.magnus_steps` from unit i-1's
+    motion at the sub-nodes, as :func:`planner.chain.kinematics.simulate`
+    does at its nodes; the products over the pieces are formed by
+    :func:`planner.chain.kinematics.joint_rotations`.
+    """
+    P, n = theta.shape
+    t = np.linspace(0.0, 1.0, substeps + 1)
+    a = np.full((P, substeps + 1), -1.0)
+    b = -(k_start[:, None] + (k_end - k_start)[:, None] * t)  # dphi_0/ds = direction * curvature
+    hs = h / substeps
+    out = np.empty_like(theta)
+    for i, (lb, lf) in enumerate(zip(vehicle.hitch_offsets, vehicle.tongues)):
+        p, q, root = magnus_steps(a, b, hs, float(lb), float(lf))
+        zeta = np.empty((P, substeps + 1), dtype=complex)
+        zeta[:, 0] = np.exp(1j * theta[:, i])
+        zeta[:, 1:] = joint_rotations(p, q, root, zeta[:, 0])
+        out[:, i] = np.angle(zeta[:, -1])
+        if i + 1 < n:
+            cos_t, sin_t = zeta.real, zeta.imag
+            # Martínez et al. (2008) eqs. (2) and (3, as the absolute yaw rate), per unit of tractor arc length
+            a, b = a * cos_t - lb * b * sin_t, -(a * sin_t + lb * b * cos_t) / lf
+    return out
+
+
+class ReverseStepper:
+    """One reverse step of length ``h`` for ``P`` chains at once: an arc, or a clothoid under a rate limit.
+
+    One trailer at constant curvature has constant coefficients and takes the
+    exact step of :func:`first_joint_step`. Otherwise (a second trailer, whose
+    towing unit's motion changes over the step, or a clothoid step) the
+    step is integrated by :func:`reverse_chain_step` in sub-steps of at most
+    :data:`_SUBSTEP`, so that the chain ends where
+    :func:`planner.chain.kinematics.simulate` at a fine step puts it.
     """
 
     def __init__(self, vehicle: Vehicle, P: int, h: float):
+        self.vehicle = vehicle
         self.lbs = [float(v) for v in vehicle.hitch_offsets]
         self.lfs = [float(v) for v in vehicle.tongues]
         self.h = float(h)
+        self.substeps = max(1, math.ceil(self.h / _SUBSTEP - 1e-9))
         self.a2 = np.full((P, 2), -1.0)
         self.b2 = np.empty((P, 2))
 
-    def joints(self, theta: np.ndarray, k0: np.ndarray) -> np.ndarray:
-        """Joint angles (P, n) after the step from ``theta`` (P, n) at tractor curvatures ``k0`` (P,)."""
-        h, lbs, lfs = self.h, self.lbs, self.lfs
-        out = np.empty_like(theta)
-        out[:, 0] = first_joint_step(theta[:, 0], k0, h, lbs[0], lfs[0], self.a2, self.b2)
-        if theta.shape[1] == 1:
+    def joints(self, theta: np.ndarray, k0: np.ndarray, k1: np.ndarray | None = None) -> np.ndarray:
+        """Joint angles (P, n) after the step from ``theta`` (P, n); curvature ``k0`` (P,), to ``k1`` if given."""
+        if k1 is None and theta.shape[1] == 1:
+            out = np.empty_like(theta)
+            out[:, 0] = first_joint_step(theta[:, 0], k0, self.h, self.lbs[0], self.lfs[0], self.a2, self.b2)
             return out
-        a = np.full((theta.shape[0], 2), -1.0)
-        b = np.repeat(-k0[:, None], 2, axis=1)
-        for i in range(1, theta.shape[1]):
-            t = np.stack([theta[:, i - 1], out[:, i - 1]], axis=1)
-            cos_t, sin_t = np.cos(t), np.sin(t)
-            # Martínez et al. (2008) eqs. (2) and (3, as the absolute yaw rate), per unit of tractor arc length
-            a, b = a * cos_t - lbs[i - 1] * b * sin_t, -(a * sin_t + lbs[i - 1] * b * cos_t) / lfs[i - 1]
-            p, q, _ = magnus_steps(a, b, h, lbs[i], lfs[i])
-            z = np.exp(1j * theta[:, i])
-            z = (p[:, 0] * z + q[:, 0]) / (np.conj(q[:, 0]) * z + np.conj(p[:, 0]))
-            out[:, i] = np.angle(z)
-        return out
+        return reverse_chain_step(self.vehicle, theta, k0, k0 if k1 is None else k1, self.h, self.substeps)
 
-    def tractor(self, x, y, phi, k0):
-        """The tractor's pose after the step: the arc of :func:`planner.model.path.arc_points`, backwards."""
+    def tractor(self, x, y, phi, k0, k1=None):
+        """The tractor's pose after the step: the arc of :func:`planner.model.path.arc_points`, backwards,
+        or the clothoid of :func:`planner.model.fresnel.clothoid_poses` from ``k0`` to ``k1``."""
         h = self.h
+        if k1 is not None:
+            from planner.model.fresnel import clothoid_poses  # scipy's Fresnel integrals, loaded when first needed
+
+            end = clothoid_poses(np.stack([x, y, phi], axis=-1), k0, k1, -1.0, h, h)
+            return end[..., 0], end[..., 1], end[..., 2]
         half = -0.5 * h * k0
         chord = -h * np.sinc(half / np.pi)
         return x + chord * np.cos(phi + half), y + chord * np.sin(phi + half), phi + 2.0 * half
 
 
+def rate_limited(commanded, previous, sharpness: float, h: float):
+    """The curvature (1/m) a steering of ``sharpness`` (1/m^2) reaches in ``h`` m from ``previous`` to ``commanded``."""
+    reach = float(sharpness) * h
+    return np.clip(commanded, np.asarray(previous) - reach, np.asarray(previous) + reach)
+
+
+def _next_curvature(rate, k_now, sharpness: float, h: float, gamma: float):
+    """The curvature (1/m) after ``h`` m at the law's ``rate``: within the lock, and within the rate limit."""
+    return rate_limited(np.clip(np.asarray(k_now) + np.asarray(rate) * h, -gamma, gamma), k_now, sharpness, h)
+
+
+def clothoid_pieces(curvature_nodes, h: float) -> list[Segment]:
+    """Reverse segments of ``h`` m from curvatures at the nodes (K + 1,): a clothoid per step, arcs merged."""
+    segs: list[Segment] = []
+    ks = [float(v) for v in curvature_nodes]
+    for k0, k1 in zip(ks[:-1], ks[1:]):
+        if k0 == k1 and segs and segs[-1].curvature_end is None and segs[-1].curvature == k0:
+            segs[-1] = Segment(k0, -1, segs[-1].length + h)
+        else:
+            segs.append(Segment(k0, -1, h, curvature_end=None if k0 == k1 else k1))
+    return segs
+
+
 def reverse_rollout(vehicle: Vehicle, states: np.ndarray, kappa, length: float, step: float, gamma: float,
-                    law: ReverseSteering | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    law: ReverseSteering | None = None, *, sharpness: float | None = None,
+                    curvature0=0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Reverse ``P`` chains for ``length`` m, each steering its last trailer at a constant curvature.
 
     Parameters
@@ -389,6 +514,12 @@ def reverse_rollout(vehicle: Vehicle, states: np.ndarray, kappa, length: float, 
         Largest |tractor curvature| (1/m).
     law : ReverseSteering, optional
         Default ``ReverseSteering.of(vehicle, gamma)``.
+    sharpness : float, optional
+        Largest rate of the tractor's curvature (1/m^2, sigma): the law's
+        command passes a rate limiter, ``|dk| <= sharpness * h`` per step from
+        ``curvature0`` (float or (P,), 1/m), and each step is a clothoid from
+        the curvature reached to the next. None: the law's curvature is held
+        over each step (an arc).
 
     Returns
     -------
@@ -396,28 +527,42 @@ def reverse_rollout(vehicle: Vehicle, states: np.ndarray, kappa, length: float, 
         The tractor's poses at the nodes.
     joints : ndarray (P, K + 1, n)
         The joint angles at the nodes.
-    curvature : ndarray (P, K)
-        The tractor's constant curvature over each step (the law at the step's start).
+    curvature : ndarray (P, K), or (P, K + 1) with ``sharpness``
+        The tractor's constant curvature over each step (the law at the
+        step's start); with ``sharpness`` the curvature at every node (step
+        ``k`` a clothoid from ``curvature[:, k]`` to ``curvature[:, k + 1]``).
     """
     states = np.asarray(states, float)
     P, n = states.shape[0], vehicle.n_trailers
     K = max(1, math.ceil(length / step - 1e-9))
-    law = law or ReverseSteering.of(vehicle, gamma)
-    stepper = _Stepper(vehicle, P, length / K)
+    h = length / K
+    law = law or ReverseSteering.of(vehicle, gamma, sharpness)
+    stepper = ReverseStepper(vehicle, P, h)
     tractor = np.empty((P, K + 1, 3))
     joints = np.empty((P, K + 1, n))
-    curv = np.empty((P, K))
+    limited = sharpness is not None
+    curv = np.empty((P, K + 1 if limited else K))
     tractor[:, 0] = states[:, :3]
     theta = states[:, 3:].copy()
     joints[:, 0] = theta
     kappa = np.broadcast_to(np.asarray(kappa, float), (P,))
     x, y, phi = (tractor[:, 0, i].copy() for i in range(3))
+    if limited:
+        k_now = np.broadcast_to(np.asarray(curvature0, float), (P,)).copy()
+        curv[:, 0] = k_now
     for k in range(K):
-        k0 = law.curvature(theta, kappa)
-        curv[:, k] = k0
-        theta = stepper.joints(theta, k0)
+        if sharpness is not None:
+            k1 = _next_curvature(law.curvature_rate(theta, kappa, k_now), k_now, sharpness, h, law.gamma)
+            theta = stepper.joints(theta, k_now, k1)
+            x, y, phi = stepper.tractor(x, y, phi, k_now, k1)
+            k_now = k1
+            curv[:, k + 1] = k1
+        else:
+            k0 = law.curvature(theta, kappa)
+            curv[:, k] = k0
+            theta = stepper.joints(theta, k0)
+            x, y, phi = stepper.tractor(x, y, phi, k0)
         joints[:, k + 1] = theta
-        x, y, phi = stepper.tractor(x, y, phi, k0)
         tractor[:, k + 1, 0], tractor[:, k + 1, 1], tractor[:, k + 1, 2] = x, y, phi
     return tractor, joints, curv
 
@@ -515,6 +660,10 @@ class TrackResult:
         Whether the stopping unit reached the line's end.
     jackknifed : bool
         Whether a joint passed its limit (the track stops there).
+    curvature_end : ndarray (K,) or None
+        Under a rate limit (``sharpness``), the curvature at each step's end
+        (1/m): step ``k`` is a clothoid from ``curvature[k]`` to
+        ``curvature_end[k]``. None: every step is an arc.
     """
 
     curvature: np.ndarray
@@ -526,6 +675,19 @@ class TrackResult:
     station: np.ndarray
     reached: bool
     jackknifed: bool
+    curvature_end: np.ndarray | None = None
+
+    def segments(self) -> list[Segment]:
+        """The tractor's reverse segments: arcs of ``step`` m (equal neighbours merged), or a clothoid per step."""
+        if self.curvature_end is not None:
+            return clothoid_pieces(np.concatenate([self.curvature[:1], self.curvature_end]), self.step)
+        segs: list[Segment] = []
+        for k0 in self.curvature.tolist():
+            if segs and segs[-1].curvature == k0:
+                segs[-1] = Segment(k0, -1, segs[-1].length + self.step)
+            else:
+                segs.append(Segment(k0, -1, self.step))
+        return segs
 
 
 def _unit_pose(lbs, lfs, x, y, phi, theta, unit: int):
@@ -540,7 +702,8 @@ def _unit_pose(lbs, lfs, x, y, phi, theta, unit: int):
 
 def reverse_track(vehicle: Vehicle, state, line: ReverseLine, *, gamma: float, step: float, max_length: float,
                   lookahead: float | None = None, stop_unit: int | None = None, stop_at: float | None = None,
-                  law: ReverseSteering | None = None, limits=None) -> TrackResult:
+                  law: ReverseSteering | None = None, limits=None, sharpness: float | None = None,
+                  curvature0: float = 0.0) -> TrackResult:
     """Reverse the chain from ``state`` with its last trailer's axle following ``line``.
 
     The last trailer is steered onto the line by
@@ -548,7 +711,10 @@ def reverse_track(vehicle: Vehicle, state, line: ReverseLine, *, gamma: float, s
     heading error and the joints, about the equilibrium for the line's
     curvature averaged over ``lookahead`` m (default 0.75 max(L_nf, 3 m)),
     so that a corner is met smoothly. Each step is a constant-curvature
-    tractor segment of ``step`` m, integrated as :func:`reverse_rollout` does.
+    tractor segment of ``step`` m, integrated as :func:`reverse_rollout` does;
+    with ``sharpness`` (1/m^2) the command passes a rate limiter from
+    ``curvature0`` (1/m), ``|dk| <= sharpness * step`` per step, and each
+    step is a clothoid (:attr:`TrackResult.curvature_end`).
 
     It stops when unit ``stop_unit`` (default the last) is ``stop_at`` m
     (default 0) short of the line's end, measured along the line's last
@@ -556,7 +722,9 @@ def reverse_track(vehicle: Vehicle, state, line: ReverseLine, *, gamma: float, s
     default the vehicle's joint limits), or after ``max_length`` m.
     """
     n = vehicle.n_trailers
-    law = law or ReverseSteering.of(vehicle, gamma)
+    law = law or ReverseSteering.of(vehicle, gamma, sharpness)
+    if sharpness is not None and law.sharpness != sharpness:
+        law = ReverseSteering.of(vehicle, law.gamma, sharpness)
     lbs, lfs = [float(v) for v in vehicle.hitch_offsets], [float(v) for v in vehicle.tongues]
     limits = np.asarray(vehicle.joint_limits if limits is None else limits, float)
     span = lookahead or 0.75 * max(lfs[-1], 3.0)
@@ -568,10 +736,12 @@ def reverse_track(vehicle: Vehicle, state, line: ReverseLine, *, gamma: float, s
     ahead = float(sum(lbs[i] + lfs[i] for i in range(stop_unit, n))) + (stop_at or 0.0)
     sx, sy = end[0] - ahead * ux, end[1] - ahead * uy
     chain_length = float(sum(lbs) + sum(lfs)) + step
-    stepper = _Stepper(vehicle, 1, step)
+    stepper = ReverseStepper(vehicle, 1, step)
     x, y, phi = (float(v) for v in np.asarray(state, float)[:3])
     theta = np.asarray(state, float)[3:3 + n].copy()
     curv: list[float] = []
+    curv_end: list[float] = []
+    k_now = float(curvature0)
     tractors, joints, lat, head, stations = [], [], [], [], []
     station = 0.0
     reached = jackknifed = False
@@ -592,10 +762,21 @@ def reverse_track(vehicle: Vehicle, state, line: ReverseLine, *, gamma: float, s
         if np.any(np.abs(theta) > limits):
             jackknifed = True
             break
-        k0 = float(law.track_curvature(theta[None], e, psi, line.curvature_ahead(station, span))[0])
-        curv.append(k0)
-        theta = stepper.joints(theta[None], np.array([k0]))[0]
-        xs, ys, ps = stepper.tractor(np.array([x]), np.array([y]), np.array([phi]), np.array([k0]))
+        if sharpness is None:
+            k0 = float(law.track_curvature(theta[None], e, psi, line.curvature_ahead(station, span))[0])
+            curv.append(k0)
+            theta = stepper.joints(theta[None], np.array([k0]))[0]
+            xs, ys, ps = stepper.tractor(np.array([x]), np.array([y]), np.array([phi]), np.array([k0]))
+        else:
+            rate = law.track_rate(theta[None], e, psi, line.curvature_ahead(station, span), np.array([k_now]))
+            k1 = float(_next_curvature(rate, np.array([k_now]), sharpness, step, law.gamma)[0])
+            curv.append(k_now)
+            curv_end.append(k1)
+            theta = stepper.joints(theta[None], np.array([k_now]), np.array([k1]))[0]
+            xs, ys, ps = stepper.tractor(np.array([x]), np.array([y]), np.array([phi]), np.array([k_now]),
+                                         np.array([k1]))
+            k_now = k1
         x, y, phi = float(xs[0]), float(ys[0]), float(ps[0])
     return TrackResult(np.array(curv), float(step), np.array(tractors), np.array(joints).reshape(-1, n),
-                       np.array(lat), np.array(head), np.array(stations), reached, jackknifed)
+                       np.array(lat), np.array(head), np.array(stations), reached, jackknifed,
+                       None if sharpness is None else np.array(curv_end))

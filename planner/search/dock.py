@@ -21,7 +21,10 @@ from planner.chain.kinematics import simulate
 from planner.chain.reversing import (
     ReverseLine,
     ReverseSteering,
+    ReverseStepper,
+    clothoid_pieces,
     first_joint_step,
+    rate_limited,
     reverse_rollout,
     reverse_track,
     scalar_first_joint_step,
@@ -165,8 +168,8 @@ def _law_gamma(vehicle: Vehicle, gamma: float | None) -> float:
 
 
 def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *, gamma: float, step: float,
-                      max_length: float, lookahead: float | None = None,
-                      stop_unit: int = 1) -> tuple[Segment, ...] | None:
+                      max_length: float, lookahead: float | None = None, stop_unit: int = 1,
+                      sharpness: float | None = None, curvature0: float = 0.0) -> tuple[Segment, ...] | None:
     """Reverse a one-trailer chain onto the line of ``trailer_goal`` by steering the trailer.
 
     The passive trailer is unstable in reverse, so an open-loop tractor curve
@@ -188,15 +191,26 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
     with :func:`planner.chain.reversing.reverse_track` (``trailer_goal`` the
     last trailer's pose, ``stop_unit`` any unit, ``lookahead`` the span of
     the line's curvature feedforward); it gives up where a joint passes its limit.
+
+    With ``sharpness`` (sigma, 1/m^2) the law's command passes a rate
+    limiter, ``|dk| <= sharpness * step`` per step from ``curvature0``
+    (1/m), the chain is integrated along the curvature reached, and the
+    segments are clothoids (``Segment.curvature_end``), continuous in
+    curvature; None keeps the arcs above.
     """
     if vehicle.n_trailers == 0:
         return None
     if vehicle.n_trailers > 1:
         return _chain_dock_shot(vehicle, state, trailer_goal, gamma=gamma, step=step, max_length=max_length,
-                                lookahead=lookahead, stop_unit=stop_unit)
+                                lookahead=lookahead, stop_unit=stop_unit, sharpness=sharpness,
+                                curvature0=curvature0)
     lb, lf = float(vehicle.hitch_offsets[0]), float(vehicle.tongues[0])
     limit = float(vehicle.trailers[0].joint_limit)
     law = TrailerSteering.of(vehicle, gamma, min(0.6 * limit, math.radians(40.0)))
+    if sharpness is not None:
+        return _limited_dock_shot(vehicle, state, trailer_goal, law, step=step, max_length=max_length,
+                                  lookahead=lookahead, stop_unit=stop_unit, sharpness=sharpness,
+                                  curvature0=curvature0)
     omega = 1.0 / (lookahead or 0.75 * max(lf, 3.0))
     x, y, phi, theta = (float(v) for v in state[:4])
     ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
@@ -234,22 +248,54 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
     return None
 
 
+def _limited_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, law: TrailerSteering, *,
+                       step: float, max_length: float, lookahead: float | None, stop_unit: int, sharpness: float,
+                       curvature0: float) -> tuple[Segment, ...] | None:
+    """:func:`reverse_dock_shot` of a one-trailer chain under a steering-rate limit: clothoid steps."""
+    lb, lf = law.lb, law.lf
+    limit = float(vehicle.trailers[0].joint_limit)
+    omega = 1.0 / (lookahead or 0.75 * max(lf, 3.0))
+    stepper = ReverseStepper(vehicle, 1, float(step))
+    x, y, phi, theta = (float(v) for v in state[:4])
+    ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
+    gx, gy = trailer_goal.x, trailer_goal.y
+    ahead = lb + lf if stop_unit == 0 else 0.0
+    sx, sy = gx - ahead * ux, gy - ahead * uy
+    nodes = [float(curvature0)]
+    h = float(step)
+    for _ in range(int(max_length / h) + 1):
+        phi1 = phi + theta
+        hx, hy = x - lb * math.cos(phi), y - lb * math.sin(phi)
+        px, py = hx - lf * math.cos(phi1), hy - lf * math.sin(phi1)
+        qx, qy = (x, y) if stop_unit == 0 else (px, py)
+        if (sx - qx) * ux + (sy - qy) * uy <= 0.5 * h:
+            return tuple(clothoid_pieces(nodes, h)) if len(nodes) > 1 else None
+        e = ux * (py - gy) - uy * (px - gx)
+        psi = (phi1 + math.pi - math.atan2(uy, ux) + math.pi) % (2.0 * math.pi) - math.pi
+        kappa_t = -(omega * omega * e + 2.0 * omega * math.sin(psi))
+        k1 = float(rate_limited(float(law.curvature(theta, law.reference(kappa_t))), nodes[-1], sharpness, h))
+        k_start = np.array([nodes[-1]])
+        theta = float(stepper.joints(np.array([[theta]]), k_start, np.array([k1]))[0, 0])
+        if abs(theta) > limit:
+            return None
+        xs, ys, ps = stepper.tractor(np.array([x]), np.array([y]), np.array([phi]), k_start, np.array([k1]))
+        x, y, phi = float(xs[0]), float(ys[0]), float(ps[0])
+        nodes.append(k1)
+    return None
+
+
 def _chain_dock_shot(vehicle: Vehicle, state: np.ndarray, last_goal: Pose, *, gamma: float, step: float,
-                     max_length: float, lookahead: float | None, stop_unit: int) -> tuple[Segment, ...] | None:
+                     max_length: float, lookahead: float | None, stop_unit: int, sharpness: float | None = None,
+                     curvature0: float = 0.0) -> tuple[Segment, ...] | None:
     """:func:`reverse_dock_shot` for two trailers and more: the last trailer tracks the bay's axis in reverse."""
     travel = last_goal.yaw + math.pi
     line = ReverseLine.through(last_goal.x, last_goal.y, travel, max(max_length, step))
     track = reverse_track(vehicle, state, line, gamma=gamma, step=step, max_length=max_length,
-                          lookahead=lookahead, stop_unit=stop_unit, law=ReverseSteering.of(vehicle, gamma))
+                          lookahead=lookahead, stop_unit=stop_unit, law=ReverseSteering.of(vehicle, gamma, sharpness),
+                          sharpness=sharpness, curvature0=curvature0)
     if not track.reached or not track.curvature.size:
         return None
-    segs: list[Segment] = []
-    for k0 in track.curvature.tolist():
-        if segs and segs[-1].curvature == k0:
-            segs[-1] = Segment(k0, -1, segs[-1].length + step)
-        else:
-            segs.append(Segment(k0, -1, step))
-    return tuple(segs)
+    return tuple(track.segments())
 
 
 # ---------------------------------------------------- steered reverse primitives
@@ -259,7 +305,8 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
                     length: float, step: float, gamma: float, *, world=None, obstacle_margin=0.0,
                     joint_margin: float = 0.0, unit_clearance: float = 0.0,
                     check_every: int = 1, required_clearance=None,
-                    recheck: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[RolloutResult, np.ndarray]:
+                    recheck: Callable[[np.ndarray], np.ndarray] | None = None, sharpness: float | None = None,
+                    curvature0=0.0) -> tuple[RolloutResult, np.ndarray]:
     """Reverse primitives that steer the last trailer at curvatures ``kappa_t`` (P,) (1/m).
 
     One trailer: :class:`TrailerSteering`; two and more:
@@ -275,13 +322,23 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
     Sequential over steps, vectorised over the ``P`` primitives. The
     parameters after ``gamma`` are those of :func:`planner.search.rollout.rollout`.
 
-    Returns the :class:`~planner.search.rollout.RolloutResult` and the tractor curvatures (P, K).
+    With ``sharpness`` (sigma, 1/m^2) the law's command passes a rate
+    limiter, ``|dk| <= sharpness * h`` per step starting from ``curvature0``
+    (float or (P,), 1/m); each step is then a clothoid from the curvature
+    reached to the next, integrated in sub-steps
+    (:func:`planner.chain.reversing.reverse_chain_step`), and the curvatures
+    returned are those at the K + 1 nodes
+    (:func:`planner.chain.reversing.clothoid_pieces` makes the segments).
+
+    Returns the :class:`~planner.search.rollout.RolloutResult` and the tractor
+    curvatures (P, K), or (P, K + 1) at the nodes with ``sharpness``.
     """
     vehicle = model.vehicle
     if vehicle.n_trailers == 0:
         raise ValueError("steered_rollout needs a chain with trailers")
     if vehicle.n_trailers > 1:
-        tractor_n, joints_n, curv_n = reverse_rollout(vehicle, states, kappa_t, length, step, gamma)
+        tractor_n, joints_n, curv_n = reverse_rollout(vehicle, states, kappa_t, length, step, gamma,
+                                                      sharpness=sharpness, curvature0=curvature0)
         return _judged(model, grid, world, vehicle, tractor_n, joints_n, obstacle_margin=obstacle_margin,
                        joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
                        required_clearance=required_clearance, recheck=recheck), curv_n
@@ -292,12 +349,27 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
     lb, lf = float(vehicle.hitch_offsets[0]), float(vehicle.tongues[0])
     tractor = np.empty((P, K + 1, 3))
     joints = np.empty((P, K + 1, 1))
-    curv = np.empty((P, K))
     tractor[:, 0] = states[:, :3]
     theta = states[:, 3].copy()
     joints[:, 0, 0] = theta
     law = TrailerSteering.of(vehicle, gamma)
     theta_ref = law.reference(np.asarray(kappa_t, float))
+    if sharpness is not None:
+        stepper = ReverseStepper(vehicle, P, h)
+        curv = np.empty((P, K + 1))
+        curv[:, 0] = np.broadcast_to(np.asarray(curvature0, float), (P,))
+        x, y, phi = (tractor[:, 0, i].copy() for i in range(3))
+        for k in range(K):
+            k1 = rate_limited(law.curvature(theta, theta_ref), curv[:, k], sharpness, h)
+            curv[:, k + 1] = k1
+            theta = stepper.joints(theta[:, None], curv[:, k], k1)[:, 0]
+            joints[:, k + 1, 0] = theta
+            x, y, phi = stepper.tractor(x, y, phi, curv[:, k], k1)
+            tractor[:, k + 1, 0], tractor[:, k + 1, 1], tractor[:, k + 1, 2] = x, y, phi
+        return _judged(model, grid, world, vehicle, tractor, joints, obstacle_margin=obstacle_margin,
+                       joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
+                       required_clearance=required_clearance, recheck=recheck), curv
+    curv = np.empty((P, K))
     a2 = np.full((P, 2), -1.0)
     b2 = np.empty((P, 2))
     x, y, phi = (tractor[:, 0, i].copy() for i in range(3))
