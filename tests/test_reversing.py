@@ -32,6 +32,7 @@ from planner.chain.reversing import (
     ReverseLine,
     ReverseSteering,
     clothoid_pieces,
+    law_clips,
     reverse_equilibrium,
     reverse_rates,
     reverse_rollout,
@@ -350,3 +351,33 @@ def test_two_carts_reverse_into_a_slot_only_reversing_reaches_and_the_path_rever
     again = _slot_plan()
     assert [(s.curvature, s.direction, s.length) for s in again.path.segments] == \
         [(s.curvature, s.direction, s.length) for s in result.path.segments]
+
+
+# ------------------------------------------------------------------ the reverse limits in the law (item 2)
+
+
+def test_the_law_asks_for_no_joint_angle_near_its_jackknife_angle():
+    """DE-AGT's first joint jack-knifes at ~35°, inside 0.6 of its 80° stop: the law's clip follows the former."""
+    from planner.chain.jackknife import reverse_limits
+
+    vehicle = three_on_axle()
+    gamma = vehicle.tractor.max_curvature
+    law = ReverseSteering.of(vehicle, gamma)
+    limits = reverse_limits(vehicle, gamma).limits
+    assert limits[0] < 0.6 * vehicle.trailers[0].joint_limit  # the case: the stop's share would pass it
+    assert law_clips(vehicle, gamma)[0] == pytest.approx(0.6 * limits[0])  # the weight of its LQR as well
+    assert np.all(np.abs(law.theta_eq) <= 0.6 * limits + 1e-9)
+
+
+def test_steered_primitives_that_pass_a_reverse_limit_fail():
+    from planner.chain.jackknife import reverse_limits
+
+    vehicle = three_on_axle()
+    gamma = vehicle.tractor.max_curvature
+    limits = reverse_limits(vehicle, gamma).limits
+    grid = OccupancyGrid(np.zeros((40, 40), np.int8), 1.0, origin=(-20.0, -20.0, 0.0))
+    # the first joint just past its jack-knife angle (inside its stop): nothing brings it back
+    starts = np.array([[0.0, 0.0, 0.0, limits[0] + 0.02, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    assert limits[0] + 0.02 < vehicle.trailers[0].joint_limit
+    out, _ = steered_rollout(chain_model(vehicle, 1.0), grid, starts, np.zeros(2), 1.0, 0.05, gamma)
+    assert out.ok.tolist() == [False, True]

@@ -26,8 +26,9 @@ Equilibria and gains are tabulated over ``c`` and interpolated (gain
 scheduling), so one call serves a batch of chains. A path follower adds the
 last trailer's lateral and heading error to a line to the state
 (:meth:`ReverseSteering.track_curvature`). The commanded ``c`` is limited to
-equilibria within 0.6 of each joint's limit (at most 40°) and within 0.6 of
-the tractor's lock, so that the feedback keeps authority to recover.
+equilibria within 0.6 of each joint's reverse limit (the jack-knife angle of
+:mod:`planner.chain.jackknife` or the joint's stop, at most 40°) and within
+0.6 of the tractor's lock, so that the feedback keeps authority to recover.
 
 One trailer keeps its own law (:class:`planner.search.dock.TrailerSteering`,
 feedback linearisation of the one joint), which the search's recorded
@@ -47,6 +48,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.chain.jackknife import reverse_limits
 from planner.chain.kinematics import SERIES_MU2, joint_rotations, magnus_steps
 from planner.model.path import Segment
 from planner.model.vehicle import Vehicle
@@ -57,6 +59,7 @@ __all__ = [
     "ReverseSteering",
     "TrackResult",
     "first_joint_step",
+    "law_clips",
     "clothoid_pieces",
     "rate_limited",
     "reverse_chain_step",
@@ -286,8 +289,15 @@ def _with_rate(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return A_aug, B_aug
 
 
-def _clips(vehicle: Vehicle) -> np.ndarray:
-    return np.array([min(_CLIP_FRACTION * float(t.joint_limit), _CLIP_CAP) for t in vehicle.trailers])
+def law_clips(vehicle: Vehicle, gamma: float) -> np.ndarray:
+    """The largest steady joint angles (n,) (rad) the law asks for at tractor curvatures up to ``gamma`` (1/m).
+
+    A share of each joint's reverse limit (:func:`planner.chain.jackknife.reverse_limits`:
+    the jack-knife angle or the joint's stop, whichever is smaller), at most
+    40°: a joint held past the jack-knife angle cannot be brought back, and
+    one held near it leaves the feedback no authority to recover.
+    """
+    return np.minimum(_CLIP_FRACTION * reverse_limits(vehicle, gamma).limits, _CLIP_CAP)
 
 
 @functools.lru_cache(maxsize=64)
@@ -295,7 +305,7 @@ def _law(vehicle: Vehicle, gamma: float, sharpness: float | None = None) -> Reve
     n = vehicle.n_trailers
     if n == 0:
         raise ValueError("a reverse steering law needs a chain with trailers")
-    clips = _clips(vehicle)
+    clips = law_clips(vehicle, gamma)
     hold = _HOLD_SHARE * gamma
 
     def fits(kappa: float) -> bool:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from planner.chain.jackknife import reverse_limits
 from planner.chain.kinematics import simulate
 from planner.chain.reversing import (
     ReverseLine,
@@ -292,7 +293,7 @@ def _chain_dock_shot(vehicle: Vehicle, state: np.ndarray, last_goal: Pose, *, ga
     line = ReverseLine.through(last_goal.x, last_goal.y, travel, max(max_length, step))
     track = reverse_track(vehicle, state, line, gamma=gamma, step=step, max_length=max_length,
                           lookahead=lookahead, stop_unit=stop_unit, law=ReverseSteering.of(vehicle, gamma, sharpness),
-                          sharpness=sharpness, curvature0=curvature0)
+                          limits=reverse_limits(vehicle, gamma).limits, sharpness=sharpness, curvature0=curvature0)
     if not track.reached or not track.curvature.size:
         return None
     return tuple(track.segments())
@@ -339,9 +340,10 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
     if vehicle.n_trailers > 1:
         tractor_n, joints_n, curv_n = reverse_rollout(vehicle, states, kappa_t, length, step, gamma,
                                                       sharpness=sharpness, curvature0=curvature0)
-        return _judged(model, grid, world, vehicle, tractor_n, joints_n, obstacle_margin=obstacle_margin,
-                       joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
-                       required_clearance=required_clearance, recheck=recheck), curv_n
+        judged = _judged(model, grid, world, vehicle, tractor_n, joints_n, obstacle_margin=obstacle_margin,
+                         joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
+                         required_clearance=required_clearance, recheck=recheck)
+        return _within_reverse_limits(judged, joints_n, reverse_limits(vehicle, gamma).limits), curv_n
     states = np.asarray(states, float)
     P = states.shape[0]
     K = max(1, math.ceil(length / step - 1e-9))
@@ -388,6 +390,20 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
     return _judged(model, grid, world, vehicle, tractor, joints, obstacle_margin=obstacle_margin,
                    joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
                    required_clearance=required_clearance, recheck=recheck), curv
+
+
+def _within_reverse_limits(result: RolloutResult, joints: np.ndarray, limits: np.ndarray) -> RolloutResult:
+    """``result`` with the primitives whose joints pass their reverse limits (rad) at a node marked failed there.
+
+    Past its jack-knife angle a joint cannot be brought back
+    (:mod:`planner.chain.jackknife`): a node there is no start for anything.
+    """
+    past = np.any(np.abs(joints) > limits, axis=2)  # (P, K + 1)
+    hit = past.any(axis=1)
+    if not hit.any():
+        return result
+    first = np.where(hit, np.argmax(past, axis=1), joints.shape[1])
+    return replace(result, ok=result.ok & ~hit, fail_node=np.minimum(result.fail_node, first))
 
 
 # -------------------------------------------------------------------- shunt
