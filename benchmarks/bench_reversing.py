@@ -10,7 +10,8 @@ DE-AGT chain into 3 bays) is planned once per seed through
 :func:`planner.plan` with the file's request (``allow_reverse``, its
 clearance), ``goal_unit: last``, the query's start joints and the time limit.
 A run counts as docked when the plan succeeds *and* its path passes the
-whole-chain check again at 1 cm from the recorded start joints. Per query the
+whole-chain check again at 1 cm from the recorded start joints, its goal
+unit ending within the request's goal tolerances on that replay. Per query the
 table gives docked runs of all, the median time of all runs (s, the plan's own
 ``total_time``) and the median of stage 2's expansions, then the totals and
 the machine's load average. Wall-clock figures: run it on a quiet machine, and
@@ -82,16 +83,27 @@ def run_one(job: tuple) -> dict:
     request = request_for(scenario, query, seed, time_limit)
     result = plan(grid, vehicle, request)
     rechecked = False
+    goal_miss = None
     if result.ok and result.path is not None:
         report = verify(vehicle, grid, result.path,
                         VerifyOptions(step=VERIFY_STEP, obstacle_clearance=request.verify.obstacle_clearance,
                                       initial_joint_angles=request.verify.initial_joint_angles))
-        rechecked = report.passed
+        goal_miss = goal_error(report.trajectory, request.goal_unit_index(vehicle), request.goal)
+        tol = request.goal_tolerance
+        rechecked = report.passed and goal_miss[0] <= tol.position and goal_miss[1] <= tol.heading
     stats = result.statistics
     return {"scenario": scenario.name, "query": index, "label": query.label, "seed": seed,
             "status": result.status.value, "docked": bool(result.ok and rechecked), "planned": bool(result.ok),
             "time": stats.total_time, "expansions": stats.expansions, "stage": stats.stage,
-            "reason": result.reason}
+            "reason": result.reason,
+            "goal_miss_m": None if goal_miss is None else goal_miss[0],
+            "goal_miss_deg": None if goal_miss is None else math.degrees(goal_miss[1])}
+
+
+def goal_error(trajectory, unit: int, goal: Pose) -> tuple[float, float]:
+    """How far the goal unit's axle ends from its goal on a replay: distance (m) and |heading error| (rad)."""
+    x, y, yaw = (float(v) for v in trajectory.poses[-1, unit])
+    return math.hypot(x - goal.x, y - goal.y), abs((yaw - goal.yaw + math.pi) % (2.0 * math.pi) - math.pi)
 
 
 def _median(values):

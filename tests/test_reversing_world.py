@@ -95,3 +95,17 @@ def test_benchmark_statistics_every_query_five_seeds(capsys):
     assert bench_reversing.main(["--seeds", "5", "--time-limit", "20"]) == 0
     out = capsys.readouterr().out
     assert out.splitlines()[-2].startswith("all")
+
+
+def test_the_recheck_measures_the_goal_units_miss_on_the_replay():
+    from planner.chain.kinematics import simulate
+    from planner.model.path import Segment, TractorPath
+    from planner.model.vehicle import load_vehicle
+
+    vehicle = load_vehicle("general-2-trailer")
+    traj = simulate(vehicle, TractorPath(Pose(0.0, 0.0, 0.0), (Segment(0.0, 1, 20.0),)), step=0.01)
+    last = traj.poses[-1, -1]
+    # 0.3 m to the side and 4 deg off: a plan that ends so is not docked, whatever its own check said
+    dist, heading = bench_reversing.goal_error(traj, 2, Pose(last[0], last[1] + 0.3, math.radians(4.0)))
+    assert dist == pytest.approx(0.3) and heading == pytest.approx(math.radians(4.0))
+    assert bench_reversing.goal_error(traj, 0, Pose(*traj.poses[-1, 0])) == (0.0, 0.0)
