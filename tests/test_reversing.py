@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 
 from planner.chain.kinematics import simulate, steady_joint_angles
-from planner.chain.reversing import _SUBSTEP as SUBSTEP
 from planner.chain.reversing import (
+    SUBSTEP,
     ReverseLine,
     ReverseSteering,
     clothoid_pieces,
@@ -381,3 +381,21 @@ def test_steered_primitives_that_pass_a_reverse_limit_fail():
     assert limits[0] + 0.02 < vehicle.trailers[0].joint_limit
     out, _ = steered_rollout(chain_model(vehicle, 1.0), grid, starts, np.zeros(2), 1.0, 0.05, gamma)
     assert out.ok.tolist() == [False, True]
+
+
+def test_a_reversing_shot_of_two_trailers_is_judged_on_the_fine_replay():
+    """The search accepts a dock shot by its replay: at the search's step that replay misplaces the chain."""
+    from types import SimpleNamespace
+
+    from planner.search.dock import shot_replay
+
+    vehicle = three_on_axle()
+    dock = Pose(0.0, 0.0, -math.pi / 2)
+    state = _chain_behind(vehicle, (0.5, -15.0), -math.pi / 2 + 0.03, np.array([0.02, -0.02, 0.01]))
+    segs = reverse_dock_shot(vehicle, state, dock, gamma=0.3, step=0.05, max_length=40.0, stop_unit=3)
+    assert segs is not None
+    path = TractorPath(Pose(*state[:3]), segs)
+    fine = simulate(vehicle, path, step=0.001, initial_joint_angles=state[3:])
+    judged = shot_replay(SimpleNamespace(vehicle=vehicle, step=0.05), state, segs)
+    assert np.abs(judged.poses[-1] - fine.poses[-1]).max() <= 1e-3
+    assert np.all(np.diff(judged.s) <= 0.05 + SUBSTEP + 1e-9) and len(judged.s) <= path.length / 0.05 + 3

@@ -56,6 +56,7 @@ from planner.model.vehicle import Vehicle
 __all__ = [
     "ReverseLine",
     "ReverseStepper",
+    "SUBSTEP",
     "ReverseSteering",
     "TrackResult",
     "first_joint_step",
@@ -407,7 +408,7 @@ def scalar_first_joint_step(theta: float, k0: float, h: float, lb: float, lf: fl
 # Magnus step: that step is exact only for constant coefficients, and the coefficients of joint i > 1
 # (unit i-1's motion) change within a search step; in reverse the error grows like exp(s / L_f),
 # so the search's chain must be integrated as finely as verification's converged replay.
-_SUBSTEP = 0.0025
+SUBSTEP = 0.0025
 
 
 def reverse_chain_step(vehicle: Vehicle, theta: np.ndarray, k_start: np.ndarray, k_end: np.ndarray, h: float,
@@ -448,7 +449,7 @@ class ReverseStepper:
     exact step of :func:`first_joint_step`. Otherwise (a second trailer, whose
     towing unit's motion changes over the step, or a clothoid step) the
     step is integrated by :func:`reverse_chain_step` in sub-steps of at most
-    :data:`_SUBSTEP`, so that the chain ends where
+    :data:`SUBSTEP`, so that the chain ends where
     :func:`planner.chain.kinematics.simulate` at a fine step puts it.
     """
 
@@ -457,7 +458,7 @@ class ReverseStepper:
         self.lbs = [float(v) for v in vehicle.hitch_offsets]
         self.lfs = [float(v) for v in vehicle.tongues]
         self.h = float(h)
-        self.substeps = max(1, math.ceil(self.h / _SUBSTEP - 1e-9))
+        self.substeps = max(1, math.ceil(self.h / SUBSTEP - 1e-9))
         self.a2 = np.full((P, 2), -1.0)
         self.b2 = np.empty((P, 2))
 

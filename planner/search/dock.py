@@ -18,8 +18,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from planner.chain.jackknife import reverse_limits
-from planner.chain.kinematics import simulate
+from planner.chain.kinematics import ChainTrajectory, simulate
 from planner.chain.reversing import (
+    SUBSTEP,
     ReverseLine,
     ReverseSteering,
     ReverseStepper,
@@ -42,6 +43,7 @@ __all__ = [
     "max_trailer_curvature",
     "reverse_dock_shot",
     "setup_poses",
+    "shot_replay",
     "shunt",
     "steered_rollout",
     "straight_chain_tractor_pose",
@@ -131,6 +133,16 @@ class TrailerSteering:
                                                                                       1.0)
         return np.clip(k0, -self.gamma, self.gamma)
 
+    def scalar_reference(self, kappa_t: float) -> float:
+        """:meth:`reference` for one float, in ``math``: the dock shot's loop calls it every step."""
+        return min(max(math.atan(kappa_t * self.lf), -self.clip), self.clip)
+
+    def scalar_curvature(self, theta: float, theta_ref: float) -> float:
+        """:meth:`curvature` for one float, in ``math``, with the same operations in the same order."""
+        denom = 1.0 + self.lb * math.cos(theta) / self.lf
+        k0 = (-self.gain * (theta - theta_ref) - math.sin(theta) / self.lf) / (denom if abs(denom) > 1e-9 else 1.0)
+        return min(max(k0, -self.gamma), self.gamma)
+
 
 def _default_clip(vehicle: Vehicle) -> float:
     return min(0.6 * float(vehicle.trailers[0].joint_limit), math.radians(40.0))
@@ -219,7 +231,7 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
     # where the stopping unit's axle is on the line when the chain is straight at the goal
     ahead = lb + lf if stop_unit == 0 else 0.0
     sx, sy = gx - ahead * ux, gy - ahead * uy
-    segs: list[Segment] = []
+    pieces: list[list[float]] = []  # [curvature, length]: Segments once, at the end (each one validates itself)
     h = float(step)
     for _ in range(int(max_length / h) + 1):
         phi1 = phi + theta
@@ -227,12 +239,12 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
         px, py = hx - lf * math.cos(phi1), hy - lf * math.sin(phi1)
         qx, qy = (x, y) if stop_unit == 0 else (px, py)
         if (sx - qx) * ux + (sy - qy) * uy <= 0.5 * h:
-            return tuple(segs) if segs else None
+            return tuple(Segment(k, -1, length) for k, length in pieces) if pieces else None
         # the trailer as a car driven backwards along the line: e' = sin(psi), psi' = kappa_t
         e = ux * (py - gy) - uy * (px - gx)
         psi = (phi1 + math.pi - math.atan2(uy, ux) + math.pi) % (2.0 * math.pi) - math.pi
         kappa_t = -(omega * omega * e + 2.0 * omega * math.sin(psi))
-        k0 = float(law.curvature(theta, law.reference(kappa_t)))
+        k0 = law.scalar_curvature(theta, law.scalar_reference(kappa_t))
         theta = scalar_first_joint_step(theta, k0, h, lb, lf)
         if abs(theta) > limit:
             return None
@@ -242,10 +254,10 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
         x += chord * math.cos(phi + half)
         y += chord * math.sin(phi + half)
         phi += dth
-        if segs and segs[-1].curvature == k0:
-            segs[-1] = Segment(k0, -1, segs[-1].length + h)
+        if pieces and pieces[-1][0] == k0:
+            pieces[-1][1] += h
         else:
-            segs.append(Segment(k0, -1, h))
+            pieces.append([k0, h])
     return None
 
 
@@ -406,6 +418,27 @@ def _within_reverse_limits(result: RolloutResult, joints: np.ndarray, limits: np
     return replace(result, ok=result.ok & ~hit, fail_node=np.minimum(result.fail_node, first))
 
 
+def shot_replay(q: _Query, state: np.ndarray, segs) -> ChainTrajectory:
+    """The chain along a shot's ``segs`` from ``state`` (x, y, phi_0, joints), at nodes about ``q.step`` apart.
+
+    Reversing two trailers and more, each trailer amplifies an error by about
+    ``exp(s / L_f)``, and ``simulate`` at the search's step places the
+    chain behind the first trailer off where the shot's own integration (and
+    verification's converged replay) puts it; such a shot is replayed at
+    :data:`planner.chain.reversing.SUBSTEP` and thinned to the search's node
+    spacing for its checks. Other chains and forward shots replay at ``q.step``.
+    """
+    vehicle = q.vehicle
+    path = TractorPath(Pose(float(state[0]), float(state[1]), float(state[2])), tuple(segs))
+    if vehicle.n_trailers < 2 or all(sg.direction > 0 for sg in path.segments):
+        return simulate(vehicle, path, step=q.step, initial_joint_angles=state[3:])
+    fine = simulate(vehicle, path, step=min(q.step, SUBSTEP), initial_joint_angles=state[3:])
+    keep = np.unique(np.concatenate([np.searchsorted(fine.s, np.arange(0.0, fine.s[-1], q.step)),
+                                     [len(fine.s) - 1]]))
+    return ChainTrajectory(fine.s[keep], fine.poses[keep], fine.joint_angles[keep], fine.hitches[keep],
+                           fine.curvature[keep], fine.direction[keep], fine.speed_ratio[keep])
+
+
 # -------------------------------------------------------------------- shunt
 
 
@@ -442,8 +475,8 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
                                  gamma=q.gamma, step=step, max_length=2.0 * (d + 1.0) * length, stop_unit=0)
         if back is None:
             continue
-        traj = simulate(vehicle, TractorPath(here, tuple(forward) + back), step=step,
-                        initial_joint_angles=traj_docked.joint_angles[-1])
+        traj = shot_replay(q, np.concatenate([[here.x, here.y, here.yaw], traj_docked.joint_angles[-1]]),
+                           tuple(forward) + back)
         if not _tractor_at_goal(q, traj):
             continue
         clear, ex = _drives_clear(q, traj)

@@ -26,6 +26,7 @@ from .dock import (
     max_trailer_curvature,
     reverse_dock_shot,
     setup_poses,
+    shot_replay,
     steered_rollout,
     straight_chain_tractor_pose,
 )
@@ -233,8 +234,7 @@ class Pass:
     def accept(self, st: np.ndarray, segs) -> bool:
         """Whether a shot's ``segs`` from chain state ``st`` end at the goal and drive clear."""
         q = self.q
-        traj = simulate(q.vehicle, TractorPath(Pose(float(st[0]), float(st[1]), float(st[2])), segs), step=q.step,
-                        initial_joint_angles=st[3:])
+        traj = shot_replay(q, st, segs)
         if not self.at_goal(traj.poses[-1:, self.gu], traj.joint_angles[-1:])[0]:
             return False
         clear, ex = _drives_clear(q, traj)
