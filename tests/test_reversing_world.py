@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,3 +110,33 @@ def test_the_recheck_measures_the_goal_units_miss_on_the_replay():
     dist, heading = bench_reversing.goal_error(traj, 2, Pose(last[0], last[1] + 0.3, math.radians(4.0)))
     assert dist == pytest.approx(0.3) and heading == pytest.approx(math.radians(4.0))
     assert bench_reversing.goal_error(traj, 0, Pose(*traj.poses[-1, 0])) == (0.0, 0.0)
+
+
+_TWO_PROCESS_SCRIPT = """
+import json, sys
+from benchmarks import bench_reversing
+from planner import load_any, load_vehicle, plan
+from planner.io.pathio import path_to_dict
+s = {s.name: s for s in bench_reversing.load_world()}["docking-hall-agv-2-carts"]
+request = bench_reversing.request_for(s, s.queries[1], seed=0, time_limit=300.0, max_iterations=300, max_attempts=1,
+                                      max_expansions=3000)
+result = plan(load_any(s.map), load_vehicle(s.vehicle), request)
+json.dump({"status": result.status.value, "segments": path_to_dict(result.path)["segments"]}, sys.stdout)
+"""
+
+
+def test_a_two_trailer_dock_gives_the_same_path_in_two_processes():
+    """Issue 22's acceptance: the same query, planned in two fresh interpreters, gives the same segments."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root), PYTHONHASHSEED="random")
+    outs = [subprocess.run([sys.executable, "-c", _TWO_PROCESS_SCRIPT], cwd=root, env=env, capture_output=True,
+                           text=True, check=True, timeout=600).stdout for _ in range(2)]
+    first, second = (json.loads(o) for o in outs)
+    assert first["status"] == "success" and first["segments"]
+    assert any(sg["direction"] < 0 for sg in first["segments"])
+    assert first == second
