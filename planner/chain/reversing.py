@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.chain.jackknife import reverse_limits
-from planner.chain.kinematics import SERIES_MU2, joint_rotations, magnus_steps
+from planner.chain.kinematics import SERIES_MU2, _hillis_steele, magnus_steps
 from planner.model.path import Segment
 from planner.model.vehicle import Vehicle
 
@@ -420,26 +420,64 @@ def reverse_chain_step(vehicle: Vehicle, theta: np.ndarray, k_start: np.ndarray,
     into ``substeps`` equal pieces and every joint is propagated over them
     with :func:`planner.chain.kinematics.magnus_steps` from unit i-1's
     motion at the sub-nodes, as :func:`planner.chain.kinematics.simulate`
-    does at its nodes; the products over the pieces are formed by
-    :func:`planner.chain.kinematics.joint_rotations`.
+    does at its nodes, the products over the pieces formed by a prefix
+    scan. Along an arc the first joint's coefficients are constant and its
+    propagator to every sub-node is the closed-form exponential instead
+    (the same map, fewer operations).
     """
     P, n = theta.shape
-    t = np.linspace(0.0, 1.0, substeps + 1)
+    t = _fractions(substeps)
+    hs = h / substeps
+    arc = k_end is k_start or bool(np.array_equal(k_start, k_end))
     a = np.full((P, substeps + 1), -1.0)
     b = -(k_start[:, None] + (k_end - k_start)[:, None] * t)  # dphi_0/ds = direction * curvature
-    hs = h / substeps
     out = np.empty_like(theta)
+    zeta = np.empty((P, substeps + 1), dtype=complex)
     for i, (lb, lf) in enumerate(zip(vehicle.hitch_offsets, vehicle.tongues)):
-        p, q, root = magnus_steps(a, b, hs, float(lb), float(lf))
-        zeta = np.empty((P, substeps + 1), dtype=complex)
+        lb, lf = float(lb), float(lf)
         zeta[:, 0] = np.exp(1j * theta[:, i])
-        zeta[:, 1:] = joint_rotations(p, q, root, zeta[:, 0])
+        if i == 0 and arc:
+            p, q = _constant_propagators(k_start, lb, lf, h * t[1:])
+        else:
+            p, q, _ = magnus_steps(a, b, hs, lb, lf)
+            _hillis_steele(p, q, normalise=False)  # one step's growth is small: no blocks needed
+        z0 = zeta[:, :1]
+        z = (p * z0 + q) / (np.conj(q) * z0 + np.conj(p))
+        zeta[:, 1:] = z / np.abs(z)
         out[:, i] = np.angle(zeta[:, -1])
         if i + 1 < n:
             cos_t, sin_t = zeta.real, zeta.imag
             # Martínez et al. (2008) eqs. (2) and (3, as the absolute yaw rate), per unit of tractor arc length
             a, b = a * cos_t - lb * b * sin_t, -(a * sin_t + lb * b * cos_t) / lf
     return out
+
+
+@functools.lru_cache(maxsize=16)
+def _fractions(substeps: int) -> np.ndarray:
+    return np.linspace(0.0, 1.0, substeps + 1)
+
+
+def _constant_propagators(k0: np.ndarray, lb: float, lf: float, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(p, q)`` (P, M) of the first joint over reverse arc lengths ``s`` (M,) at constant curvatures ``k0`` (P,).
+
+    For a = -1, b = -k0 constant the Riccati system's matrix is constant and
+    its exponential over ``s`` is :func:`planner.chain.kinematics.magnus_steps`'s
+    closed form with ``alpha s`` and ``beta s``.
+    """
+    alpha = ((-1.0 + 1j * lb * k0) / (2.0 * lf))[:, None] * s
+    beta = (0.5 * k0)[:, None] * s
+    mu2 = alpha.real ** 2 + alpha.imag ** 2 - beta * beta
+    if float(np.max(np.abs(mu2))) <= SERIES_MU2:
+        cos_like = 1.0 + mu2 * (1 / 2 + mu2 * (1 / 24 + mu2 * (1 / 720 + mu2 * (1 / 40320))))
+        sin_over = 1.0 + mu2 * (1 / 6 + mu2 * (1 / 120 + mu2 * (1 / 5040 + mu2 * (1 / 362880))))
+    else:
+        root = np.sqrt(np.abs(mu2))
+        small = root < 1e-6
+        safe = np.where(small, 1.0, root)
+        hyperbolic = mu2 >= 0
+        cos_like = np.where(hyperbolic, np.cosh(root), np.cos(root))
+        sin_over = np.where(small, 1.0 + mu2 / 6.0, np.where(hyperbolic, np.sinh(root), np.sin(root)) / safe)
+    return cos_like + 1j * (beta * sin_over), alpha * sin_over
 
 
 class ReverseStepper:
