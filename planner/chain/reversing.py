@@ -32,8 +32,17 @@ equilibria within 0.6 of each joint's reverse limit (the jack-knife angle of
 
 One trailer keeps its own law (:class:`planner.search.dock.TrailerSteering`,
 feedback linearisation of the one joint), which the search's recorded
-one-trailer paths were made with; this law covers ``n = 1`` as well, and
-replacing that one with it is a separate, measured change.
+one-trailer paths were made with; this law covers ``n = 1`` as well, but in
+the search's place of that one it docked the semitrailer yard of the
+one-trailer benchmark worse (issue 22's closing note), so the swap is not made.
+
+Integration: behind the first trailer the chain's coefficients change within
+a step, and a reversing chain amplifies an error by about ``exp(s / L_f)``,
+so every step of two trailers and more (and every clothoid step) is
+integrated in sub-steps of :data:`SUBSTEP` (:func:`reverse_chain_step`), as
+finely as verification's converged replay. Under a steering-rate limit
+(``sharpness``) the law's input is the curvature's rate
+(:meth:`ReverseSteering.curvature_rate`) and each step a clothoid.
 
 Conventions: SI and radians; joint angles ``theta_i = phi_i - phi_(i-1)``,
 counter-clockwise positive, as :func:`planner.chain.kinematics.simulate`.

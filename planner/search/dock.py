@@ -5,8 +5,8 @@ chain's tractor square to its bay.
 A passive trailer is unstable in reverse, so everything here that reverses a chain steers its last
 trailer and lets the tractor's curvature follow: a one-trailer chain by :class:`TrailerSteering`,
 a chain of two trailers and more by :class:`planner.chain.reversing.ReverseSteering` (the LQR about
-the chain's reverse equilibria, which covers one trailer too; the one-trailer law stays until that
-swap is measured, as the recorded one-trailer paths were made with it).
+the chain's reverse equilibria, which covers one trailer too; the one-trailer law stays: with the
+LQR in its place the one-trailer docking benchmark lost its semitrailer yard, issue 22's closing note).
 """
 
 from __future__ import annotations
@@ -328,11 +328,15 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
 
     Each of the ``K = ceil(length / step)`` steps drives the tractor at the
     constant curvature the feedback law gives at the step's start, so the
-    primitive is K constant-curvature segments; the joint angle over a step
-    is the exact solution for constant coefficients (the Magnus step of
-    :func:`planner.chain.kinematics.magnus_steps` with a = -1, b = -gamma_0), so
-    :func:`planner.chain.kinematics.simulate` replays the segments to rounding.
-    Sequential over steps, vectorised over the ``P`` primitives. The
+    primitive is K constant-curvature segments. For one trailer the joint
+    angle over a step is the exact solution for constant coefficients (the
+    Magnus step of :func:`planner.chain.kinematics.magnus_steps` with a = -1,
+    b = -gamma_0), so :func:`planner.chain.kinematics.simulate` replays the
+    segments to rounding; behind a second trailer the coefficients vary over
+    the step and it is integrated in sub-steps of
+    :data:`planner.chain.reversing.SUBSTEP`, where ``simulate`` at that node
+    spacing agrees to rounding (and a coarser replay does not, by the
+    reverse chain's amplification). Sequential over steps, vectorised over the ``P`` primitives. The
     parameters after ``gamma`` are those of :func:`planner.search.rollout.rollout`.
 
     With ``sharpness`` (sigma, 1/m^2) the law's command passes a rate
