@@ -10,8 +10,9 @@ DE-AGT chain into 3 bays) is planned once per seed through
 :func:`planner.plan` with the file's request (``allow_reverse``, its
 clearance), ``goal_unit: last``, the query's start joints and the time limit.
 A run counts as docked when the plan succeeds *and* its path passes the
-whole-chain check again at 1 cm from the recorded start joints, its goal
-unit ending within the request's goal tolerances on that replay. Per query the
+whole-chain check again at 1 cm from the recorded start joints (finer where
+the 1 cm replay of a long reverse has not converged: :func:`recheck`), its
+goal unit ending within the request's goal tolerances on that replay. Per query the
 table gives docked runs of all, the median time of all runs (s, the plan's own
 ``total_time``) and the median of stage 2's expansions, then the totals and
 the machine's load average. Wall-clock figures: run it on a quiet machine, and
@@ -29,6 +30,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from planner import PlanRequest, Pose, load_any, load_vehicle, plan
@@ -37,6 +39,8 @@ from planner.check.verification import VerifyOptions, verify
 
 WORLD_DIR = Path(__file__).resolve().parent.parent / "maps" / "reversing"
 VERIFY_STEP = 0.01
+FINEST_STEP = 0.0025  # m: the re-check's finest replay
+CONVERGED = 0.005  # m: two replays this close at every node have converged
 
 
 def scenario_paths(folder: Path = WORLD_DIR) -> list[Path]:
@@ -84,10 +88,9 @@ def run_one(job: tuple) -> dict:
     result = plan(grid, vehicle, request)
     rechecked = False
     goal_miss = None
+    recheck_step = None
     if result.ok and result.path is not None:
-        report = verify(vehicle, grid, result.path,
-                        VerifyOptions(step=VERIFY_STEP, obstacle_clearance=request.verify.obstacle_clearance,
-                                      initial_joint_angles=request.verify.initial_joint_angles))
+        report, recheck_step = recheck(vehicle, grid, result.path, request)
         goal_miss = goal_error(report.trajectory, request.goal_unit_index(vehicle), request.goal)
         tol = request.goal_tolerance
         rechecked = report.passed and goal_miss[0] <= tol.position and goal_miss[1] <= tol.heading
@@ -96,8 +99,35 @@ def run_one(job: tuple) -> dict:
             "status": result.status.value, "docked": bool(result.ok and rechecked), "planned": bool(result.ok),
             "time": stats.total_time, "expansions": stats.expansions, "stage": stats.stage,
             "reason": result.reason,
-            "goal_miss_m": None if goal_miss is None else goal_miss[0],
+            "recheck_step": recheck_step, "goal_miss_m": None if goal_miss is None else goal_miss[0],
             "goal_miss_deg": None if goal_miss is None else math.degrees(goal_miss[1])}
+
+
+def recheck(vehicle, grid, path, request, step: float = VERIFY_STEP):
+    """The whole-chain check of ``path`` at ``step`` (1 cm), or finer where that replay has not converged.
+
+    A long reverse behind short tongues amplifies the replay's own
+    integration error (about ``exp(s / L_f)``): at 1 cm it can put the last
+    trailer a decimetre from where finer replays agree it ends. The step is
+    halved (to at most :data:`FINEST_STEP`) until two replays agree within
+    :data:`CONVERGED` m at every node, as :func:`planner.check.verification.verify`
+    does from its default step; the finer replay is the one checked.
+    Returns the report and its step (m).
+    """
+    def at(h):
+        return verify(vehicle, grid, path, VerifyOptions(step=h, obstacle_clearance=request.verify.obstacle_clearance,
+                                                         initial_joint_angles=request.verify.initial_joint_angles))
+
+    report = at(step)
+    while step / 2.0 >= FINEST_STEP:
+        finer = at(step / 2.0)
+        a, b = report.trajectory, finer.trajectory
+        moved = max(float(np.max(np.abs(np.interp(a.s, b.s, b.poses[:, u, c]) - a.poses[:, u, c])))
+                    for u in range(a.poses.shape[1]) for c in (0, 1))
+        report, step = finer, step / 2.0
+        if moved <= CONVERGED:
+            break
+    return report, step
 
 
 def goal_error(trajectory, unit: int, goal: Pose) -> tuple[float, float]:

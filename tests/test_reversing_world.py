@@ -140,3 +140,34 @@ def test_a_two_trailer_dock_gives_the_same_path_in_two_processes():
     assert first["status"] == "success" and first["segments"]
     assert any(sg["direction"] < 0 for sg in first["segments"])
     assert first == second
+
+
+def test_the_recheck_refines_a_one_cm_replay_that_has_not_converged():
+    """A 25 m reverse of DE-AGT's three 2 m trailers: at 1 cm the replay ends 0.3 m off the converged one."""
+    from planner import PlanRequest
+    from planner.chain.kinematics import simulate
+    from planner.model.grid import OccupancyGrid
+    from planner.model.path import TractorPath
+    from planner.model.vehicle import load_vehicle
+    from planner.search.dock import reverse_dock_shot
+
+    vehicle = load_vehicle("de-agt-3-trailer")
+    joints = np.array([0.02, 0.0, -0.02])
+    yaws = -math.pi / 2 + 0.02 - np.concatenate([[0.0], np.cumsum(joints[::-1])])[::-1]  # units 0..3
+    x, y = 1.0, -25.0
+    for i in range(2, -1, -1):  # from the last axle forward along the tongues (hitches on the axles)
+        x, y = x + 2.0 * math.cos(yaws[i + 1]), y + 2.0 * math.sin(yaws[i + 1])
+    state = np.concatenate([[x, y, yaws[0]], joints])
+    segs = reverse_dock_shot(vehicle, state, Pose(0.0, 0.0, -math.pi / 2), gamma=0.285, step=0.05, max_length=100.0,
+                             stop_unit=3)
+    assert segs is not None
+    path = TractorPath(Pose(*state[:3]), segs)
+    fine = simulate(vehicle, path, step=0.001, initial_joint_angles=joints).poses[-1, -1]
+    coarse = simulate(vehicle, path, step=0.01, initial_joint_angles=joints).poses[-1, -1]
+    assert math.dist(coarse[:2], fine[:2]) > 0.1  # the case: 1 cm is not enough here
+    grid = OccupancyGrid(np.zeros((400, 400), np.int8), 0.25, origin=(-50.0, -50.0, 0.0))
+    request = PlanRequest.from_flat(start=Pose(*state[:3]), goal=Pose(0.0, 0.0, -math.pi / 2),
+                                    initial_joint_angles=tuple(joints))
+    report, step = bench_reversing.recheck(vehicle, grid, path, request)
+    assert step < 0.01
+    assert math.dist(report.trajectory.poses[-1, -1, :2], fine[:2]) < 0.05
