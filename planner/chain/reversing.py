@@ -59,6 +59,7 @@ import numpy as np
 
 from planner.chain.jackknife import reverse_limits
 from planner.chain.kinematics import SERIES_MU2, _hillis_steele, magnus_steps
+from planner.errors import VehicleError
 from planner.model.path import Segment
 from planner.model.vehicle import Vehicle
 
@@ -82,6 +83,7 @@ __all__ = [
 _CLIP_FRACTION = 0.6  # of a joint's limit: the largest steady joint angle the law asks for
 _CLIP_CAP = math.radians(40.0)  # and never more than this
 _HOLD_SHARE = 0.6  # of the tractor's lock: the largest steady tractor curvature the law asks for
+_WEIGHT_FLOOR = math.radians(1.0)  # smallest Bryson weight of a state (rad or m) in the law's LQR
 _TABLE_POINTS = 41  # equilibria (and gains) tabulated over the commanded curvature
 _LATERAL_SCALE = 0.15  # of max(L_nf, 3 m): the last trailer's lateral error weighed like a joint at its clip
 
@@ -148,12 +150,20 @@ def _jacobians(fun, x0: np.ndarray, u0: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _lqr(A: np.ndarray, B: np.ndarray, weights: np.ndarray, gamma: float) -> np.ndarray:
-    """The LQR gain of ``dx/ds = A x + B u``, Bryson's weights: ``1 / weights^2`` on x, ``1 / gamma^2`` on u."""
+    """The LQR gain of ``dx/ds = A x + B u``, Bryson's weights: ``1 / weights^2`` on x, ``1 / gamma^2`` on u.
+
+    Weights are floored at :data:`_WEIGHT_FLOOR`: a joint whose reverse limit
+    is a fraction of a degree would otherwise make the Riccati equation too
+    ill-conditioned to solve. Raises ``ValueError`` where it still cannot be solved.
+    """
     from scipy.linalg import solve_continuous_are
 
-    Q = np.diag(1.0 / np.asarray(weights, float) ** 2)
+    Q = np.diag(1.0 / np.maximum(np.asarray(weights, float), _WEIGHT_FLOOR) ** 2)
     R = np.array([[1.0 / gamma ** 2]])
-    P = solve_continuous_are(A, B, Q, R)
+    try:
+        P = solve_continuous_are(A, B, Q, R)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ValueError(f"no reverse steering gain: {exc}") from exc
     return (np.linalg.solve(R, B.T @ P))[0]
 
 
@@ -205,7 +215,12 @@ class ReverseSteering:
     def of(cls, vehicle: Vehicle, gamma: float, sharpness: float | None = None) -> ReverseSteering:
         """The law for ``vehicle`` at tractor curvatures up to ``gamma`` (1/m), cached per vehicle and ``gamma``;
         with ``sharpness`` (1/m^2) its rate gains as well."""
-        return _law(vehicle, float(gamma), None if sharpness is None else float(sharpness))
+        try:
+            return _law(vehicle, float(gamma), None if sharpness is None else float(sharpness))
+        except ValueError as exc:
+            if isinstance(exc, VehicleError):
+                raise
+            raise VehicleError("vehicle", vehicle.name, f"has no reverse steering law: {exc}") from exc
 
     @property
     def n(self) -> int:
