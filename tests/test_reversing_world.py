@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -95,3 +96,78 @@ def test_benchmark_statistics_every_query_five_seeds(capsys):
     assert bench_reversing.main(["--seeds", "5", "--time-limit", "20"]) == 0
     out = capsys.readouterr().out
     assert out.splitlines()[-2].startswith("all")
+
+
+def test_the_recheck_measures_the_goal_units_miss_on_the_replay():
+    from planner.chain.kinematics import simulate
+    from planner.model.path import Segment, TractorPath
+    from planner.model.vehicle import load_vehicle
+
+    vehicle = load_vehicle("general-2-trailer")
+    traj = simulate(vehicle, TractorPath(Pose(0.0, 0.0, 0.0), (Segment(0.0, 1, 20.0),)), step=0.01)
+    last = traj.poses[-1, -1]
+    # 0.3 m to the side and 4 deg off: a plan that ends so is not docked, whatever its own check said
+    dist, heading = bench_reversing.goal_error(traj, 2, Pose(last[0], last[1] + 0.3, math.radians(4.0)))
+    assert dist == pytest.approx(0.3) and heading == pytest.approx(math.radians(4.0))
+    assert bench_reversing.goal_error(traj, 0, Pose(*traj.poses[-1, 0])) == (0.0, 0.0)
+
+
+_TWO_PROCESS_SCRIPT = """
+import json, sys
+from benchmarks import bench_reversing
+from planner import load_any, load_vehicle, plan
+from planner.io.pathio import path_to_dict
+s = {s.name: s for s in bench_reversing.load_world()}["docking-hall-agv-2-carts"]
+request = bench_reversing.request_for(s, s.queries[1], seed=0, time_limit=300.0, max_iterations=300, max_attempts=1,
+                                      max_expansions=3000)
+result = plan(load_any(s.map), load_vehicle(s.vehicle), request)
+json.dump({"status": result.status.value, "segments": path_to_dict(result.path)["segments"]}, sys.stdout)
+"""
+
+
+def test_a_two_trailer_dock_gives_the_same_path_in_two_processes():
+    """Issue 22's acceptance: the same query, planned in two fresh interpreters, gives the same segments."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root), PYTHONHASHSEED="random")
+    outs = [subprocess.run([sys.executable, "-c", _TWO_PROCESS_SCRIPT], cwd=root, env=env, capture_output=True,
+                           text=True, check=True, timeout=600).stdout for _ in range(2)]
+    first, second = (json.loads(o) for o in outs)
+    assert first["status"] == "success" and first["segments"]
+    assert any(sg["direction"] < 0 for sg in first["segments"])
+    assert first == second
+
+
+def test_the_recheck_refines_a_one_cm_replay_that_has_not_converged():
+    """A 25 m reverse of DE-AGT's three 2 m trailers: at 1 cm the replay ends 0.3 m off the converged one."""
+    from planner import PlanRequest
+    from planner.chain.kinematics import simulate
+    from planner.model.grid import OccupancyGrid
+    from planner.model.path import TractorPath
+    from planner.model.vehicle import load_vehicle
+    from planner.search.dock import reverse_dock_shot
+
+    vehicle = load_vehicle("de-agt-3-trailer")
+    joints = np.array([0.02, 0.0, -0.02])
+    yaws = -math.pi / 2 + 0.02 - np.concatenate([[0.0], np.cumsum(joints[::-1])])[::-1]  # units 0..3
+    x, y = 1.0, -25.0
+    for i in range(2, -1, -1):  # from the last axle forward along the tongues (hitches on the axles)
+        x, y = x + 2.0 * math.cos(yaws[i + 1]), y + 2.0 * math.sin(yaws[i + 1])
+    state = np.concatenate([[x, y, yaws[0]], joints])
+    segs = reverse_dock_shot(vehicle, state, Pose(0.0, 0.0, -math.pi / 2), gamma=0.285, step=0.05, max_length=100.0,
+                             stop_unit=3)
+    assert segs is not None
+    path = TractorPath(Pose(*state[:3]), segs)
+    fine = simulate(vehicle, path, step=0.001, initial_joint_angles=joints).poses[-1, -1]
+    coarse = simulate(vehicle, path, step=0.01, initial_joint_angles=joints).poses[-1, -1]
+    assert math.dist(coarse[:2], fine[:2]) > 0.1  # the case: 1 cm is not enough here
+    grid = OccupancyGrid(np.zeros((400, 400), np.int8), 0.25, origin=(-50.0, -50.0, 0.0))
+    request = PlanRequest.from_flat(start=Pose(*state[:3]), goal=Pose(0.0, 0.0, -math.pi / 2),
+                                    initial_joint_angles=tuple(joints))
+    report, step = bench_reversing.recheck(vehicle, grid, path, request)
+    assert step < 0.01
+    assert math.dist(report.trajectory.poses[-1, -1, :2], fine[:2]) < 0.05
