@@ -18,7 +18,7 @@ from planner.check.verification import VerifyOptions, verify
 from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath
 from planner.model.vehicle import Body, Tractor, Trailer, Vehicle
-from planner.search.heuristics import pose_lattice, tractor_reachability
+from planner.search.heuristics import ReachabilitySearch, pose_lattice, tractor_reachability
 from planner.search.options import GoalSpec, SearchOptions, SearchStatus
 from planner.search.passes import ChainSearch, prune_lattice, search_chain
 
@@ -58,6 +58,35 @@ def test_a_goal_facing_out_of_a_dead_end_is_unreachable_once_the_prune_starts():
     assert 40 <= pruned.expansions < 60  # the batch that crossed the count, no more
     unpruned = _search(grid, vehicle, start, goal, expansions=600)
     assert unpruned.status is SearchStatus.EXPANSION_LIMIT  # still searching the hall, ten times as long
+
+
+def test_the_probe_answers_a_dead_end_long_before_the_prune_would_start():
+    """With the default options the search back from a goal facing out of a dead end ends within the probe's
+    budget, so the search stops once it has made ``prune_probe_after`` expansions, not ``prune_after``."""
+    grid, vehicle = dead_end(), cart()
+    options = SearchOptions(max_expansions=1000)
+    answer = search_chain(grid, vehicle, Pose(4.0, 4.0, 0.0), None, GoalSpec(0, Pose(13.0, 4.0, math.pi), 0.15,
+                          math.radians(3.0)), gamma=1.0, allow_reverse=False, step=STEP, options=options,
+                          shot_radius=1.0)
+    assert options.prune_after > 1000 and options.prune_probe_after < 1000
+    assert answer.status is SearchStatus.UNREACHABLE, answer.reason
+    assert options.prune_probe_after <= answer.expansions < options.prune_probe_after + 20
+
+
+def test_a_search_back_too_large_for_the_probe_goes_on_where_it_stopped():
+    """The probe's budget decides by count: a goal facing into the hall is not settled within a small budget,
+    the search back then finishes as one run does, and a budget the search ended beyond still says "not yet"."""
+    grid = dead_end()
+    lattice = pose_lattice(grid, cart().bodies[0], radius=1.0, slack=0.03, cell=0.25, bins=16)
+    goal = Pose(6.0, 4.0, 0.0)
+    whole = tractor_reachability(lattice, goal, 0.15, math.radians(3.0))
+    back = ReachabilitySearch(lattice, goal, 0.15, math.radians(3.0))
+    assert back.advance(200) is None and 200 <= back.work and not back.done
+    assert back.advance(200) is None  # the same budget again: nothing more
+    rest = back.advance(None)
+    assert rest is not None and back.done and np.array_equal(rest.may_reach, whole.may_reach)
+    assert back.advance(200) is None  # it ended beyond 200: a probe of 200 would not have had it
+    assert back.advance(back.work + 1) is rest
 
 
 def test_the_same_goal_facing_in_is_found_with_the_prune_on():
@@ -150,6 +179,10 @@ def _check_nothing_reachable_is_pruned(case):
         assert reach(tractor).all()  # every pose of the path reaches the goal: none may be ruled out
         pruned = _search(grid, vehicle, start, goal, reverse=reverse, prune_after=0, expansions=800)
         assert pruned.status is SearchStatus.FOUND, pruned.reason
+        # the probe's prune, started early by a budget the search back may or may not end within, as well
+        probed = _search(grid, vehicle, start, goal, reverse=reverse, prune_after=800, prune_probe_after=5,
+                         prune_probe=4000, expansions=800)
+        assert probed.status is SearchStatus.FOUND, probed.reason
     elif not reach(np.array([[start.x, start.y, start.yaw]]))[0]:
         pruned = _search(grid, vehicle, start, goal, reverse=reverse, prune_after=0, expansions=400)
         assert pruned.status is SearchStatus.UNREACHABLE and pruned.expansions == 0
@@ -168,7 +201,7 @@ def test_no_pose_of_a_found_path_is_pruned_on_many_maps(case):
     _check_nothing_reachable_is_pruned(case)
 
 
-@pytest.mark.parametrize("field", ["prune_after", "prune_cell", "prune_bins"])
+@pytest.mark.parametrize("field", ["prune_after", "prune_cell", "prune_bins", "prune_probe", "prune_probe_after"])
 def test_prune_options_are_checked(field):
     with pytest.raises(Exception) as info:
         SearchOptions(**{field: -1})

@@ -42,6 +42,7 @@ __all__ = [
     "PoseLattice",
     "PoseReachability",
     "Reachability",
+    "ReachabilitySearch",
     "SearchCache",
     "goal_heading_distance",
     "goal_heuristic",
@@ -729,37 +730,85 @@ def tractor_reachability(lattice: PoseLattice, goal: Pose, position_tolerance: f
     >>> bool(into(start)[0]), bool(out(start)[0])   # forwards only it cannot turn round in 4 m at a 4 m radius
     (True, False)
     """
-    R, C, H = lattice.shape
-    N = R * C * H
-    need, sideways = lattice.need, lattice.sideways
-    S = int(sideways.max()) + 1  # values of m
-    never = int(need.max()) + 1  # the label of a state from which no seed is reached
-    # state ((node * 2 + side) * S + m) -> least count; side 0 entered from below, 1 from above
-    label = np.full(2 * N * S, never, np.int64)
-    seeds = _goal_seeds(lattice, goal, position_tolerance, heading_tolerance)
-    frontier = (seeds[:, None] * 2 * S + np.arange(2 * S)[None, :]).ravel()
-    label[frontier] = 0
-    while len(frontier):
-        cand, value = _predecessors(lattice, frontier, label[frontier], S)
-        if not len(cand):
-            break
-        better = value < label[cand]
-        cand, value = cand[better], value[better]
-        order = np.lexsort((value, cand))
-        cand, value = cand[order], value[order]
-        first = np.ones(len(cand), bool)
-        first[1:] = cand[1:] != cand[:-1]
-        cand, value = cand[first], value[first]
-        label[cand] = value
-        # a full count is the same state whichever edge the heading came in by
-        twin = cand + np.where((cand // S) % 2 == 0, S, -S)
-        tneed = need[(cand // (2 * S)) % H]
-        lift = label[twin] > tneed
-        label[twin[lift]] = tneed[lift]
-        frontier = np.unique(np.concatenate([cand, twin[lift]]))
-    nb = np.arange(N) % H
-    may = label[np.arange(N) * 2 * S] <= need[nb]
-    return PoseReachability(lattice, may)
+    answer = ReachabilitySearch(lattice, goal, position_tolerance, heading_tolerance).advance(None)
+    assert answer is not None  # without a budget the search runs to its end
+    return answer
+
+
+class ReachabilitySearch:
+    """:func:`tractor_reachability`'s search back from the goal, run in pieces bounded by its work.
+
+    So that a search can try it before its first expansion within a small
+    budget (``SearchOptions.prune_probe``): a goal that little of the map
+    can reach (a dead end facing out) is answered at once, and one that much
+    of it can is left to go on later (``SearchOptions.prune_after``) where
+    it stopped. The work is a count, the frontier states expanded, so the
+    piece a budget buys is the same on any machine; the result does not
+    depend on how the search is cut into pieces.
+    """
+
+    def __init__(self, lattice: PoseLattice, goal: Pose, position_tolerance: float, heading_tolerance: float):
+        R, C, H = lattice.shape
+        self.lattice = lattice
+        self._S = int(lattice.sideways.max()) + 1  # values of m
+        never = int(lattice.need.max()) + 1  # the label of a state from which no seed is reached
+        # state ((node * 2 + side) * S + m) -> least count; side 0 entered from below, 1 from above
+        self._label = np.full(2 * R * C * H * self._S, never, np.int64)
+        seeds = _goal_seeds(lattice, goal, position_tolerance, heading_tolerance)
+        self._frontier = (seeds[:, None] * 2 * self._S + np.arange(2 * self._S)[None, :]).ravel()
+        self._label[self._frontier] = 0
+        self.work = 0  # frontier states expanded so far
+        self._ended_after = 0  # the work before the last (empty) wave, once ended
+        self._result: PoseReachability | None = None
+
+    @property
+    def done(self) -> bool:
+        """Whether the search has ended (:meth:`advance` returns its result)."""
+        return self._result is not None
+
+    def advance(self, budget: int | None) -> PoseReachability | None:
+        """Go on until the search ends (returns its :class:`PoseReachability`) or ``work`` reaches ``budget``.
+
+        ``budget`` counts all the work so far, not this call's: a second
+        call with the same budget does nothing more, and a search that
+        ended beyond it (advanced further by another caller) still answers
+        None, as it would have. None: to the end. Returns None while the
+        search has not ended within the budget.
+        """
+        lattice, S, label = self.lattice, self._S, self._label
+        need = lattice.need
+        while self._result is None and (budget is None or self.work < budget):
+            frontier = self._frontier
+            self.work += len(frontier)
+            cand, value = _predecessors(lattice, frontier, label[frontier], S) if len(frontier) else ((), ())
+            if not len(cand):
+                self._ended_after = self.work - len(frontier)
+                self._result = self._finish()
+                break
+            better = value < label[cand]
+            cand, value = cand[better], value[better]
+            order = np.lexsort((value, cand))
+            cand, value = cand[order], value[order]
+            first = np.ones(len(cand), bool)
+            first[1:] = cand[1:] != cand[:-1]
+            cand, value = cand[first], value[first]
+            label[cand] = value
+            # a full count is the same state whichever edge the heading came in by
+            twin = cand + np.where((cand // S) % 2 == 0, S, -S)
+            tneed = need[(cand // (2 * S)) % lattice.shape[2]]
+            lift = label[twin] > tneed
+            label[twin[lift]] = tneed[lift]
+            self._frontier = np.unique(np.concatenate([cand, twin[lift]]))
+        if budget is not None and self._ended_after >= budget:
+            return None
+        return self._result
+
+    def _finish(self) -> PoseReachability:
+        R, C, H = self.lattice.shape
+        N = R * C * H
+        may = self._label[np.arange(N) * 2 * self._S] <= self.lattice.need[np.arange(N) % H]
+        self._label = np.zeros(0, np.int64)  # the labels are no longer needed
+        return PoseReachability(self.lattice, may)
 
 
 def search_slack(step: float, body, curvature: float) -> float:

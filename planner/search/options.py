@@ -119,7 +119,16 @@ class SearchOptions:
         bundled and real-map queries need at most a few thousand expansions)
         without the lattice, whose build costs more than it saves on them
         (docs/benchmarks.md), and prunes the long ones that end without an
-        answer. None: never.
+        answer. None: never (nor the probe).
+    prune_probe, prune_probe_after : int or None, int
+        For a tractor goal with ``prune_after`` set: once the search has
+        made ``prune_probe_after`` expansions (fewer than ``prune_after``),
+        the lattice's search back from the goal is tried within
+        ``prune_probe`` work (frontier states expanded, a count); where it
+        ends within it, the prune starts then (a dead end facing out is
+        ``UNREACHABLE`` at once), else the search back goes on where it
+        stopped at ``prune_after``. The searches that answer within
+        ``prune_probe_after`` expansions never pay for the probe. None: no probe.
     """
 
     # bounded as PlanRequest bounded them when they were its flat fields: a length, an angle below pi
@@ -148,6 +157,8 @@ class SearchOptions:
     prune_after: int | None = _ranged(3000, 0, whole=True, optional=True)
     prune_cell: float = _ranged(0.25, 0.0, low_open=True)
     prune_bins: int = _ranged(16, 4, whole=True)
+    prune_probe: int | None = _ranged(20000, 0, whole=True, optional=True)
+    prune_probe_after: int = _ranged(100, 0, whole=True)
 
     def __post_init__(self):
 

@@ -22,7 +22,7 @@ from .expand import _fine_primitive_length, _search_once
 from .heuristics import (
     GoalPrune,
     PoseLattice,
-    PoseReachability,
+    ReachabilitySearch,
     SearchCache,
     _goal_distance,
     _heading_pays,
@@ -30,7 +30,6 @@ from .heuristics import (
     goal_heading_distance,
     pose_lattice,
     search_slack,
-    tractor_reachability,
 )
 from .options import GoalSpec, SearchOptions, SearchResult, SearchStatus, Steps, _Query, _total
 from .rollout import ChainModel, chain_model, unit_poses
@@ -177,8 +176,8 @@ class ChainSearch:
             lambda: prune_lattice(grid, vehicle, gamma=q.gamma, allow_reverse=q.allow_reverse, step=q.step,
                                   options=options, shot_radius=q.shot_radius)),
             lambda built: cached(cache, ("reach", built, goal.pose, goal.position_tolerance, goal.heading_tolerance),
-                                 lambda: tractor_reachability(built, goal.pose, goal.position_tolerance,
-                                                              goal.heading_tolerance)))
+                                 lambda: ReachabilitySearch(built, goal.pose, goal.position_tolerance,
+                                                            goal.heading_tolerance)))
         self._final: SearchResult | None = None
 
     @property
@@ -237,28 +236,41 @@ def prune_lattice(grid: OccupancyGrid, vehicle: Vehicle, *, gamma: float, allow_
 
 
 def _pruned(q: _Query, o: SearchOptions, steps: Steps, lattice: Callable[[], PoseLattice],
-            reach: Callable[[PoseLattice], PoseReachability]) -> Steps:
-    """``steps``, with the prune of a tractor goal started once the search has made ``o.prune_after`` expansions.
+            reach: Callable[[PoseLattice], ReachabilitySearch]) -> Steps:
+    """``steps``, with the prune of a tractor goal: tried early within a budget, else started later.
 
-    From then on every pass's heuristic rules out the poses the lattice
-    proves cut off from the goal (:class:`GoalPrune`); when the start is one
-    of them, no path exists and the search ends at once (``UNREACHABLE``).
+    Once the search has made ``o.prune_probe_after`` expansions the
+    lattice's search back from the goal runs within ``o.prune_probe`` of
+    work: a goal little of the map can reach (a dead end) is settled then,
+    at little cost. Else the search back goes on where it stopped once the
+    search has made ``o.prune_after`` expansions. From then on every pass's
+    heuristic rules out the poses the lattice proves cut off from the goal
+    (:class:`GoalPrune`); when the start is one of them, no path exists and
+    the search ends at once (``UNREACHABLE``).
     """
     prune = q.prune
+    back: ReachabilitySearch | None = None
+    probed = o.prune_probe is None
     while True:
-        if prune is not None and prune.reach is None and _total(q.tallies).expansions >= (o.prune_after or 0):
-            built = lattice()
-            prune.reach = reach(built)
-            root = np.array([[q.start.x, q.start.y, q.start.yaw]])
-            if not prune.reach(root)[0]:
-                t = _total(q.tallies)
-                how = "forwards only, " if not q.allow_reverse else ""
-                return SearchResult(
-                    SearchStatus.UNREACHABLE, None,
-                    f"no path: the tractor's body cannot get from its start to its goal pose ({how}its pose lattice "
-                    f"of {built.size:g} m cells and {built.shape[2]} heading bins cuts them apart, after "
-                    f"{t.expansions} expansions)", t.expansions, t.rollouts, t.analytic_shots, t.exact_checks, 0.0,
-                    o.resolution_text(), t.closest, t.closest_distance)
+        if prune is not None and prune.reach is None:
+            expansions = _total(q.tallies).expansions
+            late = expansions >= (o.prune_after or 0)
+            if late or (not probed and expansions >= o.prune_probe_after):
+                probed = True
+                back = back or reach(lattice())
+                prune.reach = back.advance(None if late else o.prune_probe)
+            if prune.reach is not None:
+                built = prune.reach.lattice
+                root = np.array([[q.start.x, q.start.y, q.start.yaw]])
+                if not prune.reach(root)[0]:
+                    t = _total(q.tallies)
+                    how = "forwards only, " if not q.allow_reverse else ""
+                    return SearchResult(
+                        SearchStatus.UNREACHABLE, None,
+                        f"no path: the tractor's body cannot get from its start to its goal pose ({how}its pose "
+                        f"lattice of {built.size:g} m cells and {built.shape[2]} heading bins cuts them apart, after "
+                        f"{t.expansions} expansions)", t.expansions, t.rollouts, t.analytic_shots, t.exact_checks,
+                        0.0, o.resolution_text(), t.closest, t.closest_distance)
         try:
             next(steps)
         except StopIteration as stop:
