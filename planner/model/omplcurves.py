@@ -74,6 +74,12 @@ class CurveMetric:
         Radius r (m) of the curves' arcs.
     allow_reverse : bool
         Reeds-Shepp (shortest with reverse segments) instead of forward Dubins.
+    screen : callable, optional
+        A cheap test of a curve before :meth:`segments` recovers its segments
+        (bisection, milliseconds a curve): called with poses of the curve
+        (M, 3) ``screen.spacing`` metres apart (the start left out, the end
+        in), False when they prove the curve of no use to the caller, who
+        then gets no segments (``()``).
 
     Examples
     --------
@@ -84,7 +90,7 @@ class CurveMetric:
     [(0.0, 1, 5.0)]
     """
 
-    def __init__(self, turning_radius: float, allow_reverse: bool):
+    def __init__(self, turning_radius: float, allow_reverse: bool, screen=None):
         if not (is_finite_real(turning_radius) and turning_radius > 0):
             raise ConfigError("turning_radius", turning_radius, "must be a positive number of metres")
         self.turning_radius = float(turning_radius)
@@ -92,6 +98,8 @@ class CurveMetric:
         r = self.turning_radius
         self._space = ob.ReedsSheppStateSpace(r) if allow_reverse else ob.DubinsStateSpace(r, isSymmetric=False)
         self._a, self._b = self._space.allocState(), self._space.allocState()
+        self._out = self._space.allocState()
+        self.screen = screen
 
     def distances(self, starts: np.ndarray, goal: Pose) -> np.ndarray:
         """Length (m) of the shortest curve from each pose ``starts`` (N, 3) to ``goal``."""
@@ -108,8 +116,33 @@ class CurveMetric:
             out[k] = dist(a, b)
         return out
 
+    def poses(self, start: Pose, goal: Pose, spacing: float) -> np.ndarray:
+        """Poses (M, 3) along the shortest curve from ``start`` to ``goal`` at most ``spacing`` (m) apart.
+
+        The start is left out and the goal is the last; none when the poses coincide.
+        """
+        a, b, out, space = self._a, self._b, self._out, self._space
+        for st, p in ((a, start), (b, goal)):
+            st.setX(float(p.x))
+            st.setY(float(p.y))
+            st.setYaw(float(wrap_angle(p.yaw)))
+        total = space.distance(a, b)
+        if not total > 0:
+            return np.zeros((0, 3))
+        n = max(1, int(np.ceil(total / spacing)))
+        poses = np.empty((n, 3))
+        for i in range(n):
+            space.interpolate(a, b, (i + 1) / n, out)
+            poses[i] = out.getX(), out.getY(), out.getYaw()
+        return poses
+
     def segments(self, start: Pose, goal: Pose) -> tuple[Segment, ...]:
-        """The shortest curve from ``start`` to ``goal`` as exact constant-curvature segments."""
+        """The shortest curve from ``start`` to ``goal`` as exact constant-curvature segments.
+
+        ``()`` when the curve has no length or the :attr:`screen` refuses it.
+        """
+        if self.screen is not None and not self.screen(self.poses(start, goal, self.screen.spacing)):
+            return ()
         path = path_from_states(segment_recovery(self._space, self.turning_radius), start,
                                 [(float(p.x), float(p.y), float(wrap_angle(p.yaw))) for p in (start, goal)])
         return tuple(s for s in path.segments if s.length > 0.0)

@@ -62,6 +62,8 @@ def wrap_angle(angle: ArrayLike) -> Any:
     >>> wrap_angle(np.array([0.0, 2 * np.pi])).round(6).tolist()
     [0.0, 0.0]
     """
+    if type(angle) is float:  # the common case first: the ABC check below costs more than the arithmetic
+        return (angle + math.pi) % (2.0 * math.pi) - math.pi
     if isinstance(angle, numbers.Real) and not isinstance(angle, (bool, np.bool_)):
         return (float(angle) + math.pi) % (2.0 * math.pi) - math.pi
     return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
@@ -168,6 +170,13 @@ class Segment:
 def _check_segment(seg: Segment, where: str) -> None:
     """The one rule for a segment: |curvature| and |curvature_end| <= max_curvature, direction +-1,
     0 <= length <= max_path_length."""
+    k, d, u = seg.curvature, seg.direction, seg.length
+    # the stages' own segments (exact floats and ints, within range) pass on a few comparisons: the general
+    # checks below would only return the same values, and stage 2 makes tens of thousands of segments a plan
+    if (seg.curvature_end is None and type(k) is float and type(d) is int and type(u) is float
+            and -LIMITS.max_curvature <= k <= LIMITS.max_curvature and (d == 1 or d == -1)
+            and 0.0 <= u <= LIMITS.max_path_length):
+        return
     object.__setattr__(seg, "curvature", real(seg.curvature, f"{where}.curvature", PathError,
                                               low=-LIMITS.max_curvature, high=LIMITS.max_curvature, unit="1/m"))
     if seg.curvature_end is not None:
@@ -254,11 +263,13 @@ def merge_pieces(pieces) -> list[list]:
     [[0.1, 1, 1.5], [0.1, -1, 2.0]]
     """
     merged: list[list] = []
+    last: list = [None, None, 0.0]  # the piece being joined (no piece compares equal to its None)
     for k, d, u in pieces:
-        if merged and merged[-1][0] == k and merged[-1][1] == d:
-            merged[-1][2] += u
+        if k == last[0] and d == last[1] and merged:
+            last[2] += u
         else:
-            merged.append([k, d, u])
+            last = [k, d, u]
+            merged.append(last)
     return merged
 
 
@@ -353,6 +364,27 @@ def _segment_end(pose: np.ndarray, seg: Segment) -> np.ndarray:
     return clothoid_poses(pose, seg.curvature, seg.curvature_end, seg.direction, seg.length, seg.length)
 
 
+def _arc_starts(start: np.ndarray, segments: Sequence[Segment]) -> np.ndarray:
+    """Start pose (M, 3) of every one of ``segments`` (arcs and lines) from ``start``, all at once.
+
+    The same arithmetic as driving them one by one with :func:`arc_points`
+    (each segment's chord and heading change elementwise, then the running
+    sums in order), so the poses are those to the bit.
+    """
+    m = len(segments)
+    k = np.fromiter((sg.curvature for sg in segments), float, m)
+    d = np.fromiter((sg.direction for sg in segments), float, m)
+    u = np.fromiter((sg.length for sg in segments), float, m)
+    heading_change = d * k * u
+    half = 0.5 * heading_change
+    chord = d * u * np.sinc(half / np.pi)
+    th = np.add.accumulate(np.concatenate([start[2:3], heading_change]))  # th[j]: the heading at segment j
+    mid = th[:-1] + half
+    x = np.add.accumulate(np.concatenate([start[0:1], chord * np.cos(mid)]))
+    y = np.add.accumulate(np.concatenate([start[1:2], chord * np.sin(mid)]))
+    return np.stack([x[:-1], y[:-1], th[:-1]], axis=-1)
+
+
 @dataclass(frozen=True)
 class TractorPath:
     """A tractor path: a start pose and segments (arcs, lines and clothoids).
@@ -407,6 +439,8 @@ class TractorPath:
 
     def segment_starts(self) -> np.ndarray:
         """Start pose of every segment, shape (M, 3)."""
+        if not self.has_clothoids:
+            return _arc_starts(self.start.as_array(), self.segments)
         starts = np.empty((len(self.segments), 3))
         pose = self.start.as_array()
         for k, seg in enumerate(self.segments):

@@ -29,7 +29,7 @@ from .dock import (
     steered_rollout,
     straight_chain_tractor_pose,
 )
-from .heuristics import _unit_name, goal_heuristic
+from .heuristics import ShotScreen, _unit_name, goal_heuristic
 from .options import _ROLLOUT_OVERHEAD, SearchOptions, SearchResult, SearchStatus, Steps, _Query, _Tally
 from .rollout import _JOINT_MARGIN, _check_spacing, _drives_clear, check_chain, rollout, unit_poses
 
@@ -167,8 +167,9 @@ class Pass:
         from planner.model.omplcurves import CurveMetric
 
         q, o, vehicle, gpose = self.q, self.o, self.q.vehicle, self.q.goal.pose
-        self.shot_metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, q.allow_reverse)
-        self.setup_metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, False)
+        screen = ShotScreen.for_query(q, q.shot_radius or 1.0 / q.gamma)  # issue 23: refuse on the field first
+        self.shot_metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, q.allow_reverse, screen)
+        self.setup_metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, False, screen)
         self.shot_target = straight_chain_tractor_pose(vehicle, self.gu, gpose)
         self.shot_range = o.shot_range if o.shot_range is not None else 3.0 * vehicle.total_length + 10.0
         # the last trailer's pose with the chain straight at the goal: what a reversing dock steers for

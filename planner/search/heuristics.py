@@ -44,6 +44,7 @@ __all__ = [
     "Reachability",
     "ReachabilitySearch",
     "SearchCache",
+    "ShotScreen",
     "goal_heading_distance",
     "goal_heuristic",
     "goal_reachability",
@@ -838,6 +839,53 @@ class GoalPrune:
         if self.reach is None:
             return np.ones(len(poses), bool)
         return self.reach(poses)
+
+
+@dataclass(frozen=True, eq=False)
+class ShotScreen:
+    """A cheap necessary condition on a shot's curve, checked before its segments are recovered.
+
+    A shot (an analytic curve to the goal, a set-up curve) passes only if
+    the chain clears at every node its check reads (:func:`planner.search.rollout._drives_clear`,
+    nodes at most ``step`` apart, the start excluded), and at each of them the tractor's body
+    must keep ``clearance`` (m) from obstacles. The screen reads the distance
+    field at the centres of the discs of the body's inscribed radius ``r`` on
+    its axis (offsets ``offsets`` from the axle), at poses of the curve
+    ``spacing`` apart: a pose where ``field + res (sqrt(2) - 1) / 2`` (a bound
+    on the true distance, see :func:`passable_distance`) falls short of
+    ``r + clearance`` by more than the node's own motion (half a step, at
+    most ``1 + |e| curvature`` per metre at offset ``e``) cannot have a node
+    near it that clears, so the shot fails whatever its segments. So the
+    screen rejects only shots the check would reject, and those at the cost
+    of a few field look-ups instead of the segment recovery.
+    """
+
+    grid: OccupancyGrid
+    offsets: np.ndarray  # (E,) m, disc centres ahead of the axle
+    least: np.ndarray  # (E,) m: a field value below this at a disc's centre proves the body too close
+    spacing: float
+
+    @classmethod
+    def for_query(cls, q: _Query, radius: float) -> ShotScreen:
+        """The screen of query ``q``'s tractor for shots turning at ``radius`` (m) at the tightest."""
+        body = q.vehicle.bodies[0]
+        r = min(body.half_width, body.half_length)
+        co = body.center_offset
+        offsets = np.array(sorted({co - (body.half_length - r), co, co + (body.half_length - r)}))
+        rounding = q.grid.resolution * (math.sqrt(2.0) - 1.0) / 2.0
+        motion = 0.5 * q.step * (1.0 + np.abs(offsets) / radius)
+        # 1 mm for the recovered segments' distance from the curve sampled (1e-9 m, 1e-5 m at worst) and the
+        # field's float32 rounding
+        least = r + float(q.obstacle_clearance[0]) - rounding - motion - 1e-3
+        return cls(q.grid, offsets, least, max(q.grid.resolution, r))
+
+    def __call__(self, poses: np.ndarray) -> bool:
+        """False when some tractor axle pose of ``poses`` (M, 3) proves the shot fails; else True (it may pass)."""
+        p = np.asarray(poses, float).reshape(-1, 3)
+        c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
+        centres = p[None, :, :2] + self.offsets[:, None, None] * np.stack([c, s], -1)[None]
+        field = self.grid.distance_at(centres.reshape(-1, 2)).reshape(len(self.offsets), len(p))
+        return bool(np.all(field >= self.least[:, None]))
 
 
 # ---------------------------------------------------------------- the heuristic a pass asks
