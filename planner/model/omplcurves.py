@@ -79,7 +79,9 @@ class CurveMetric:
         (bisection, milliseconds a curve): called with poses of the curve
         (M, 3) ``screen.spacing`` metres apart (the start left out, the end
         in), False when they prove the curve of no use to the caller, who
-        then gets no segments (``()``).
+        then gets no segments (``()``) and :attr:`refused_length` the
+        curve's length (m; 0 after any other call), to account for it as
+        though its segments had been tried.
 
     Examples
     --------
@@ -99,7 +101,9 @@ class CurveMetric:
         self._space = ob.ReedsSheppStateSpace(r) if allow_reverse else ob.DubinsStateSpace(r, isSymmetric=False)
         self._a, self._b = self._space.allocState(), self._space.allocState()
         self._out = self._space.allocState()
+        self._total = 0.0
         self.screen = screen
+        self.refused_length = 0.0
 
     def distances(self, starts: np.ndarray, goal: Pose) -> np.ndarray:
         """Length (m) of the shortest curve from each pose ``starts`` (N, 3) to ``goal``."""
@@ -126,7 +130,7 @@ class CurveMetric:
             st.setX(float(p.x))
             st.setY(float(p.y))
             st.setYaw(float(wrap_angle(p.yaw)))
-        total = space.distance(a, b)
+        total = self._total = space.distance(a, b)
         if not total > 0:
             return np.zeros((0, 3))
         n = max(1, int(np.ceil(total / spacing)))
@@ -141,7 +145,9 @@ class CurveMetric:
 
         ``()`` when the curve has no length or the :attr:`screen` refuses it.
         """
+        self.refused_length = 0.0
         if self.screen is not None and not self.screen(self.poses(start, goal, self.screen.spacing)):
+            self.refused_length = self._total
             return ()
         path = path_from_states(segment_recovery(self._space, self.turning_radius), start,
                                 [(float(p.x), float(p.y), float(wrap_angle(p.yaw))) for p in (start, goal)])

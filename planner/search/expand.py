@@ -227,9 +227,14 @@ class Pass:
         return self.done(SearchStatus.FOUND, f"found after {self.tally.expansions} expansions of "
                          f"{self.prims.length:.2f} m primitives{how}", path)
 
-    def charge(self, segs) -> None:
-        """A shot's work: the curve it simulates (m), and the overhead of one primitive."""
-        self.tally.work += _ROLLOUT_OVERHEAD + (sum(sg.length for sg in segs) if segs else 0.0)
+    def charge(self, segs, metric=None) -> None:
+        """A shot's work: the curve it simulates (m), and the overhead of one primitive.
+
+        A curve ``metric``'s screen refused counts its length as though simulated, so that screening
+        leaves the passes' interleaving as it was.
+        """
+        self.tally.work += _ROLLOUT_OVERHEAD + (sum(sg.length for sg in segs) if segs else
+                                                (metric.refused_length if metric is not None else 0.0))
 
     def accept(self, st: np.ndarray, segs) -> bool:
         """Whether a shot's ``segs`` from chain state ``st`` end at the goal and drive clear."""
@@ -337,7 +342,7 @@ class Pass:
             return None
         self.tally.analytic_shots += 1
         segs = self.shot_metric.segments(Pose(float(sb[0]), float(sb[1]), float(sb[2])), self.shot_target)
-        self.charge(segs)
+        self.charge(segs, self.shot_metric)
         if not segs or not self.accept(sb, segs):
             return None
         return self.found(" (analytic shot)", self.store.path_to(self.q.start, best, segs))
@@ -351,7 +356,7 @@ class Pass:
             self.setup_tries[j] += 1
             self.tally.analytic_shots += 1
             segs = self.setup_metric.segments(here, self.setups[j])
-            self.charge(segs)
+            self.charge(segs, self.setup_metric)
             if not segs:
                 continue
             traj = simulate(q.vehicle, TractorPath(here, segs), step=q.step, initial_joint_angles=st[3:])
