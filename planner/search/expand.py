@@ -30,7 +30,7 @@ from .dock import (
     steered_rollout,
     straight_chain_tractor_pose,
 )
-from .heuristics import _unit_name, goal_heuristic
+from .heuristics import ShotScreen, _unit_name, goal_heuristic
 from .options import _ROLLOUT_OVERHEAD, SearchOptions, SearchResult, SearchStatus, Steps, _Query, _Tally
 from .rollout import _JOINT_MARGIN, _check_spacing, _drives_clear, check_chain, rollout, unit_poses
 
@@ -168,8 +168,9 @@ class Pass:
         from planner.model.omplcurves import CurveMetric
 
         q, o, vehicle, gpose = self.q, self.o, self.q.vehicle, self.q.goal.pose
-        self.shot_metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, q.allow_reverse)
-        self.setup_metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, False)
+        screen = ShotScreen.for_query(q, q.shot_radius or 1.0 / q.gamma)  # issue 23: refuse on the field first
+        self.shot_metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, q.allow_reverse, screen)
+        self.setup_metric = CurveMetric(q.shot_radius or 1.0 / q.gamma, False, screen)
         self.shot_target = straight_chain_tractor_pose(vehicle, self.gu, gpose)
         self.shot_range = o.shot_range if o.shot_range is not None else 3.0 * vehicle.total_length + 10.0
         # the last trailer's pose with the chain straight at the goal: what a reversing dock steers for
@@ -227,9 +228,14 @@ class Pass:
         return self.done(SearchStatus.FOUND, f"found after {self.tally.expansions} expansions of "
                          f"{self.prims.length:.2f} m primitives{how}", path)
 
-    def charge(self, segs) -> None:
-        """A shot's work: the curve it simulates (m), and the overhead of one primitive."""
-        self.tally.work += _ROLLOUT_OVERHEAD + (sum(sg.length for sg in segs) if segs else 0.0)
+    def charge(self, segs, metric=None) -> None:
+        """A shot's work: the curve it simulates (m), and the overhead of one primitive.
+
+        A curve ``metric``'s screen refused counts its length as though simulated, so that screening
+        leaves the passes' interleaving as it was.
+        """
+        self.tally.work += _ROLLOUT_OVERHEAD + (sum(sg.length for sg in segs) if segs else
+                                                (metric.refused_length if metric is not None else 0.0))
 
     def accept(self, st: np.ndarray, segs) -> bool:
         """Whether a shot's ``segs`` from chain state ``st`` end at the goal and drive clear."""
@@ -336,7 +342,7 @@ class Pass:
             return None
         self.tally.analytic_shots += 1
         segs = self.shot_metric.segments(Pose(float(sb[0]), float(sb[1]), float(sb[2])), self.shot_target)
-        self.charge(segs)
+        self.charge(segs, self.shot_metric)
         if not segs or not self.accept(sb, segs):
             return None
         return self.found(" (analytic shot)", self.store.path_to(self.q.start, best, segs))
@@ -350,7 +356,7 @@ class Pass:
             self.setup_tries[j] += 1
             self.tally.analytic_shots += 1
             segs = self.setup_metric.segments(here, self.setups[j])
-            self.charge(segs)
+            self.charge(segs, self.setup_metric)
             if not segs:
                 continue
             traj = simulate(q.vehicle, TractorPath(here, segs), step=q.step, initial_joint_angles=st[3:])
