@@ -282,7 +282,10 @@ def _image_stats(path):
     from PIL import Image
 
     image = np.asarray(Image.open(path).convert("RGB"))
-    colours = np.unique((image // 16).reshape(-1, 3), axis=0)
+    # distinct colours at 16 levels a channel, each packed into one integer: np.unique on rows
+    # (axis=0) counts the same but sorts row by row, seconds a picture
+    levels = (image // 16).astype(np.int32)
+    colours = np.unique((levels[..., 0] << 8 | levels[..., 1]) << 8 | levels[..., 2])
     return image, float(image.std()), len(colours)
 
 
