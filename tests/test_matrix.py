@@ -103,8 +103,15 @@ def test_small_matrix_on_a_local_cluster(grid, stations, cluster, reference, tmp
     # every row is in the journal, after its header
     assert len((tmp_path / "j.jsonl").read_text().splitlines()) == 13
     assert [r.outcome() for r in table] == [r.outcome() for r in reference]
+    # one worker (the serial reference, planned in this process) and two give the same matrix
+    assert reference.workers == 1 and len({r.worker for r in reference}) == 1
 
 
+# The cluster with one pair per task (max_chunk=1), both workers taking pairs in whatever order they come
+# free, is compared with the serial reference in the default run by the killed-worker test below (whose
+# other worker plans the same tasks), and with the default chunks by the test above: this third plan of the
+# whole matrix on the cluster repeats them without a kill.
+@pytest.mark.slow
 def test_same_matrix_with_one_worker_and_two(grid, stations, cluster, reference):
     # one worker: the serial reference, planned in this process; two: the cluster, one pair per task so that
     # both workers take pairs in whatever order they come free
@@ -140,6 +147,7 @@ def test_a_worker_killed_mid_run_leaves_a_complete_matrix(grid, stations, cluste
                    on_event=events.append)
     assert seen, "the worker was never killed"
     assert table.complete and len(table) == 12
+    assert table.workers == 2 and table.chunks == 12  # one pair per task, as submitted (the killed one once)
     # the replaced worker is one line (Dask's own logs of it stay off stderr)
     assert len(events) == 1 and "a worker process died" in events[0] and "run again" in events[0], events
     # the killed worker produced nothing after it died: its task ran again elsewhere
