@@ -177,8 +177,14 @@ _DETERMINISM = textwrap.dedent("""
 
 def test_chain_search_is_deterministic_across_processes():
     code = _DETERMINISM.format(root=str(ROOT), tests=str(ROOT / "tests"))
-    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True).stdout
-            for _ in range(2)]
+    # the two processes run side by side (independent, each its own hash seed): the wall time of one
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              cwd=ROOT) for _ in range(2)]
+    runs = []
+    for proc in procs:
+        out, err = proc.communicate()
+        assert proc.returncode == 0, err
+        runs.append(out)
     assert runs[0].startswith("found")
     assert runs[0] == runs[1]
 
