@@ -157,8 +157,14 @@ print(json.dumps([[s.curvature, s.direction, s.length] for s in r.path.segments]
 
 
 def test_same_seed_same_path_in_two_processes():
-    outs = [subprocess.run([sys.executable, "-c", _SCRIPT], capture_output=True, text=True, check=True).stdout
-            for _ in range(2)]
+    # the two processes run side by side (independent, each its own hash seed): the wall time of one
+    procs = [subprocess.Popen([sys.executable, "-c", _SCRIPT], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    outs = []
+    for proc in procs:
+        out, err = proc.communicate()
+        assert proc.returncode == 0, err
+        outs.append(out)
     assert outs[0] == outs[1]
     assert json.loads(outs[0])
 
