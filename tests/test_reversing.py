@@ -243,6 +243,16 @@ def test_two_carts_reverse_into_a_slot_only_reversing_reaches_and_the_path_rever
     # the last cart first enters the slot (y > 12.5 m) reversing, and the chain ends reversing
     inside = np.flatnonzero(fine.trajectory.poses[:, -1, 1] > 12.5)
     assert inside.size and fine.trajectory.direction[inside[0]] < 0 and result.path.segments[-1].direction < 0
+
+
+# The same query planned twice: a repetition of the test above (which stays in the default run), whose
+# determinism the default run checks elsewhere: plan() in two processes (test_pipeline.py), the chain search
+# docking a cart in reverse in two processes (test_chainsearch.py), a search resumed from its counts
+# (test_chainsearch.py) and shared tables against fresh ones (test_matrix_cache.py).
+@pytest.mark.slow
+def test_two_carts_reverse_into_a_slot_the_same_path_twice():
+    result = _slot_plan()
+    assert result.status is PlanStatus.SUCCESS, result.reason
     # determinism: the same query again gives the same path, bit for bit
     again = _slot_plan()
     assert [(s.curvature, s.direction, s.length) for s in again.path.segments] == \
