@@ -1,10 +1,14 @@
 """The README's first command and the examples run, headless, as a user would run them."""
 
+import contextlib
+import io
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from planner.cli.main import main
 
@@ -15,9 +19,18 @@ ENV = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHO
 COUNTED = ["--iterations", "1000", "--max-expansions", "20000"]
 
 
-def test_demo_writes_every_output(tmp_path, capsys):
-    code = main(["demo", "--out", str(tmp_path), *COUNTED, "--time", "300"])
-    out = capsys.readouterr().out
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    """The README's demo, run once for the tests that read what it wrote: (exit code, stdout, its folder)."""
+    folder = tmp_path_factory.mktemp("demo")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main(["demo", "--out", str(folder), *COUNTED, "--time", "300"])
+    return code, printed.getvalue(), folder
+
+
+def test_demo_writes_every_output(demo):
+    code, out, tmp_path = demo
     assert code == 0, out
     for name in ("plan.json", "plan.csv", "envelopes.geojson", "plan.rrd", "plan.png", "warehouse.yaml"):
         assert (tmp_path / name).stat().st_size > 0, name
@@ -36,11 +49,11 @@ def test_api_example_runs(tmp_path):
     assert rows[0].startswith("s,x,y,yaw") and len(rows) > 10
 
 
-def test_cli_verify_writes_recording_and_picture(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path / "demo"), *COUNTED, "--time", "300"]) == 0
-    capsys.readouterr()
-    args = ["verify", "--map", str(tmp_path / "demo" / "warehouse.yaml"), "--vehicle", "tugger-train",
-            str(tmp_path / "demo" / "plan.json"), "--rrd", str(tmp_path / "v.rrd"), "--png", str(tmp_path / "v.png"),
+def test_cli_verify_writes_recording_and_picture(tmp_path, capsys, demo):
+    code, out, folder = demo
+    assert code == 0, out
+    args = ["verify", "--map", str(folder / "warehouse.yaml"), "--vehicle", "tugger-train",
+            str(folder / "plan.json"), "--rrd", str(tmp_path / "v.rrd"), "--png", str(tmp_path / "v.png"),
             "--json"]
     assert main(args) == 0
     report = json.loads(capsys.readouterr().out)
@@ -51,11 +64,15 @@ def test_cli_verify_writes_recording_and_picture(tmp_path, capsys):
 
 def test_review_example_refuses_bad_counts_like_plan(tmp_path):
     # the same options, checks and words as `plan`: one line on stderr, exit 2, nothing written
-    for option, value, says in (("--max-expansions", "0", "must be a positive integer"),
-                                ("--max-expansions", "10000000000", "must be an integer in [1, 1000000000]"),
-                                ("--iterations", "-2", "must be a positive integer")):
-        proc = subprocess.run([sys.executable, str(ROOT / "examples" / "review_recording.py"), str(tmp_path / "out"),
-                               option, value], capture_output=True, text=True, timeout=300, env=ENV)
-        err = proc.stderr.strip()
+    cases = (("--max-expansions", "0", "must be a positive integer"),
+             ("--max-expansions", "10000000000", "must be an integer in [1, 1000000000]"),
+             ("--iterations", "-2", "must be a positive integer"))
+    # the three runs are independent (each only starts and refuses): side by side, not one after another
+    procs = [subprocess.Popen([sys.executable, str(ROOT / "examples" / "review_recording.py"), str(tmp_path / "out"),
+                               option, value], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+             for option, value, _ in cases]
+    for proc, (option, value, says) in zip(procs, cases):
+        _, err = proc.communicate(timeout=300)
+        err = err.strip()
         assert proc.returncode == 2 and err == f"review_recording: {option} = {value}: {says}", err
         assert not (tmp_path / "out").exists()
