@@ -218,20 +218,31 @@ def test_api_reference_lists_every_public_name():
 
 
 def test_swept_path_example_writes_nothing_into_the_working_directory(tmp_path):
-    """Run without a folder, the example puts its pictures in a new folder it names, not where it is run."""
+    """Run without a folder, the example puts its pictures in a new folder it names, not where it is run;
+    given a folder (run from the checkout), it writes them there and says what each analysis found."""
     cwd = tmp_path / "here"
     cwd.mkdir()
-    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "swept_path_api.py")], cwd=cwd, env=ENV,
-                          capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    given = tmp_path / "given"
+    given.mkdir()
+    # the two runs are independent: side by side, not one after another
+    procs = [subprocess.Popen([sys.executable, str(ROOT / "examples" / "swept_path_api.py"), *folder], cwd=where,
+                              env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for folder, where in (((), cwd), ((str(given),), ROOT))]
+    (out, err), (given_out, given_err) = (proc.communicate(timeout=600) for proc in procs)
+    proc, given_proc = procs
+    assert proc.returncode == 0, out + err
     assert list(cwd.iterdir()) == []
-    folder = Path(proc.stdout.splitlines()[-1].removeprefix("pictures in "))
+    folder = Path(out.splitlines()[-1].removeprefix("pictures in "))
     try:
         assert sorted(p.name for p in folder.iterdir()) == ["follow.png", "template.png", "turn_test.png"]
     finally:
         for picture in folder.iterdir():
             picture.unlink()
         folder.rmdir()
+    assert given_proc.returncode == 0, given_out + given_err
+    lines = given_out.splitlines()
+    assert lines[0].startswith("turn test: pass") and lines[2].startswith("follow: followed")
+    assert all((given / f).stat().st_size > 10_000 for f in ("turn_test.png", "template.png", "follow.png"))
 
 
 def test_command_line_synopsis_names_only_options_the_commands_have():
