@@ -231,18 +231,5 @@ def test_drawn_line_on_the_yard_map_is_followed_and_verified():
     assert result.report.min_obstacle_clearance > 1.0
 
 
-def test_swept_path_example_runs(tmp_path):
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[1]
-    # the example imports the checkout's package, as when it is run from the checkout
-    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.run([sys.executable, str(root / "examples" / "swept_path_api.py"), str(tmp_path)],
-                          capture_output=True, text=True, timeout=300, cwd=root, env=env)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    lines = proc.stdout.splitlines()
-    assert lines[0].startswith("turn test: pass") and lines[2].startswith("follow: followed")
-    assert all((tmp_path / f).stat().st_size > 10_000 for f in ("turn_test.png", "template.png", "follow.png"))
+# the swept-path example (examples/swept_path_api.py) runs in tests/test_docs_snippets.py, with and without a
+# folder for its pictures, side by side
