@@ -21,6 +21,7 @@ import numpy as np
 from planner.chain.kinematics import simulate
 from planner.model.path import Pose, Segment, TractorPath, merge_pieces
 
+from .align import align_shot
 from .dock import (
     _wrap,
     max_trailer_curvature,
@@ -285,6 +286,8 @@ class Pass:
             if not batch:
                 break
             answer = self.try_analytic(batch[0])  # 2. a curve from the best one to the goal
+            if answer is None:  # 2b. to a goal reached aligned: a curve to its axis, steered straight along it
+                answer = align_shot(self, batch[0])
             if answer is not None:
                 return answer
             if self.setups and self.batches % 2 == 0:  # 3. every second batch, curves to the set-up poses
