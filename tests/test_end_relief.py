@@ -63,6 +63,28 @@ def test_a_start_in_collision_is_still_invalid(warehouse, train):
     assert not inside.passed and not inside.in_collision and "inside the margin" in inside.summary()
 
 
+def test_a_tractor_inside_its_planning_margin_but_clear_is_planned_out_of(warehouse, train):
+    """The tractor 0.20 m from the staging area's south wall, its planning margin 0.30 m: stage 1's OMPL
+    query refuses the start, and the plan used to end there as invalid_start though the start check
+    (0.10 m) passed. The chain search, which keeps the verification's clearances, plans out of it."""
+    start = Pose(18.0, 1.0, 0.0)  # the body's edge at y = 0.5 m, the wall's face at y = 0.3 m
+    request = PlanRequest.from_flat(start=start, goal=Pose(30.0, 2.4, 0.0), tractor_clearance=0.3,
+                                    max_iterations=300, max_attempts=1, max_expansions=3000, time_limit=120.0)
+    result = plan(warehouse, train, request)
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert result.statistics.stage == "chain"
+    # the result says why stage 1 handed over
+    assert "the tractor starts clear of obstacles but inside its 0.30 m planning margin" in result.reason
+    assert result.report.passed and result.report.options.relief is None  # 0.20 m: outside the 0.10 m clearance
+    # without the chain search the start stays unplannable, and the reason says it is a margin, not a collision
+    alone = plan(warehouse, train, PlanRequest.from_flat(start=start, goal=Pose(30.0, 2.4, 0.0), tractor_clearance=0.3,
+                                                         max_iterations=300, max_attempts=1, chain_search=False,
+                                                         time_limit=120.0))
+    assert alone.status is PlanStatus.INVALID_START
+    assert "clear of obstacles but inside its 0.30 m planning margin" in alone.reason, alone.reason
+    assert "lower tractor_clearance" in alone.reason
+
+
 def test_verification_keeps_the_poses_own_clearance_near_it_and_the_full_one_beyond(warehouse, train):
     ends = end_relief(warehouse, train, NEAR_PALLETS, Pose(30.0, 2.4, 0.0), 0, VerifyOptions())
     assert ends.invalid is None and ends.notes and "trailer 4" in ends.notes[0]

@@ -227,7 +227,15 @@ class Stage1:
                 why = tractor.reason
                 if status is TractorStatus.INVALID_GOAL and self.run_in > 0:
                     why = f"the pre-goal of the {self.run_in:.2f} m aligning run-in is blocked: {why}"
-                if status is TractorStatus.INVALID_GOAL and (s.tolerance.unit > 0 or self.run_in > 0) and s.stage2:
+                if status is TractorStatus.INVALID_START:
+                    # the start check passed, so the tractor is clear of obstacles, only inside its planning
+                    # margin: the chain search (which has no such margin) plans out of it (issue 24 item 6)
+                    why = (f"the tractor starts clear of obstacles but inside its {clearance:.2f} m planning margin "
+                           f"({why.split(': ', 1)[-1]})" + (": the chain search plans out of it" if s.stage2 else
+                                                             "; lower tractor_clearance or let the chain search run"))
+                if status is TractorStatus.INVALID_START and s.stage2:
+                    self.note = why
+                elif status is TractorStatus.INVALID_GOAL and (s.tolerance.unit > 0 or self.run_in > 0) and s.stage2:
                     self.note = why  # a bent chain or another arrival may still fit: the chain search decides
                 else:
                     self.invalid = (status.value, why, None)
