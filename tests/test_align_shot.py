@@ -87,3 +87,26 @@ def test_the_chain_search_arrives_aligned_on_open_ground_in_few_expansions(tugge
     assert np.max(np.abs(report.trajectory.joint_angles[-1])) <= TOL
     end = report.trajectory.poses[-1, 0]
     assert math.hypot(end[0] - goal.x, end[1] - goal.y) <= 0.15
+
+
+def test_stage_1s_run_in_is_steered_where_a_straight_one_leaves_the_chain_bent(tugger):
+    """After a 90 deg turn at the planning radius 14 m of straight leave the last joint beyond 2 deg; the
+    law's run over the same 14 m ends aligned and on the goal (within the goal's tolerances)."""
+    from planner.chain.aligning import aligned_run_in
+
+    vehicle, gamma = tugger
+    turn = TractorPath(Pose(0.0, 0.0, -math.pi / 2), (Segment(0.0, 1, 2 * vehicle.total_length),
+                                                       Segment(gamma, 1, (math.pi / 2) / gamma)))
+    end = turn.end_pose()
+    goal = Pose(end.x + 14.0, end.y, 0.0)
+    kw = dict(gamma=gamma, tolerance=TOL, position=0.15, heading=math.radians(3.0))
+    straight = simulate(vehicle, turn.then(Segment(0.0, 1, 14.0)), step=0.02)
+    assert np.max(np.abs(straight.joint_angles[-1])) > TOL
+    steered = aligned_run_in(vehicle, turn, 14.0, **kw)
+    traj = simulate(vehicle, steered, step=0.02)
+    assert np.max(np.abs(traj.joint_angles[-1])) <= TOL
+    tip = traj.poses[-1, 0]
+    assert math.hypot(tip[0] - goal.x, tip[1] - goal.y) <= 0.15 and abs(tip[2] - goal.yaw) <= math.radians(3.0)
+    # where the straight run-in is enough, it is kept as it was
+    long_straight = aligned_run_in(vehicle, turn, 20.0, **kw)
+    assert long_straight.segments == turn.then(Segment(0.0, 1, 20.0)).segments

@@ -48,8 +48,8 @@ from planner.errors import ConfigError
 from planner.model.path import Pose, Segment, TractorPath
 from planner.model.vehicle import Vehicle
 
-__all__ = ["AlignRun", "AlignSteering", "AlignWeights", "align_length", "align_run", "forward_rates",
-           "settling_distance"]
+__all__ = ["AlignRun", "AlignSteering", "AlignWeights", "align_length", "align_run", "aligned_run_in",
+           "forward_rates", "settling_distance"]
 
 
 def forward_rates(vehicle: Vehicle, joints, k0):
@@ -330,3 +330,31 @@ def settling_distance(vehicle: Vehicle, state, *, gamma: float, tolerance: float
         if math.isfinite(good_from) and distance >= good_from + 2.0 * vehicle.total_length:
             return good_from
     return good_from
+
+
+def aligned_run_in(vehicle: Vehicle, path: TractorPath, length: float, *, gamma: float, tolerance: float,
+                   position: float, heading: float, initial_joint_angles=None, step: float = 0.05) -> TractorPath:
+    """``path`` (ending at a pre-goal) with the run-in of ``length`` m that arrives the straighter.
+
+    Stage 1's aligned arrival: the straight run-in along the pre-goal's
+    heading, or, where that leaves a joint beyond ``tolerance`` (rad) and the
+    law's run (:func:`align_run`, to the same goal ``length`` m ahead) ends
+    within it with the tractor within ``position`` (m) and ``heading`` (rad)
+    of the goal, the law's run. Only the straight one ends exactly on the goal.
+    """
+    straight = path.then(Segment(0.0, 1, float(length)))
+    if vehicle.n_trailers == 0 or length <= 0:
+        return straight
+    step = float(step)
+    traj = simulate(vehicle, straight, step=step, initial_joint_angles=initial_joint_angles)
+    if float(np.max(np.abs(traj.joint_angles[-1]))) <= tolerance:
+        return straight
+    k_pre = min(int(np.searchsorted(traj.s, path.length - 1e-9)), len(traj.s) - 1)
+    state = np.concatenate([traj.poses[k_pre, 0], traj.joint_angles[k_pre]])
+    end = path.end_pose()
+    goal = Pose(end.x + length * math.cos(end.yaw), end.y + length * math.sin(end.yaw), end.yaw)
+    run = align_run(vehicle, state, goal, gamma=gamma, step=step, max_length=2.0 * length + 10.0)
+    if run is None or run.worst_joint > 0.9 * tolerance or abs(run.lateral) > 0.9 * position \
+            or abs(run.heading) > 0.9 * heading:
+        return straight
+    return path.then(*run.segments)

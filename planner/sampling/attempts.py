@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from planner.chain.aligning import aligned_run_in
 from planner.check.verification import VerificationReport, VerifyOptions, verify
 from planner.core.budget import Budget
 from planner.model.grid import OccupancyGrid
@@ -305,6 +306,11 @@ class Stage1:
     def _verify(self, tractor_path: TractorPath, k: int) -> tuple[TractorPath, VerificationReport]:
         """The whole chain's verification of a tractor path (with the aligning run-in, if any)."""
         path = tractor_path.then(Segment(0.0, 1, self.run_in)) if self.run_in > 0 else tractor_path
+        s = self.settings
+        if self.run_in > 0 and s.check_align:  # steered where that arrives the straighter (issue 24 item 7)
+            path = aligned_run_in(self.vehicle, tractor_path, self.run_in, gamma=1.0 / self.radius,
+                                  tolerance=s.align_tolerance, position=s.tolerance.position,
+                                  heading=s.tolerance.heading, initial_joint_angles=self.options.initial_joint_angles)
         self.tell("verify chain", k + 1, "")
         return path, verify(self.vehicle, self.grid, path, self.options, world=self.world)
 
