@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from planner.chain.aligning import aligned_run_in
 from planner.check.verification import VerificationReport, VerifyOptions, verify
 from planner.core.budget import Budget
 from planner.model.grid import OccupancyGrid
@@ -227,7 +228,15 @@ class Stage1:
                 why = tractor.reason
                 if status is TractorStatus.INVALID_GOAL and self.run_in > 0:
                     why = f"the pre-goal of the {self.run_in:.2f} m aligning run-in is blocked: {why}"
-                if status is TractorStatus.INVALID_GOAL and (s.tolerance.unit > 0 or self.run_in > 0) and s.stage2:
+                if status is TractorStatus.INVALID_START:
+                    # the start check passed, so the tractor is clear of obstacles, only inside its planning
+                    # margin: the chain search (which has no such margin) plans out of it (issue 24 item 6)
+                    why = (f"the tractor starts clear of obstacles but inside its {clearance:.2f} m planning margin "
+                           f"({why.split(': ', 1)[-1]})" + (": the chain search plans out of it" if s.stage2 else
+                                                             "; lower tractor_clearance or let the chain search run"))
+                if status is TractorStatus.INVALID_START and s.stage2:
+                    self.note = why
+                elif status is TractorStatus.INVALID_GOAL and (s.tolerance.unit > 0 or self.run_in > 0) and s.stage2:
                     self.note = why  # a bent chain or another arrival may still fit: the chain search decides
                 else:
                     self.invalid = (status.value, why, None)
@@ -297,6 +306,11 @@ class Stage1:
     def _verify(self, tractor_path: TractorPath, k: int) -> tuple[TractorPath, VerificationReport]:
         """The whole chain's verification of a tractor path (with the aligning run-in, if any)."""
         path = tractor_path.then(Segment(0.0, 1, self.run_in)) if self.run_in > 0 else tractor_path
+        s = self.settings
+        if self.run_in > 0 and s.check_align:  # steered where that arrives the straighter (issue 24 item 7)
+            path = aligned_run_in(self.vehicle, tractor_path, self.run_in, gamma=1.0 / self.radius,
+                                  tolerance=s.align_tolerance, position=s.tolerance.position,
+                                  heading=s.tolerance.heading, initial_joint_angles=self.options.initial_joint_angles)
         self.tell("verify chain", k + 1, "")
         return path, verify(self.vehicle, self.grid, path, self.options, world=self.world)
 
