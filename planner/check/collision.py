@@ -21,12 +21,13 @@ separates them).  Treat it as "colliding, at least this deep (up to the cap)".
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
 from typing import Any
 
 import fcl
 import numpy as np
 
+from planner.check.footprint import clearance_lower_bound
 from planner.core.geometry import box_corners
 from planner.core.validate import real
 from planner.errors import ConfigError, VehicleError
@@ -47,14 +48,16 @@ PENETRATION_CAP = 1.0
 
 # below this many boxes :meth:`ObstacleWorld.distance_within` asks fcl (measured crossover ~10)
 _FEW_BOXES = 12
+# ObstacleWorld.distance takes the numpy box distances of a batch where they are below this (m): a verification
+# asks about boxes near obstacles; farther ones cost numpy more rectangles a box than one fcl query does
+_NUMPY_REACH = 1.0
 # ObstacleWorld.clear_of accepts only distances above the clearance by this much (m): far more than its exact
 # numpy distance and fcl's differ by, far less than any clearance a plan asks for
 CLEAR_SLACK = 1e-7
 
 
-@dataclass(frozen=True, eq=False)
 class DistanceResult:
-    """Distances between oriented boxes and obstacles, one row per pose.
+    """Distances between oriented boxes and obstacles, one row per pose (read-only).
 
     Attributes
     ----------
@@ -68,12 +71,51 @@ class DistanceResult:
         ``(N, 2)`` [m] the obstacle's nearest point, likewise.
     colliding : numpy.ndarray
         ``(N,)`` bool, the body touches or overlaps an obstacle.
+
+    Notes
+    -----
+    :meth:`ObstacleWorld.distance` may leave the points of some rows to be
+    found when they are first read (``missing`` rows, found by ``fill(rows)
+    -> (point_on_body, point_on_obstacle)``): most callers of a batch want
+    the distances alone, and the points are what costs an fcl query a box.
     """
 
-    distance: np.ndarray
-    point_on_body: np.ndarray
-    point_on_obstacle: np.ndarray
-    colliding: np.ndarray
+    __slots__ = ("_body", "_colliding", "_distance", "_fill", "_missing", "_obstacle")
+
+    def __init__(self, distance: np.ndarray, point_on_body: np.ndarray, point_on_obstacle: np.ndarray,
+                 colliding: np.ndarray, *, missing: np.ndarray | None = None,
+                 fill: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None):
+        self._distance, self._body, self._obstacle, self._colliding = distance, point_on_body, point_on_obstacle, \
+            colliding
+        self._missing = missing if missing is not None and missing.any() and fill is not None else None
+        self._fill = fill if self._missing is not None else None
+
+    def __repr__(self) -> str:
+        return f"DistanceResult(distance={self._distance!r}, colliding={self._colliding!r})"
+
+    @property
+    def distance(self) -> np.ndarray:
+        return self._distance
+
+    @property
+    def colliding(self) -> np.ndarray:
+        return self._colliding
+
+    @property
+    def point_on_body(self) -> np.ndarray:
+        self._complete()
+        return self._body
+
+    @property
+    def point_on_obstacle(self) -> np.ndarray:
+        self._complete()
+        return self._obstacle
+
+    def _complete(self) -> None:
+        if self._missing is not None and self._fill is not None:
+            rows = np.flatnonzero(self._missing)
+            self._body[rows], self._obstacle[rows] = self._fill(rows)
+            self._missing = self._fill = None
 
 
 def merge_rectangles(mask: np.ndarray) -> np.ndarray:
@@ -258,24 +300,32 @@ class ObstacleWorld:
         -----
         A box whose centre is beyond the outside walls gets ``-PENETRATION_CAP``
         and both points at its centre.
+
+        A batch of :data:`_FEW_BOXES` or more takes the distance of each box
+        that is clear and nearer than :data:`_NUMPY_REACH` from the numpy box
+        distances of :meth:`distance_within` (the same to ~1e-14 m), and asks
+        fcl for the others (penetration depths, far boxes) and, when they are
+        first read, for the nearest points of the rest: a verification reads
+        the distances of hundreds of boxes near obstacles, and an fcl query
+        each (with its nearest points) cost several times the numpy one.
         """
         centers, yaws = _poses(centers, yaws)
         n = centers.shape[0]
         dist = np.empty(n)
-        p_body = np.full((n, 3), np.nan)
-        p_obst = np.full((n, 3), np.nan)
-        request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=bool(signed))
-        manager = self._manager
-        callback = fcl.defaultDistanceCallback
-        for i, box in _placed_box(centers, yaws, half_length, half_width):
-            data = fcl.DistanceData(request, fcl.DistanceResult())
-            manager.distance(box, data, callback)
-            result = data.result
-            dist[i] = result.min_distance
-            # The manager calls back with (tree object, query): point 0 is the obstacle's.
-            obstacle_point, body_point = result.nearest_points
-            p_obst[i] = obstacle_point
-            p_body[i] = body_point
+        known = np.zeros(n, bool)  # rows whose distance the numpy box distances gave (points found on demand)
+        if n >= _FEW_BOXES:
+            for name, value in (("half_length", half_length), ("half_width", half_width)):
+                real(value, name, VehicleError, low=0.0, low_open=True, unit="m")
+            # the boxes the distance field cannot place beyond the reach: exact where clear and nearer than the
+            # reach; touching, overlapping, outside the map or farther go to fcl (penetration depths, far distances)
+            near = np.flatnonzero(clearance_lower_bound(self.grid, centers, yaws, half_length, half_width)
+                                  < _NUMPY_REACH)
+            if len(near) >= _FEW_BOXES:
+                quick = self.distance_within(centers[near], yaws[near], half_length, half_width, _NUMPY_REACH)
+                known[near] = (quick > 0.0) & (quick < _NUMPY_REACH)
+                dist[known] = quick[(quick > 0.0) & (quick < _NUMPY_REACH)]
+        rows = np.flatnonzero(~known)
+        dist[rows], p_body, p_obst = self._fcl_distance(centers, yaws, half_length, half_width, signed, rows)
         colliding = dist <= 0.0
         if not signed:
             # fcl reports -1 and zero points for overlaps it did not measure.
@@ -286,9 +336,37 @@ class ObstacleWorld:
         if beyond.any():
             colliding |= beyond
             dist[beyond] = -PENETRATION_CAP if signed else 0.0
-            p_body[beyond, :2] = centers[beyond]
-            p_obst[beyond, :2] = centers[beyond]
-        return DistanceResult(dist, p_body[:, :2].copy(), p_obst[:, :2].copy(), colliding)
+            p_body[beyond] = centers[beyond]
+            p_obst[beyond] = centers[beyond]
+
+        def fill(missing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            _, body, obstacle = self._fcl_distance(centers, yaws, half_length, half_width, signed, missing)
+            return body[missing], obstacle[missing]
+
+        return DistanceResult(dist, p_body, p_obst, colliding, missing=known, fill=fill)
+
+    def _fcl_distance(self, centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float,
+                      signed: bool, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """fcl's distances of boxes ``rows`` and the nearest points of all boxes (NaN outside ``rows``), in 2-D."""
+        n = centers.shape[0]
+        p_body = np.full((n, 3), np.nan)
+        p_obst = np.full((n, 3), np.nan)
+        dist = np.empty(len(rows))
+        if not len(rows):
+            return dist, p_body[:, :2].copy(), p_obst[:, :2].copy()
+        request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=bool(signed))
+        manager = self._manager
+        callback = fcl.defaultDistanceCallback
+        for j, box in _placed_box(centers[rows], yaws[rows], half_length, half_width):
+            data = fcl.DistanceData(request, fcl.DistanceResult())
+            manager.distance(box, data, callback)
+            result = data.result
+            dist[j] = result.min_distance
+            # The manager calls back with (tree object, query): point 0 is the obstacle's.
+            obstacle_point, body_point = result.nearest_points
+            p_obst[rows[j]] = obstacle_point
+            p_body[rows[j]] = body_point
+        return dist, p_body[:, :2].copy(), p_obst[:, :2].copy()
 
     def distance_within(self, centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float,
                         reach: float) -> np.ndarray:
