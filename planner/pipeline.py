@@ -700,7 +700,7 @@ class _Ready:
     world: ObstacleWorld
     options: VerifyOptions
     unit: int
-    reach: Reachability | None  # None without stage 2
+    reach: Reachability | None  # None until stage 2 needs it (or without stage 2)
     cache: SearchCache | None = None
 
 
@@ -710,9 +710,11 @@ def _pre_checks(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest, uni
 
     The steering limit (and from it the turning radius), the start and the
     goal inside the map, the chain standing clear at its start, the goal
-    unit's body clear at the goal, and the goal's reachability (stage 2's
-    distance field of the goal unit as a disc: a walled-in goal is a
-    definite answer before any planning).
+    unit's body clear at the goal, and the goal's reachability (the goal
+    unit as a disc: a walled-in goal is a definite answer before any
+    planning). Reachability is decided cheaply first (:func:`_goal_connected`);
+    only a goal that test cannot vouch for pays for stage 2's distances here,
+    otherwise stage 2 makes them if it runs.
     """
     from planner.check.collision import ObstacleWorld
     from planner.check.posecheck import end_relief
@@ -753,16 +755,54 @@ def _pre_checks(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest, uni
     if ends.invalid is not None:
         return out.finish(PlanStatus.INVALID_GOAL, ends.invalid[1])
     options, goal = ends.options, request.goal
-    # a goal the goal unit cannot reach even as a disc (walled in) is answered before any planning
-    reach = heuristics.goal_reachability(grid, vehicle, request.start, request.verify.initial_joint_angles, unit, goal,
-                                         request.search.xy_resolution, cache) if request.chain_search else None
-    if reach is not None and not reach.reachable:  # a definite answer, even when it took the whole budget
-        return out.finish(PlanStatus.SEARCH_EXHAUSTED, reach.reason)
+    # a goal the goal unit cannot reach even as a disc (walled in) is answered before any planning; the distances
+    # behind that answer (stage 2's guide) are computed here only when the cheap test cannot vouch for the goal
+    reach = None
+    if request.chain_search and not _goal_connected(grid, vehicle, request, unit):
+        reach = heuristics.goal_reachability(grid, vehicle, request.start, request.verify.initial_joint_angles, unit,
+                                             goal, request.search.xy_resolution, cache)
+        if not reach.reachable:  # a definite answer, even when it took the whole budget
+            return out.finish(PlanStatus.SEARCH_EXHAUSTED, reach.reason)
     try:
         prechecks.check("the goal check (clearance and reachability)")
     except BudgetSpent as spent:
         return out.out_of_time(spent)
     return _Ready(world, options, unit, reach, cache)
+
+
+def _goal_connected(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest, unit: int) -> bool:
+    """Whether the goal unit's body centre certainly reaches its goal as a disc: the cheap side of the goal check.
+
+    :func:`planner.search.heuristics.goal_reachability` answers with a
+    Dijkstra over the coarse cells its inscribed disc may pass; that its
+    start and goal cells lie in one 8-connected component of those cells is
+    the same condition (finite distance), decided by two look-ups in a
+    labelling kept with the grid per disc and cell size. False means "ask
+    the full check", which also says why.
+    """
+    from scipy import ndimage
+
+    from planner.search import heuristics
+    from planner.search.rollout import unit_poses
+
+    body = vehicle.bodies[unit]
+    radius = min(body.half_width, body.half_length)
+    f = max(1, round(request.search.xy_resolution / grid.resolution))
+    labels_by_disc = grid.__dict__.setdefault("_passable_components", {})
+    labels = labels_by_disc.get((radius, f))
+    if labels is None:
+        labels, _ = ndimage.label(heuristics._passable_cells(grid, radius, f), structure=np.ones((3, 3), bool))
+        labels_by_disc[(radius, f)] = labels
+    joints = request.verify.initial_joint_angles
+    theta0 = np.zeros(vehicle.n_trailers) if joints is None else np.asarray(joints, float).reshape(-1)
+    start = unit_poses(vehicle, request.start.as_array(), theta0)[unit]
+    ends = np.array([start, request.goal.as_array()])
+    centres = ends[:, :2] + body.center_offset * np.stack([np.cos(ends[:, 2]), np.sin(ends[:, 2])], -1)
+    cells = grid.world_to_cell(centres) // f
+    if not np.all((cells >= 0) & (cells < np.array(labels.shape))):
+        return False
+    a, b = labels[cells[0, 0], cells[0, 1]], labels[cells[1, 0], cells[1, 1]]
+    return bool(a > 0 and a == b)
 
 
 class _Schedule:
@@ -849,6 +889,13 @@ class _Schedule:
         from planner.search.passes import ChainSearch
 
         request, ready, vehicle = self.request, self.ready, self.vehicle
+        if self.search is None and ready.reach is None:
+            # the goal check vouched for the goal cheaply: the distances that guide the search are made now
+            from planner.search import heuristics
+
+            reach = heuristics.goal_reachability(self.grid, vehicle, request.start, request.verify.initial_joint_angles,
+                                                 ready.unit, request.goal, request.search.xy_resolution, ready.cache)
+            ready = self.ready = replace(ready, reach=reach)
         if self.search is None:
             # the planning radius of stage 1 (before its repairs): the search's gamma is gamma_0m / radius_margin,
             # so its curvature stays within gamma_0m with the margin

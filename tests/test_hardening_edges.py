@@ -103,7 +103,8 @@ def test_a_budget_spent_in_the_steering_analysis_stops_it_there(monkeypatch):
 
 def test_a_budget_spent_in_the_goal_check_ends_the_plan_before_stage_1(monkeypatch):
     clock = FakeClock()
-    real = heuristics.goal_reachability
+    # an open map: the goal check's cheap side (one labelling of the passable cells) vouches for the goal
+    real = pipeline._goal_connected
 
     def slow_reachability(*args, **kwargs):
         clock.now += 10.0
@@ -112,7 +113,7 @@ def test_a_budget_spent_in_the_goal_check_ends_the_plan_before_stage_1(monkeypat
     def no_planning(*args, **kwargs):
         raise AssertionError("stage 1 ran on a spent budget")
 
-    monkeypatch.setattr(heuristics, "goal_reachability", slow_reachability)
+    monkeypatch.setattr(pipeline, "_goal_connected", slow_reachability)
     monkeypatch.setattr(planning, "plan_tractor", no_planning)
     result = plan(open_grid(), load_vehicle("agv-cart"), PlanRequest(start=Pose(8, 10, 0), goal=Pose(20, 10, 0),
                                                                       time_limit=0.5), clock=clock)
