@@ -681,7 +681,9 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
         def solution(setup) -> tuple[TractorPath, bool]:
             """The planner's current solution as a path, simplified where that keeps it valid."""
             raw = _states(setup.getSolutionPath())
-            path = path_from_states(recovery, start, raw)
+            # the raw path's length is OMPL's (the sum of its curves' lengths): its segments, whose recovery
+            # costs as much as the rest of the solution, are recovered only when the raw path is the one returned
+            raw_length = float(setup.getSolutionPath().length())
             if query.simplify and len(raw) > 2:
                 if query.max_iterations is not None:
                     setup.simplifySolution(0.0)  # to completion: no clock in the result
@@ -693,11 +695,11 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
                     # the simplifier cuts corners: keep its path only if it passes the
                     # planner's own rule at the planner's resolution
                     # (but the end poses, which need only the nominal clearance)
-                    if candidate.length < path.length and _inner_path_valid(
+                    if candidate.length < raw_length and _inner_path_valid(
                             grid, candidate, query.footprint, query.clearance + margin, step,
                             planning_discs, exact_valid):
                         return candidate, True
-            return path, False
+            return path_from_states(recovery, start, raw), False
 
         path, simplified = solution(ss)
         first_path, improved = path, False
