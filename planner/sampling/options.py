@@ -30,8 +30,11 @@ class SamplingOptions:
         How long the first attempt's OMPL run may keep shortening its first
         solution once that solution has passed verification, when stage 1's
         share has room for it (:meth:`planner.core.budget.Budget.improve_window`);
-        0 or ``None`` return the verified first solution as it is. With
-        ``max_iterations`` the iterations left improve it instead.
+        0 or ``None`` (the default) return the verified first solution as it
+        is. With ``max_iterations`` the iterations left improve it instead.
+        Off by default: the window was most of a stage-1 plan's time, and
+        the smoothing pass every returned path goes through shortens the
+        verified path anyway, within its own verification.
     max_iterations : int or None
         Stop each OMPL run on an iteration count instead of time (bit-exact
         reproducibility across machines).
@@ -55,7 +58,7 @@ class SamplingOptions:
     """
 
     planner: str = "bitstar"
-    improve_time: float | None = 0.1
+    improve_time: float | None = 0.0
     max_iterations: int | None = None
     max_attempts: int = 16
     tractor_clearance: float = 0.1
