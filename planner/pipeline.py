@@ -65,7 +65,7 @@ from planner.model.vehicle import Vehicle, vehicle_to_dict
 from planner.sampling.attempts import Attempt, GoalCheck, Stage1, Stage1Settings, outside
 from planner.sampling.options import SamplingOptions
 from planner.search.options import GoalSpec, SearchOptions, SearchResult
-from planner.smoothing.metrics import SmoothingSummary
+from planner.smoothing.metrics import SmoothingSummary, continuity
 from planner.smoothing.options import SmoothingOptions
 
 from .errors import BudgetSpent, ConfigError
@@ -443,18 +443,30 @@ class PlanResult:
         return self.status is PlanStatus.SUCCESS
 
     def steering_rate(self) -> dict:
-        """What the plan assumed of the steering's rate (issue 21), as JSON-ready values.
+        """What the plan assumed of the steering's rate and what the returned path delivers (issue 21).
 
         ``lock_to_lock_time`` (s) and ``sharpness_limit`` sigma (1/m^2, at the
         speed profile's maximum speed) are the vehicle's, None without a
-        lock-to-lock time, when the steering is taken as instant. The planners
-        return arcs and lines either way (``continuous_curvature`` False): with
-        a rate the trajectory stops to re-steer at each curvature step.
+        lock-to-lock time, when the steering is taken as instant
+        (``assumed_instant``). The rest is read from the returned path by
+        :func:`planner.smoothing.metrics.continuity`:
+        ``continuous_curvature`` (no curvature jump between cusps, nor at
+        cusps with ``continuous_at_cusps``), ``max_curvature_jump`` (1/m),
+        ``max_sharpness`` (the largest ``|dkappa/ds|``, 1/m^2) and
+        ``within_rate`` (``max_sharpness <= sharpness_limit``; None without a
+        rate); all None without a path.
         """
         tractor = self.vehicle.tractor
-        return {"lock_to_lock_time": tractor.lock_to_lock_time, "max_speed": self.request.speed.max_speed,
-                "sharpness_limit": tractor.sharpness_limit(self.request.speed.max_speed),
-                "assumed_instant": tractor.lock_to_lock_time is None, "continuous_curvature": False}
+        sigma = tractor.sharpness_limit(self.request.speed.max_speed)
+        out = {"lock_to_lock_time": tractor.lock_to_lock_time, "max_speed": self.request.speed.max_speed,
+               "sharpness_limit": sigma, "assumed_instant": tractor.lock_to_lock_time is None,
+               "continuous_at_cusps": self.request.continuous_at_cusps, "continuous_curvature": None,
+               "max_curvature_jump": None, "max_sharpness": None, "within_rate": None}
+        if self.path is not None:
+            found = continuity(self.path, sigma, self.request.continuous_at_cusps)
+            out.update(continuous_curvature=found.continuous, max_curvature_jump=found.max_jump,
+                       max_sharpness=found.max_sharpness, within_rate=found.within_rate)
+        return out
 
     def to_dict(self) -> dict:
         """Everything behind the result as JSON-ready values (the body of ``plan --out``).
@@ -808,7 +820,8 @@ class _Schedule:
             allow_reverse=request.allow_reverse, align=request.align or unit > 0, check_align=request.align,
             align_tolerance=tolerance.align, max_iterations=sampling.max_iterations,
             improve_time=sampling.improve_time, repair=sampling.repair, n_attempts=self.n_attempts,
-            stage_end=self.stage_end, stage2=stage2)
+            stage_end=self.stage_end, stage2=stage2, sharpness=request.sharpness(vehicle),
+            continuous_at_cusps=request.continuous_at_cusps)
         self.attempts = Stage1(grid, vehicle, ready.world, ready.options, settings, self.budget, tell)
         if request.align and vehicle.n_trailers:
             out.align_note = _align_note(vehicle, tolerance.align, self.attempts.run_in)
@@ -817,7 +830,8 @@ class _Schedule:
 
         goal_check = self.tolerance
         out.smoother = partial(smooth_verified, vehicle, grid, world=ready.world, settings=request.smoothing,
-                               ends_well=lambda report: not goal_check.miss(report))
+                               ends_well=lambda report: not goal_check.miss(report),
+                               sharpness=request.sharpness(vehicle), across_cusps=request.continuous_at_cusps)
 
     def stage1(self) -> PlanResult | None:
         """Run stage 1 with its probes: the plan when that ends it, else None (stage 2 may follow)."""

@@ -78,7 +78,10 @@ def test_the_plan_output_says_what_it_assumed_of_the_steering(capsys):
                       PlanRequest(start=Pose(18.0, 5.3, 0.0), goal=Pose(26.0, 5.3, 0.0), chain_search=False,
                                   sampling=SamplingOptions(max_iterations=200)))
         rate = json.loads(json.dumps(result.to_dict()["statistics"]["steering_rate"]))
-        assert rate["assumed_instant"] is instant and rate["continuous_curvature"] is False
+        # what the path delivers, read from it: a straight run is continuous either way
+        assert rate["assumed_instant"] is instant and rate["continuous_curvature"] is True
+        assert rate["max_sharpness"] == pytest.approx(0.0, abs=1e-12) and rate["within_rate"] is (None if instant
+                                                                                                 else True)
         assert (rate["sharpness_limit"] is None) is instant
     assert main(["plan", "--map", "maps/warehouse.yaml", "--vehicle", "agv-cart", "--start", "18,5.3,0",
                  "--goal", "26,5.3,0", "--iterations", "200"]) == 0

@@ -364,9 +364,17 @@ def _format_plan(result) -> str:
     if rate["assumed_instant"]:
         lines.append("  steering: assumed instant (the vehicle has no lock_to_lock_time)")
     else:
-        lines.append(f"  steering: {rate['lock_to_lock_time']:g} s lock to lock, sigma {rate['sharpness_limit']:.4f} "
-                     f"1/m^2 at {rate['max_speed']:g} m/s; the path is arcs and lines, the trajectory stops to "
-                     "re-steer at each curvature step")
+        head = (f"  steering: {rate['lock_to_lock_time']:g} s lock to lock, sigma {rate['sharpness_limit']:.4f} "
+                f"1/m^2 at {rate['max_speed']:g} m/s")
+        if rate["continuous_curvature"] is None:
+            lines.append(head)
+        elif rate["continuous_curvature"] and rate["within_rate"]:
+            cusps = " and through cusps" if rate["continuous_at_cusps"] else ""
+            lines.append(f"{head}; the path's curvature is continuous between cusps{cusps}, max |dk/ds| "
+                         f"{rate['max_sharpness']:.4f} 1/m^2")
+        else:
+            lines.append(f"{head}; the path has curvature steps (largest {rate['max_curvature_jump']:.3f} 1/m, max "
+                         f"|dk/ds| {rate['max_sharpness']:.4f} 1/m^2): the trajectory stops to re-steer at each")
     if s.time_to_first_solution is not None:
         lines.append(f"  first tractor path after {s.time_to_first_solution:.3f} s"
                      + (f", first verified after {s.time_to_first_verified:.3f} s" if s.time_to_first_verified else ""))

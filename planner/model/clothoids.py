@@ -78,7 +78,7 @@ from planner.core.validate import LIMITS, real
 from planner.errors import ConfigError, PathError
 
 from .fresnel import clothoid_poses
-from .path import Pose, wrap_angle
+from .path import Pose, Segment, TractorPath, arc_pose, wrap_angle
 
 __all__ = [
     "ClothoidPiece",
@@ -90,6 +90,9 @@ __all__ = [
     "cc_dubins",
     "cc_reeds_shepp",
     "CLOSURE_TOLERANCE",
+    "FIT_TOLERANCE",
+    "rate_limited",
+    "continuous_path",
 ]
 
 #: Largest position (m) and heading (rad) miss at the goal a returned CC path may have; a word whose
@@ -902,3 +905,308 @@ def cc_reeds_shepp(start: Pose | Sequence[float], goal: Pose | Sequence[float], 
         if _closes(path, goal):
             return path
     return None
+
+
+# ------------------------------------------- the rate-limited fit of a path of arcs and lines
+
+#: Largest position (m) and heading (rad) miss at a stretch's end a fitted path may have.
+FIT_TOLERANCE = 1e-7
+# curvature jumps (1/m) below this are taken as none (the rounding of recovered segments)
+_FIT_STEP = 1e-9
+# Gauss-Newton steps of the closure at most; it converges in a few, a failure to do so is a failed fit
+_FIT_ITERATIONS = 12
+# weight of a curvature change (1/m) against a length change (m) in the closure's least change:
+# 0.01 1/m counts as much as 1 m, so the closure moves joins rather than bends arcs
+_CURVATURE_WEIGHT = 1e-2
+
+
+def _ramped(k0: np.ndarray, k1: np.ndarray, lengths: np.ndarray, sigma: float, zero_start: bool,
+            zero_end: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The profile with every curvature jump replaced by a ramp at ``sigma``, centred on the jump.
+
+    ``k0``, ``k1``, ``lengths`` are the pieces of one stretch (curvature at
+    start and end, length > 0). Each jump ``J`` at arc length ``s_j`` becomes
+    a ramp of length ``|J| / sigma`` centred on ``s_j`` (moved inwards where
+    it would leave the stretch): the curvature's integral, the heading change,
+    is the same as the step's, so only the position drifts. Ramps that
+    overlap add up. ``zero_start`` / ``zero_end`` add a jump from (to) zero
+    curvature at the stretch's start (end). Returns the pieces (start and end
+    curvature, length) of the new profile, or None when a ramp is longer than
+    the stretch.
+    """
+    n = lengths.size
+    bounds = np.concatenate([[0.0], np.cumsum(lengths)])
+    total = float(bounds[-1])
+    pos = bounds[1:-1]
+    jumps = k0[1:] - k1[:-1]
+    if zero_start:
+        pos, jumps = np.concatenate([[0.0], pos]), np.concatenate([[k0[0]], jumps])
+    if zero_end:
+        pos, jumps = np.concatenate([pos, [total]]), np.concatenate([jumps, [-k1[-1]]])
+    keep = np.abs(jumps) > _FIT_STEP
+    pos, jumps = pos[keep], jumps[keep]
+    width = np.abs(jumps) / sigma
+    if np.any(width > total):
+        return None
+    low = np.clip(pos, 0.5 * width, total - 0.5 * width) - 0.5 * width
+    breaks = np.unique(np.concatenate([bounds, low, low + width]))
+    breaks = breaks[(breaks >= 0.0) & (breaks <= total)]
+
+    def value(s: np.ndarray, right: bool) -> np.ndarray:
+        idx = np.clip(np.searchsorted(bounds, s, side="right" if right else "left") - 1, 0, n - 1)
+        frac = (s - bounds[idx]) / lengths[idx]
+        k = k0[idx] + (k1[idx] - k0[idx]) * frac
+        step = (s[:, None] >= pos[None, :]) if right else (s[:, None] > pos[None, :])
+        ramp = np.clip((s[:, None] - low[None, :]) / width[None, :], 0.0, 1.0)
+        return k + ((ramp - step) * jumps[None, :]).sum(axis=1)
+
+    ka, kb, span = value(breaks[:-1], True), value(breaks[1:], False), np.diff(breaks)
+    keep = span > 1e-12
+    return ka[keep], kb[keep], span[keep]
+
+
+def _chain_end(start: np.ndarray, ka: np.ndarray, kb: np.ndarray, direction: int, span: np.ndarray) -> np.ndarray:
+    """End pose (3,) of pieces driven one after another from ``start``, in closed form."""
+    local = clothoid_poses(np.zeros((span.size, 3)), ka, kb, float(direction), span, span)
+    yaw = start[2] + np.concatenate([[0.0], np.cumsum(local[:-1, 2])])
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([start[0] + float(np.sum(c * local[:, 0] - s * local[:, 1])),
+                     start[1] + float(np.sum(s * local[:, 0] + c * local[:, 1])),
+                     start[2] + float(np.sum(local[:, 2]))])
+
+
+def _closure_jacobian(origin: np.ndarray, k0: np.ndarray, k1: np.ndarray, lengths: np.ndarray, direction: int,
+                      free_len: np.ndarray, free_k: np.ndarray) -> np.ndarray:
+    """d(end pose)/d(parameters) of the stretch as its pieces are, without the ramps, shape (3, P).
+
+    Lengthening piece ``i`` (curvature ``k``) by ``dl`` moves the rest along
+    the tangent at its end and turns it by ``d k dl`` about that point;
+    bending it by ``dk`` turns the rest by ``d dk du`` about every point of
+    the piece (integrated by Simpson's rule). The ramps move each derivative
+    a little; the closure's line search absorbs that, and computing the
+    derivatives so costs no integration of the ramped profile.
+    """
+    n = lengths.size
+    ends = np.empty((n + 1, 3))
+    ends[0] = origin
+    for i in range(n):
+        if k0[i] == k1[i]:
+            x, y, yaw = ends[i]
+            ends[i + 1] = arc_pose(x, y, yaw, k0[i], direction, lengths[i])
+        else:
+            ends[i + 1] = clothoid_poses(ends[i][None, :], k0[i], k1[i], float(direction), lengths[i], lengths[i])[0]
+    end = ends[-1]
+    cols = []
+    for i in free_len:
+        x, y, yaw = ends[i + 1]
+        k = k0[i]
+        cols.append([direction * math.cos(yaw) - direction * k * (end[1] - y),
+                     direction * math.sin(yaw) + direction * k * (end[0] - x), direction * k])
+    for i in free_k:
+        x, y, yaw = ends[i]
+        nodes = np.array([arc_pose(x, y, yaw, k0[i], direction, u) for u in np.linspace(0.0, lengths[i], 5)])
+        w = np.array([1.0, 4.0, 2.0, 4.0, 1.0]) * (lengths[i] / 12.0)
+        cols.append([-direction * float(w @ (end[1] - nodes[:, 1])), direction * float(w @ (end[0] - nodes[:, 0])),
+                     direction * lengths[i]])
+    return np.array(cols, dtype=float).T.reshape(3, len(cols))
+
+
+def _merge_same_sign(k0: list[float], k1: list[float], lengths: list[float], sigma: float) -> None:
+    """Merge two jumps of one sign whose ramps would overlap (their rates would add), in place.
+
+    The constant piece between them goes; its length goes to its
+    neighbours in the share that keeps the curvature's integral (the
+    heading), so the two jumps become one at their weighted middle.
+    """
+    changed = True
+    while changed:
+        changed = False
+        for m in range(1, len(lengths) - 1):
+            ka, km, kb = k1[m - 1], k0[m], k0[m + 1]
+            constant = k0[m] == k1[m] and k0[m - 1] == k1[m - 1] and k0[m + 1] == k1[m + 1]
+            up, down = km - ka, kb - km
+            if not constant or abs(up) <= _FIT_STEP or abs(down) <= _FIT_STEP or (up > 0) != (down > 0):
+                continue
+            if lengths[m] >= 0.5 * (abs(up) + abs(down)) / sigma:
+                continue  # the ramps meet at most: the rate holds
+            left = lengths[m] * (kb - km) / (kb - ka)
+            lengths[m - 1] += left
+            lengths[m + 1] += lengths[m] - left
+            del k0[m], k1[m], lengths[m]
+            changed = True
+            break
+
+
+def rate_limited(start: Pose | Sequence[float], pieces: Sequence[ClothoidPiece], sigma_max: float,
+                 kappa_max: float, *, zero_start: bool = False, zero_end: bool = False
+                 ) -> tuple[ClothoidPiece, ...] | None:
+    """A continuous-curvature version of one stretch of pieces (one direction), ending where it ended.
+
+    Every curvature jump between pieces (and, with ``zero_start`` or
+    ``zero_end``, from zero curvature at the stretch's start or to zero at
+    its end) becomes a clothoid at the sharpness ``sigma_max`` centred on the
+    jump, which keeps each turn's heading change; jumps of one sign whose
+    clothoids would overlap are first merged into one. The path's end then
+    drifts a little, and the closure takes it back: the least change (a
+    quasi-Newton step at a time, lengths in metres weighted against
+    curvature) of the lengths of the arcs and lines and the curvature of the
+    arcs that ends the stretch at its old end pose within
+    :data:`FIT_TOLERANCE`. Pieces that were clothoids keep their own.
+
+    Parameters
+    ----------
+    start : Pose or (x, y, yaw)
+        Where the stretch starts.
+    pieces : sequence of ClothoidPiece
+        The stretch, all of one direction; pieces of no length are dropped.
+    sigma_max : float
+        Largest sharpness (1/m^2), > 0.
+    kappa_max : float
+        Largest curvature (1/m) the closure may bend an arc to.
+    zero_start, zero_end : bool
+        Start (end) the stretch at zero curvature (through a cusp that must
+        keep the curvature continuous).
+
+    Returns
+    -------
+    tuple of ClothoidPiece or None
+        The pieces, continuous in curvature with ``|dkappa/ds| <= sigma_max``
+        and ``|kappa| <= kappa_max``; the given pieces when they already are;
+        None when no such fit closes (a ramp longer than the stretch, a
+        piece the closure would shorten below zero, no convergence).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``sigma_max`` or ``kappa_max`` when not a positive number, or
+        ``pieces`` when they mix driving directions.
+    """
+    kappa, sigma = _check_limits(kappa_max, sigma_max)
+    origin = _as_pose(start, "start").as_array()
+    kept = [p for p in pieces if p.length > 0.0]
+    if not kept:
+        return ()
+    direction = kept[0].direction
+    if any(p.direction != direction for p in kept):
+        raise ConfigError("pieces", [p.direction for p in kept], "a stretch is driven in one direction")
+    k0 = [float(p.curvature) for p in kept]
+    k1 = [float(p.curvature_end) for p in kept]
+    lengths = [float(p.length) for p in kept]
+    steps = [abs(b - a) for a, b in zip(k1[:-1], k0[1:])]
+    if zero_start:
+        steps.append(abs(k0[0]))
+    if zero_end:
+        steps.append(abs(k1[-1]))
+    sharp = max(abs(b - a) / u for a, b, u in zip(k0, k1, lengths))
+    if max(steps, default=0.0) <= _FIT_STEP and sharp <= sigma * (1.0 + 1e-9):
+        return tuple(kept)
+    target = _chain_end(origin, np.array(k0), np.array(k1), direction, np.array(lengths))
+    _merge_same_sign(k0, k1, lengths, sigma)
+    base_k0, base_k1, base_len = np.array(k0), np.array(k1), np.array(lengths)
+    free_len = np.flatnonzero(base_k0 == base_k1)  # arcs and lines: their lengths close the stretch
+    free_k = free_len[base_k0[free_len] != 0.0]  # and the arcs' curvature (a line stays a line)
+    weights = np.concatenate([np.ones(free_len.size), np.full(free_k.size, _CURVATURE_WEIGHT)])
+
+    def unpack(params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a, b, u = base_k0.copy(), base_k1.copy(), base_len.copy()
+        u[free_len] = params[:free_len.size]
+        a[free_k] = b[free_k] = params[free_len.size:]
+        return a, b, u
+
+    def miss(params: np.ndarray) -> np.ndarray | None:
+        a, b, u = unpack(params)
+        if np.any(u <= 0.0):
+            return None
+        ramped = _ramped(a, b, u, sigma, zero_start, zero_end)
+        if ramped is None:
+            return None
+        out = _chain_end(origin, *ramped[:2], direction, ramped[2]) - target
+        out[2] = wrap_angle(float(out[2]))
+        return out
+
+    params = np.concatenate([base_len[free_len], base_k0[free_k]])
+    residual = miss(params)
+    for _ in range(_FIT_ITERATIONS):
+        if residual is None:
+            return None
+        if max(math.hypot(residual[0], residual[1]), abs(residual[2])) <= FIT_TOLERANCE:
+            break
+        if not params.size:
+            return None
+        jac = _closure_jacobian(origin, *unpack(params), direction, free_len, free_k)
+        step = weights * np.linalg.lstsq(jac * weights[None, :], -residual, rcond=None)[0]
+        size = float(np.linalg.norm(residual))
+        for _halving in range(6):  # a full step, or less where the ramps' moves make it overshoot
+            trial = miss(params + step)
+            if trial is not None and float(np.linalg.norm(trial)) < size:
+                params, residual = params + step, trial
+                break
+            step = 0.5 * step
+        else:
+            return None
+    else:
+        if residual is None or max(math.hypot(residual[0], residual[1]), abs(residual[2])) > FIT_TOLERANCE:
+            return None
+    ka, kb, span = _ramped(*unpack(params), sigma, zero_start, zero_end)  # type: ignore[misc]
+    if (np.any(np.abs(ka) > kappa * (1.0 + 1e-12)) or np.any(np.abs(kb) > kappa * (1.0 + 1e-12))
+            or np.any(np.abs(kb - ka) > sigma * (1.0 + 1e-9) * span + 1e-12)):
+        return None
+    return tuple(_piece(float(a), float(b), float(u), direction) for a, b, u in zip(ka, kb, span))
+
+
+def continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *,
+                    across_cusps: bool = False) -> TractorPath | None:
+    """``path`` with continuous curvature within ``sigma_max``: :func:`rate_limited` on each stretch between cusps.
+
+    Each stretch keeps its end pose, so the cusps stay where they were and
+    the path ends where it did. At a cusp the curvature may jump (the
+    vehicle stands there); with ``across_cusps`` a cusp whose two sides
+    disagree is passed at zero curvature on both. Stretches already
+    continuous are kept as they are.
+
+    Parameters
+    ----------
+    path : TractorPath
+    sigma_max, kappa_max : float
+        As for :func:`rate_limited`.
+    across_cusps : bool
+        Keep the curvature continuous through cusps too.
+
+    Returns
+    -------
+    TractorPath or None
+        With clothoid segments (``curvature_end``) where the curvature
+        changes; None when a stretch does not fit.
+
+    Examples
+    --------
+    A line into a quarter circle: the jump becomes a clothoid, the end stays put.
+
+    >>> p = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 10.0), Segment(0.2, 1, math.pi / 0.4)))
+    >>> c = continuous_path(p, 0.05, 0.25)
+    >>> c.has_clothoids, bool(np.allclose(c.end_pose().as_array(), p.end_pose().as_array(), atol=1e-6))
+    (True, True)
+    """
+    segs = [s for s in path.segments if s.length > 0.0]
+    stretches: list[list[Segment]] = []
+    for seg in segs:
+        if stretches and stretches[-1][-1].direction == seg.direction:
+            stretches[-1].append(seg)
+        else:
+            stretches.append([seg])
+    zero_start = [False] * len(stretches)
+    zero_end = [False] * len(stretches)
+    if across_cusps:
+        for k in range(len(stretches) - 1):
+            if abs(stretches[k][-1].end_curvature - stretches[k + 1][0].curvature) > _FIT_STEP:
+                zero_end[k] = zero_start[k + 1] = True
+    out: list[Segment] = []
+    pose = path.start
+    for k, stretch in enumerate(stretches):
+        pieces = [_piece(s.curvature, s.end_curvature, s.length, s.direction) for s in stretch]
+        fitted = rate_limited(pose, pieces, sigma_max, kappa_max, zero_start=zero_start[k], zero_end=zero_end[k])
+        if fitted is None:
+            return None
+        out.extend(Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end) for p in fitted)
+        pose = TractorPath(pose, tuple(stretch)).end_pose()
+    return TractorPath(path.start, tuple(out), start_joint_angles=path.start_joint_angles)

@@ -26,6 +26,7 @@ from planner.core.budget import Budget
 from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath, wrap_angle
 from planner.model.vehicle import Vehicle
+from planner.sampling.continuous import Continuous
 from planner.sampling.problem import exact_tractor_check, pre_goal, run_in_length
 from planner.sampling.repair import RepairPolicy, RepairState, repair
 
@@ -113,6 +114,8 @@ class Stage1Settings:
     n_attempts: int
     stage_end: float
     stage2: bool
+    sharpness: float | None = None
+    continuous_at_cusps: bool = False
 
 
 # the tractor query itself is invalid (TractorStatus values): no repair changes that
@@ -173,6 +176,9 @@ class Stage1:
         self.stopped_by: str | None = None
         self.radius = settings.radius  # what the repairs make of the turning radius
         s = settings
+        self.continuous = None if s.sharpness is None else Continuous(
+            s.sharpness, options.steering_limit if options.steering_limit is not None else 1.0 / s.radius,
+            s.continuous_at_cusps)
         self.run_in = run_in_length(vehicle, s.align_tolerance) if s.align else 0.0
         self.target = pre_goal(s.tractor_goal, self.run_in) if self.run_in > 0 else s.tractor_goal
         self.skip = outside(grid, s.tractor_goal) or (self.run_in > 0 and outside(grid, self.target))
@@ -295,9 +301,22 @@ class Stage1:
             self.stopped_by = "clock" if last is not None and last.path is None and not self.counted[-1] else "count"
 
     def _verify(self, tractor_path: TractorPath, k: int) -> tuple[TractorPath, VerificationReport]:
-        """The whole chain's verification of a tractor path (with the aligning run-in, if any)."""
+        """The whole chain's verification of a tractor path (with the aligning run-in, if any).
+
+        With a steering rate the path verified (and returned) is the
+        continuous-curvature conversion of the candidate; a candidate that
+        does not convert is judged failed on the verification of its arcs
+        (its violations, if any, guide the repair; without any, the repair
+        widens the turns, which gives the clothoids room).
+        """
         path = tractor_path.then(Segment(0.0, 1, self.run_in)) if self.run_in > 0 else tractor_path
         self.tell("verify chain", k + 1, "")
+        if self.continuous is not None:
+            converted = self.continuous.convert(path)
+            if converted is None:
+                report = verify(self.vehicle, self.grid, path, self.options, world=self.world)
+                return path, replace(report, passed=False)
+            path = converted
         return path, verify(self.vehicle, self.grid, path, self.options, world=self.world)
 
     def _acceptable(self, report: VerificationReport) -> bool:

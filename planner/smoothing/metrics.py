@@ -33,11 +33,17 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["CLEAR_GAIN", "CURVATURE_ZERO", "SmoothingSummary", "Weave", "curvature_flips", "steering_effort", "weave"]
+__all__ = ["CLEAR_GAIN", "CURVATURE_STEP", "CURVATURE_ZERO", "Continuity", "SmoothingSummary", "Weave", "continuity",
+           "curvature_flips", "steering_effort", "weave"]
 
 #: |curvature| (1/m) at or below which a piece counts as straight: well above the rounding of
 #: recovered Dubins segments, well below any curvature a vehicle steers on purpose
 CURVATURE_ZERO = 1e-9
+#: largest curvature jump (1/m) between two joined pieces that still counts as continuous: the rounding of
+#: pieces built from closed forms, far below any step a steering would feel
+CURVATURE_STEP = 1e-6
+#: relative slack on the sharpness limit: a clothoid built at exactly sigma may round a little above it
+SHARPNESS_SLACK = 1e-6
 #: among paths of as many flips, one with at most this share of the other's total steering weaves less
 CLEAR_GAIN = 0.75
 
@@ -167,6 +173,85 @@ def weave(path: Any) -> Weave:
 
 
 @dataclass(frozen=True)
+class Continuity:
+    """Whether a path's curvature is continuous and within a steering rate (see :func:`continuity`).
+
+    Attributes
+    ----------
+    continuous : bool
+        No curvature jump above :data:`CURVATURE_STEP` between joined pieces
+        of one driving direction (and, with ``across_cusps``, at cusps too).
+    max_jump : float
+        The largest such jump (1/m); 0 when there is none.
+    max_sharpness : float
+        The largest ``|dkappa/ds|`` (1/m^2) inside any piece (a clothoid's;
+        arcs and lines have none).
+    sharpness_limit : float or None
+        sigma (1/m^2) the path was judged against; None: no rate to keep.
+    within_rate : bool or None
+        ``max_sharpness <= sharpness_limit`` (with :data:`SHARPNESS_SLACK`);
+        None without a limit.
+    across_cusps : bool
+        Whether jumps at cusps counted.
+    """
+
+    continuous: bool
+    max_jump: float
+    max_sharpness: float
+    sharpness_limit: float | None
+    within_rate: bool | None
+    across_cusps: bool
+
+    @property
+    def ok(self) -> bool:
+        """Continuous and within the rate (when there is one): what a path planned with a steering rate must be."""
+        return self.continuous and self.within_rate is not False
+
+    def to_dict(self) -> dict:
+        return {"continuous_curvature": self.continuous, "max_curvature_jump": self.max_jump,
+                "max_sharpness": self.max_sharpness, "sharpness_limit": self.sharpness_limit,
+                "within_rate": self.within_rate, "across_cusps": self.across_cusps}
+
+
+def continuity(path: Any, sigma: float | None = None, across_cusps: bool = False) -> Continuity:
+    """How continuous a path's curvature is, and how fast it changes, against the steering rate ``sigma``.
+
+    The one check of issue 21's promise, for every caller (the plan's
+    statistics, the smoothing pass, the stages): between cusps the
+    curvature at each join must be the same from either side (within
+    :data:`CURVATURE_STEP`), and inside every piece ``|dkappa/ds|`` at most
+    sigma. At a cusp the vehicle stands and may re-steer, so a jump there
+    counts only with ``across_cusps``. Pieces of no length are skipped.
+
+    Parameters
+    ----------
+    path : TractorPath or sequence of Segment
+    sigma : float or None
+        The sharpness limit (1/m^2), e.g. :meth:`planner.pipeline.PlanRequest.sharpness`; None: none.
+    across_cusps : bool
+        Count jumps at cusps too (``PlanRequest.continuous_at_cusps``).
+
+    Examples
+    --------
+    >>> from planner.model.path import Segment
+    >>> c = continuity([Segment(0.0, 1, 2.0, curvature_end=0.2), Segment(0.2, 1, 1.0)], sigma=0.1)
+    >>> c.continuous, round(c.max_sharpness, 3), c.within_rate
+    (True, 0.1, True)
+    >>> continuity([Segment(0.0, 1, 2.0), Segment(0.2, 1, 1.0)], sigma=0.1).max_jump
+    0.2
+    """
+    pieces = _pieces(_segments_of(path))
+    jump, sharp = 0.0, 0.0
+    for (_, k_end, d_a, _), (k_next, _, d_b, _) in zip(pieces, pieces[1:]):
+        if d_a == d_b or across_cusps:
+            jump = max(jump, abs(k_next - k_end))
+    for k0, k1, _, length in pieces:
+        sharp = max(sharp, abs(k1 - k0) / length)
+    within = None if sigma is None else sharp <= sigma * (1.0 + SHARPNESS_SLACK)
+    return Continuity(jump <= CURVATURE_STEP, jump, sharp, sigma, within, across_cusps)
+
+
+@dataclass(frozen=True)
 class SmoothingSummary:
     """What the smoothing pass made of one path (times in s).
 
@@ -174,7 +259,9 @@ class SmoothingSummary:
     and as returned; ``shortcuts`` the shortcuts kept, ``checks`` and
     ``curves`` the chain checks and analytic curves the pass spent;
     ``kept`` whether the smoothed path passed its final verification (when
-    it did not, the unsmoothed path is returned and ``after`` is ``before``).
+    it did not, the unsmoothed path is returned and ``after`` is ``before``);
+    ``fitted`` whether the returned path is the continuous-curvature fit of
+    a path with curvature jumps (a vehicle with a steering rate).
     """
 
     before: Weave
@@ -184,7 +271,9 @@ class SmoothingSummary:
     curves: int
     kept: bool
     time: float
+    fitted: bool = False
 
     def to_dict(self) -> dict:
         return {"before": self.before.to_dict(), "after": self.after.to_dict(), "shortcuts": self.shortcuts,
-                "checks": self.checks, "curves": self.curves, "kept": self.kept, "elapsed": self.time}
+                "checks": self.checks, "curves": self.curves, "kept": self.kept, "elapsed": self.time,
+                "fitted": self.fitted}

@@ -52,12 +52,14 @@ from planner.chain.kinematics import ChainTrajectory, simulate
 from planner.check.collision import ObstacleWorld
 from planner.check.footprint import clearance_lower_bound
 from planner.check.verification import VerificationReport, VerifyOptions, verify
+from planner.model.clothoids import cc_dubins, continuous_path
+from planner.model.fresnel import clothoid_poses
 from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath, arc_pose
 from planner.model.vehicle import Vehicle
 
 from .dubins import dubins_segments
-from .metrics import SmoothingSummary, Weave, weave
+from .metrics import CURVATURE_STEP, CURVATURE_ZERO, SmoothingSummary, Weave, continuity, weave
 from .options import SmoothingOptions
 
 __all__ = ["chain_clear", "smooth_path", "smooth_verified"]
@@ -116,37 +118,56 @@ def _waypoints(start: Pose, segments: Sequence[Segment]) -> tuple[np.ndarray, np
     pose = (start.x, start.y, start.yaw)
     poses[0] = pose
     for k, seg in enumerate(segments):
-        pose = arc_pose(*pose, seg.curvature, seg.direction, seg.length)
+        if seg.curvature_end is None:
+            pose = arc_pose(*pose, seg.curvature, seg.direction, seg.length)
+        else:
+            pose = tuple(clothoid_poses(np.array(pose), seg.curvature, seg.curvature_end, seg.direction, seg.length,
+                                        seg.length).tolist())
         poses[k + 1] = pose
     s = np.concatenate([[0.0], np.cumsum([seg.length for seg in segments])])
     return poses, s
 
 
-def _curve(radius: float, a: np.ndarray, b: np.ndarray, direction: int) -> list[Segment]:
+def _curve(radius: float, a: np.ndarray, b: np.ndarray, direction: int, sharpness: float | None = None
+           ) -> list[Segment]:
     """The shortest Dubins curve from pose ``a`` to ``b`` driven in ``direction`` (+1 forward, -1 reverse).
 
     Reversing from ``a`` to ``b`` retraces the forward curve from ``b`` to
     ``a``: its segments in the opposite order, each driven backwards with
     the same curvature (the heading changes by ``direction * curvature`` per
-    metre, so the turn is undone).
+    metre, so the turn is undone). With a ``sharpness`` (1/m^2), the
+    CC-Dubins curve of curvature ``1 / radius`` instead
+    (:func:`planner.model.clothoids.cc_dubins`): clothoids at that sharpness,
+    zero curvature at both ends; ``[]`` when none closes.
     """
     pa, pb = Pose(*map(float, a)), Pose(*map(float, b))
+    if sharpness is not None:
+        cc = cc_dubins(pa, pb, 1.0 / radius, sharpness, direction)
+        if cc is None:
+            return []
+        return [Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end) for p in cc.pieces]
     if direction > 0:
         return list(dubins_segments(pa, pb, radius))
     return [Segment(s.curvature, -1, s.length) for s in reversed(dubins_segments(pb, pa, radius))]
 
 
-def _stops(segments: Sequence[Segment], s: np.ndarray, spacing: float) -> list[int]:
+def _stops(segments: Sequence[Segment], s: np.ndarray, spacing: float, continuous: bool = False) -> list[int]:
     """The segment boundaries a shortcut may end at: the start, the end, the cusps, the ends of segments of at
     least ``spacing`` (m), and among runs of shorter segments, boundaries ``spacing`` apart.
 
     A steered reverse primitive of the chain search is dozens of short
     pieces; a shortcut ending inside one would be one of dozens of curves
-    that differ by centimetres.
+    that differ by centimetres. With ``continuous`` (CC curves, which start
+    and end straight) only boundaries where the curvature is zero on both
+    sides or jumps already: a CC shortcut there adds no jump to the path.
     """
     out = [0]
     for k in range(1, len(segments)):
         before, after = segments[k - 1], segments[k]
+        if continuous and before.direction == after.direction:
+            k_in, k_out = before.end_curvature, after.curvature
+            if abs(k_in - k_out) <= CURVATURE_STEP and abs(k_in) > CURVATURE_ZERO:
+                continue  # inside a turn of continuous curvature: a straight-ended curve would add two jumps
         if (before.direction != after.direction or s[k] - s[out[-1]] >= spacing
                 or before.length >= spacing or after.length >= spacing):
             out.append(k)
@@ -192,7 +213,8 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
                 options: VerifyOptions, *, radius: float, world: ObstacleWorld,
                 ends_well: Callable[[ChainTrajectory], bool] | None = None,
                 settings: SmoothingOptions | None = None,
-                stop: Callable[[], bool] | None = None) -> tuple[TractorPath, int, int, int]:
+                stop: Callable[[], bool] | None = None,
+                sharpness: float | None = None) -> tuple[TractorPath, int, int, int]:
     """Shortcut ``path`` where the chain still passes (see the module docstring); no final verification.
 
     Parameters
@@ -218,6 +240,9 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
     stop : callable, optional
         Polled before each chain check; the pass ends when it returns true
         (the plan's budget).
+    sharpness : float, optional
+        The steering rate sigma (1/m^2): shortcut with CC-Dubins curves at
+        it, between waypoints where they add no curvature jump.
 
     Returns
     -------
@@ -252,10 +277,13 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
         if waypoints is None:  # after a shortcut, the boundaries are those of the new segments
             waypoints = _waypoints(path.start, segs)
         poses, s = waypoints
-        stops = _stops(segs, s, settings.waypoint_spacing)
+        stops = _stops(segs, s, settings.waypoint_spacing, continuous=sharpness is not None)
         after = next(k for k in stops if k > i)  # where the pass goes on if no shortcut from i is kept
         if end - i < 2:
             i = end
+            continue
+        if sharpness is not None and i not in stops:
+            i = after  # a CC curve from inside a turn would add a curvature jump
             continue
         joints = _joints_at(traj, s[i] - traj_from)
         best: tuple[int, list[Segment], ChainTrajectory, Weave] | None = None
@@ -264,7 +292,7 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
             if checks >= settings.max_checks or curves >= settings.max_curves:
                 break
             curves += 1
-            new = _curve(radius, poses[i], poses[j], direction)
+            new = _curve(radius, poses[i], poses[j], direction, sharpness)
             if not new or sum(sg.length for sg in new) >= s[j] - s[i] - _SHORTER:
                 continue  # already as short as a curve of this radius gets there
             rest = new + segs[j:]
@@ -303,9 +331,22 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
                     radius: float, world: ObstacleWorld,
                     ends_well: Callable[[VerificationReport], bool] | None = None,
                     settings: SmoothingOptions | None = None,
-                    stop: Callable[[], bool] | None = None
+                    stop: Callable[[], bool] | None = None,
+                    sharpness: float | None = None, across_cusps: bool = False
                     ) -> tuple[TractorPath, VerificationReport, SmoothingSummary]:
     """Smooth a verified path and verify the result; the smoothed path only if it passes, else the given one.
+
+    With a steering rate (``sharpness``, sigma 1/m^2) the shortcuts are
+    CC-Dubins curves, and what remains is fitted with continuous curvature:
+    a path that still has curvature jumps between cusps (or, with
+    ``across_cusps``, at cusps) gets a clothoid at sigma in place of each,
+    each stretch closed on its old end
+    (:func:`planner.model.clothoids.continuous_path`). The candidates are
+    verified in this order and the first that passes is returned: the
+    smoothed path if it is continuous already, else its fit; the fit of the
+    given path; the smoothed path as it is; the given path. So a continuous
+    path is preferred to a smoother one with steps, and a path that fails
+    is never returned.
 
     Parameters
     ----------
@@ -314,8 +355,10 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     report : VerificationReport
         ``path``'s verification (its options and trajectory are those the
         pass and the final verification use).
-    radius, world, settings, stop
+    radius, world, settings, stop, sharpness
         As for :func:`smooth_path`.
+    across_cusps : bool
+        The fit keeps the curvature continuous through cusps too.
     ends_well : callable, optional
         ``ends_well(report) -> bool``: whether a path verified as ``report``
         ends where the plan requires; the pass asks it of every shortcut's
@@ -343,11 +386,24 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     options = report.options
     smoothed, shortcuts, checks, curves = smooth_path(
         vehicle, grid, path, report.trajectory, options, radius=radius, world=world,
-        ends_well=motion_ends_well, settings=settings, stop=stop)
-    if shortcuts:
-        final = verify(vehicle, grid, smoothed, options, world=world)
+        ends_well=motion_ends_well, settings=settings, stop=stop, sharpness=sharpness)
+    candidates: list[tuple[TractorPath, bool]] = []  # (path, fitted), in the order they are tried
+    smoothed_ok = sharpness is None or continuity(smoothed, sharpness, across_cusps).ok
+    if shortcuts and smoothed_ok:
+        candidates.append((smoothed, False))
+    if sharpness is not None:
+        kappa = options.steering_limit if options.steering_limit is not None else 1.0 / radius
+        for source in ((smoothed, path) if shortcuts else (path,)):
+            if not continuity(source, sharpness, across_cusps).ok:
+                fit = continuous_path(source, sharpness, kappa, across_cusps=across_cusps)
+                if fit is not None:
+                    candidates.append((fit, True))
+        if shortcuts and not smoothed_ok:
+            candidates.append((smoothed, False))
+    for candidate, fitted in candidates:
+        final = verify(vehicle, grid, candidate, options, world=world)
         if final.passed and (ends_well is None or ends_well(final)):
-            return smoothed, final, SmoothingSummary(before, weave(smoothed), shortcuts, checks, curves, True,
-                                                     time.perf_counter() - started)
+            return candidate, final, SmoothingSummary(before, weave(candidate), shortcuts, checks, curves, True,
+                                                      time.perf_counter() - started, fitted=fitted)
     return path, report, SmoothingSummary(before, before, shortcuts, checks, curves, False,
                                           time.perf_counter() - started)

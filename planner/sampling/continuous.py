@@ -1,0 +1,48 @@
+"""Stage 1's candidates as continuous-curvature paths, where the vehicle has a steering rate.
+
+OMPL plans the tractor with Dubins or Reeds-Shepp curves: arcs and lines,
+whose joins make the steering jump. Where the vehicle has a steering rate
+(:meth:`planner.pipeline.PlanRequest.sharpness`, sigma), each candidate is
+converted before the whole chain is verified, and the converted path is what
+is verified and returned: every curvature jump between cusps (and, with
+``continuous_at_cusps``, at cusps) becomes a clothoid at sigma centred on the
+jump, and the closure moves the joins (and bends the arcs a little) so that
+each stretch still ends at its cusp and the path at its goal
+(:func:`planner.model.clothoids.continuous_path`).
+
+Why a conversion and not a continuous-curvature state space: OMPL 2.0 has
+none, and a Python state space would put a Python call in every one of
+OMPL's motion checks. Why this conversion and not CC-Dubins between OMPL's
+states: a CC-Dubins curve between two states a few metres apart, each with
+its own heading, is mostly a different path (a loop where the states are
+close and aside), while a centred clothoid keeps every turn's heading change
+and moves the path by about ``J w^2 / 24`` (jump ``J``, clothoid length
+``w = J / sigma``), centimetres for the presets' rates. A candidate whose
+conversion does not close, or whose converted path fails verification, is
+repaired like any failed candidate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from planner.model.clothoids import continuous_path
+from planner.model.path import TractorPath
+
+__all__ = ["Continuous"]
+
+
+@dataclass(frozen=True)
+class Continuous:
+    """What stage 1's candidates are converted to: sharpness ``sigma`` (1/m^2), curvature up to ``kappa_max`` (1/m).
+
+    ``across_cusps``: keep the curvature continuous through cusps too.
+    """
+
+    sigma: float
+    kappa_max: float
+    across_cusps: bool = False
+
+    def convert(self, path: TractorPath) -> TractorPath | None:
+        """``path`` with continuous curvature within the rate, ending where it ended; None when it does not fit."""
+        return continuous_path(path, self.sigma, self.kappa_max, across_cusps=self.across_cusps)
