@@ -172,6 +172,9 @@ def test_cli_follow(tmp_path, grid, capsys):
     assert all(p.stat().st_size > 500 for p in outs.values())
     saved = json.loads(outs["json"].read_text())
     assert saved["follow"]["status"] == "followed" and saved["report"]["passed"]
+    # the command drives the followed path in closed loop too, and reports every unit's deviation (issue 21)
+    assert 0.0 < saved["follow"]["tracking"]["max_deviation"] <= 0.05
+    assert len(saved["follow"]["tracking"]["units"]) == len(saved["report"]["peak_joint_angles_deg"]) + 1
     # one run id in the JSON, the CSV's provenance comment and the PNG's text chunk (read back)
     from PIL import Image
 
@@ -181,7 +184,8 @@ def test_cli_follow(tmp_path, grid, capsys):
     comment = outs["csv"].read_text().splitlines()[1]
     assert json.loads(comment[len("# provenance: "):])["run_id"] == run_id
     assert Image.open(outs["png"]).text[PNG_RUN_ID] == run_id and len(run_id) == 16
-    assert "follow: FOLLOWED" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "follow: FOLLOWED" in printed and "driven in closed loop" in printed
     kinked = tmp_path / "k.csv"
     kinked.write_text("0,0\n30,0\n30,30\n")
     assert main(["follow", "--map", str(map_yaml), "--vehicle", "semitrailer", str(kinked), "--json"]) == 1

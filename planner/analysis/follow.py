@@ -62,7 +62,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.analysis.tracking import TrackingOptions, TrackingResult, track_path
 from planner.chain.reversing import ReverseLine, ReverseSteering, reverse_track
+from planner.chain.trajectory import SpeedLimits, speed_profile
 from planner.check.verification import VerificationReport, VerifyOptions, verify
 from planner.core.outputs import to_jsonable
 from planner.errors import ConfigError
@@ -118,6 +120,15 @@ class FollowOptions:
         Reverse the chain with its last trailer's axle on the line (see the
         module docstring); ``lookahead`` is then the span the law averages the
         line's curvature over (default 0.75 max(L_nf, 3 m)).
+    tracking : TrackingOptions or None
+        How the followed path is then driven in closed loop
+        (:func:`planner.analysis.tracking.track_path`: the tracker, the
+        steering's lag and rate); default :class:`TrackingOptions`. The
+        figures are reported beside the line's own.
+    track : bool
+        Drive the followed path in closed loop and report the figures
+        (``follow`` on the command line does); ``False`` (the default here)
+        leaves them out, as a drive of a long line takes seconds.
     """
 
     lookahead: float | None = None
@@ -126,6 +137,8 @@ class FollowOptions:
     tolerance: float | None = None
     verify: VerifyOptions | None = None
     reverse: bool = False
+    tracking: TrackingOptions | None = None
+    track: bool = False
 
     def __post_init__(self):
         from planner.core.validate import LIMITS, length, real
@@ -136,8 +149,11 @@ class FollowOptions:
         object.__setattr__(self, "step", real(self.step, "step", ConfigError, low=LIMITS.min_step, high=1.0,
                                               unit="m"))
         object.__setattr__(self, "corner_tolerance", length(self.corner_tolerance, "corner_tolerance", ConfigError))
-        if not isinstance(self.reverse, bool):
-            raise ConfigError("reverse", self.reverse, "must be true or false")
+        for name in ("reverse", "track"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(name, getattr(self, name), "must be true or false")
+        if self.tracking is not None and not isinstance(self.tracking, TrackingOptions):
+            raise ConfigError("tracking", self.tracking, "must be a TrackingOptions (planner.analysis.tracking)")
 
 
 @dataclass(frozen=True)
@@ -206,10 +222,33 @@ class FollowResult:
     deviation: np.ndarray = field(repr=False)
     options: FollowOptions = field(default_factory=FollowOptions)
     lost: LostHold | None = None
+    tracking: TrackingResult | None = field(default=None, repr=False)
 
     @property
     def ok(self) -> bool:
         return self.status is FollowStatus.FOLLOWED
+
+    def tracking_figures(self) -> dict | None:
+        """The closed-loop drive of the followed path as JSON-ready values (None when it was not driven).
+
+        ``tracker``, ``time_constant`` (s) and ``curvature_rate`` (1/(m s),
+        None: the steering has only its lag) say how it was driven;
+        ``max_deviation`` (m) is the largest distance of any unit's axle from
+        its planned track, ``units`` each unit's (``deviation`` m, at planned
+        arc length ``s`` m), ``end_error`` (m) the tractor's miss of the
+        path's end and ``duration`` (s) the drive's time.
+        """
+        found = self.tracking
+        if found is None:
+            return None
+        tracking = self.options.tracking or TrackingOptions()
+        rate = tracking.curvature_rate if tracking.curvature_rate is not None else \
+            self.report.vehicle.tractor.curvature_rate
+        names = self.report.unit_names
+        return {"tracker": tracking.tracker, "time_constant": tracking.time_constant, "curvature_rate": rate,
+                "max_deviation": found.max_deviation, "end_error": found.end_error, "duration": found.duration,
+                "units": [{"unit": name, "deviation": float(d), "s": float(s)}
+                          for name, d, s in zip(names, found.deviation, found.deviation_s)]}
 
     def to_dict(self) -> dict:
 
@@ -235,6 +274,7 @@ class FollowResult:
                                                          "station": self.lost.station, "why": self.lost.why,
                                                          "message": self.lost.describe()},
             "path_length": self.path.length,
+            "tracking": self.tracking_figures(),
             "report": self.report.to_dict(),
         })
 
@@ -249,6 +289,15 @@ class FollowResult:
         lines += ["  " + c.describe() for c in self.corners]
         if self.lost is not None:
             lines.append("  " + self.lost.describe())
+        figures = self.tracking_figures()
+        if figures is not None:
+            worst = max(figures["units"], key=lambda u: u["deviation"])
+            steering = (f"{figures['time_constant']:g} s lag" + (
+                f", rate {figures['curvature_rate']:.3f} 1/(m s)" if figures["curvature_rate"] else ", no rate limit"))
+            lines.append(f"  driven in closed loop ({figures['tracker']} tracker, steering {steering}): every unit "
+                         f"within {figures['max_deviation']:.3f} m of its planned track (the most: {worst['unit']}, "
+                         f"at s = {worst['s']:.2f} m); the tractor ends {figures['end_error']:.3f} m from the "
+                         "path's end")
         lines.append(self.report.summary())
         return "\n".join(lines)
 
@@ -468,6 +517,7 @@ def follow_line(
         path=path, report=report, corners=tuple(corners), max_deviation=dev, deviation_s=float(traj.s[k]),
         deviation_xy=(float(traj.poses[k, 0, 0]), float(traj.poses[k, 0, 1])),
         deviation_station=float(station[k]), reached_end=reached, deviation=deviation, options=options,
+        tracking=_driven(vehicle, path, report, options),
     )
 
 
@@ -552,5 +602,23 @@ def _follow_reverse(vehicle: Vehicle, grid: OccupancyGrid, line: DrawnLine, opti
         path=path, report=report, corners=tuple(corners), max_deviation=dev, deviation_s=float(traj.s[k]),
         deviation_xy=(float(traj.poses[k, -1, 0]), float(traj.poses[k, -1, 1])),
         deviation_station=float(station[k]), reached_end=track.reached, deviation=deviation, options=options,
-        lost=lost,
+        lost=lost, tracking=_driven(vehicle, path, report, options),
     )
+
+
+def _driven(vehicle: Vehicle, path: TractorPath, report: VerificationReport,
+            options: FollowOptions) -> TrackingResult | None:
+    """The followed path driven in closed loop (issue 21's "checked as driven"), or None when not asked.
+
+    The drive starts as the path does, with the chain's start joints, so the
+    deviations are the tracker's and the steering's alone. The speed is the
+    speed limits' profile without the steering-rate term: the followed path
+    is pure pursuit's staircase of short arcs, and a profile that slowed for
+    every step of it would crawl; at full speed the rate-limited steering
+    has to keep up with the line itself.
+    """
+    if not options.track or path.length <= 0.0:
+        return None
+    start_joints = tuple(float(a) for a in report.trajectory.joint_angles[0])
+    profile = speed_profile(report.trajectory, SpeedLimits())
+    return track_path(vehicle, path, profile, options=options.tracking, initial_joint_angles=start_joints)

@@ -151,7 +151,8 @@ def _cmd_follow(args) -> int:
     # gamma_0m lets the report warn where the tractor steers tighter than the chain can hold, as verify does
     verify_options = replace(verify_options, steering_limit=steering_limit(vehicle).gamma_max)
     options = FollowOptions(lookahead=args.lookahead, tolerance=args.tolerance,
-                            corner_tolerance=args.corner_tolerance, verify=verify_options, reverse=args.reverse)
+                            corner_tolerance=args.corner_tolerance, verify=verify_options, reverse=args.reverse,
+                            track=True)
     result = follow_line(vehicle, grid, line, options)
     report = result.report
     prov = provenance(run_id=run_id, command="follow", map=args.map, vehicle=args.vehicle, line=args.line,

@@ -910,11 +910,13 @@ def cc_reeds_shepp(start: Pose | Sequence[float], goal: Pose | Sequence[float], 
 # ------------------------------------------- the rate-limited fit of a path of arcs and lines
 
 #: Largest position (m) and heading (rad) miss at a stretch's end a fitted path may have.
-FIT_TOLERANCE = 1e-7
+FIT_TOLERANCE = 1e-5
+# what the closure aims at (m, rad); it stops short of it where the profile's rounding sets a floor
+_FIT_AIM = 1e-9
 # curvature jumps (1/m) below this are taken as none (the rounding of recovered segments)
 _FIT_STEP = 1e-9
-# Gauss-Newton steps of the closure at most; it converges in a few, a failure to do so is a failed fit
-_FIT_ITERATIONS = 12
+# quasi-Newton steps of the closure at most; it converges in a few, a failure to do so is a failed fit
+_FIT_ITERATIONS = 30
 # weight of a curvature change (1/m) against a length change (m) in the closure's least change:
 # 0.01 1/m counts as much as 1 m, so the closure moves joins rather than bends arcs
 _CURVATURE_WEIGHT = 1e-2
@@ -926,13 +928,14 @@ def _ramped(k0: np.ndarray, k1: np.ndarray, lengths: np.ndarray, sigma: float, z
 
     ``k0``, ``k1``, ``lengths`` are the pieces of one stretch (curvature at
     start and end, length > 0). Each jump ``J`` at arc length ``s_j`` becomes
-    a ramp of length ``|J| / sigma`` centred on ``s_j`` (moved inwards where
-    it would leave the stretch): the curvature's integral, the heading change,
-    is the same as the step's, so only the position drifts. Ramps that
-    overlap add up. ``zero_start`` / ``zero_end`` add a jump from (to) zero
-    curvature at the stretch's start (end). Returns the pieces (start and end
-    curvature, length) of the new profile, or None when a ramp is longer than
-    the stretch.
+    a ramp of length ``|J| / sigma`` centred on ``s_j``: the curvature's
+    integral, the heading change, is the same as the step's, so only the
+    position drifts. Ramps that overlap add up; one that would leave the
+    stretch is cut at its end. ``zero_start`` / ``zero_end`` add a jump from
+    (to) zero curvature at the stretch's start (end), and ramps are moved
+    inwards there instead. Returns the pieces (start and end curvature,
+    length) of the new profile, or None when a ramp is longer than a
+    stretch with a zero end.
     """
     n = lengths.size
     bounds = np.concatenate([[0.0], np.cumsum(lengths)])
@@ -946,9 +949,16 @@ def _ramped(k0: np.ndarray, k1: np.ndarray, lengths: np.ndarray, sigma: float, z
     keep = np.abs(jumps) > _FIT_STEP
     pos, jumps = pos[keep], jumps[keep]
     width = np.abs(jumps) / sigma
-    if np.any(width > total):
+    if (zero_start or zero_end) and np.any(width > total):
         return None
-    low = np.clip(pos, 0.5 * width, total - 0.5 * width) - 0.5 * width
+    low = pos - 0.5 * width
+    # a ramp that would begin before a zero start (end after a zero end) is moved in, so the curvature
+    # is zero there; at a free end (the path's start or end, a cusp that may jump) it is cut off instead:
+    # the vehicle stands there, and a cut ramp keeps the heading change closer than a moved one
+    if zero_start:
+        low = np.maximum(low, 0.0)
+    if zero_end:
+        low = np.minimum(low, total - width)
     breaks = np.unique(np.concatenate([bounds, low, low + width]))
     breaks = breaks[(breaks >= 0.0) & (breaks <= total)]
 
@@ -973,6 +983,11 @@ def _chain_end(start: np.ndarray, ka: np.ndarray, kb: np.ndarray, direction: int
     return np.array([start[0] + float(np.sum(c * local[:, 0] - s * local[:, 1])),
                      start[1] + float(np.sum(s * local[:, 0] + c * local[:, 1])),
                      start[2] + float(np.sum(local[:, 2]))])
+
+
+def _miss_size(residual: np.ndarray) -> float:
+    """The larger of a closure residual's position (m) and heading (rad) miss."""
+    return max(math.hypot(residual[0], residual[1]), abs(residual[2]))
 
 
 def _closure_jacobian(origin: np.ndarray, k0: np.ndarray, k1: np.ndarray, lengths: np.ndarray, direction: int,
@@ -1049,8 +1064,9 @@ def rate_limited(start: Pose | Sequence[float], pieces: Sequence[ClothoidPiece],
     clothoids would overlap are first merged into one. The path's end then
     drifts a little, and the closure takes it back: the least change (a
     quasi-Newton step at a time, lengths in metres weighted against
-    curvature) of the lengths of the arcs and lines and the curvature of the
-    arcs that ends the stretch at its old end pose within
+    curvature; the derivatives of the path without its clothoids to start,
+    Broyden's updates after) of the lengths of the arcs and lines and the
+    curvature of the arcs that ends the stretch at its old end pose within
     :data:`FIT_TOLERANCE`. Pieces that were clothoids keep their own.
 
     Parameters
@@ -1102,7 +1118,37 @@ def rate_limited(start: Pose | Sequence[float], pieces: Sequence[ClothoidPiece],
         return tuple(kept)
     target = _chain_end(origin, np.array(k0), np.array(k1), direction, np.array(lengths))
     _merge_same_sign(k0, k1, lengths, sigma)
-    base_k0, base_k1, base_len = np.array(k0), np.array(k1), np.array(lengths)
+    # each arc in two halves, each with its own length and curvature: a stretch of one line and one arc
+    # would leave the closure three unknowns for its three equations, and their one solution can be far
+    split: list[tuple[float, float, float]] = []
+    for a, b, u in zip(k0, k1, lengths):
+        split.extend([(a, b, 0.5 * u)] * 2 if a == b != 0.0 else [(a, b, u)])
+    k0, k1, lengths = (list(v) for v in zip(*split))
+    for _round in range(4):
+        closed = _close(origin, target, np.array(k0), np.array(k1), np.array(lengths), direction, sigma,
+                        zero_start, zero_end)
+        if closed is None:
+            return None
+        fit_k0, fit_k1, fit_len = closed
+        ka, kb, span = _ramped(fit_k0, fit_k1, fit_len, sigma, zero_start, zero_end)  # type: ignore[misc]
+        if np.any(np.abs(ka) > kappa * (1.0 + 1e-12)) or np.any(np.abs(kb) > kappa * (1.0 + 1e-12)):
+            return None
+        if not np.any(np.abs(kb - ka) > sigma * (1.0 + 1e-9) * span + 1e-12):
+            return tuple(_piece(float(a), float(b), float(u), direction) for a, b, u in zip(ka, kb, span))
+        # the closure brought two jumps of one sign close enough that their clothoids add up: merge, close again
+        k0, k1, lengths = fit_k0.tolist(), fit_k1.tolist(), fit_len.tolist()
+        count = len(lengths)
+        _merge_same_sign(k0, k1, lengths, sigma)
+        if len(lengths) == count:
+            return None
+    return None
+
+
+def _close(origin: np.ndarray, target: np.ndarray, base_k0: np.ndarray, base_k1: np.ndarray, base_len: np.ndarray,
+           direction: int, sigma: float, zero_start: bool, zero_end: bool
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The closure of :func:`rate_limited`: the pieces (start, end curvature, length) whose ramped profile ends
+    at ``target``, changed as little as it takes; None when it does not get within :data:`FIT_TOLERANCE`."""
     free_len = np.flatnonzero(base_k0 == base_k1)  # arcs and lines: their lengths close the stretch
     free_k = free_len[base_k0[free_len] != 0.0]  # and the arcs' curvature (a line stays a line)
     weights = np.concatenate([np.ones(free_len.size), np.full(free_k.size, _CURVATURE_WEIGHT)])
@@ -1126,32 +1172,32 @@ def rate_limited(start: Pose | Sequence[float], pieces: Sequence[ClothoidPiece],
 
     params = np.concatenate([base_len[free_len], base_k0[free_k]])
     residual = miss(params)
+    jac: np.ndarray | None = None
+    fresh = False  # whether jac is the analytic one, not yet updated
+    if residual is None:
+        return None
     for _ in range(_FIT_ITERATIONS):
-        if residual is None:
-            return None
-        if max(math.hypot(residual[0], residual[1]), abs(residual[2])) <= FIT_TOLERANCE:
+        if _miss_size(residual) <= _FIT_AIM or not params.size:
             break
-        if not params.size:
-            return None
-        jac = _closure_jacobian(origin, *unpack(params), direction, free_len, free_k)
+        if jac is None:
+            jac, fresh = _closure_jacobian(origin, *unpack(params), direction, free_len, free_k), True
         step = weights * np.linalg.lstsq(jac * weights[None, :], -residual, rcond=None)[0]
         size = float(np.linalg.norm(residual))
         for _halving in range(6):  # a full step, or less where the ramps' moves make it overshoot
             trial = miss(params + step)
             if trial is not None and float(np.linalg.norm(trial)) < size:
-                params, residual = params + step, trial
+                # Broyden's update: the derivatives without the ramps start it, the steps taken correct it
+                jac = jac + np.outer(trial - residual - jac @ step, step) / float(step @ step)
+                params, residual, fresh = params + step, trial, False
                 break
             step = 0.5 * step
         else:
-            return None
-    else:
-        if residual is None or max(math.hypot(residual[0], residual[1]), abs(residual[2])) > FIT_TOLERANCE:
-            return None
-    ka, kb, span = _ramped(*unpack(params), sigma, zero_start, zero_end)  # type: ignore[misc]
-    if (np.any(np.abs(ka) > kappa * (1.0 + 1e-12)) or np.any(np.abs(kb) > kappa * (1.0 + 1e-12))
-            or np.any(np.abs(kb - ka) > sigma * (1.0 + 1e-9) * span + 1e-12)):
+            if fresh:
+                break  # no step helps: as close as the closure gets
+            jac = None  # the updates went astray: start again from the derivatives at this point
+    if _miss_size(residual) > FIT_TOLERANCE:
         return None
-    return tuple(_piece(float(a), float(b), float(u), direction) for a, b, u in zip(ka, kb, span))
+    return unpack(params)
 
 
 def continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *,

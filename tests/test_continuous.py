@@ -1,0 +1,232 @@
+"""Continuous curvature within the steering rate (issue 21): the check, the fit, stage 1 and smoothing deliver it."""
+
+import math
+
+import numpy as np
+import pytest
+
+import planner
+from planner.check.collision import ObstacleWorld
+from planner.check.verification import VerifyOptions, verify
+from planner.errors import ConfigError
+from planner.model.clothoids import (
+    FIT_TOLERANCE,
+    ClothoidPiece,
+    cc_dubins,
+    continuous_path,
+    rate_limited,
+)
+from planner.model.grid import OccupancyGrid
+from planner.model.path import Pose, Segment, TractorPath
+from planner.model.vehicle import load_vehicle
+from planner.pipeline import PlanRequest, plan
+from planner.smoothing import shortcut
+from planner.smoothing.metrics import continuity, weave
+from planner.smoothing.shortcut import smooth_verified
+
+SIGMA = 0.1  # 1/m^2
+KAPPA = 0.3  # 1/m
+
+
+def path_of(start, pieces):
+    return TractorPath(Pose(*start), tuple(Segment(k, d, u) for k, d, u in pieces))
+
+
+def open_grid(size_m: float = 60.0, res: float = 0.1) -> OccupancyGrid:
+    n = int(round(size_m / res))
+    return OccupancyGrid(np.zeros((n, n), dtype=np.int8), res)
+
+
+def assert_rate_kept(path, sigma, across_cusps=False):
+    """The promise of issue 21 for a path planned with a steering rate."""
+    found = continuity(path, sigma, across_cusps)
+    assert found.continuous, f"curvature jumps by {found.max_jump:.3g} 1/m"
+    assert found.within_rate, f"|dk/ds| {found.max_sharpness:.4g} > sigma {sigma:.4g}"
+
+
+# ------------------------------------------------------------------ the check
+
+
+def test_continuity_finds_jumps_between_cusps_and_at_cusps_only_when_asked():
+    steps = path_of((0, 0, 0), [(0.0, 1, 2.0), (0.2, 1, 1.0)])
+    assert continuity(steps, SIGMA).max_jump == pytest.approx(0.2) and not continuity(steps, SIGMA).ok
+    cusp = path_of((0, 0, 0), [(0.2, 1, 2.0), (-0.2, -1, 1.0)])
+    assert continuity(cusp, SIGMA).continuous  # the vehicle stands at the cusp: a jump is allowed there
+    assert not continuity(cusp, SIGMA, across_cusps=True).continuous
+    assert continuity(cusp, SIGMA, across_cusps=True).max_jump == pytest.approx(0.4)
+    ramp = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 2.0, curvature_end=0.3), Segment(0.3, 1, 1.0)))
+    assert continuity(ramp, 0.1).continuous and not continuity(ramp, 0.1).within_rate
+    assert continuity(ramp, 0.2).max_sharpness == pytest.approx(0.15)
+    assert continuity(ramp, None).within_rate is None and continuity(ramp, None).ok
+    assert continuity(ramp, 0.15).ok
+
+
+# ------------------------------------------------------------------ the fit
+
+# arcs and lines as the planners make them: Dubins words, an S without a straight, short arcs (a ramp overlapping
+# the next), a line into a long arc, a lattice weave
+FIT_CASES = [
+    [(0.0, 1, 10.0), (0.25, 1, 6.0), (0.0, 1, 8.0)],
+    [(0.25, 1, 5.0), (-0.25, 1, 5.0), (0.25, 1, 3.0)],
+    [(0.0, 1, 4.0), (0.2, 1, 0.6), (0.0, 1, 5.0), (-0.2, 1, 0.8), (0.0, 1, 3.0)],
+    [(0.1, 1, 2.9), (0.2, 1, 2.9), (0.1, 1, 2.9), (-0.2, 1, 2.9), (0.0, 1, 6.0), (0.25, 1, 4.0)],
+    [(0.0, -1, 6.0), (-0.25, -1, 5.0), (0.0, -1, 4.0)],
+]
+
+
+@pytest.mark.parametrize("pieces", FIT_CASES)
+def test_the_fit_is_continuous_within_the_rate_and_ends_where_the_path_ended(pieces):
+    path = path_of((3.0, -2.0, 0.4), pieces)
+    fitted = continuous_path(path, SIGMA, KAPPA)
+    assert fitted is not None and fitted.has_clothoids
+    assert_rate_kept(fitted, SIGMA)
+    assert fitted.max_abs_curvature <= KAPPA + 1e-12
+    end, target = fitted.end_pose().as_array(), path.end_pose().as_array()
+    assert np.hypot(*(end[:2] - target[:2])) <= 10 * FIT_TOLERANCE
+    assert abs(math.remainder(end[2] - target[2], 2 * math.pi)) <= 10 * FIT_TOLERANCE
+    # near the path it replaces: the same length within a few per cent, the same start
+    assert abs(fitted.length - path.length) <= 0.05 * path.length
+    assert fitted.start == path.start and all(s.direction == pieces[0][1] for s in fitted.segments)
+
+
+def test_the_fit_stays_close_to_the_arcs_it_replaces():
+    # a centred clothoid moves a line-arc join inwards by about J w^2 / 24 (w = J / sigma): 2.6 cm here
+    path = path_of((0, 0, 0), [(0.0, 1, 12.0), (0.25, 1, 2 * math.pi), (0.0, 1, 12.0)])
+    fitted = continuous_path(path, 0.5, KAPPA)
+    a, b = _points(path), _points(fitted)
+    gap = max(float(np.min(np.hypot(*(b - p).T))) for p in a[::4])
+    assert 0.005 < gap < 0.06
+
+
+def _points(path, step=0.05):
+    out, pose = [], path.start.as_array()
+    for seg in path.segments:
+        piece = ClothoidPiece(seg.curvature, seg.end_curvature, seg.direction, seg.length)
+        s = np.linspace(0.0, seg.length, max(2, int(seg.length / step) + 1))
+        out.append(piece.poses(pose, s)[:, :2])
+        pose = piece.end_pose(pose)
+    return np.concatenate(out)
+
+
+def test_at_cusps_the_fit_keeps_the_jump_unless_asked_then_passes_them_straight():
+    path = path_of((0, 0, 0), [(0.0, 1, 6.0), (0.25, 1, 4.0), (0.0, 1, 5.0), (-0.2, 1, 3.0),
+                               (0.2, -1, 3.0), (0.0, -1, 6.0), (0.25, -1, 4.0)])
+    free = continuous_path(path, SIGMA, KAPPA)
+    assert_rate_kept(free, SIGMA)
+    assert not continuity(free, SIGMA, across_cusps=True).continuous  # the jump at the cusp stays
+    through = continuous_path(path, SIGMA, KAPPA, across_cusps=True)
+    assert_rate_kept(through, SIGMA, across_cusps=True)
+    cusp = next(k for k, (a, b) in enumerate(zip(through.segments, through.segments[1:])) if a.direction != b.direction)
+    assert abs(through.segments[cusp].end_curvature) <= 1e-9 and abs(through.segments[cusp + 1].curvature) <= 1e-9
+    # each stretch still ends at the cusp: the same pose as before the fit
+    for fitted in (free, through):
+        before = TractorPath(path.start, path.segments[:4]).end_pose().as_array()
+        k = next(k for k, s in enumerate(fitted.segments) if s.direction == -1)
+        assert np.allclose(TractorPath(path.start, fitted.segments[:k]).end_pose().as_array(), before, atol=1e-6)
+
+
+def test_the_fit_leaves_a_continuous_path_alone_and_refuses_what_cannot_fit():
+    cc = cc_dubins((0, 0, 0), (20, 8, 1.0), KAPPA, SIGMA)
+    pieces = cc.pieces
+    assert rate_limited(cc.start, pieces, SIGMA, KAPPA) == tuple(pieces)
+    # a jump whose clothoid would be longer than the stretch itself
+    assert rate_limited((0, 0, 0), [ClothoidPiece(0.0, 0.0, 1, 0.5), ClothoidPiece(0.25, 0.25, 1, 0.5)],
+                        SIGMA, KAPPA) is None
+    with pytest.raises(ConfigError, match="pieces"):
+        rate_limited((0, 0, 0), [ClothoidPiece(0.0, 0.0, 1, 2.0), ClothoidPiece(0.2, 0.2, -1, 2.0)], SIGMA, KAPPA)
+    with pytest.raises(ConfigError, match="sigma_max"):
+        rate_limited((0, 0, 0), [ClothoidPiece(0.0, 0.0, 1, 2.0)], 0.0, KAPPA)
+
+
+# ------------------------------------------------------------------ smoothing
+
+
+@pytest.fixture(scope="module")
+def tugger():
+    return load_vehicle("tugger-train")
+
+
+def test_smoothing_with_a_rate_fits_a_stepped_path_and_shortcuts_with_cc_curves(tugger):
+    grid = open_grid()
+    world = ObstacleWorld.of(grid)
+    k1, k2 = 0.0843, 0.1686
+    path = path_of((25.0, 8.0, 0.0), [(0.0, 1, 2.9), (k2, 1, 2.9), (-k2, 1, 2.9), (k2, 1, 2.9), (k1, 1, 2.9),
+                                      (0.0, 1, 6.0), (-k2, 1, 4.0), (0.0, 1, 4.0)])
+    report = verify(tugger, grid, path, VerifyOptions(), world=world)
+    assert report.passed
+    sigma = PlanRequest(start=path.start, goal=path.end_pose()).sharpness(tugger)
+    smoothed, checked, summary = smooth_verified(tugger, grid, path, report, radius=1.0 / 0.2529, world=world,
+                                                 sharpness=sigma)
+    assert summary.kept and summary.fitted and checked.passed and checked.trajectory.s[-1] == pytest.approx(
+        smoothed.length)
+    assert_rate_kept(smoothed, sigma)
+    assert summary.after == weave(smoothed) and summary.after.flips < summary.before.flips
+    assert np.allclose(smoothed.end_pose().as_array(), path.end_pose().as_array(), atol=1e-6)
+    # without a rate: arcs and lines, as before
+    plain, _, plain_summary = smooth_verified(tugger, grid, path, report, radius=1.0 / 0.2529, world=world)
+    assert not plain.has_clothoids and not plain_summary.fitted
+
+
+def test_cc_shortcuts_are_cc_dubins_and_start_only_where_the_curvature_is_zero_or_jumps():
+    a, b = np.array([0.0, 0.0, 0.0]), np.array([15.0, 6.0, 0.5])
+    for direction in (1, -1):
+        segs = shortcut._curve(4.0, a, b, direction, SIGMA)
+        assert segs and all(s.direction == direction for s in segs)
+        end = TractorPath(Pose(*a), tuple(segs)).end_pose().as_array()
+        assert np.allclose(end[:2], b[:2], atol=1e-7) and abs(math.remainder(end[2] - b[2], 2 * math.pi)) < 1e-7
+        assert_rate_kept(segs, SIGMA)
+        assert segs[0].curvature == 0.0 and segs[-1].end_curvature == 0.0
+    cc = list(cc_dubins((0, 0, 0), (20, 8, 1.0), 0.25, SIGMA).pieces)
+    segs = [Segment(p.curvature, 1, p.length, curvature_end=p.curvature_end) for p in cc]
+    s = np.concatenate([[0.0], np.cumsum([g.length for g in segs])])
+    stops = shortcut._stops(segs, s, 0.5, continuous=True)
+    for k in stops[1:-1]:
+        assert abs(segs[k - 1].end_curvature) <= 1e-9 and abs(segs[k].curvature) <= 1e-9
+    assert len(stops) < len(shortcut._stops(segs, s, 0.5))
+
+
+# ------------------------------------------------------------------ in plan()
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_stage1_returns_continuous_paths_within_the_rate(tugger, reverse):
+    grid = planner.load_map("maps/warehouse.yaml")
+    request = PlanRequest.from_flat(start=Pose(18.0, 5.3, 0.0), goal=Pose(33.0, 16.0, math.pi / 2),
+                                    chain_search=False, allow_reverse=reverse, max_iterations=300, seed=3,
+                                    time_limit=120.0, continuous_at_cusps=reverse)
+    result = plan(grid, tugger, request)
+    assert result.ok and result.statistics.stage == "tractor"
+    sigma = request.sharpness(tugger)
+    assert_rate_kept(result.path, sigma, across_cusps=reverse)
+    assert result.path.has_clothoids
+    rate = result.steering_rate()
+    assert rate["continuous_curvature"] is True and rate["within_rate"] is True
+    assert rate["max_sharpness"] <= sigma * (1 + 1e-6) and rate["continuous_at_cusps"] is reverse
+    # the verified path is the converted one
+    assert result.report.passed and result.report.trajectory.s[-1] == pytest.approx(result.path.length)
+
+
+def test_a_vehicle_without_a_steering_rate_gets_arcs_and_lines_and_is_told_so(capsys):
+    from planner.cli.main import main
+
+    grid = planner.load_map("maps/parking.yaml")
+    cart = load_vehicle("agv-cart")
+    request = PlanRequest.from_flat(start=Pose(3.5, 8.5, 0.0), goal=Pose(19.0, 6.5, 0.0), chain_search=False,
+                                    max_iterations=300, seed=1, time_limit=120.0)
+    assert request.sharpness(cart) is None
+    result = plan(grid, cart, request)
+    assert result.ok and not result.path.has_clothoids
+    rate = result.steering_rate()
+    assert rate["assumed_instant"] is True and rate["within_rate"] is None
+    assert main(["plan", "--map", "maps/parking.yaml", "--vehicle", "agv-cart", "--start", "3.5,8.5,0",
+                 "--goal", "19,6.5,0", "--iterations", "300", "--time", "120"]) == 0
+    assert "steering: assumed instant" in capsys.readouterr().out
+
+
+def test_the_plan_summary_says_the_path_is_continuous(capsys):
+    from planner.cli.main import main
+
+    assert main(["plan", "--map", "maps/warehouse.yaml", "--vehicle", "tugger-train", "--start", "18,5.3,0",
+                 "--goal", "33,16,90", "--iterations", "300", "--seed", "3", "--time", "120"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if "steering:" in x)
+    assert "curvature is continuous between cusps" in line and "max |dk/ds|" in line
