@@ -19,7 +19,14 @@ the same pairs on every machine) and prints:
   same turning radius 1/kappa_max (Fraichard & Scheuer report CC paths about
   10 % longer than Reeds-Shepp in 82 % of their random cases);
 * the same for :func:`planner.model.clothoids.cc_reeds_shepp` (a subset of the
-  CC-Reeds-Shepp words) against OMPL's ``ReedsSheppStateSpace``.
+  CC-Reeds-Shepp words) against OMPL's ``ReedsSheppStateSpace``;
+* what stage 1 does with a candidate where the vehicle has a steering rate
+  (:func:`planner.model.clothoids.continuous_path`, the centred clothoids and
+  the closure): on the shortest Dubins path of each pair at the planning
+  curvature ``kappa_max / 1.05`` (the default ``radius_margin``, the fit may
+  bend arcs up to ``kappa_max``), the share it converts, the time of one
+  conversion, its length over the Dubins path's, and how far it strays from
+  it (the largest distance of a point of the Dubins path from the fitted one).
 """
 
 from __future__ import annotations
@@ -33,7 +40,9 @@ import time
 import numpy as np
 from ompl import base as ob
 
-from planner.model.clothoids import cc_dubins, cc_reeds_shepp
+from planner.model.clothoids import ClothoidPiece, cc_dubins, cc_reeds_shepp, continuous_path
+from planner.model.path import Pose, TractorPath
+from planner.smoothing.dubins import dubins_segments
 
 SPEED = 1.5  # m/s, SpeedLimits.max_speed's default
 LOCK_TO_LOCK = 6.0  # s, the swept-path tools' default
@@ -69,6 +78,7 @@ def _median_us(call, pairs, repeats: int = 3) -> float:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=1000, help="start/goal pairs per vehicle")
+    parser.add_argument("--fit-cases", type=int, default=300, help="of those, how many the fit is measured on")
     args = parser.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
@@ -97,6 +107,44 @@ def main(argv=None) -> None:
                   f"{p5:>9.3f}{p25:>6.3f}{p50:>6.3f}{p75:>6.3f}{p95:>6.2f}{ratios.max():>6.2f}"
                   f"{np.mean(ratios <= 1.1):>7.0%}{np.mean(ratios <= 1.2):>7.0%}")
         print()
+    _fit_table(rows, args.fit_cases)
+
+
+def _points(path: TractorPath, step: float = 0.05) -> np.ndarray:
+    """Points (N, 2) along a path's pieces, about ``step`` apart."""
+    out, pose = [], path.start.as_array()
+    for seg in path.segments:
+        piece = ClothoidPiece(seg.curvature, seg.end_curvature, seg.direction, seg.length)
+        out.append(piece.poses(pose, np.linspace(0.0, seg.length, max(2, int(seg.length / step) + 1)))[:, :2])
+        pose = piece.end_pose(pose)
+    return np.concatenate(out)
+
+
+def _fit_table(rows, n_cases: int) -> None:
+    from scipy.spatial import cKDTree
+
+    print("stage 1's conversion (continuous_path) of the Dubins path at kappa_max / 1.05")
+    print(f"{'vehicle':<14}{'kappa':>6}{'sigma':>8}{'fits':>6}{'us p50':>8}{'p95':>8}"
+          f"{'len p5':>8}{'p50':>7}{'p95':>7}{'off m p50':>10}{'p95':>7}{'max':>7}")
+    for name, kappa, sigma, pairs in rows:
+        times, ratios, off = [], [], []
+        fits = 0
+        for start, goal in pairs[:n_cases]:
+            path = TractorPath(Pose(*start), dubins_segments(Pose(*start), Pose(*goal), 1.05 / kappa))
+            t = time.perf_counter_ns()
+            fitted = continuous_path(path, sigma, kappa)
+            times.append((time.perf_counter_ns() - t) / 1e3)
+            if fitted is None:
+                continue
+            fits += 1
+            ratios.append(fitted.length / path.length)
+            off.append(float(np.max(cKDTree(_points(fitted)).query(_points(path))[0])))
+        r, o = np.array(ratios), np.array(off)
+        print(f"{name:<14}{kappa:>6.2f}{sigma:>8.4f}{fits / max(1, min(n_cases, len(pairs))):>6.0%}"
+              f"{np.median(times):>8.0f}{np.percentile(times, 95):>8.0f}"
+              f"{np.percentile(r, 5):>8.3f}{np.median(r):>7.3f}{np.percentile(r, 95):>7.3f}"
+              f"{np.median(o):>10.3f}{np.percentile(o, 95):>7.3f}{o.max():>7.3f}")
+    print()
 
 
 if __name__ == "__main__":

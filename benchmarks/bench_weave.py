@@ -16,7 +16,10 @@ stage found it and as returned after smoothing, both lengths, the time the
 smoothing took and the plan's whole time (wall and this process's CPU: on a
 shared machine the CPU time is the steadier figure); then per cost the
 successes, the flips and effort summed over the cases every cost solved, and
-the median times. ``--cost-of-smoothing`` plans every case a second time with
+the median times, and how many paths of vehicles with a steering rate came
+out with continuous curvature within it (column ``cc``: ``yes``, ``fit``
+when the smoothing's fit made it so, ``steps`` when not; ``-`` without a
+rate). ``--cost-of-smoothing`` plans every case a second time with
 the smoothing off and prints the ratio of the CPU times of the plans both
 solved (the median and the total).
 """
@@ -54,10 +57,12 @@ def run(change_costs: list[float], only: str | None, smoothing: bool, compare: b
     grids: dict = {}
     ratios: list[tuple[float, float]] = []  # (CPU s with smoothing, without) of plans solved both ways
     rows: dict[float, dict[str, tuple]] = {c: {} for c in change_costs}
+    continuity: dict[float, list[str]] = {c: [] for c in change_costs}
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"load average {load:.2f} at the start; smoothing {'on' if smoothing else 'off'}")
     head = (f"{'case':<44} {'cost':>4} {'status':<20} {'stage':<6} {'flips':>7} {'effort':>11} "
-            f"{'length m':>13} {'smooth s':>8} {'plan s':>7} {'cpu s':>6}" + (f" {'off cpu':>7}" if compare else ""))
+            f"{'length m':>13} {'smooth s':>8} {'cc':>5} {'plan s':>7} {'cpu s':>6}"
+            + (f" {'off cpu':>7}" if compare else ""))
     print(head)
     print("-" * len(head))
     for name, map_spec, vehicle_spec, fields in cases():
@@ -85,14 +90,21 @@ def run(change_costs: list[float], only: str | None, smoothing: bool, compare: b
                 if result.ok and off.ok:
                     ratios.append((cpu, off_cpu))
             sm = s.smoothing
+            rate = result.steering_rate()
+            # cc: the returned path's curvature continuous within the rate ("fit": made so by the smoothing's fit),
+            # "steps" when it is not, "-" for a vehicle without a steering rate or without a path
+            cc = "-" if rate["sharpness_limit"] is None or not result.ok else (
+                ("fit" if sm is not None and sm.fitted else "yes")
+                if rate["continuous_curvature"] and rate["within_rate"] else "steps")
+            continuity[cost].append(cc)
             if result.ok and sm is not None:
                 b, a = sm.before, sm.after
                 row = (True, b.flips, a.flips, b.effort, a.effort, b.length, a.length, sm.time, s.total_time)
                 figures = (f"{b.flips:>3}>{a.flips:<3} {b.effort:5.2f}>{a.effort:<5.2f} "
-                           f"{b.length:6.1f}>{a.length:<6.1f} {sm.time:8.2f}")
+                           f"{b.length:6.1f}>{a.length:<6.1f} {sm.time:8.2f} {cc:>5}")
             else:
                 row = (False,) + (math.nan,) * 7 + (s.total_time,)
-                figures = f"{'-':>7} {'-':>11} {'-':>13} {'-':>8}"
+                figures = f"{'-':>7} {'-':>11} {'-':>13} {'-':>8} {cc:>5}"
             rows[cost][name] = row
             print(f"{name:<44} {cost:>4g} {result.status.value:<20} {str(s.stage):<6} {figures} "
                   f"{s.total_time:7.2f} {cpu:6.2f}{off_text}", flush=True)
@@ -115,6 +127,9 @@ def run(change_costs: list[float], only: str | None, smoothing: bool, compare: b
         print(f"change_cost {cost:>4g}: {len(ok)}/{len(r)} solved; flips {flips_b}>{flips_a}; "
               f"effort {eff_b:.3f}>{eff_a:.3f}; length {len_b:.1f}>{len_a:.1f} m; "
               f"median smoothing {smooth_t:.2f} s, median plan {plan_t:.2f} s")
+        marks = [m for m in continuity[cost] if m != "-"]
+        print(f"  with a steering rate: {sum(m != 'steps' for m in marks)}/{len(marks)} solved paths continuous "
+              f"within it ({marks.count('fit')} made so by the smoothing's fit), {marks.count('steps')} with steps")
     if ratios:
         per = statistics.median(a / b for a, b in ratios)
         total = sum(a for a, _ in ratios) / sum(b for _, b in ratios)

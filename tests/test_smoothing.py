@@ -21,7 +21,7 @@ from planner.search.expand import NodeStore, Pass
 from planner.search.options import SearchOptions
 from planner.smoothing import shortcut
 from planner.smoothing.dubins import dubins_segments
-from planner.smoothing.metrics import curvature_flips, steering_effort, steering_total, weave
+from planner.smoothing.metrics import continuity, curvature_flips, steering_effort, steering_total, weave
 from planner.smoothing.options import SmoothingOptions
 from planner.smoothing.shortcut import chain_clear, smooth_verified
 
@@ -200,6 +200,10 @@ def test_the_readme_example_ends_with_at_most_two_flips(readme_plans):
     smoothed, as_found = readme_plans
     assert smoothed.ok and as_found.ok
     assert weave(smoothed.path).flips <= 2
+    # the tugger has a steering rate: the returned path is continuous within it (issue 21's acceptance)
+    sigma = PlanRequest.from_flat(**README_QUERY).sharpness(smoothed.vehicle)
+    found = continuity(smoothed.path, sigma)
+    assert found.continuous and found.within_rate and smoothed.steering_rate()["continuous_curvature"] is True
     s = smoothed.statistics.smoothing
     # the search makes the same path either way; the pass keeps a shortcut only where it takes weave out
     # (with the change cost and stage 1's first verified answer the path as found has 2 flips already)

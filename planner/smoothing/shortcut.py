@@ -31,6 +31,15 @@ bound the whole pass, so that it smooths the same way on any machine.
 :func:`smooth_verified` then verifies the smoothed path from its start with
 :func:`planner.check.verification.verify`, the same independent check as
 every returned path, and returns the unsmoothed (verified) path if it fails.
+
+With a steering rate (sigma, :meth:`planner.pipeline.PlanRequest.sharpness`)
+the shortcuts are CC-Dubins curves at sigma
+(:func:`planner.model.clothoids.cc_dubins`), taken only between waypoints
+where they add no curvature jump (zero curvature on both sides, or a jump
+there already), and what still jumps after the pass is fitted: each jump
+becomes a clothoid at sigma, each stretch re-closed on its end
+(:func:`planner.model.clothoids.continuous_path`). :func:`smooth_verified`
+then prefers a continuous path that passes to a smoother one with steps.
 """
 
 from __future__ import annotations
