@@ -831,7 +831,8 @@ class _Schedule:
         goal_check = self.tolerance
         out.smoother = partial(smooth_verified, vehicle, grid, world=ready.world, settings=request.smoothing,
                                ends_well=lambda report: not goal_check.miss(report),
-                               sharpness=request.sharpness(vehicle), across_cusps=request.continuous_at_cusps)
+                               sharpness=request.sharpness(vehicle), across_cusps=request.continuous_at_cusps,
+                               reverse=request.allow_reverse)
 
     def stage1(self) -> PlanResult | None:
         """Run stage 1 with its probes: the plan when that ends it, else None (stage 2 may follow)."""

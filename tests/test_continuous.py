@@ -230,3 +230,21 @@ def test_the_plan_summary_says_the_path_is_continuous(capsys):
                  "--goal", "33,16,90", "--iterations", "300", "--seed", "3", "--time", "120"]) == 0
     line = next(x for x in capsys.readouterr().out.splitlines() if "steering:" in x)
     assert "curvature is continuous between cusps" in line and "max |dk/ds|" in line
+
+
+def test_with_reversing_a_cc_reeds_shepp_shortcut_may_take_a_needless_cusp_out(tugger):
+    grid = open_grid()
+    world = ObstacleWorld.of(grid)
+    # forward, back a little, forward again, with a turn: a three-point move where one forward curve does
+    path = path_of((15.0, 20.0, 0.0), [(0.0, 1, 8.0), (0.0, -1, 3.0), (0.0, 1, 6.0), (0.1, 1, 5.0), (0.0, 1, 6.0)])
+    report = verify(tugger, grid, path, VerifyOptions(), world=world)
+    assert report.passed and path.cusps == 2
+    sigma = PlanRequest(start=path.start, goal=path.end_pose()).sharpness(tugger)
+    kept, _, _ = smooth_verified(tugger, grid, path, report, radius=1.0 / 0.2529, world=world, sharpness=sigma)
+    assert kept.cusps == 2  # without reversing allowed the cusps stay where they are
+    smoothed, checked, summary = smooth_verified(tugger, grid, path, report, radius=1.0 / 0.2529, world=world,
+                                                 sharpness=sigma, reverse=True, across_cusps=True)
+    assert summary.kept and checked.passed and smoothed.cusps < path.cusps and summary.after.cusps == smoothed.cusps
+    assert_rate_kept(smoothed, sigma, across_cusps=True)
+    end, target = smoothed.end_pose().as_array(), path.end_pose().as_array()
+    assert np.allclose(end[:2], target[:2], atol=1e-6) and abs(math.remainder(end[2] - target[2], 2 * math.pi)) < 1e-6

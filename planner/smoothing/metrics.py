@@ -145,13 +145,17 @@ class Weave:
                 "length": self.length, "cusps": self.cusps}
 
     def better_than(self, other: Weave) -> bool:
-        """Fewer flips, or as few with at most :data:`CLEAR_GAIN` of the other's total steering.
+        """Fewer cusps; or as many and fewer flips; or as many of both with at most :data:`CLEAR_GAIN` of the
+        other's total steering.
 
-        The order the smoothing pass improves in: a flip less is what a
-        driver sees; among paths of as many flips only a clear cut in
-        steering is worth a chain check (a shortcut that saves a few per cent
-        of it moves the path by centimetres).
+        The order the smoothing pass improves in: a cusp less is a stop and
+        a re-steer less; a flip less is what a driver sees; among paths of
+        as many flips only a clear cut in steering is worth a chain check (a
+        shortcut that saves a few per cent of it moves the path by
+        centimetres).
         """
+        if self.cusps != other.cusps:
+            return self.cusps < other.cusps
         mine = self.effort * self.length
         theirs = other.effort * other.length
         return self.flips < other.flips or (self.flips == other.flips and mine <= CLEAR_GAIN * theirs - 1e-12)

@@ -40,6 +40,10 @@ there already), and what still jumps after the pass is fitted: each jump
 becomes a clothoid at sigma, each stretch re-closed on its end
 (:func:`planner.model.clothoids.continuous_path`). :func:`smooth_verified`
 then prefers a continuous path that passes to a smoother one with steps.
+Where reversing is allowed, shortcuts may span cusps there, as
+CC-Reeds-Shepp curves (:func:`planner.model.clothoids.cc_reeds_shepp`), and
+a path with fewer cusps weaves less whatever its flips
+(:meth:`planner.smoothing.metrics.Weave.better_than`).
 """
 
 from __future__ import annotations
@@ -61,7 +65,7 @@ from planner.chain.kinematics import ChainTrajectory, simulate
 from planner.check.collision import ObstacleWorld
 from planner.check.footprint import clearance_lower_bound
 from planner.check.verification import VerificationReport, VerifyOptions, verify
-from planner.model.clothoids import cc_dubins, continuous_path
+from planner.model.clothoids import cc_dubins, cc_reeds_shepp, continuous_path
 from planner.model.fresnel import clothoid_poses
 from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath, arc_pose
@@ -160,6 +164,15 @@ def _curve(radius: float, a: np.ndarray, b: np.ndarray, direction: int, sharpnes
     return [Segment(s.curvature, -1, s.length) for s in reversed(dubins_segments(pb, pa, radius))]
 
 
+def _rs_curve(radius: float, a: np.ndarray, b: np.ndarray, sharpness: float) -> list[Segment]:
+    """The CC-Reeds-Shepp curve of curvature ``1 / radius`` at ``sharpness`` from pose ``a`` to ``b``, cusps
+    and all (:func:`planner.model.clothoids.cc_reeds_shepp`); ``[]`` when none closes."""
+    cc = cc_reeds_shepp(Pose(*map(float, a)), Pose(*map(float, b)), 1.0 / radius, sharpness)
+    if cc is None:
+        return []
+    return [Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end) for p in cc.pieces]
+
+
 def _stops(segments: Sequence[Segment], s: np.ndarray, spacing: float, continuous: bool = False) -> list[int]:
     """The segment boundaries a shortcut may end at: the start, the end, the cusps, the ends of segments of at
     least ``spacing`` (m), and among runs of shorter segments, boundaries ``spacing`` apart.
@@ -223,7 +236,7 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
                 ends_well: Callable[[ChainTrajectory], bool] | None = None,
                 settings: SmoothingOptions | None = None,
                 stop: Callable[[], bool] | None = None,
-                sharpness: float | None = None) -> tuple[TractorPath, int, int, int]:
+                sharpness: float | None = None, reverse: bool = False) -> tuple[TractorPath, int, int, int]:
     """Shortcut ``path`` where the chain still passes (see the module docstring); no final verification.
 
     Parameters
@@ -252,6 +265,10 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
     sharpness : float, optional
         The steering rate sigma (1/m^2): shortcut with CC-Dubins curves at
         it, between waypoints where they add no curvature jump.
+    reverse : bool
+        Reversing is allowed: with a ``sharpness``, shortcuts may also span
+        cusps, as CC-Reeds-Shepp curves (zero curvature at their cusps);
+        without one, cusps stay where they are.
 
     Returns
     -------
@@ -261,6 +278,7 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
         Shortcuts kept, chain checks and analytic curves spent.
     """
     settings = settings or SmoothingOptions()
+    across_cusps_ok = sharpness is not None and reverse
     step = options.resolved_step(grid, path.length)  # verification's nodes, so the checks decide as it does
     segs = [s for s in path.segments if s.length > 0.0]
     if len(segs) < 2:
@@ -288,7 +306,9 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
         poses, s = waypoints
         stops = _stops(segs, s, settings.waypoint_spacing, continuous=sharpness is not None)
         after = next(k for k in stops if k > i)  # where the pass goes on if no shortcut from i is kept
-        if end - i < 2:
+        # with reversing allowed and a steering rate, a shortcut may span cusps: a CC-Reeds-Shepp curve
+        reach = len(segs) if across_cusps_ok else end
+        if reach - i < 2:
             i = end
             continue
         if sharpness is not None and i not in stops:
@@ -297,11 +317,14 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
         joints = _joints_at(traj, s[i] - traj_from)
         best: tuple[int, list[Segment], ChainTrajectory, Weave] | None = None
         failures = 0
-        for j in (k for k in stops if i + 2 <= k <= end):
+        for j in (k for k in stops if i + 2 <= k <= reach):
             if checks >= settings.max_checks or curves >= settings.max_curves:
                 break
             curves += 1
-            new = _curve(radius, poses[i], poses[j], direction, sharpness)
+            if j > end:
+                new = _rs_curve(radius, poses[i], poses[j], sharpness)  # type: ignore[arg-type]
+            else:
+                new = _curve(radius, poses[i], poses[j], direction, sharpness)
             if not new or sum(sg.length for sg in new) >= s[j] - s[i] - _SHORTER:
                 continue  # already as short as a curve of this radius gets there
             rest = new + segs[j:]
@@ -341,7 +364,7 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
                     ends_well: Callable[[VerificationReport], bool] | None = None,
                     settings: SmoothingOptions | None = None,
                     stop: Callable[[], bool] | None = None,
-                    sharpness: float | None = None, across_cusps: bool = False
+                    sharpness: float | None = None, across_cusps: bool = False, reverse: bool = False
                     ) -> tuple[TractorPath, VerificationReport, SmoothingSummary]:
     """Smooth a verified path and verify the result; the smoothed path only if it passes, else the given one.
 
@@ -364,7 +387,7 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     report : VerificationReport
         ``path``'s verification (its options and trajectory are those the
         pass and the final verification use).
-    radius, world, settings, stop, sharpness
+    radius, world, settings, stop, sharpness, reverse
         As for :func:`smooth_path`.
     across_cusps : bool
         The fit keeps the curvature continuous through cusps too.
@@ -395,7 +418,7 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     options = report.options
     smoothed, shortcuts, checks, curves = smooth_path(
         vehicle, grid, path, report.trajectory, options, radius=radius, world=world,
-        ends_well=motion_ends_well, settings=settings, stop=stop, sharpness=sharpness)
+        ends_well=motion_ends_well, settings=settings, stop=stop, sharpness=sharpness, reverse=reverse)
     candidates: list[tuple[TractorPath, bool]] = []  # (path, fitted), in the order they are tried
     smoothed_ok = sharpness is None or continuity(smoothed, sharpness, across_cusps).ok
     if shortcuts and smoothed_ok:
