@@ -248,3 +248,22 @@ def test_with_reversing_a_cc_reeds_shepp_shortcut_may_take_a_needless_cusp_out(t
     assert_rate_kept(smoothed, sigma, across_cusps=True)
     end, target = smoothed.end_pose().as_array(), path.end_pose().as_array()
     assert np.allclose(end[:2], target[:2], atol=1e-6) and abs(math.remainder(end[2] - target[2], 2 * math.pi)) < 1e-6
+
+
+@pytest.mark.parametrize("pieces", FIT_CASES[:2] + [[(0.1, 1, 2.9), (0.25, 1, 2.9), (0.1, 1, 2.9), (-0.25, 1, 2.9),
+                                                      (0.0, 1, 6.0), (0.25, 1, 4.0)]])
+def test_the_closure_bends_no_arc_past_the_limit_even_when_the_arcs_are_at_it(pieces):
+    # arcs at the curvature limit itself: the closure keeps their curvature and closes with lengths (and the
+    # arcs it may still bend)
+    path = path_of((3.0, -2.0, 0.4), pieces)
+    fitted = continuous_path(path, SIGMA, 0.25)
+    assert fitted is not None and fitted.max_abs_curvature <= 0.25 + 1e-12
+    assert_rate_kept(fitted, SIGMA)
+
+
+def test_a_line_the_fit_leaves_is_a_line():
+    # the sums of ramps round a zero to ~1e-16: the straight after the last clothoid must stay an exact line
+    path = path_of((0, 0, 0), [(0.0, 1, 6.0), (0.25, 1, 4.0), (0.0, 1, 6.0)])
+    fitted = continuous_path(path, SIGMA, KAPPA)
+    assert fitted.segments[-1].curvature == 0.0 and fitted.segments[-1].curvature_end is None
+    assert fitted.segments[0].curvature == 0.0 and fitted.segments[0].curvature_end is None

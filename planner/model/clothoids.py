@@ -971,6 +971,9 @@ def _ramped(k0: np.ndarray, k1: np.ndarray, lengths: np.ndarray, sigma: float, z
         return k + ((ramp - step) * jumps[None, :]).sum(axis=1)
 
     ka, kb, span = value(breaks[:-1], True), value(breaks[1:], False), np.diff(breaks)
+    # the sums of ramps round a zero to 1e-16 or so: a line stays a line
+    ka[np.abs(ka) < _FIT_STEP * 1e-3] = 0.0
+    kb[np.abs(kb) < _FIT_STEP * 1e-3] = 0.0
     keep = span > 1e-12
     return ka[keep], kb[keep], span[keep]
 
@@ -1124,13 +1127,18 @@ def rate_limited(start: Pose | Sequence[float], pieces: Sequence[ClothoidPiece],
     for a, b, u in zip(k0, k1, lengths):
         split.extend([(a, b, 0.5 * u)] * 2 if a == b != 0.0 else [(a, b, u)])
     k0, k1, lengths = (list(v) for v in zip(*split))
-    for _round in range(4):
+    bendable = np.ones(len(lengths), dtype=bool)
+    for _round in range(6):
         closed = _close(origin, target, np.array(k0), np.array(k1), np.array(lengths), direction, sigma,
-                        zero_start, zero_end)
+                        zero_start, zero_end, bendable)
         if closed is None:
             return None
         fit_k0, fit_k1, fit_len = closed
         ka, kb, span = _ramped(fit_k0, fit_k1, fit_len, sigma, zero_start, zero_end)  # type: ignore[misc]
+        bent = (fit_k0 == fit_k1) & (np.abs(fit_k0) > kappa * (1.0 + 1e-12))
+        if np.any(bent & bendable):
+            bendable &= ~bent  # the closure bent an arc past the limit: close again with it as it was
+            continue
         if np.any(np.abs(ka) > kappa * (1.0 + 1e-12)) or np.any(np.abs(kb) > kappa * (1.0 + 1e-12)):
             return None
         if not np.any(np.abs(kb - ka) > sigma * (1.0 + 1e-9) * span + 1e-12):
@@ -1141,16 +1149,19 @@ def rate_limited(start: Pose | Sequence[float], pieces: Sequence[ClothoidPiece],
         _merge_same_sign(k0, k1, lengths, sigma)
         if len(lengths) == count:
             return None
+        bendable = np.ones(len(lengths), dtype=bool)
     return None
 
 
 def _close(origin: np.ndarray, target: np.ndarray, base_k0: np.ndarray, base_k1: np.ndarray, base_len: np.ndarray,
-           direction: int, sigma: float, zero_start: bool, zero_end: bool
+           direction: int, sigma: float, zero_start: bool, zero_end: bool, bendable: np.ndarray
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The closure of :func:`rate_limited`: the pieces (start, end curvature, length) whose ramped profile ends
-    at ``target``, changed as little as it takes; None when it does not get within :data:`FIT_TOLERANCE`."""
+    at ``target``, changed as little as it takes; None when it does not get within :data:`FIT_TOLERANCE`.
+    Only the arcs marked ``bendable`` may change their curvature (one bent past the limit is closed again
+    without)."""
     free_len = np.flatnonzero(base_k0 == base_k1)  # arcs and lines: their lengths close the stretch
-    free_k = free_len[base_k0[free_len] != 0.0]  # and the arcs' curvature (a line stays a line)
+    free_k = free_len[(base_k0[free_len] != 0.0) & bendable[free_len]]  # and the arcs' curvature (a line stays)
     weights = np.concatenate([np.ones(free_len.size), np.full(free_k.size, _CURVATURE_WEIGHT)])
 
     def unpack(params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
