@@ -910,7 +910,7 @@ def cc_reeds_shepp(start: Pose | Sequence[float], goal: Pose | Sequence[float], 
 # ------------------------------------------- the rate-limited fit of a path of arcs and lines
 
 #: Largest position (m) and heading (rad) miss at a stretch's end a fitted path may have.
-FIT_TOLERANCE = 1e-5
+FIT_TOLERANCE = 2e-7
 # what the closure aims at (m, rad); it stops short of it where the profile's rounding sets a floor
 _FIT_AIM = 1e-9
 # curvature jumps (1/m) below this are taken as none (the rounding of recovered segments)

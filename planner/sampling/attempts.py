@@ -176,9 +176,8 @@ class Stage1:
         self.stopped_by: str | None = None
         self.radius = settings.radius  # what the repairs make of the turning radius
         s = settings
-        self.continuous = None if s.sharpness is None else Continuous(
-            s.sharpness, options.steering_limit if options.steering_limit is not None else 1.0 / s.radius,
-            s.continuous_at_cusps)
+        self.continuous = None if s.sharpness is None else Continuous(s.sharpness, 1.0 / s.radius,
+                                                                      s.continuous_at_cusps)
         self.run_in = run_in_length(vehicle, s.align_tolerance) if s.align else 0.0
         self.target = pre_goal(s.tractor_goal, self.run_in) if self.run_in > 0 else s.tractor_goal
         self.skip = outside(grid, s.tractor_goal) or (self.run_in > 0 and outside(grid, self.target))
@@ -312,7 +311,8 @@ class Stage1:
         path = tractor_path.then(Segment(0.0, 1, self.run_in)) if self.run_in > 0 else tractor_path
         self.tell("verify chain", k + 1, "")
         if self.continuous is not None:
-            converted = self.continuous.convert(path)
+            # no arc of the converted path bends tighter than the attempt's own turning radius
+            converted = replace(self.continuous, kappa_max=1.0 / self.radius).convert(path)
             if converted is None:
                 report = verify(self.vehicle, self.grid, path, self.options, world=self.world)
                 return path, replace(report, passed=False)

@@ -424,7 +424,7 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     if shortcuts and smoothed_ok:
         candidates.append((smoothed, False))
     if sharpness is not None:
-        kappa = options.steering_limit if options.steering_limit is not None else 1.0 / radius
+        kappa = 1.0 / radius  # the plan's curvature bound, as its shortcuts keep it
         for source in ((smoothed, path) if shortcuts else (path,)):
             if not continuity(source, sharpness, across_cusps).ok:
                 fit = continuous_path(source, sharpness, kappa, across_cusps=across_cusps)
