@@ -21,6 +21,7 @@ import numpy as np
 from planner.chain.kinematics import simulate
 from planner.model.path import Pose, Segment, TractorPath, merge_pieces
 
+from .continuous import clothoid_length, curvature_defects, path_of_pieces
 from .dock import (
     _wrap,
     max_trailer_curvature,
@@ -31,7 +32,15 @@ from .dock import (
 )
 from .heuristics import _unit_name, goal_heuristic
 from .options import _ROLLOUT_OVERHEAD, SearchOptions, SearchResult, SearchStatus, Steps, _Query, _Tally
-from .rollout import _JOINT_MARGIN, _check_spacing, _drives_clear, check_chain, rollout, unit_poses
+from .rollout import (
+    _JOINT_MARGIN,
+    _check_spacing,
+    _drives_clear,
+    check_chain,
+    clothoid_rollout,
+    rollout,
+    unit_poses,
+)
 
 __all__ = ["Pass"]
 
@@ -50,22 +59,28 @@ class NodeStore:
 
     states: list = field(default_factory=list)  # (3 + n,) chain states
     parent: list = field(default_factory=list)
-    motion: list = field(default_factory=list)  # tuples of tractor segments (curvature, direction, length)
+    # tuples of tractor pieces (curvature, direction, length[, curvature_end]), see planner.search.continuous
+    motion: list = field(default_factory=list)
     direction: list = field(default_factory=list)  # +1, -1, 0 for the root
     cost: list = field(default_factory=list)  # g (m)
+    level: list = field(default_factory=list)  # with a steering rate: the arrival curvature's level, -1 free
 
     def arrival_curvature(self, node: int) -> float:
         """The curvature (1/m) the tractor drives as it reaches ``node``; NaN at the root (any start is free)."""
         segs = self.motion[node]
-        return float(segs[-1][0]) if segs else math.nan
+        if not segs:
+            return math.nan
+        last = segs[-1]
+        return float(last[3] if len(last) > 3 else last[0])
 
-    def add(self, state: np.ndarray, from_node: int, segs: tuple, direction: float, g: float) -> int:
+    def add(self, state: np.ndarray, from_node: int, segs: tuple, direction: float, g: float, level: int = -1) -> int:
         """Store a node; returns its index."""
         self.states.append(state)
         self.parent.append(from_node)
         self.motion.append(segs)
         self.direction.append(direction)
         self.cost.append(g)
+        self.level.append(level)
         return len(self.states) - 1
 
     def path_to(self, start: Pose, node: int, extra=()) -> TractorPath:
@@ -75,6 +90,9 @@ class NodeStore:
             segs.extend(reversed(self.motion[node]))
             node = self.parent[node]
         segs.reverse()
+        if any(len(p) > 3 for p in segs) or any(s.curvature_end is not None for s in extra):
+            segs.extend((s.curvature, s.direction, s.length, s.end_curvature) for s in extra)
+            return path_of_pieces(start, segs)
         segs.extend((s.curvature, s.direction, s.length) for s in extra)
         return TractorPath.from_pieces(start, segs)
 
@@ -101,7 +119,7 @@ class Primitives:
         length = K * q.step
         kappas = np.linspace(-gamma, gamma, o.curvatures)
         # reversing a chain: primitives steer the last trailer (stable), not the tractor (it jack-knifes)
-        steered = q.allow_reverse and q.vehicle.n_trailers >= 1 and o.steer_reverse
+        steered = q.allow_reverse and q.vehicle.n_trailers >= 1 and o.steer_reverse and _steers_reverse(q)
         dirs = (1.0, -1.0) if q.allow_reverse and not steered else (1.0,)
         prim_k = np.concatenate([kappas for _ in dirs])
         prim_d = np.repeat(np.array(dirs), len(kappas))
@@ -116,6 +134,65 @@ class Primitives:
         return cls(length, prim_k, prim_d, prim_cost, steer_kt, steer_cost)
 
 
+def _steers_reverse(q: _Query) -> bool:
+    """Whether the steered reverse primitives can serve the query: not yet with a steering rate.
+
+    The trailer-steering law commands its curvature step by step, jumping
+    as it likes; until it is rate-limited, a search with a steering rate
+    reverses a chain with the tractor's own clothoid primitives.
+    """
+    return q.sharpness is None
+
+
+@dataclass(frozen=True)
+class Moves:
+    """With a steering rate: the primitives from one arrival curvature level in one direction (arrays (M,)).
+
+    Each goes from ``k0`` to ``k1`` (1/m) over a clothoid of ``clothoid``
+    metres at most at the rate limit, then holds ``k1`` to ``total`` metres;
+    ``cost`` (m) includes the steering-change cost of the clothoid,
+    ``level`` is ``k1``'s level.
+    """
+
+    k0: np.ndarray
+    k1: np.ndarray
+    clothoid: np.ndarray
+    total: np.ndarray
+    cost: np.ndarray
+    level: np.ndarray
+
+
+def _moves(q: _Query, o: SearchOptions, levels: np.ndarray, length: float, start: int | None,
+           direction: float) -> Moves:
+    """The continuous-curvature primitives from ``levels[start]`` in ``direction``; ``start`` None: any curvature.
+
+    From a level, the targets are the levels the rate limit reaches within
+    ``length`` and at least the two neighbours (their primitives are then as
+    long as the clothoid: the shortest continuous way to change level), the
+    clothoid rounded up to whole steps. ``start`` None (a cusp or the start,
+    where the vehicle stands and may steer): arcs at every level, as
+    without a steering rate.
+    """
+    sigma, gamma = float(q.sharpness or 0.0), q.gamma
+    spacing = float(levels[1] - levels[0]) if len(levels) > 1 else 1.0
+    reach = max(1, math.floor(sigma * length / spacing + 1e-9))
+    if start is None:
+        targets = np.arange(len(levels))
+        k0 = levels.copy()
+    else:
+        targets = np.arange(max(0, start - reach), min(len(levels), start + reach + 1))
+        k0 = np.full(len(targets), levels[start])
+    k1 = levels[targets]
+    clothoid = np.array([clothoid_length(float(b - a), sigma, q.step) if start is not None else 0.0
+                         for a, b in zip(k0, k1)])
+    total = np.maximum(length, clothoid)
+    # |kappa| integrated along the piece (exact unless the clothoid crosses zero), over its length
+    mean_abs = (0.5 * clothoid * (np.abs(k0) + np.abs(k1)) + (total - clothoid) * np.abs(k1)) / total
+    factor = o.reverse_cost if direction < 0 else 1.0
+    cost = total * factor * (1.0 + o.steer_cost * mean_abs / gamma) + o.change_cost * np.abs(k1 - k0) / gamma
+    return Moves(k0, k1, clothoid, total, cost, targets)
+
+
 @dataclass
 class Children:
     """The primitives of one batch that passed, with their owners, ends, costs and segments."""
@@ -126,6 +203,7 @@ class Children:
     ends: np.ndarray  # (C, 3 + n) chain states
     end_poses: np.ndarray  # (C, units, 3) every unit's axle pose
     segs: list  # (C,) tuples of tractor segments
+    levels: np.ndarray | None = None  # (C,) with a steering rate: the end curvature's level
 
 
 class Pass:
@@ -146,6 +224,7 @@ class Pass:
         self.n = vehicle.n_trailers
         self.gu = int(goal.unit)
         self.prims = Primitives.of(q, o)
+        self._continuous_setup()
         # obstacles are checked every ~cell; the margin covers a body point's motion in between
         self.every, self.margin = _check_spacing(q)
         self.heuristic = goal_heuristic(q, o)
@@ -197,16 +276,41 @@ class Pass:
                               unit_clearance=q.unit_clearance)
         return [c for c, f in zip(cands, fail) if f == 1]
 
+    def _continuous_setup(self) -> None:
+        """With a steering rate: the curvature levels and the primitives from each (:func:`_moves`)."""
+        q, o = self.q, self.o
+        self.sigma = q.sharpness
+        if self.sigma is None:
+            return
+        self.levels = np.linspace(-q.gamma, q.gamma, o.curvatures)
+        self.zero_level = len(self.levels) // 2
+        dirs = (1.0, -1.0) if q.allow_reverse else (1.0,)
+        length = self.prims.length
+        self.moves: dict[tuple[int | None, float], Moves] = {
+            (i, d): _moves(q, o, self.levels, length, i, d) for i in range(len(self.levels)) for d in dirs}
+        for d in dirs:
+            self.moves[(None, d)] = _moves(q, o, self.levels, length, None, d)
+        self.dirs = dirs
+        self.rejected = 0  # paths the continuity check turned away (it never should)
+
+    def level_of(self, kappa: float) -> int:
+        """The curvature level (index) nearest ``kappa`` (1/m); -1 for NaN (the root's free curvature)."""
+        return -1 if not math.isfinite(kappa) else int(np.argmin(np.abs(self.levels - kappa)))
+
     # ------------------------------------------------------------ helpers
 
-    def key_of(self, st: np.ndarray) -> list[tuple]:
-        """Closed-set bins of chain states (N, 3 + n): tractor position and heading, every joint."""
+    def key_of(self, st: np.ndarray, levels: np.ndarray | None = None) -> list[tuple]:
+        """Closed-set bins of chain states (N, 3 + n): tractor position and heading, every joint.
+
+        With a steering rate also the tractor's curvature level (``levels`` (N,)).
+        """
         o, yaw_bins = self.o, self.yaw_bins
         xb = np.floor(st[:, 0] / o.xy_resolution).astype(np.int64)
         yb = np.floor(st[:, 1] / o.xy_resolution).astype(np.int64)
         hb = np.floor(np.mod(st[:, 2], 2 * math.pi) / (2 * math.pi) * yaw_bins).astype(np.int64) % yaw_bins
         jb = np.floor(st[:, 3:] / o.joint_resolution).astype(np.int64)
-        return [tuple(row) for row in np.column_stack([xb, yb, hb, jb]).tolist()]
+        cols = [xb, yb, hb, jb] if levels is None else [xb, yb, hb, jb, np.asarray(levels, np.int64)]
+        return [tuple(row) for row in np.column_stack(cols).tolist()]
 
     def at_goal(self, poses_u: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """Whether the goal unit's axle poses (N, 3), with joint angles (N, n), are within the goal's tolerances."""
@@ -222,7 +326,19 @@ class Pass:
         return SearchResult(status, path, reason, t.expansions, t.rollouts, t.analytic_shots, t.exact_checks, 0.0,
                             self.o.resolution_text(), t.closest, t.closest_distance)
 
-    def found(self, how: str, path: TractorPath) -> SearchResult:
+    def found(self, how: str, path: TractorPath) -> SearchResult | None:
+        """The answer with ``path``; with a steering rate, None when the path is not continuous within it.
+
+        The search builds its paths continuous; this is the guard that a
+        path that is not is never returned as one (it would be a defect of
+        the search, and the search goes on instead).
+        """
+        if self.sigma is not None:
+            defects = curvature_defects(path, self.sigma, at_cusps=self.q.continuous_at_cusps)
+            if defects.where is not None:
+                self.rejected += 1
+                return None
+            how += ", continuous curvature"
         return self.done(SearchStatus.FOUND, f"found after {self.tally.expansions} expansions of "
                          f"{self.prims.length:.2f} m primitives{how}", path)
 
@@ -246,7 +362,12 @@ class Pass:
         self.seq += 1
 
     def worth(self, ends: np.ndarray) -> np.ndarray:
-        """Primitives failed only on the sub-sampling margin worth the exact check: open children, or at the goal."""
+        """Primitives failed only on the sub-sampling margin worth the exact check: open children, or at the goal.
+
+        With a steering rate all are (the ends' curvature levels are not at hand here).
+        """
+        if self.sigma is not None:
+            return np.ones(len(ends), bool)
         open_ = np.array([k not in self.closed for k in self.key_of(ends)], bool)
         return open_ | self.at_goal(unit_poses(self.q.vehicle, ends[:, :3], ends[:, 3:])[:, self.gu], ends[:, 3:])
 
@@ -267,8 +388,11 @@ class Pass:
         if self.at_goal(root_poses[None, self.gu], q.start_joints[None])[0]:
             return self.done(SearchStatus.FOUND, "the start is already at the goal",
                              TractorPath(q.start, (Segment(0.0, 1, 0.0),)))
-        self.store.add(root_state, -1, (), 0.0, 0.0)
-        root_key = self.key_of(root_state[None])[0]
+        root_level = -1
+        if self.sigma is not None and q.continuous_at_cusps:
+            root_level = self.zero_level  # the vehicle may not steer standing: it starts straight
+        self.store.add(root_state, -1, (), 0.0, 0.0, root_level)
+        root_key = self.key_of(root_state[None], None if self.sigma is None else np.array([root_level]))[0]
         self.best_g[root_key] = 0.0
         self.heap.append((h0, 0, 0, root_key))
         self.seq = 1
@@ -319,6 +443,45 @@ class Pass:
             self.batches += 1
         return batch
 
+    def straightened(self, node: int) -> tuple[list[Segment], Pose]:
+        """With a steering rate: a clothoid from ``node``'s arrival curvature back to straight, and where it ends.
+
+        Continuous-curvature shots (:mod:`planner.model.clothoids`) start
+        straight; from a node arriving on a curve they start after this
+        (nothing from a straight node or the root, whose curvature is free
+        or zero).
+        """
+        from planner.model.fresnel import clothoid_poses
+
+        st, store = self.store.states[node], self.store
+        here = Pose(float(st[0]), float(st[1]), float(st[2]))
+        kappa = store.arrival_curvature(node)
+        if not math.isfinite(kappa) or kappa == 0.0:
+            return [], here
+        assert self.sigma is not None
+        d = int(store.direction[node])
+        length = abs(kappa) / self.sigma
+        end = clothoid_poses(here.as_array(), kappa, 0.0, d, length, length)
+        return [Segment(kappa, d, length, curvature_end=0.0)], Pose(float(end[0]), float(end[1]), float(end[2]))
+
+    def cc_curve(self, node: int, target: Pose, reverse: bool) -> tuple[Segment, ...] | None:
+        """A continuous-curvature curve from ``node`` to ``target``: back to straight, then CC-RS or CC-Dubins.
+
+        At the shots' radius (``shot_radius``) and the steering rate; None
+        when the steering function has no path.
+        """
+        from planner.model.clothoids import cc_dubins, cc_reeds_shepp
+
+        assert self.sigma is not None
+        lead, here = self.straightened(node)
+        kappa_max = 1.0 / (self.q.shot_radius or 1.0 / self.q.gamma)
+        cc = cc_reeds_shepp(here, target, kappa_max, self.sigma) if reverse else \
+            cc_dubins(here, target, kappa_max, self.sigma)
+        if cc is None:
+            return None
+        return tuple(lead) + tuple(Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end)
+                                   for p in cc.pieces if p.length > 0.0)
+
     def try_analytic(self, best: int) -> SearchResult | None:
         """An analytic shot from the batch's best node when it is near the goal: the answer if it passes.
 
@@ -335,7 +498,11 @@ class Pass:
                 and batches % thin == 0):
             return None
         self.tally.analytic_shots += 1
-        segs = self.shot_metric.segments(Pose(float(sb[0]), float(sb[1]), float(sb[2])), self.shot_target)
+        segs: tuple[Segment, ...] | None
+        if self.sigma is None:
+            segs = self.shot_metric.segments(Pose(float(sb[0]), float(sb[1]), float(sb[2])), self.shot_target)
+        else:
+            segs = self.cc_curve(best, self.shot_target, self.q.allow_reverse)
         self.charge(segs)
         if not segs or not self.accept(sb, segs):
             return None
@@ -349,7 +516,8 @@ class Pass:
         for j in [j for j, t in enumerate(self.setup_tries) if 0 <= t < o.setup_tries]:
             self.setup_tries[j] += 1
             self.tally.analytic_shots += 1
-            segs = self.setup_metric.segments(here, self.setups[j])
+            segs = self.setup_metric.segments(here, self.setups[j]) if self.sigma is None else \
+                self.cc_curve(node, self.setups[j], False)
             self.charge(segs)
             if not segs:
                 continue
@@ -360,15 +528,28 @@ class Pass:
                 continue
             self.setup_tries[j] = -1  # reached: the search goes on from there
             end = np.concatenate([traj.poses[-1, 0], traj.joint_angles[-1]])
-            k = self.key_of(end[None])[0]
-            g = store.cost[node] + sum(sg.length * (1.0 + o.steer_cost * abs(sg.curvature) / q.gamma) for sg in segs) \
-                + (o.switch_cost if store.direction[node] < 0 else 0.0) \
-                + float(self.change_costs(np.array([node]), np.array([segs[0].curvature]), np.ones(1))[0])
+            if self.sigma is None:
+                k = self.key_of(end[None])[0]
+                g = store.cost[node] + sum(sg.length * (1.0 + o.steer_cost * abs(sg.curvature) / q.gamma)
+                                           for sg in segs) \
+                    + (o.switch_cost if store.direction[node] < 0 else 0.0) \
+                    + float(self.change_costs(np.array([node]), np.array([segs[0].curvature]), np.ones(1))[0])
+                motion: tuple = tuple((sg.curvature, sg.direction, sg.length) for sg in segs)
+            else:
+                # CC curves end straight; their clothoids are priced as the primitives' are
+                k = self.key_of(end[None], np.array([self.zero_level]))[0]
+                g = store.cost[node] + sum(
+                    sg.length * (o.reverse_cost if sg.direction < 0 else 1.0)
+                    * (1.0 + o.steer_cost * 0.5 * (abs(sg.curvature) + abs(sg.end_curvature)) / q.gamma)
+                    + o.change_cost * abs(sg.end_curvature - sg.curvature) / q.gamma for sg in segs) \
+                    + o.switch_cost * sum(1 for a, b in zip([store.direction[node]] + [sg.direction for sg in segs],
+                                                             [sg.direction for sg in segs]) if a and a != b)
+                motion = tuple((sg.curvature, sg.direction, sg.length, sg.end_curvature) for sg in segs)
             hv = float(self.heuristic(traj.poses[-1:, self.gu])[0])
             if k in self.closed or self.best_g.get(k, math.inf) <= g or not math.isfinite(hv):
                 continue
             self.best_g[k] = g
-            child = store.add(end, node, tuple((sg.curvature, sg.direction, sg.length) for sg in segs), 1.0, g)
+            child = store.add(end, node, motion, 1.0, g, -1 if self.sigma is None else self.zero_level)
             self.push(g, hv, child, k)
 
     def expand(self, batch: list[int]) -> Children | None:
@@ -378,12 +559,14 @@ class Pass:
         """
         q, o, pr = self.q, self.o, self.prims
         n_prim, n_steer, length = len(pr.curvature), len(pr.steer_kt), pr.length
-        src = np.array([self.store.states[b] for b in batch])
-        B = len(batch)
-        self.tally.work += B * (n_prim + n_steer) * (length + _ROLLOUT_OVERHEAD)
         checks = dict(world=q.world, obstacle_margin=self.margin, joint_margin=_JOINT_MARGIN,
                       unit_clearance=q.unit_clearance, check_every=self.every,
                       required_clearance=q.obstacle_clearance, recheck=self.worth)
+        if self.sigma is not None:
+            return self.expand_continuous(batch, checks)
+        src = np.array([self.store.states[b] for b in batch])
+        B = len(batch)
+        self.tally.work += B * (n_prim + n_steer) * (length + _ROLLOUT_OVERHEAD)
         out = rollout(q.model, q.grid, np.repeat(src, n_prim, axis=0), np.tile(pr.curvature, B),
                       np.tile(pr.direction, B), length, q.step, **checks)
         self.tally.rollouts += B * n_prim
@@ -422,6 +605,56 @@ class Pass:
             np.where(chosen, self.change_costs(owner, first_k, dirs_good), 0.0)
         return Children(owner, dirs_good, g_new, end_all[good], poses_all[good], [segs_all[i] for i in good])
 
+    def expand_continuous(self, batch: list[int], checks: dict) -> Children | None:
+        """:meth:`expand` with a steering rate: from each node the clothoid primitives of its curvature level.
+
+        A node arriving at level ``i`` in direction ``d`` goes on in ``d``
+        by :func:`_moves` from ``i``; the other way (a cusp) and from the
+        root, where the vehicle stands, by arcs at every level, or with
+        ``continuous_at_cusps`` by the moves from ``i`` (from straight at
+        the root). The primitives are simulated together, one rollout per
+        primitive length.
+        """
+        q, o, store = self.q, self.o, self.store
+        rows: list[tuple[int, float, Moves]] = []
+        for j, b in enumerate(batch):
+            level, arrived = store.level[b], store.direction[b]
+            for d in self.dirs:
+                stands = arrived == 0 or arrived != d
+                start = level if (not stands or q.continuous_at_cusps) and level >= 0 else None
+                if start is None and q.continuous_at_cusps:
+                    start = self.zero_level
+                rows.append((j, d, self.moves[(start, d)]))
+        owner = np.concatenate([np.full(len(m.k0), j) for j, _, m in rows])
+        dirs = np.concatenate([np.full(len(m.k0), d) for _, d, m in rows])
+        k0, k1, clothoid, total, cost, level = (np.concatenate([getattr(m, f) for _, _, m in rows])
+                                                for f in ("k0", "k1", "clothoid", "total", "cost", "level"))
+        src = np.array([store.states[b] for b in batch])
+        self.tally.work += float(np.sum(total)) + len(total) * _ROLLOUT_OVERHEAD
+        self.tally.rollouts += len(total)
+        ok = np.zeros(len(total), bool)
+        ends = np.empty((len(total), src.shape[1]))
+        poses = np.empty((len(total), q.vehicle.n_units, 3))
+        for span in np.unique(total):  # one rollout per primitive length (a few: the arcs and each level change)
+            sel = np.flatnonzero(total == span)
+            out = clothoid_rollout(q.model, q.grid, src[owner[sel]], k0[sel], k1[sel], dirs[sel], clothoid[sel],
+                                   float(span), q.step, **checks)
+            self.tally.exact_checks += out.exact_checks
+            ok[sel], ends[sel], poses[sel] = out.ok, out.end, out.end_poses
+        good = np.flatnonzero(ok)
+        if not good.size:
+            return None
+        parents = np.array(batch)[owner[good]]
+        parent_dir = np.array([store.direction[b] for b in parents])
+        g_new = np.array([store.cost[b] for b in parents]) + cost[good] + \
+            np.where((parent_dir != 0) & (parent_dir != dirs[good]), o.switch_cost, 0.0)
+        segs = []
+        for i in good.tolist():
+            a, b_, d, lc, span = float(k0[i]), float(k1[i]), int(dirs[i]), float(clothoid[i]), float(total[i])
+            piece = ((a, d, lc, b_),) if lc > 0.0 else ()
+            segs.append(piece + (((b_, d, span - lc),) if span - lc > 0.0 else ()))
+        return Children(parents, dirs[good], g_new, ends[good], poses[good], segs, level[good])
+
     def change_costs(self, owner: np.ndarray, curvature: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """The steering-change cost (m) of motions starting at curvature ``curvature`` from nodes ``owner``.
 
@@ -437,19 +670,24 @@ class Pass:
         return self.o.change_cost * change / self.q.gamma
 
     def add_child(self, c: Children, i: int) -> int:
-        return self.store.add(c.ends[i], int(c.owner[i]), c.segs[i], float(c.direction[i]), float(c.g[i]))
+        level = -1 if c.levels is None else int(c.levels[i])
+        return self.store.add(c.ends[i], int(c.owner[i]), c.segs[i], float(c.direction[i]), float(c.g[i]), level)
 
     def goal_test(self, c: Children) -> SearchResult | None:
         """The cheapest child at the goal, if any: the answer."""
         goal_hit = self.at_goal(c.end_poses[:, self.gu], c.ends[:, 3:])
         if not goal_hit.any():
             return None
-        first = int(np.flatnonzero(goal_hit)[np.argmin(c.g[goal_hit])])
-        return self.found("", self.store.path_to(self.q.start, self.add_child(c, first)))
+        hits = np.flatnonzero(goal_hit)
+        for first in hits[np.argsort(c.g[hits], kind="stable")].tolist():  # the cheapest whose path passes
+            answer = self.found("", self.store.path_to(self.q.start, self.add_child(c, first)))
+            if answer is not None:
+                return answer
+        return None
 
     def fresh(self, c: Children) -> tuple[list[int], np.ndarray]:
         """Children whose bin is open and not reached more cheaply, and their heuristic; notes the closest."""
-        self.keys = self.key_of(c.ends)
+        self.keys = self.key_of(c.ends, c.levels)
         fresh = [i for i, k in enumerate(self.keys) if k not in self.closed and self.best_g.get(k, math.inf) > c.g[i]]
         if not fresh:
             return fresh, np.zeros(0)
@@ -471,7 +709,7 @@ class Pass:
         heading, its joints within 30°: where a reversing chain can steer from.
         """
         dock = self.dock
-        if dock is None:
+        if dock is None or not _steers_reverse(self.q):
             return None
         last, joints = c.end_poses[fresh, -1], c.ends[fresh, 3:]
         ux, uy = -math.cos(dock.yaw), -math.sin(dock.yaw)

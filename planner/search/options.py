@@ -272,3 +272,6 @@ class _Query:
     heading_to_goal: Callable[[np.ndarray], np.ndarray] | None  # tractor goals only
     tallies: list  # every pass's _Tally, in a tree of parts (_part)
     prune: Any = None  # tractor goals only: the GoalPrune every pass of the query shares
+    # the steering rate: sigma (1/m^2) bounds |dkappa/ds| and makes the curvature part of the state; None: arcs
+    sharpness: float | None = None
+    continuous_at_cusps: bool = False  # with sharpness: no curvature jump at cusps (nor at the start) either

@@ -145,7 +145,8 @@ class ChainSearch:
                  unit_clearance: float = 0.0, clock: Callable[[], float] | None = None,
                  model: ChainModel | None = None, distance_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
                  heading_to_goal: Callable[[np.ndarray], np.ndarray] | None = None,
-                 lattice: PoseLattice | None = None, cache: SearchCache | None = None):
+                 lattice: PoseLattice | None = None, cache: SearchCache | None = None,
+                 sharpness: float | None = None, continuous_at_cusps: bool = False):
         import time
 
         if world is None:  # undecided bounds would fail: a "no" must not come from the cheap bound alone
@@ -167,7 +168,8 @@ class ChainSearch:
                     cache, ("heading", grid, vehicle, goal, gamma, allow_reverse, options),
                     lambda: goal_heading_distance(grid, vehicle, goal, gamma=gamma, allow_reverse=allow_reverse,
                                                   options=options))),
-            tallies=[], prune=GoalPrune() if goal.unit == 0 and options.prune_after is not None else None)
+            tallies=[], prune=GoalPrune() if goal.unit == 0 and options.prune_after is not None else None,
+            sharpness=sharpness, continuous_at_cusps=continuous_at_cusps)
         self._clock = clock or time.perf_counter
         self._resolution = options.resolution_text()
         q = self._query
@@ -303,7 +305,9 @@ def _interleave(helpers: list[tuple[float, _Query, Steps, str]], authority: tupl
 def _all_steps(query: _Query, options: SearchOptions) -> Steps:
     """The whole search: for a tractor goal in front of a bay, docking first alongside the direct search."""
     n = query.vehicle.n_trailers
+    # the shunt's forward leg is a Dubins curve (dock.shunt): not with a steering rate
     if query.goal.unit == 0 and n >= 1 and query.allow_reverse and options.steer_reverse and options.shunts \
+            and query.sharpness is None \
             and _trailer_backs_onto_something(query.grid, query.vehicle, query.goal.pose):
         docking, direct = _part(query), _part(query)
         return (yield from _interleave(

@@ -43,7 +43,7 @@ from planner.model.grid import OccupancyGrid
 from planner.model.path import arc_points
 from planner.model.vehicle import Vehicle
 
-__all__ = ["ChainModel", "RolloutResult", "chain_model", "check_chain", "rollout", "unit_poses"]
+__all__ = ["ChainModel", "RolloutResult", "chain_model", "check_chain", "clothoid_rollout", "rollout", "unit_poses"]
 
 _ROUNDING_SLACK = 1e-9
 _JOINT_MARGIN = 1e-3  # rad kept inside each effective joint limit, against rounding differences with verification
@@ -456,6 +456,70 @@ def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvatur
     return _judged(model, grid, world, vehicle, tractor, joints, obstacle_margin=obstacle_margin,
                    joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
                    required_clearance=required_clearance, recheck=recheck)
+
+
+def clothoid_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvature: np.ndarray,
+                     curvature_end: np.ndarray, direction: np.ndarray, clothoid_length: np.ndarray, length: float,
+                     step: float, **checks) -> RolloutResult:
+    """:func:`rollout` for primitives whose curvature moves: a clothoid, then an arc at its end curvature.
+
+    Each primitive's curvature goes linearly from ``curvature`` to
+    ``curvature_end`` (1/m) over its first ``clothoid_length`` metres (0: an
+    arc all along) and holds ``curvature_end`` for the rest of ``length``
+    (m). The tractor's poses are the clothoid's closed form
+    (:func:`planner.model.fresnel.clothoid_poses`) and the arc's; the nodes
+    carry the curvature at their own arc length, as
+    :meth:`planner.model.path.TractorPath.nodes` places them on the two
+    segments when ``clothoid_length`` and ``length`` are whole multiples of
+    ``step``, so the joints come out of the same Magnus steps as in
+    :func:`planner.chain.kinematics.simulate`.
+
+    Parameters
+    ----------
+    states : ndarray (P, 3 + n)
+    curvature, curvature_end, direction, clothoid_length : ndarray (P,)
+    length, step : float
+    **checks
+        Those of :func:`rollout` (``world``, ``obstacle_margin``, ...).
+
+    Examples
+    --------
+    >>> from planner.model.vehicle import load_vehicle
+    >>> v = load_vehicle("auriga-alpha-like")
+    >>> grid = OccupancyGrid(np.zeros((200, 200), dtype=np.int8), 0.1)
+    >>> r = clothoid_rollout(chain_model(v, 0.1), grid, np.array([[10.0, 10.0, 0.0, 0.0, 0.0]]), np.array([0.0]),
+    ...                      np.array([0.4]), np.array([1.0]), np.array([1.0]), 2.0, 0.05)
+    >>> bool(r.ok[0]), round(float(r.end[0, 2]), 9)
+    (True, 0.6)
+    """
+    from planner.model.fresnel import clothoid_poses
+
+    vehicle = model.vehicle
+    states = np.asarray(states, float)
+    P = states.shape[0]
+    K = max(1, math.ceil(length / step - 1e-9))
+    h = length / K
+    u = h * np.arange(K + 1)[None, :]
+    k0 = np.asarray(curvature, float)[:, None]
+    k1 = np.asarray(curvature_end, float)[:, None]
+    d = np.asarray(direction, float)[:, None]
+    lc = np.asarray(clothoid_length, float)[:, None]
+    on_clothoid = u <= lc + _ROUNDING_SLACK
+    along = np.minimum(u, lc)
+    start = states[:, None, :3]
+    tractor = clothoid_poses(start, k0, k1, d, lc, along)  # (P, K+1, 3); past the clothoid its end pose
+    turn_in = clothoid_poses(states[:, :3], k0[:, 0], k1[:, 0], d[:, 0], lc[:, 0], lc[:, 0])
+    beyond = arc_points(turn_in[:, None, :], k1, d, np.maximum(u - lc, 0.0))
+    tractor = np.where(on_clothoid[..., None], tractor, beyond)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.where(lc > 0, k0 + (k1 - k0) * along / np.where(lc > 0, lc, 1.0), k1)
+    a = np.broadcast_to(d, (P, K + 1))
+    b = d * kappa
+    joints = _joint_chain(vehicle, a, b, h, states[:, 3:])
+    return _judged(model, grid, checks.pop("world", None), vehicle, tractor, joints,
+                   obstacle_margin=checks.pop("obstacle_margin", 0.0), joint_margin=checks.pop("joint_margin", 0.0),
+                   unit_clearance=checks.pop("unit_clearance", 0.0), check_every=checks.pop("check_every", 1),
+                   required_clearance=checks.pop("required_clearance", None), recheck=checks.pop("recheck", None))
 
 
 def _judged(model, grid, world, vehicle, tractor, joints, *, obstacle_margin, joint_margin, unit_clearance,

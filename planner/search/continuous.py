@@ -1,0 +1,152 @@
+"""Continuous curvature in the chain search: the check every returned path passes, and the path's pieces.
+
+Where the vehicle has a steering rate (``sigma``, 1/m^2,
+:meth:`planner.pipeline.PlanRequest.sharpness`), the search carries the
+tractor's curvature in its state and its primitives are clothoid pieces at
+the rate limit (:mod:`planner.search.expand`), so its paths are continuous by
+construction. :func:`curvature_defects` is the independent check of that
+construction, applied to every path the search would return
+(:meth:`planner.search.expand.Pass.found`): a path that fails it is not
+returned.
+
+A search piece is a tuple ``(curvature, direction, length)`` (an arc or a
+line, as without a steering rate) or ``(curvature, direction, length,
+curvature_end)`` (a clothoid when the two curvatures differ).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from planner.model.path import Pose, Segment, TractorPath
+
+__all__ = ["CurvatureDefects", "clothoid_length", "curvature_defects", "is_continuous", "path_of_pieces",
+           "piece_of_segment"]
+
+#: Slack (1/m, 1/m^2) of the check for rounding: the search's curvatures are level values or
+#: their differences over whole steps, so a real defect is many orders above it.
+CONTINUITY_SLACK = 1e-9
+
+
+@dataclass(frozen=True)
+class CurvatureDefects:
+    """What keeps a path from being continuous within a sharpness.
+
+    Attributes
+    ----------
+    largest_jump : float
+        The largest curvature step (1/m) at a join the check covers (between
+        cusps; also at cusps when they must be continuous).
+    largest_sharpness : float
+        The largest |dkappa/ds| (1/m^2) of any clothoid segment.
+    where : int or None
+        Index of the first segment whose start (a jump) or whose sharpness is
+        out of bounds; None when the path passes.
+    """
+
+    largest_jump: float
+    largest_sharpness: float
+    where: int | None
+
+
+def curvature_defects(path: TractorPath, sharpness: float, *, at_cusps: bool = False,
+                      slack: float = CONTINUITY_SLACK) -> CurvatureDefects:
+    """How far ``path`` is from continuous curvature with ``|dkappa/ds| <= sharpness``.
+
+    Zero-length segments are skipped (they are no motion). A change of
+    direction is a cusp, where the vehicle stands: the curvature may jump
+    there unless ``at_cusps``. A jump at a join is a segment boundary whose
+    curvature differs on its two sides by more than ``slack``.
+
+    Parameters
+    ----------
+    path : TractorPath
+    sharpness : float
+        sigma (1/m^2), > 0.
+    at_cusps : bool
+        Whether the curvature must be continuous through cusps too.
+    slack : float
+        Rounding allowance (1/m for jumps, 1/m^2 for sharpness).
+
+    Examples
+    --------
+    >>> p = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 1.0, curvature_end=0.2), Segment(0.2, 1, 1.0)))
+    >>> curvature_defects(p, 0.2).where is None, curvature_defects(p, 0.1).where
+    (True, 0)
+    >>> curvature_defects(TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 1.0), Segment(0.3, 1, 1.0))), 1.0).where
+    1
+    """
+    jump = rate = 0.0
+    where: int | None = None
+    previous: Segment | None = None
+    for i, seg in enumerate(path.segments):
+        if seg.length <= 0.0:
+            continue
+        seg_rate = abs(seg.sharpness)
+        rate = max(rate, seg_rate)
+        bad = seg_rate > sharpness + slack
+        if previous is not None and (at_cusps or previous.direction == seg.direction):
+            step = abs(seg.curvature - previous.end_curvature)
+            jump = max(jump, step)
+            bad |= step > slack
+        if bad and where is None:
+            where = i
+        previous = seg
+    return CurvatureDefects(jump, rate, where)
+
+
+def is_continuous(path: TractorPath, sharpness: float, *, at_cusps: bool = False) -> bool:
+    """Whether ``path`` has continuous curvature (between cusps, or everywhere) within ``sharpness`` (1/m^2)."""
+    return curvature_defects(path, sharpness, at_cusps=at_cusps).where is None
+
+
+def piece_of_segment(seg: Segment) -> tuple:
+    """A segment as a search piece: 3 values for an arc, 4 (with the end curvature) for a clothoid."""
+    if seg.curvature_end is None:
+        return (seg.curvature, seg.direction, seg.length)
+    return (seg.curvature, seg.direction, seg.length, seg.curvature_end)
+
+
+def path_of_pieces(start: Pose, pieces) -> TractorPath:
+    """A path of search pieces (see the module docstring), consecutive arcs of one curvature and direction joined.
+
+    Clothoids stay as they are (two with one sharpness would join, but the
+    search's pieces seldom line up so, and a join changes nothing driven).
+    Pieces of zero length are dropped; with none left the path is one
+    zero-length straight, as :meth:`TractorPath.from_pieces` makes it.
+
+    Examples
+    --------
+    >>> segs = path_of_pieces(Pose(0, 0, 0), [(0.0, 1, 1.0, 0.2), (0.2, 1, 0.5), (0.2, 1, 0.5, 0.2)]).segments
+    >>> [(s.curvature, s.length, s.curvature_end) for s in segs]
+    [(0.0, 1.0, 0.2), (0.2, 1.0, None)]
+    """
+    merged: list[list] = []
+    for piece in pieces:
+        k, d, u = float(piece[0]), int(piece[1]), float(piece[2])
+        k1 = float(piece[3]) if len(piece) > 3 else k
+        if u <= 0.0:
+            continue
+        if k1 == k and merged and merged[-1][3] == k == merged[-1][0] and merged[-1][1] == d:
+            merged[-1][2] += u
+        else:
+            merged.append([k, d, u, k1])
+    segments = tuple(Segment(k, d, u, curvature_end=None if k1 == k else k1) for k, d, u, k1 in merged)
+    return TractorPath(start, segments or (Segment(0.0, 1, 0.0),))
+
+
+def clothoid_length(change: float, sharpness: float, step: float) -> float:
+    """The length (m) of a clothoid changing the curvature by ``change`` (1/m) at most at ``sharpness``.
+
+    Rounded up to whole steps of ``step`` (m), so that the search's rollout
+    and verification place their nodes alike; 0 for no change.
+
+    Examples
+    --------
+    >>> clothoid_length(0.2, 0.1, 0.05), clothoid_length(0.0, 0.1, 0.05)
+    (2.0, 0.0)
+    """
+    if change == 0.0:
+        return 0.0
+    return max(1, math.ceil(abs(change) / sharpness / step - 1e-9)) * step
