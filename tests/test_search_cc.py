@@ -1,0 +1,121 @@
+"""Stage 2 with a steering rate: the chain search's paths have continuous curvature within sigma (issue 21).
+
+Every outcome here is decided by expansion counts (``max_expansions``), never
+by the clock. The queries are bundled maps' (``maps/*.queries.yaml``) with the
+presets that belong on them; the search is called as the pipeline calls it
+(:meth:`planner.pipeline.PlanRequest.sharpness` gives sigma).
+"""
+
+import math
+from pathlib import Path
+
+import pytest
+
+from planner import PlanRequest, load_map, load_vehicle, verify
+from planner.chain.steering import steering_limit
+from planner.check.verification import VerifyOptions
+from planner.model.path import Pose, Segment, TractorPath
+from planner.search.continuous import curvature_defects, is_continuous, path_of_pieces
+from planner.search.expand import Pass
+from planner.search.options import GoalSpec, SearchOptions, SearchStatus
+from planner.search.passes import ChainSearch, search_chain
+
+ROOT = Path(__file__).resolve().parents[1]
+SLACK = 1e-9
+
+
+def _search(map_name, vehicle_name, start, goal, *, reverse=False, sharpness="preset", at_cusps=False,
+            cap=3000, unit=0):
+    grid = load_map(ROOT / "maps" / f"{map_name}.yaml")
+    vehicle = load_vehicle(vehicle_name)
+    request = PlanRequest(start=start, goal=goal)
+    sigma = request.sharpness(vehicle) if sharpness == "preset" else sharpness
+    radius = request.radius_margin / steering_limit(vehicle).gamma_max
+    extra = {} if sigma is None else {"sharpness": sigma, "continuous_at_cusps": at_cusps}
+    result = search_chain(grid, vehicle, start, None, GoalSpec(unit, goal, 0.15, math.radians(3.0)),
+                          gamma=1.0 / radius, allow_reverse=reverse, step=VerifyOptions().resolved_step(grid),
+                          shot_radius=radius, obstacle_clearance=0.10, options=SearchOptions(max_expansions=cap),
+                          **extra)
+    return grid, vehicle, sigma, result
+
+
+def _assert_continuous(path: TractorPath, sigma: float, at_cusps: bool) -> None:
+    """Independently of the search's own guard: every join and every segment, straight from the segments."""
+    live = [s for s in path.segments if s.length > 0]
+    for s in live:
+        assert abs(s.sharpness) <= sigma + SLACK, s
+    for a, b in zip(live, live[1:]):
+        if at_cusps or a.direction == b.direction:
+            assert abs(b.curvature - a.end_curvature) <= SLACK, (a, b)
+
+
+# the parking query with a cusp: the agv-cart preset has no lock-to-lock time, so its sigma is given here
+CUSP_QUERY = ("parking", "agv-cart", Pose(5.0, 9.0, 0.0), Pose(6.0, 5.8, math.pi))
+
+
+@pytest.mark.parametrize("map_name, vehicle_name, start, goal, sharpness", [
+    ("warehouse", "tugger-train", Pose(18.0, 5.3, 0.0), Pose(8.0, 28.25, math.pi), "preset"),
+    ("yard", "semitrailer", Pose(30.0, 12.0, 0.0), Pose(29.0, 33.0, math.pi / 2), "preset"),
+    ("parking", "agv-cart", Pose(3.5, 8.5, 0.0), Pose(19.0, 6.5, 0.0), 0.3),
+])
+def test_search_paths_are_continuous_within_the_steering_rate(map_name, vehicle_name, start, goal, sharpness):
+    grid, vehicle, sigma, r = _search(map_name, vehicle_name, start, goal, sharpness=sharpness)
+    assert sigma is not None and r.status is SearchStatus.FOUND, r.reason
+    path = r.path
+    assert path.has_clothoids  # the curvature moves along clothoids, not in steps
+    _assert_continuous(path, sigma, at_cusps=False)
+    assert path.max_abs_curvature <= vehicle.tractor.max_curvature
+    assert curvature_defects(path, sigma).where is None
+    assert "continuous curvature" in r.reason
+    report = verify(vehicle, grid, path, VerifyOptions(obstacle_clearance=0.10))
+    assert report.passed, report.summary()
+
+
+@pytest.mark.parametrize("at_cusps", [False, True])
+def test_paths_with_cusps_are_continuous_between_them_and_through_them_when_asked(at_cusps):
+    grid, vehicle, sigma, r = _search(*CUSP_QUERY, reverse=True, sharpness=0.3, at_cusps=at_cusps)
+    assert r.status is SearchStatus.FOUND, r.reason
+    assert r.path.cusps >= 1
+    _assert_continuous(r.path, sigma, at_cusps=at_cusps)
+    report = verify(vehicle, grid, r.path, VerifyOptions(obstacle_clearance=0.10))
+    assert report.passed, report.summary()
+    if at_cusps:  # it starts straight too: the vehicle may not steer standing
+        assert r.path.segments[0].curvature == 0.0
+
+
+# CUSP_QUERY without a steering rate, as the search at main e49e4d7 (before issue 21's stage 2) found it
+_TODAY = [("-0x1.34c001442f88cp-2", 1, "0x1.999999999999ap+0"), ("-0x1.34c001442f88cp-1", 1, "0x1.6666666666666p+2"),
+          ("0x1.34c001442f88cp-1", 1, "0x1.b128fea2e337dp-3"), ("-0x1.34c001442f88cp-1", -1, "0x1.4365a87f965a5p+0"),
+          ("0x1.34c001442f88cp-1", -1, "0x1.234d851f50cffp-2")]
+
+
+def test_without_a_steering_rate_the_search_finds_todays_path_to_the_bit():
+    _, _, sigma, r = _search(*CUSP_QUERY, reverse=True)
+    assert sigma is None and r.status is SearchStatus.FOUND
+    assert (r.expansions, r.rollouts) == (225, 2170)
+    assert [(s.curvature.hex(), s.direction, s.length.hex()) for s in r.path.segments] == _TODAY
+    assert not r.path.has_clothoids
+
+
+def test_a_path_that_is_not_continuous_is_turned_away():
+    grid = load_map(ROOT / "maps" / "parking.yaml")
+    vehicle = load_vehicle("agv-cart")
+    search = ChainSearch(grid, vehicle, Pose(3.5, 8.5, 0.0), None, GoalSpec(0, Pose(19.0, 6.5, 0.0), 0.15, 0.05),
+                         gamma=0.8, allow_reverse=False, step=0.05, sharpness=0.3)
+    one = Pass(search._query, SearchOptions())
+    stepped = TractorPath(Pose(3.5, 8.5, 0.0), (Segment(0.0, 1, 1.0), Segment(0.4, 1, 1.0)))
+    too_sharp = TractorPath(Pose(3.5, 8.5, 0.0), (Segment(0.0, 1, 1.0, curvature_end=0.4),))
+    smooth = TractorPath(Pose(3.5, 8.5, 0.0), (Segment(0.0, 1, 2.0, curvature_end=0.4), Segment(0.4, 1, 1.0)))
+    assert one.found("", stepped) is None and one.found("", too_sharp) is None
+    assert one.rejected == 2
+    assert one.found("", smooth).status is SearchStatus.FOUND
+
+
+def test_continuity_check_reads_joins_sharpness_and_cusps():
+    start = Pose(0.0, 0.0, 0.0)
+    cusp_jump = TractorPath(start, (Segment(0.3, 1, 1.0), Segment(-0.3, -1, 1.0)))
+    assert is_continuous(cusp_jump, 0.1) and not is_continuous(cusp_jump, 0.1, at_cusps=True)
+    d = curvature_defects(TractorPath(start, (Segment(0.0, 1, 1.0, curvature_end=0.2), Segment(0.25, 1, 1.0))), 0.2)
+    assert d.where == 1 and math.isclose(d.largest_jump, 0.05) and math.isclose(d.largest_sharpness, 0.2)
+    # a zero-length piece between two pieces is no join of its own
+    assert is_continuous(path_of_pieces(start, [(0.0, 1, 1.0, 0.2), (0.9, 1, 0.0), (0.2, 1, 1.0)]), 0.2)
