@@ -49,8 +49,11 @@ def _assert_continuous(path: TractorPath, sigma: float, at_cusps: bool) -> None:
             assert abs(b.curvature - a.end_curvature) <= SLACK, (a, b)
 
 
-# the parking query with a cusp: the agv-cart preset has no lock-to-lock time, so its sigma is given here
-CUSP_QUERY = ("parking", "agv-cart", Pose(5.0, 9.0, 0.0), Pose(6.0, 5.8, math.pi))
+# a turn on the spot in the parking map's aisle, which takes a cusp; the agv-cart preset has no
+# lock-to-lock time, so its sigma is given here
+CUSP_QUERY = ("parking", "agv-cart", Pose(5.0, 9.0, 0.0), Pose(4.0, 9.0, math.pi))
+# the parking map's second bundled query, reversing allowed
+GOLDEN_QUERY = ("parking", "agv-cart", Pose(5.0, 9.0, 0.0), Pose(6.0, 5.8, math.pi))
 
 
 @pytest.mark.parametrize("map_name, vehicle_name, start, goal, sharpness", [
@@ -83,14 +86,14 @@ def test_paths_with_cusps_are_continuous_between_them_and_through_them_when_aske
         assert r.path.segments[0].curvature == 0.0
 
 
-# CUSP_QUERY without a steering rate, as the search at main e49e4d7 (before issue 21's stage 2) found it
+# GOLDEN_QUERY without a steering rate, as the search at main e49e4d7 (before issue 21's stage 2) found it
 _TODAY = [("-0x1.34c001442f88cp-2", 1, "0x1.999999999999ap+0"), ("-0x1.34c001442f88cp-1", 1, "0x1.6666666666666p+2"),
           ("0x1.34c001442f88cp-1", 1, "0x1.b128fea2e337dp-3"), ("-0x1.34c001442f88cp-1", -1, "0x1.4365a87f965a5p+0"),
           ("0x1.34c001442f88cp-1", -1, "0x1.234d851f50cffp-2")]
 
 
 def test_without_a_steering_rate_the_search_finds_todays_path_to_the_bit():
-    _, _, sigma, r = _search(*CUSP_QUERY, reverse=True)
+    _, _, sigma, r = _search(*GOLDEN_QUERY, reverse=True)
     assert sigma is None and r.status is SearchStatus.FOUND
     assert (r.expansions, r.rollouts) == (225, 2170)
     assert [(s.curvature.hex(), s.direction, s.length.hex()) for s in r.path.segments] == _TODAY
@@ -119,3 +122,23 @@ def test_continuity_check_reads_joins_sharpness_and_cusps():
     assert d.where == 1 and math.isclose(d.largest_jump, 0.05) and math.isclose(d.largest_sharpness, 0.2)
     # a zero-length piece between two pieces is no join of its own
     assert is_continuous(path_of_pieces(start, [(0.0, 1, 1.0, 0.2), (0.9, 1, 0.0), (0.2, 1, 1.0)]), 0.2)
+
+
+def test_a_ramped_dubins_curve_is_continuous_and_ends_where_the_dubins_curve_does():
+    """The clothoid centred on each curvature step keeps the heading exactly and the end within a few cm."""
+    from planner.model.omplcurves import CurveMetric
+    from planner.search.continuous import ramped
+
+    sigma, radius = 0.178, 3.95
+    start, goal = Pose(0.0, 0.0, 0.0), Pose(14.0, 9.0, math.pi / 2)
+    half = 0.5 / (radius * sigma)
+    dubins = CurveMetric(radius, False).segments(Pose(half, 0.0, 0.0), goal)
+    segs = ramped((Segment(0.0, 1, half),) + tuple(dubins), sigma)
+    assert segs is not None
+    path = TractorPath(start, segs)
+    assert is_continuous(path, sigma) and path.has_clothoids
+    end = path.end_pose()
+    assert math.hypot(end.x - goal.x, end.y - goal.y) <= 0.05
+    assert abs(math.remainder(end.yaw - goal.yaw, 2 * math.pi)) <= 1e-9
+    # a piece too short to hold its clothoids is no ramped curve
+    assert ramped((Segment(0.0, 1, 0.1), Segment(0.5, 1, 0.2), Segment(-0.5, 1, 3.0)), 0.1) is None

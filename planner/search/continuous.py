@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from planner.model.path import Pose, Segment, TractorPath
 
 __all__ = ["CurvatureDefects", "clothoid_length", "curvature_defects", "is_continuous", "path_of_pieces",
-           "piece_of_segment"]
+           "piece_of_segment", "ramped"]
 
 #: Slack (1/m, 1/m^2) of the check for rounding: the search's curvatures are level values or
 #: their differences over whole steps, so a real defect is many orders above it.
@@ -150,3 +150,48 @@ def clothoid_length(change: float, sharpness: float, step: float) -> float:
     if change == 0.0:
         return 0.0
     return max(1, math.ceil(abs(change) / sharpness / step - 1e-9)) * step
+
+
+
+def ramped(segments, sharpness: float) -> tuple[Segment, ...] | None:
+    """Constant-curvature ``segments`` made continuous: each curvature step a clothoid centred on its join.
+
+    The clothoid of a step of ``dk`` is ``|dk| / sharpness`` long, half on
+    either side of the join, so it turns the heading by what the step did
+    (the area under the curvature is kept) and moves the end only by the
+    second-order difference of the two heading profiles: millimetres to
+    centimetres for the steps of a Dubins curve, which a goal tolerance
+    takes (the caller simulates the result and checks where it ends). The
+    first and last pieces keep their curvature at the curve's ends. None
+    when a piece is shorter than the halves of the clothoids it must hold,
+    or the segments change direction or already hold clothoids.
+
+    Examples
+    --------
+    >>> segs = ramped([Segment(0.0, 1, 1.0), Segment(0.5, 1, 3.0), Segment(0.0, 1, 2.0)], 0.5)
+    >>> [(s.curvature, s.end_curvature, s.length) for s in segs]
+    [(0.0, 0.0, 0.5), (0.0, 0.5, 1.0), (0.5, 0.5, 2.0), (0.5, 0.0, 1.0), (0.0, 0.0, 1.5)]
+    """
+    live: list[list] = []
+    for seg in segments:
+        if seg.length <= 0.0:
+            continue
+        if seg.is_clothoid or (live and seg.direction != live[0][1]):
+            return None
+        if live and live[-1][0] == seg.curvature:
+            live[-1][2] += seg.length
+        else:
+            live.append([seg.curvature, seg.direction, seg.length])
+    if not live:
+        return None
+    ramps = [abs(b[0] - a[0]) / sharpness for a, b in zip(live, live[1:])] + [0.0]
+    out: list[Segment] = []
+    for i, (k, d, length) in enumerate(live):
+        hold = length - 0.5 * ramps[i] - (0.5 * ramps[i - 1] if i else 0.0)
+        if hold < -1e-12:
+            return None
+        if hold > 0.0:
+            out.append(Segment(k, d, hold))
+        if ramps[i] > 0.0:
+            out.append(Segment(k, d, ramps[i], curvature_end=live[i + 1][0]))
+    return tuple(out)

@@ -21,7 +21,7 @@ import numpy as np
 from planner.chain.kinematics import simulate
 from planner.model.path import Pose, Segment, TractorPath, merge_pieces
 
-from .continuous import clothoid_length, curvature_defects, path_of_pieces
+from .continuous import clothoid_length, curvature_defects, path_of_pieces, ramped
 from .dock import (
     _wrap,
     max_trailer_curvature,
@@ -291,6 +291,7 @@ class Pass:
         for d in dirs:
             self.moves[(None, d)] = _moves(q, o, self.levels, length, None, d)
         self.dirs = dirs
+        self.ramp_metrics: dict = {}
         self.rejected = 0  # paths the continuity check turned away (it never should)
 
     def level_of(self, kappa: float) -> int:
@@ -464,23 +465,56 @@ class Pass:
         end = clothoid_poses(here.as_array(), kappa, 0.0, d, length, length)
         return [Segment(kappa, d, length, curvature_end=0.0)], Pose(float(end[0]), float(end[1]), float(end[2]))
 
-    def cc_curve(self, node: int, target: Pose, reverse: bool) -> tuple[Segment, ...] | None:
-        """A continuous-curvature curve from ``node`` to ``target``: back to straight, then CC-RS or CC-Dubins.
+    def cc_curves(self, node: int, target: Pose, reverse: bool) -> list[tuple[Segment, ...]]:
+        """Continuous-curvature curves from ``node`` to ``target``: back to straight, then either of two, shorter first.
 
-        At the shots' radius (``shot_radius``) and the steering rate; None
-        when the steering function has no path.
+        At the shots' radius (``shot_radius``) and the steering rate: the
+        CC-Reeds-Shepp (``reverse``) or CC-Dubins path
+        (:mod:`planner.model.clothoids`), exact; and a forward Dubins curve
+        whose curvature steps are ramped (:meth:`ramped_dubins`), which ends
+        within millimetres to centimetres of ``target`` and fills the cases
+        where the CC-Dubins words detour (a U-turn whose turning circles
+        nearly meet gets a loop). The caller simulates the curve and checks
+        where it ends; [] when neither has a path.
         """
         from planner.model.clothoids import cc_dubins, cc_reeds_shepp
 
         assert self.sigma is not None
         lead, here = self.straightened(node)
-        kappa_max = 1.0 / (self.q.shot_radius or 1.0 / self.q.gamma)
-        cc = cc_reeds_shepp(here, target, kappa_max, self.sigma) if reverse else \
-            cc_dubins(here, target, kappa_max, self.sigma)
-        if cc is None:
-            return None
-        return tuple(lead) + tuple(Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end)
-                                   for p in cc.pieces if p.length > 0.0)
+        radius = self.q.shot_radius or 1.0 / self.q.gamma
+        cc = cc_reeds_shepp(here, target, 1.0 / radius, self.sigma) if reverse else \
+            cc_dubins(here, target, 1.0 / radius, self.sigma)
+        exact = None if cc is None else tuple(Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end)
+                                              for p in cc.pieces if p.length > 0.0)
+        near = self.ramped_dubins(here, target, radius)
+        found = sorted((c for c in (exact, near) if c), key=lambda c: sum(sg.length for sg in c))
+        return [tuple(lead) + c for c in found]
+
+    def ramped_dubins(self, here: Pose, target: Pose, radius: float) -> tuple[Segment, ...] | None:
+        """A forward Dubins curve from ``here`` (curvature 0) to ``target`` with its steps ramped (:func:`ramped`).
+
+        The first step's clothoid needs a straight of half its length before
+        it, so the Dubins curve starts that far ahead of ``here``. Tried at
+        ``radius`` and two larger ones (shorter clothoids, longer pieces to
+        hold them); the first whose pieces hold their clothoids.
+        """
+        from planner.model.omplcurves import CurveMetric
+
+        assert self.sigma is not None
+        for factor in (1.0, 1.2, 1.5):
+            r = radius * factor
+            metric = self.ramp_metrics.get(factor)
+            if metric is None:
+                metric = self.ramp_metrics[factor] = CurveMetric(r, False)
+            half = 0.5 / (r * self.sigma)
+            ahead = Pose(here.x + half * math.cos(here.yaw), here.y + half * math.sin(here.yaw), here.yaw)
+            segs = metric.segments(ahead, target)
+            if not segs:
+                continue
+            out = ramped((Segment(0.0, 1, half),) + tuple(segs), self.sigma)
+            if out is not None:
+                return out
+        return None
 
     def try_analytic(self, best: int) -> SearchResult | None:
         """An analytic shot from the batch's best node when it is near the goal: the answer if it passes.
@@ -498,15 +532,18 @@ class Pass:
                 and batches % thin == 0):
             return None
         self.tally.analytic_shots += 1
-        segs: tuple[Segment, ...] | None
         if self.sigma is None:
-            segs = self.shot_metric.segments(Pose(float(sb[0]), float(sb[1]), float(sb[2])), self.shot_target)
+            tries = [self.shot_metric.segments(Pose(float(sb[0]), float(sb[1]), float(sb[2])), self.shot_target)]
         else:
-            segs = self.cc_curve(best, self.shot_target, self.q.allow_reverse)
-        self.charge(segs)
-        if not segs or not self.accept(sb, segs):
-            return None
-        return self.found(" (analytic shot)", self.store.path_to(self.q.start, best, segs))
+            tries = self.cc_curves(best, self.shot_target, self.q.allow_reverse) or [()]
+        for segs in tries:
+            self.charge(segs)
+            if not segs or not self.accept(sb, segs):
+                continue
+            answer = self.found(" (analytic shot)", self.store.path_to(self.q.start, best, segs))
+            if answer is not None:
+                return answer
+        return None
 
     def try_setups(self, node: int) -> None:
         """Forward Dubins curves from ``node`` to every set-up pose not yet reached; those that pass are nodes."""
@@ -516,15 +553,18 @@ class Pass:
         for j in [j for j, t in enumerate(self.setup_tries) if 0 <= t < o.setup_tries]:
             self.setup_tries[j] += 1
             self.tally.analytic_shots += 1
-            segs = self.setup_metric.segments(here, self.setups[j]) if self.sigma is None else \
-                self.cc_curve(node, self.setups[j], False)
-            self.charge(segs)
-            if not segs:
-                continue
-            traj = simulate(q.vehicle, TractorPath(here, segs), step=q.step, initial_joint_angles=st[3:])
-            clear, ex = _drives_clear(q, traj)
-            self.tally.exact_checks += ex
-            if not clear:
+            tries = [self.setup_metric.segments(here, self.setups[j])] if self.sigma is None else \
+                self.cc_curves(node, self.setups[j], False)
+            for segs in tries:
+                self.charge(segs)
+                if not segs:
+                    continue
+                traj = simulate(q.vehicle, TractorPath(here, segs), step=q.step, initial_joint_angles=st[3:])
+                clear, ex = _drives_clear(q, traj)
+                self.tally.exact_checks += ex
+                if clear:
+                    break
+            else:
                 continue
             self.setup_tries[j] = -1  # reached: the search goes on from there
             end = np.concatenate([traj.poses[-1, 0], traj.joint_angles[-1]])
