@@ -5,8 +5,8 @@ chain's tractor square to its bay.
 A passive trailer is unstable in reverse, so everything here that reverses a chain steers its last
 trailer and lets the tractor's curvature follow: a one-trailer chain by :class:`TrailerSteering`,
 a chain of two trailers and more by :class:`planner.chain.reversing.ReverseSteering` (the LQR about
-the chain's reverse equilibria, which covers one trailer too; the one-trailer law stays until that
-swap is measured, as the recorded one-trailer paths were made with it).
+the chain's reverse equilibria, which covers one trailer too; the one-trailer law stays: with the
+LQR in its place the one-trailer docking benchmark lost its semitrailer yard, issue 22's closing note).
 """
 
 from __future__ import annotations
@@ -17,11 +17,16 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from planner.chain.kinematics import simulate
+from planner.chain.jackknife import reverse_limits
+from planner.chain.kinematics import ChainTrajectory, simulate
 from planner.chain.reversing import (
+    SUBSTEP,
     ReverseLine,
     ReverseSteering,
+    ReverseStepper,
+    clothoid_pieces,
     first_joint_step,
+    rate_limited,
     reverse_rollout,
     reverse_track,
     scalar_first_joint_step,
@@ -38,6 +43,7 @@ __all__ = [
     "max_trailer_curvature",
     "reverse_dock_shot",
     "setup_poses",
+    "shot_replay",
     "shunt",
     "steered_rollout",
     "straight_chain_tractor_pose",
@@ -127,6 +133,16 @@ class TrailerSteering:
                                                                                       1.0)
         return np.clip(k0, -self.gamma, self.gamma)
 
+    def scalar_reference(self, kappa_t: float) -> float:
+        """:meth:`reference` for one float, in ``math``: the dock shot's loop calls it every step."""
+        return min(max(math.atan(kappa_t * self.lf), -self.clip), self.clip)
+
+    def scalar_curvature(self, theta: float, theta_ref: float) -> float:
+        """:meth:`curvature` for one float, in ``math``, with the same operations in the same order."""
+        denom = 1.0 + self.lb * math.cos(theta) / self.lf
+        k0 = (-self.gain * (theta - theta_ref) - math.sin(theta) / self.lf) / (denom if abs(denom) > 1e-9 else 1.0)
+        return min(max(k0, -self.gamma), self.gamma)
+
 
 def _default_clip(vehicle: Vehicle) -> float:
     return min(0.6 * float(vehicle.trailers[0].joint_limit), math.radians(40.0))
@@ -165,8 +181,8 @@ def _law_gamma(vehicle: Vehicle, gamma: float | None) -> float:
 
 
 def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *, gamma: float, step: float,
-                      max_length: float, lookahead: float | None = None,
-                      stop_unit: int = 1) -> tuple[Segment, ...] | None:
+                      max_length: float, lookahead: float | None = None, stop_unit: int = 1,
+                      sharpness: float | None = None, curvature0: float = 0.0) -> tuple[Segment, ...] | None:
     """Reverse a one-trailer chain onto the line of ``trailer_goal`` by steering the trailer.
 
     The passive trailer is unstable in reverse, so an open-loop tractor curve
@@ -188,15 +204,26 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
     with :func:`planner.chain.reversing.reverse_track` (``trailer_goal`` the
     last trailer's pose, ``stop_unit`` any unit, ``lookahead`` the span of
     the line's curvature feedforward); it gives up where a joint passes its limit.
+
+    With ``sharpness`` (sigma, 1/m^2) the law's command passes a rate
+    limiter, ``|dk| <= sharpness * step`` per step from ``curvature0``
+    (1/m), the chain is integrated along the curvature reached, and the
+    segments are clothoids (``Segment.curvature_end``), continuous in
+    curvature; None keeps the arcs above.
     """
     if vehicle.n_trailers == 0:
         return None
     if vehicle.n_trailers > 1:
         return _chain_dock_shot(vehicle, state, trailer_goal, gamma=gamma, step=step, max_length=max_length,
-                                lookahead=lookahead, stop_unit=stop_unit)
+                                lookahead=lookahead, stop_unit=stop_unit, sharpness=sharpness,
+                                curvature0=curvature0)
     lb, lf = float(vehicle.hitch_offsets[0]), float(vehicle.tongues[0])
     limit = float(vehicle.trailers[0].joint_limit)
     law = TrailerSteering.of(vehicle, gamma, min(0.6 * limit, math.radians(40.0)))
+    if sharpness is not None:
+        return _limited_dock_shot(vehicle, state, trailer_goal, law, step=step, max_length=max_length,
+                                  lookahead=lookahead, stop_unit=stop_unit, sharpness=sharpness,
+                                  curvature0=curvature0)
     omega = 1.0 / (lookahead or 0.75 * max(lf, 3.0))
     x, y, phi, theta = (float(v) for v in state[:4])
     ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
@@ -204,7 +231,7 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
     # where the stopping unit's axle is on the line when the chain is straight at the goal
     ahead = lb + lf if stop_unit == 0 else 0.0
     sx, sy = gx - ahead * ux, gy - ahead * uy
-    segs: list[Segment] = []
+    pieces: list[list[float]] = []  # [curvature, length]: Segments once, at the end (each one validates itself)
     h = float(step)
     for _ in range(int(max_length / h) + 1):
         phi1 = phi + theta
@@ -212,12 +239,12 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
         px, py = hx - lf * math.cos(phi1), hy - lf * math.sin(phi1)
         qx, qy = (x, y) if stop_unit == 0 else (px, py)
         if (sx - qx) * ux + (sy - qy) * uy <= 0.5 * h:
-            return tuple(segs) if segs else None
+            return tuple(Segment(k, -1, length) for k, length in pieces) if pieces else None
         # the trailer as a car driven backwards along the line: e' = sin(psi), psi' = kappa_t
         e = ux * (py - gy) - uy * (px - gx)
         psi = (phi1 + math.pi - math.atan2(uy, ux) + math.pi) % (2.0 * math.pi) - math.pi
         kappa_t = -(omega * omega * e + 2.0 * omega * math.sin(psi))
-        k0 = float(law.curvature(theta, law.reference(kappa_t)))
+        k0 = law.scalar_curvature(theta, law.scalar_reference(kappa_t))
         theta = scalar_first_joint_step(theta, k0, h, lb, lf)
         if abs(theta) > limit:
             return None
@@ -227,29 +254,61 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
         x += chord * math.cos(phi + half)
         y += chord * math.sin(phi + half)
         phi += dth
-        if segs and segs[-1].curvature == k0:
-            segs[-1] = Segment(k0, -1, segs[-1].length + h)
+        if pieces and pieces[-1][0] == k0:
+            pieces[-1][1] += h
         else:
-            segs.append(Segment(k0, -1, h))
+            pieces.append([k0, h])
+    return None
+
+
+def _limited_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, law: TrailerSteering, *,
+                       step: float, max_length: float, lookahead: float | None, stop_unit: int, sharpness: float,
+                       curvature0: float) -> tuple[Segment, ...] | None:
+    """:func:`reverse_dock_shot` of a one-trailer chain under a steering-rate limit: clothoid steps."""
+    lb, lf = law.lb, law.lf
+    limit = float(vehicle.trailers[0].joint_limit)
+    omega = 1.0 / (lookahead or 0.75 * max(lf, 3.0))
+    stepper = ReverseStepper(vehicle, 1, float(step))
+    x, y, phi, theta = (float(v) for v in state[:4])
+    ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
+    gx, gy = trailer_goal.x, trailer_goal.y
+    ahead = lb + lf if stop_unit == 0 else 0.0
+    sx, sy = gx - ahead * ux, gy - ahead * uy
+    nodes = [float(curvature0)]
+    h = float(step)
+    for _ in range(int(max_length / h) + 1):
+        phi1 = phi + theta
+        hx, hy = x - lb * math.cos(phi), y - lb * math.sin(phi)
+        px, py = hx - lf * math.cos(phi1), hy - lf * math.sin(phi1)
+        qx, qy = (x, y) if stop_unit == 0 else (px, py)
+        if (sx - qx) * ux + (sy - qy) * uy <= 0.5 * h:
+            return tuple(clothoid_pieces(nodes, h)) if len(nodes) > 1 else None
+        e = ux * (py - gy) - uy * (px - gx)
+        psi = (phi1 + math.pi - math.atan2(uy, ux) + math.pi) % (2.0 * math.pi) - math.pi
+        kappa_t = -(omega * omega * e + 2.0 * omega * math.sin(psi))
+        k1 = float(rate_limited(float(law.curvature(theta, law.reference(kappa_t))), nodes[-1], sharpness, h))
+        k_start = np.array([nodes[-1]])
+        theta = float(stepper.joints(np.array([[theta]]), k_start, np.array([k1]))[0, 0])
+        if abs(theta) > limit:
+            return None
+        xs, ys, ps = stepper.tractor(np.array([x]), np.array([y]), np.array([phi]), k_start, np.array([k1]))
+        x, y, phi = float(xs[0]), float(ys[0]), float(ps[0])
+        nodes.append(k1)
     return None
 
 
 def _chain_dock_shot(vehicle: Vehicle, state: np.ndarray, last_goal: Pose, *, gamma: float, step: float,
-                     max_length: float, lookahead: float | None, stop_unit: int) -> tuple[Segment, ...] | None:
+                     max_length: float, lookahead: float | None, stop_unit: int, sharpness: float | None = None,
+                     curvature0: float = 0.0) -> tuple[Segment, ...] | None:
     """:func:`reverse_dock_shot` for two trailers and more: the last trailer tracks the bay's axis in reverse."""
     travel = last_goal.yaw + math.pi
     line = ReverseLine.through(last_goal.x, last_goal.y, travel, max(max_length, step))
     track = reverse_track(vehicle, state, line, gamma=gamma, step=step, max_length=max_length,
-                          lookahead=lookahead, stop_unit=stop_unit, law=ReverseSteering.of(vehicle, gamma))
+                          lookahead=lookahead, stop_unit=stop_unit, law=ReverseSteering.of(vehicle, gamma, sharpness),
+                          limits=reverse_limits(vehicle, gamma).limits, sharpness=sharpness, curvature0=curvature0)
     if not track.reached or not track.curvature.size:
         return None
-    segs: list[Segment] = []
-    for k0 in track.curvature.tolist():
-        if segs and segs[-1].curvature == k0:
-            segs[-1] = Segment(k0, -1, segs[-1].length + step)
-        else:
-            segs.append(Segment(k0, -1, step))
-    return tuple(segs)
+    return tuple(track.segments())
 
 
 # ---------------------------------------------------- steered reverse primitives
@@ -259,7 +318,8 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
                     length: float, step: float, gamma: float, *, world=None, obstacle_margin=0.0,
                     joint_margin: float = 0.0, unit_clearance: float = 0.0,
                     check_every: int = 1, required_clearance=None,
-                    recheck: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[RolloutResult, np.ndarray]:
+                    recheck: Callable[[np.ndarray], np.ndarray] | None = None, sharpness: float | None = None,
+                    curvature0=0.0) -> tuple[RolloutResult, np.ndarray]:
     """Reverse primitives that steer the last trailer at curvatures ``kappa_t`` (P,) (1/m).
 
     One trailer: :class:`TrailerSteering`; two and more:
@@ -268,23 +328,38 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
 
     Each of the ``K = ceil(length / step)`` steps drives the tractor at the
     constant curvature the feedback law gives at the step's start, so the
-    primitive is K constant-curvature segments; the joint angle over a step
-    is the exact solution for constant coefficients (the Magnus step of
-    :func:`planner.chain.kinematics.magnus_steps` with a = -1, b = -gamma_0), so
-    :func:`planner.chain.kinematics.simulate` replays the segments to rounding.
-    Sequential over steps, vectorised over the ``P`` primitives. The
+    primitive is K constant-curvature segments. For one trailer the joint
+    angle over a step is the exact solution for constant coefficients (the
+    Magnus step of :func:`planner.chain.kinematics.magnus_steps` with a = -1,
+    b = -gamma_0), so :func:`planner.chain.kinematics.simulate` replays the
+    segments to rounding; behind a second trailer the coefficients vary over
+    the step and it is integrated in sub-steps of
+    :data:`planner.chain.reversing.SUBSTEP`, where ``simulate`` at that node
+    spacing agrees to rounding (and a coarser replay does not, by the
+    reverse chain's amplification). Sequential over steps, vectorised over the ``P`` primitives. The
     parameters after ``gamma`` are those of :func:`planner.search.rollout.rollout`.
 
-    Returns the :class:`~planner.search.rollout.RolloutResult` and the tractor curvatures (P, K).
+    With ``sharpness`` (sigma, 1/m^2) the law's command passes a rate
+    limiter, ``|dk| <= sharpness * h`` per step starting from ``curvature0``
+    (float or (P,), 1/m); each step is then a clothoid from the curvature
+    reached to the next, integrated in sub-steps
+    (:func:`planner.chain.reversing.reverse_chain_step`), and the curvatures
+    returned are those at the K + 1 nodes
+    (:func:`planner.chain.reversing.clothoid_pieces` makes the segments).
+
+    Returns the :class:`~planner.search.rollout.RolloutResult` and the tractor
+    curvatures (P, K), or (P, K + 1) at the nodes with ``sharpness``.
     """
     vehicle = model.vehicle
     if vehicle.n_trailers == 0:
         raise ValueError("steered_rollout needs a chain with trailers")
     if vehicle.n_trailers > 1:
-        tractor_n, joints_n, curv_n = reverse_rollout(vehicle, states, kappa_t, length, step, gamma)
-        return _judged(model, grid, world, vehicle, tractor_n, joints_n, obstacle_margin=obstacle_margin,
-                       joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
-                       required_clearance=required_clearance, recheck=recheck), curv_n
+        tractor_n, joints_n, curv_n = reverse_rollout(vehicle, states, kappa_t, length, step, gamma,
+                                                      sharpness=sharpness, curvature0=curvature0)
+        judged = _judged(model, grid, world, vehicle, tractor_n, joints_n, obstacle_margin=obstacle_margin,
+                         joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
+                         required_clearance=required_clearance, recheck=recheck)
+        return _within_reverse_limits(judged, joints_n, reverse_limits(vehicle, gamma).limits), curv_n
     states = np.asarray(states, float)
     P = states.shape[0]
     K = max(1, math.ceil(length / step - 1e-9))
@@ -292,12 +367,27 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
     lb, lf = float(vehicle.hitch_offsets[0]), float(vehicle.tongues[0])
     tractor = np.empty((P, K + 1, 3))
     joints = np.empty((P, K + 1, 1))
-    curv = np.empty((P, K))
     tractor[:, 0] = states[:, :3]
     theta = states[:, 3].copy()
     joints[:, 0, 0] = theta
     law = TrailerSteering.of(vehicle, gamma)
     theta_ref = law.reference(np.asarray(kappa_t, float))
+    if sharpness is not None:
+        stepper = ReverseStepper(vehicle, P, h)
+        curv = np.empty((P, K + 1))
+        curv[:, 0] = np.broadcast_to(np.asarray(curvature0, float), (P,))
+        x, y, phi = (tractor[:, 0, i].copy() for i in range(3))
+        for k in range(K):
+            k1 = rate_limited(law.curvature(theta, theta_ref), curv[:, k], sharpness, h)
+            curv[:, k + 1] = k1
+            theta = stepper.joints(theta[:, None], curv[:, k], k1)[:, 0]
+            joints[:, k + 1, 0] = theta
+            x, y, phi = stepper.tractor(x, y, phi, curv[:, k], k1)
+            tractor[:, k + 1, 0], tractor[:, k + 1, 1], tractor[:, k + 1, 2] = x, y, phi
+        return _judged(model, grid, world, vehicle, tractor, joints, obstacle_margin=obstacle_margin,
+                       joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
+                       required_clearance=required_clearance, recheck=recheck), curv
+    curv = np.empty((P, K))
     a2 = np.full((P, 2), -1.0)
     b2 = np.empty((P, 2))
     x, y, phi = (tractor[:, 0, i].copy() for i in range(3))
@@ -316,6 +406,41 @@ def steered_rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, 
     return _judged(model, grid, world, vehicle, tractor, joints, obstacle_margin=obstacle_margin,
                    joint_margin=joint_margin, unit_clearance=unit_clearance, check_every=check_every,
                    required_clearance=required_clearance, recheck=recheck), curv
+
+
+def _within_reverse_limits(result: RolloutResult, joints: np.ndarray, limits: np.ndarray) -> RolloutResult:
+    """``result`` with the primitives whose joints pass their reverse limits (rad) at a node marked failed there.
+
+    Past its jack-knife angle a joint cannot be brought back
+    (:mod:`planner.chain.jackknife`): a node there is no start for anything.
+    """
+    past = np.any(np.abs(joints) > limits, axis=2)  # (P, K + 1)
+    hit = past.any(axis=1)
+    if not hit.any():
+        return result
+    first = np.where(hit, np.argmax(past, axis=1), joints.shape[1])
+    return replace(result, ok=result.ok & ~hit, fail_node=np.minimum(result.fail_node, first))
+
+
+def shot_replay(q: _Query, state: np.ndarray, segs) -> ChainTrajectory:
+    """The chain along a shot's ``segs`` from ``state`` (x, y, phi_0, joints), at nodes about ``q.step`` apart.
+
+    Reversing two trailers and more, each trailer amplifies an error by about
+    ``exp(s / L_f)``, and ``simulate`` at the search's step places the
+    chain behind the first trailer off where the shot's own integration (and
+    verification's converged replay) puts it; such a shot is replayed at
+    :data:`planner.chain.reversing.SUBSTEP` and thinned to the search's node
+    spacing for its checks. Other chains and forward shots replay at ``q.step``.
+    """
+    vehicle = q.vehicle
+    path = TractorPath(Pose(float(state[0]), float(state[1]), float(state[2])), tuple(segs))
+    if vehicle.n_trailers < 2 or all(sg.direction > 0 for sg in path.segments):
+        return simulate(vehicle, path, step=q.step, initial_joint_angles=state[3:])
+    fine = simulate(vehicle, path, step=min(q.step, SUBSTEP), initial_joint_angles=state[3:])
+    keep = np.unique(np.concatenate([np.searchsorted(fine.s, np.arange(0.0, fine.s[-1], q.step)),
+                                     [len(fine.s) - 1]]))
+    return ChainTrajectory(fine.s[keep], fine.poses[keep], fine.joint_angles[keep], fine.hitches[keep],
+                           fine.curvature[keep], fine.direction[keep], fine.speed_ratio[keep])
 
 
 # -------------------------------------------------------------------- shunt
@@ -354,8 +479,8 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
                                  gamma=q.gamma, step=step, max_length=2.0 * (d + 1.0) * length, stop_unit=0)
         if back is None:
             continue
-        traj = simulate(vehicle, TractorPath(here, tuple(forward) + back), step=step,
-                        initial_joint_angles=traj_docked.joint_angles[-1])
+        traj = shot_replay(q, np.concatenate([[here.x, here.y, here.yaw], traj_docked.joint_angles[-1]]),
+                           tuple(forward) + back)
         if not _tractor_at_goal(q, traj):
             continue
         clear, ex = _drives_clear(q, traj)
