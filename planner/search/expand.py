@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.chain.kinematics import simulate
+from planner.chain.reversing import clothoid_pieces
 from planner.model.path import Pose, Segment, TractorPath, merge_pieces
 
 from .continuous import clothoid_length, curvature_defects, path_of_pieces, ramped
@@ -120,7 +121,7 @@ class Primitives:
         length = K * q.step
         kappas = np.linspace(-gamma, gamma, o.curvatures)
         # reversing a chain: primitives steer the last trailer (stable), not the tractor (it jack-knifes)
-        steered = q.allow_reverse and q.vehicle.n_trailers >= 1 and o.steer_reverse and _steers_reverse(q)
+        steered = q.allow_reverse and q.vehicle.n_trailers >= 1 and o.steer_reverse
         dirs = (1.0, -1.0) if q.allow_reverse and not steered else (1.0,)
         prim_k = np.concatenate([kappas for _ in dirs])
         prim_d = np.repeat(np.array(dirs), len(kappas))
@@ -135,19 +136,9 @@ class Primitives:
         return cls(length, prim_k, prim_d, prim_cost, steer_kt, steer_cost)
 
 
-def _steers_reverse(q: _Query) -> bool:
-    """Whether the steered reverse primitives can serve the query: not yet with a steering rate.
-
-    The trailer-steering law commands its curvature step by step, jumping
-    as it likes; until it is rate-limited, a search with a steering rate
-    reverses a chain with the tractor's own clothoid primitives.
-    """
-    return q.sharpness is None
-
-
 @dataclass(frozen=True)
 class Moves:
-    """With a steering rate: the primitives from one arrival curvature level in one direction (arrays (M,)).
+    """With a steering rate: the primitives from one arrival curvature in one direction (arrays (M,)).
 
     Each goes from ``k0`` to ``k1`` (1/m) over a clothoid of ``clothoid``
     metres at most at the rate limit, then holds ``k1`` to ``total`` metres;
@@ -163,26 +154,31 @@ class Moves:
     level: np.ndarray
 
 
-def _moves(q: _Query, o: SearchOptions, levels: np.ndarray, length: float, start: int | None,
+def _moves(q: _Query, o: SearchOptions, levels: np.ndarray, length: float, start: float | None,
            direction: float) -> Moves:
-    """The continuous-curvature primitives from ``levels[start]`` in ``direction``; ``start`` None: any curvature.
+    """The continuous-curvature primitives from curvature ``start`` (1/m) in ``direction``; None: any curvature.
 
-    From a level, the targets are the levels the rate limit reaches within
-    ``length`` and at least the two neighbours (their primitives are then as
-    long as the clothoid: the shortest continuous way to change level), the
-    clothoid rounded up to whole steps. ``start`` None (a cusp or the start,
-    where the vehicle stands and may steer): arcs at every level, as
-    without a steering rate.
+    From a curvature, the targets are the levels the rate limit reaches
+    within ``length`` and at least the nearest level on either side (their
+    primitives are then as long as the clothoid: the shortest continuous
+    way to change level), the clothoid rounded up to whole steps. ``start``
+    None (a cusp or the start, where the vehicle stands and may steer): arcs
+    at every level, as without a steering rate. A ``start`` between levels
+    (where a steered reverse primitive ended) reaches levels only.
     """
     sigma, gamma = float(q.sharpness or 0.0), q.gamma
-    spacing = float(levels[1] - levels[0]) if len(levels) > 1 else 1.0
-    reach = max(1, math.floor(sigma * length / spacing + 1e-9))
     if start is None:
         targets = np.arange(len(levels))
         k0 = levels.copy()
     else:
-        targets = np.arange(max(0, start - reach), min(len(levels), start + reach + 1))
-        k0 = np.full(len(targets), levels[start])
+        near = np.abs(levels - start) <= sigma * length + 1e-9
+        below, above = np.flatnonzero(levels < start - 1e-12), np.flatnonzero(levels > start + 1e-12)
+        if below.size:
+            near[below[-1]] = True
+        if above.size:
+            near[above[0]] = True
+        targets = np.flatnonzero(near)
+        k0 = np.full(len(targets), float(start))
     k1 = levels[targets]
     clothoid = np.array([clothoid_length(float(b - a), sigma, q.step) if start is not None else 0.0
                          for a, b in zip(k0, k1)])
@@ -285,13 +281,9 @@ class Pass:
             return
         self.levels = np.linspace(-q.gamma, q.gamma, o.curvatures)
         self.zero_level = len(self.levels) // 2
-        dirs = (1.0, -1.0) if q.allow_reverse else (1.0,)
-        length = self.prims.length
-        self.moves: dict[tuple[int | None, float], Moves] = {
-            (i, d): _moves(q, o, self.levels, length, i, d) for i in range(len(self.levels)) for d in dirs}
-        for d in dirs:
-            self.moves[(None, d)] = _moves(q, o, self.levels, length, None, d)
-        self.dirs = dirs
+        # the tractor's own clothoid primitives: forward, and in reverse unless the last trailer is steered
+        self.dirs = tuple(sorted({float(d) for d in self.prims.direction}, reverse=True))
+        self.moves: dict[tuple[float | None, float], Moves] = {}
         self.ramp_metrics: dict = {}
         self.rejected = 0  # paths the continuity check turned away (it never should)
 
@@ -645,26 +637,39 @@ class Pass:
             np.where(chosen, self.change_costs(owner, first_k, dirs_good), 0.0)
         return Children(owner, dirs_good, g_new, end_all[good], poses_all[good], [segs_all[i] for i in good])
 
-    def expand_continuous(self, batch: list[int], checks: dict) -> Children | None:
-        """:meth:`expand` with a steering rate: from each node the clothoid primitives of its curvature level.
+    def moves_from(self, start: float | None, direction: float) -> Moves:
+        """:func:`_moves` from curvature ``start`` in ``direction``, kept for the next node that arrives so."""
+        key = (start, direction)
+        found = self.moves.get(key)
+        if found is None:
+            found = self.moves[key] = _moves(self.q, self.o, self.levels, self.prims.length, start, direction)
+        return found
 
-        A node arriving at level ``i`` in direction ``d`` goes on in ``d``
-        by :func:`_moves` from ``i``; the other way (a cusp) and from the
-        root, where the vehicle stands, by arcs at every level, or with
-        ``continuous_at_cusps`` by the moves from ``i`` (from straight at
-        the root). The primitives are simulated together, one rollout per
+    def expand_continuous(self, batch: list[int], checks: dict) -> Children | None:
+        """:meth:`expand` with a steering rate: from each node, primitives that start at its curvature.
+
+        A node arriving at curvature ``k`` in direction ``d`` goes on in
+        ``d`` by :func:`_moves` from ``k``; the other way (a cusp) and from
+        the root, where the vehicle stands, by arcs at every level, or with
+        ``continuous_at_cusps`` by the moves from ``k`` (from straight at
+        the root). A chain that reverses by steering its last trailer does
+        so with the law's command rate-limited from ``k``
+        (:func:`planner.search.dock.steered_rollout` with ``sharpness``).
+        The tractor's primitives are simulated together, one rollout per
         primitive length.
         """
-        q, o, store = self.q, self.o, self.store
+        q, o, store, pr = self.q, self.o, self.store, self.prims
         rows: list[tuple[int, float, Moves]] = []
+        arrival = [store.arrival_curvature(b) for b in batch]
         for j, b in enumerate(batch):
-            level, arrived = store.level[b], store.direction[b]
+            kappa, arrived = arrival[j], store.direction[b]
             for d in self.dirs:
                 stands = arrived == 0 or arrived != d
-                start = level if (not stands or q.continuous_at_cusps) and level >= 0 else None
+                start: float | None = kappa if math.isfinite(kappa) and (not stands or q.continuous_at_cusps) \
+                    else None
                 if start is None and q.continuous_at_cusps:
-                    start = self.zero_level
-                rows.append((j, d, self.moves[(start, d)]))
+                    start = 0.0
+                rows.append((j, d, self.moves_from(start, d)))
         owner = np.concatenate([np.full(len(m.k0), j) for j, _, m in rows])
         dirs = np.concatenate([np.full(len(m.k0), d) for _, d, m in rows])
         k0, k1, clothoid, total, cost, level = (np.concatenate([getattr(m, f) for _, _, m in rows])
@@ -681,19 +686,42 @@ class Pass:
                                    float(span), q.step, **checks)
             self.tally.exact_checks += out.exact_checks
             ok[sel], ends[sel], poses[sel] = out.ok, out.end, out.end_poses
+        segs_all: list = []
+        for i in range(len(total)):
+            a, b_, d, lc, span = float(k0[i]), float(k1[i]), int(dirs[i]), float(clothoid[i]), float(total[i])
+            piece = ((a, d, lc, b_),) if lc > 0.0 else ()
+            segs_all.append(piece + (((b_, d, span - lc),) if span - lc > 0.0 else ()))
+        chosen_cost = cost
+        n_steer = len(pr.steer_kt)
+        if n_steer:
+            B = len(batch)
+            curvature0 = np.repeat([k if math.isfinite(k) else 0.0 for k in arrival], n_steer)
+            sout, curv = steered_rollout(q.model, q.grid, np.repeat(src, n_steer, axis=0), np.tile(pr.steer_kt, B),
+                                         pr.length, q.step, q.gamma, sharpness=self.sigma, curvature0=curvature0,
+                                         **checks)
+            self.tally.work += B * n_steer * (pr.length + _ROLLOUT_OVERHEAD)
+            self.tally.rollouts += B * n_steer
+            self.tally.exact_checks += sout.exact_checks
+            ok = np.concatenate([ok, sout.ok])
+            ends = np.concatenate([ends, sout.end])
+            poses = np.concatenate([poses, sout.end_poses])
+            owner = np.concatenate([owner, np.repeat(np.arange(B), n_steer)])
+            dirs = np.concatenate([dirs, np.full(B * n_steer, -1.0)])
+            chosen_cost = np.concatenate([cost, np.tile(pr.steer_cost, B)])
+            level = np.concatenate([level, [self.level_of(float(k)) for k in curv[:, -1]]])
+            hstep = pr.length / (curv.shape[1] - 1)
+            for row in curv:
+                segs_all.append(tuple((s.curvature, -1, s.length, s.end_curvature)
+                                      for s in clothoid_pieces(row, hstep)))
         good = np.flatnonzero(ok)
         if not good.size:
             return None
         parents = np.array(batch)[owner[good]]
         parent_dir = np.array([store.direction[b] for b in parents])
-        g_new = np.array([store.cost[b] for b in parents]) + cost[good] + \
+        g_new = np.array([store.cost[b] for b in parents]) + chosen_cost[good] + \
             np.where((parent_dir != 0) & (parent_dir != dirs[good]), o.switch_cost, 0.0)
-        segs = []
-        for i in good.tolist():
-            a, b_, d, lc, span = float(k0[i]), float(k1[i]), int(dirs[i]), float(clothoid[i]), float(total[i])
-            piece = ((a, d, lc, b_),) if lc > 0.0 else ()
-            segs.append(piece + (((b_, d, span - lc),) if span - lc > 0.0 else ()))
-        return Children(parents, dirs[good], g_new, ends[good], poses[good], segs, level[good])
+        return Children(parents, dirs[good], g_new, ends[good], poses[good], [segs_all[i] for i in good],
+                        level[good])
 
     def change_costs(self, owner: np.ndarray, curvature: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """The steering-change cost (m) of motions starting at curvature ``curvature`` from nodes ``owner``.
@@ -749,7 +777,7 @@ class Pass:
         heading, its joints within 30°: where a reversing chain can steer from.
         """
         dock = self.dock
-        if dock is None or not _steers_reverse(self.q):
+        if dock is None:
             return None
         last, joints = c.end_poses[fresh, -1], c.ends[fresh, 3:]
         ux, uy = -math.cos(dock.yaw), -math.sin(dock.yaw)
@@ -763,8 +791,12 @@ class Pass:
             return None
         i = fresh[int(cand[np.argmin(h[cand])])]  # the candidate the heuristic likes best
         self.tally.analytic_shots += 1
+        rate: dict = {}
+        if self.sigma is not None:  # the law's command rate-limited from the curvature the child arrives at
+            last = c.segs[i][-1]
+            rate = dict(sharpness=self.sigma, curvature0=float(last[3] if len(last) > 3 else last[0]))
         segs = reverse_dock_shot(self.q.vehicle, c.ends[i], dock, gamma=self.q.gamma, step=self.q.step,
-                                 max_length=2.0 * self.shot_range, stop_unit=self.gu)
+                                 max_length=2.0 * self.shot_range, stop_unit=self.gu, **rate)
         self.charge(segs)
         if segs is None or not self.accept(c.ends[i], segs):
             return None
