@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.chain.kinematics import simulate
-from planner.chain.reversing import clothoid_pieces
 from planner.model.path import Pose, Segment, TractorPath, merge_pieces
 
 from .continuous import clothoid_length, curvature_defects, path_of_pieces, ramped
@@ -188,6 +187,23 @@ def _moves(q: _Query, o: SearchOptions, levels: np.ndarray, length: float, start
     factor = o.reverse_cost if direction < 0 else 1.0
     cost = total * factor * (1.0 + o.steer_cost * mean_abs / gamma) + o.change_cost * np.abs(k1 - k0) / gamma
     return Moves(k0, k1, clothoid, total, cost, targets)
+
+
+def _node_pieces(curvature: np.ndarray, h: float) -> tuple:
+    """Reverse search pieces of ``h`` m from the curvatures at a steered primitive's nodes (K + 1,).
+
+    A clothoid per step where the curvature moves, steps of one curvature
+    joined: the pieces of :func:`planner.chain.reversing.clothoid_pieces`,
+    as tuples (the search makes many and keeps few).
+    """
+    out: list[list] = []
+    ks = curvature.tolist()
+    for a, b in zip(ks[:-1], ks[1:]):
+        if a == b and out and out[-1][0] == out[-1][3] == a:
+            out[-1][2] += h
+        else:
+            out.append([a, -1, h, b])
+    return tuple((a, d, u) if a == b else (a, d, u, b) for a, d, u, b in out)
 
 
 @dataclass
@@ -686,12 +702,9 @@ class Pass:
                                    float(span), q.step, **checks)
             self.tally.exact_checks += out.exact_checks
             ok[sel], ends[sel], poses[sel] = out.ok, out.end, out.end_poses
-        segs_all: list = []
-        for i in range(len(total)):
-            a, b_, d, lc, span = float(k0[i]), float(k1[i]), int(dirs[i]), float(clothoid[i]), float(total[i])
-            piece = ((a, d, lc, b_),) if lc > 0.0 else ()
-            segs_all.append(piece + (((b_, d, span - lc),) if span - lc > 0.0 else ()))
+        n_own = len(total)
         chosen_cost = cost
+        curv = np.zeros((0, 2))
         n_steer = len(pr.steer_kt)
         if n_steer:
             B = len(batch)
@@ -709,19 +722,22 @@ class Pass:
             dirs = np.concatenate([dirs, np.full(B * n_steer, -1.0)])
             chosen_cost = np.concatenate([cost, np.tile(pr.steer_cost, B)])
             level = np.concatenate([level, [self.level_of(float(k)) for k in curv[:, -1]]])
-            hstep = pr.length / (curv.shape[1] - 1)
-            for row in curv:
-                segs_all.append(tuple((s.curvature, -1, s.length, s.end_curvature)
-                                      for s in clothoid_pieces(row, hstep)))
         good = np.flatnonzero(ok)
         if not good.size:
             return None
+        segs: list = []
+        for i in good.tolist():  # the pieces of the primitives that passed only
+            if i < n_own:
+                a, b_, d, lc, span = float(k0[i]), float(k1[i]), int(dirs[i]), float(clothoid[i]), float(total[i])
+                piece = ((a, d, lc, b_),) if lc > 0.0 else ()
+                segs.append(piece + (((b_, d, span - lc),) if span - lc > 0.0 else ()))
+            else:
+                segs.append(_node_pieces(curv[i - n_own], pr.length / (curv.shape[1] - 1)))
         parents = np.array(batch)[owner[good]]
         parent_dir = np.array([store.direction[b] for b in parents])
         g_new = np.array([store.cost[b] for b in parents]) + chosen_cost[good] + \
             np.where((parent_dir != 0) & (parent_dir != dirs[good]), o.switch_cost, 0.0)
-        return Children(parents, dirs[good], g_new, ends[good], poses[good], [segs_all[i] for i in good],
-                        level[good])
+        return Children(parents, dirs[good], g_new, ends[good], poses[good], segs, level[good])
 
     def change_costs(self, owner: np.ndarray, curvature: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """The steering-change cost (m) of motions starting at curvature ``curvature`` from nodes ``owner``.
