@@ -35,6 +35,14 @@ def agv_with_cart() -> Vehicle:
                    (Trailer(1.0, math.radians(80), Body(0.3, 0.6, 0.7), 0.0),))
 
 
+def instant(vehicle: Vehicle) -> Vehicle:
+    """``vehicle`` with its steering taken as instant (no lock-to-lock time): the search of arcs, whose counts
+    these tests pin (the search with a steering rate is tests/test_search_cc.py's)."""
+    from dataclasses import replace
+
+    return replace(vehicle, tractor=replace(vehicle.tractor, lock_to_lock_time=None))
+
+
 def _cells(m: float) -> int:
     return int(round(m / RES))
 
@@ -247,7 +255,7 @@ def _yard_dock(start: Pose, goal: Pose, cap: int, **options):
     from planner.io.mapio import load_map
 
     grid = load_map(ROOT / "maps" / "yard.yaml")
-    vehicle = load_vehicle("semitrailer")
+    vehicle = instant(load_vehicle("semitrailer"))
     request = PlanRequest(start=start, goal=goal, goal_unit="last", allow_reverse=True, time_limit=300.0, sampling=SamplingOptions(max_iterations=2000, max_attempts=2), search=SearchOptions(max_expansions=cap))
     result = plan(grid, vehicle, request)
     assert result.status is PlanStatus.SUCCESS, result.reason
@@ -349,7 +357,7 @@ def test_issue_9s_tractor_goal_in_front_of_a_bay_docks_the_trailer_and_shunts():
     from planner.io.mapio import load_map
 
     grid = load_map(ROOT / "maps" / "yard.yaml")
-    vehicle = load_vehicle("semitrailer")
+    vehicle = instant(load_vehicle("semitrailer"))
     start, goal = Pose(20.0, 25.0, 0.0), Pose(41.0, 38.1, -math.pi / 2)
     request = PlanRequest(start=start, goal=goal, allow_reverse=True, time_limit=300.0, sampling=SamplingOptions(max_iterations=1500, max_attempts=1), search=SearchOptions(max_expansions=1000))
     result = plan(grid, vehicle, request)
@@ -492,7 +500,7 @@ def test_plan_goes_on_from_its_probe_instead_of_searching_again():
     request = PlanRequest(start=start, goal=goal, time_limit=300.0, verify=VerifyOptions(obstacle_clearance=0.05),
                           sampling=SamplingOptions(max_iterations=1500, max_attempts=3, probe_expansions=700),
                           smoothing=SmoothingOptions(enabled=False))
-    result = plan(grid, load_vehicle("tugger-train"), request)
+    result = plan(grid, instant(load_vehicle("tugger-train")), request)
     assert result.status is PlanStatus.SUCCESS, result.reason
     assert result.statistics.stage == "chain" and "probe" not in result.reason.split(";")[0]
     assert result.statistics.expansions == expected.expansions

@@ -142,3 +142,16 @@ def test_a_ramped_dubins_curve_is_continuous_and_ends_where_the_dubins_curve_doe
     assert abs(math.remainder(end.yaw - goal.yaw, 2 * math.pi)) <= 1e-9
     # a piece too short to hold its clothoids is no ramped curve
     assert ramped((Segment(0.0, 1, 0.1), Segment(0.5, 1, 0.2), Segment(-0.5, 1, 3.0)), 0.1) is None
+
+
+@pytest.mark.slow
+def test_semitrailer_docks_into_a_yard_bay_with_continuous_curvature():
+    """Issue 9's bay 5 from (20, 25, 0), the goal on the trailer: the steered reverse primitives and the dock
+    shot rate-limit the trailer-steering law's command, so the docking path is continuous as well."""
+    grid, vehicle, sigma, r = _search("yard", "semitrailer", Pose(20.0, 25.0, 0.0), Pose(41.0, 45.4, -math.pi / 2),
+                                      reverse=True, cap=1000, unit=1)
+    assert r.status is SearchStatus.FOUND, r.reason
+    assert any(s.direction < 0 for s in r.path.segments)
+    _assert_continuous(r.path, sigma, at_cusps=False)
+    report = verify(vehicle, grid, r.path, VerifyOptions(obstacle_clearance=0.10))
+    assert report.passed, report.summary()

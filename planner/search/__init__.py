@@ -6,6 +6,8 @@ trailers clip, and telling "no path at this resolution" from "not found".
 
 Rooms: :mod:`~planner.search.options` (what the search is asked and answers),
 :mod:`~planner.search.rollout` (batched primitives and the chain check),
+:mod:`~planner.search.continuous` (the continuity check and the pieces of
+continuous-curvature paths),
 :mod:`~planner.search.dock` (the trailer-steering law, dock shot, steered
 primitives, set-up poses, shunt), :mod:`~planner.search.heuristics` (the
 distances to go), :mod:`~planner.search.expand` (one pass) and
@@ -81,6 +83,40 @@ Algorithm (Dolgov, Thrun, Montemerlo, Diebel, IJRR 29(5), 2010, extended to the 
   lengths out, and the dock controller straight back until the tractor is
   at its goal (:func:`~planner.search.dock.shunt`). Without a shunt that
   passes, the direct search goes on alone, and it alone decides ``EXHAUSTED``.
+
+With a steering rate (continuous curvature, issue 21)
+----------------------------------------------------
+Where the vehicle has a ``lock_to_lock_time``, :func:`planner.pipeline.plan`
+passes sigma (:meth:`planner.pipeline.PlanRequest.sharpness`, 1/m^2) and
+``continuous_at_cusps``, and the search's paths have continuous curvature
+between cusps with ``|dkappa/ds| <= sigma``, by construction (as lattice
+planners that carry the steering angle in their state):
+
+* the tractor's curvature is part of the state: a node keeps the curvature it
+  arrived at, and the closed set bins it at the ``curvatures`` levels;
+* a primitive from curvature ``k`` is a clothoid at the rate limit to a level
+  (those the rate reaches within the primitive length, and at least the
+  nearest on either side; the clothoid rounded up to whole steps), then an
+  arc at that level to the primitive length
+  (:func:`~planner.search.rollout.clothoid_rollout`); its change of
+  curvature costs ``change_cost`` as a change between primitives does;
+* at a cusp and at the start, where the vehicle stands, the curvature may
+  jump (arcs at every level), unless ``continuous_at_cusps`` (then the
+  primitives start from the node's curvature, and the start is straight);
+* a chain that reverses by steering its last trailer does so with the
+  law's command rate-limited from the node's curvature, and so does the
+  dock shot (:mod:`~planner.search.dock`); the shunt (a Dubins curve) is
+  not tried;
+* analytic and set-up shots start with a clothoid back to straight, then
+  CC-Reeds-Shepp / CC-Dubins (:mod:`planner.model.clothoids`) or a forward
+  Dubins curve whose curvature steps are ramped by centred clothoids
+  (:func:`~planner.search.continuous.ramped`; it keeps the heading and ends
+  within centimetres, which the goal tolerance takes), the shorter first;
+* every path the search would return is checked
+  (:func:`~planner.search.continuous.curvature_defects`); one that is not
+  continuous within sigma is never returned (the search goes on).
+
+Without a steering rate the search is the one above, to the bit.
 
 Completeness for the resolution
 -------------------------------

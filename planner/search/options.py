@@ -52,6 +52,8 @@ class SearchOptions:
         Bins of the closed set: tractor position (m), heading (rad), every joint (rad).
     curvatures : int
         Number of primitive curvatures (odd, >= 3), evenly spaced in [-gamma_0m, gamma_0m].
+        With a steering rate they are the curvature levels of the search's
+        state, which its clothoid primitives end at (:mod:`planner.search`).
     primitive_length : float or None
         Arc length of a primitive (m); default the larger of 1.1 cell
         diagonals and one heading bin at gamma_0m, rounded up to whole steps.
