@@ -50,7 +50,11 @@ def test_a_plan_cancelled_before_it_starts_plans_nothing(yard):
 
 
 def test_cancel_during_the_chain_search_stops_it_at_the_next_batch(yard):
-    vehicle = load_vehicle("semitrailer")
+    from dataclasses import replace
+
+    # steering taken as instant: the docking search of arcs, within _dock's count (the rate-limited one needs more)
+    semitrailer = load_vehicle("semitrailer")
+    vehicle = replace(semitrailer, tractor=replace(semitrailer.tractor, lock_to_lock_time=None))
     whole = plan(yard, vehicle, _dock())
     assert whole.status is PlanStatus.SUCCESS and whole.statistics.stage == "chain"
     counting = CancelAfter(10**9)
