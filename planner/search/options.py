@@ -52,6 +52,8 @@ class SearchOptions:
         Bins of the closed set: tractor position (m), heading (rad), every joint (rad).
     curvatures : int
         Number of primitive curvatures (odd, >= 3), evenly spaced in [-gamma_0m, gamma_0m].
+        With a steering rate they are the curvature levels of the search's
+        state, which its clothoid primitives end at (:mod:`planner.search`).
     primitive_length : float or None
         Arc length of a primitive (m); default the larger of 1.1 cell
         diagonals and one heading bin at gamma_0m, rounded up to whole steps.
@@ -283,3 +285,6 @@ class _Query:
     heading_to_goal: Callable[[np.ndarray], np.ndarray] | None  # tractor goals only
     tallies: list  # every pass's _Tally, in a tree of parts (_part)
     prune: Any = None  # tractor goals only: the GoalPrune every pass of the query shares
+    # the steering rate: sigma (1/m^2) bounds |dkappa/ds| and makes the curvature part of the state; None: arcs
+    sharpness: float | None = None
+    continuous_at_cusps: bool = False  # with sharpness: no curvature jump at cusps (nor at the start) either
