@@ -926,7 +926,8 @@ class _Schedule:
                 obstacle_clearance=tuple(ready.options.least_clearance(u) for u in range(vehicle.n_units)),
                 unit_clearance=request.verify.unit_clearance,
                 distance_to_goal=ready.reach.distance if ready.reach is not None else None, cache=ready.cache,
-                sharpness=request.sharpness(vehicle), continuous_at_cusps=request.continuous_at_cusps)
+                sharpness=request.sharpness(vehicle) if request.search.curvature_state else None,
+                continuous_at_cusps=request.continuous_at_cusps)
         found = self.search.run(max_expansions, self.budget.remaining)
         # the counters count the probe's run and the full one's; the time adds up
         stats = self.out.search_stats

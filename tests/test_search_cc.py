@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from planner import PlanRequest, load_map, load_vehicle, verify
+from planner import PlanRequest, SamplingOptions, SmoothingOptions, load_map, load_vehicle, plan, verify
 from planner.chain.steering import steering_limit
 from planner.check.verification import VerifyOptions
 from planner.model.path import Pose, Segment, TractorPath
@@ -155,3 +155,23 @@ def test_semitrailer_docks_into_a_yard_bay_with_continuous_curvature():
     _assert_continuous(r.path, sigma, at_cusps=False)
     report = verify(vehicle, grid, r.path, VerifyOptions(obstacle_clearance=0.10))
     assert report.passed, report.summary()
+
+
+def test_plan_runs_the_curvature_state_search_only_when_asked():
+    """``SearchOptions.curvature_state`` opts plan()'s stage 2 into the continuous-curvature search; by default
+    stage 2 plans arcs (the smoothing pass fits those), so the same query's stage-2 path has clothoids only then."""
+    grid = load_map(ROOT / "maps" / "warehouse.yaml")
+    vehicle = load_vehicle("tugger-train")
+    paths = {}
+    for state in (False, True):
+        request = PlanRequest(start=Pose(18.0, 5.3, 0.0), goal=Pose(8.0, 28.25, math.pi), time_limit=300.0, seed=1,
+                              sampling=SamplingOptions(max_iterations=1000, max_attempts=1),
+                              smoothing=SmoothingOptions(enabled=False),
+                              search=SearchOptions(max_expansions=3000, curvature_state=state))
+        result = plan(grid, vehicle, request)
+        assert result.ok, result.reason
+        paths[state] = result.path
+    sigma = PlanRequest(start=Pose(0, 0, 0), goal=Pose(1, 0, 0)).sharpness(vehicle)
+    _assert_continuous(paths[True], sigma, at_cusps=False)
+    assert any(s.curvature_end is not None for s in paths[True].segments)
+    assert not any(s.curvature_end is not None for s in paths[False].segments)

@@ -97,6 +97,14 @@ class SearchOptions:
         For a chain with trailers, reverse primitives steer the last trailer at
         ``curvatures`` evenly spaced trailer curvatures
         (:func:`planner.search.dock.steered_rollout`) instead of holding a tractor curvature.
+    curvature_state : bool
+        With a steering rate (``PlanRequest.sharpness``), carry the tractor's
+        curvature in the search state, with clothoid primitives at the rate
+        limit, so that the search's own paths are continuous by construction.
+        Off by default: it takes several times the expansions of the arc
+        lattice and loses docking queries within their budgets (docs/benchmarks.md);
+        the arc search's paths go through the smoothing pass's
+        continuous-curvature fit instead.
     setups : tuple of (depth, offset)
         Set-up poses for a reversing dock (:func:`setup_poses`), as fractions
         of the vehicle's length; () turns set-up shots off.
@@ -148,6 +156,7 @@ class SearchOptions:
     shot_range: float | None = _ranged(None, 0.0, low_open=True)
     max_expansions: int | None = _ranged(None, 1, val.LIMITS.max_iterations, whole=True)
     steer_reverse: bool = True
+    curvature_state: bool = False
     coarse_fraction: float = _ranged(0.25, 0.0)
     coarse_share: float = _ranged(0.9, 0.0, 1.0, low_open=True, high_open=True)
     coarse_curvatures: int = _ranged(7, 3, whole=True)  # and odd
@@ -177,6 +186,7 @@ class SearchOptions:
             if getattr(self, name) % 2 == 0:
                 raise ConfigError(name, getattr(self, name), "must be odd (one straight primitive)")
         val.boolean(self.steer_reverse, "steer_reverse", ConfigError)
+        val.boolean(self.curvature_state, "curvature_state", ConfigError)
         for i, depth in enumerate(self.shunts):
             val.real(depth, f"shunts[{i}]", ConfigError, low=0.0, low_open=True)
         for i, pair in enumerate(self.setups):
