@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.chain.kinematics import simulate
+from planner.chain.kinematics import joint_rates, simulate
 from planner.errors import ConfigError
 from planner.model.path import Pose, Segment, TractorPath
 from planner.model.vehicle import Vehicle
@@ -60,17 +60,7 @@ def forward_rates(vehicle: Vehicle, joints, k0):
     ``v_0 = +1``. Returns ``(dtheta/ds (..., n), a_n, b_n)``: ``a_n = v_n / v_0``
     and ``b_n = dphi_n / ds``.
     """
-    joints = np.asarray(joints, float)
-    a = np.ones(joints.shape[:-1])
-    b = np.asarray(k0, float) * np.ones(joints.shape[:-1])
-    rates = np.empty(joints.shape)
-    for i, (lb, lf) in enumerate(zip(vehicle.hitch_offsets, vehicle.tongues)):
-        th = joints[..., i]
-        cos_t, sin_t = np.cos(th), np.sin(th)
-        b_next = -(a * sin_t + lb * b * cos_t) / lf
-        rates[..., i] = b_next - b
-        a, b = a * cos_t - lb * b * sin_t, b_next
-    return rates, a, b
+    return joint_rates(vehicle, joints, k0, 1.0)
 
 
 @dataclass(frozen=True)

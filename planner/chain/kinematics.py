@@ -244,6 +244,29 @@ def _propagate_joint(a, b, ds, lb, lf, theta0):
     return zeta
 
 
+def joint_rates(vehicle: Vehicle, joints, k0, direction: float):
+    """Joint rates and the last unit's speed and yaw rate per metre of tractor travel.
+
+    ``joints`` (..., n) (rad), ``k0`` (...) the tractor's curvature (1/m, the
+    path's convention), ``direction`` +1 forward, -1 reverse. Martinez et al.
+    (2008) eqs. (2) and (3, as the absolute yaw rate) with ``v_0 = direction``.
+    Returns ``(dtheta/ds (..., n), a_n, b_n)``: ``a_n = v_n / |v_0|`` and
+    ``b_n = dphi_n / ds``. The one body of the forward aligning law's and the
+    reverse law's linearisations.
+    """
+    joints = np.asarray(joints, float)
+    a = direction * np.ones(joints.shape[:-1])
+    b = direction * np.asarray(k0, float) * np.ones(joints.shape[:-1])
+    rates = np.empty(joints.shape)
+    for i, (lb, lf) in enumerate(zip(vehicle.hitch_offsets, vehicle.tongues)):
+        th = joints[..., i]
+        cos_t, sin_t = np.cos(th), np.sin(th)
+        b_next = -(a * sin_t + lb * b * cos_t) / lf
+        rates[..., i] = b_next - b
+        a, b = a * cos_t - lb * b * sin_t, b_next
+    return rates, a, b
+
+
 def simulate(
     vehicle: Vehicle,
     path: TractorPath | SampledPath | PathNodes,

@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.chain.jackknife import reverse_limits
-from planner.chain.kinematics import SERIES_MU2, _hillis_steele, magnus_steps
+from planner.chain.kinematics import SERIES_MU2, _hillis_steele, joint_rates, magnus_steps
 from planner.errors import VehicleError
 from planner.model.path import Segment
 from planner.model.vehicle import Vehicle
@@ -97,17 +97,7 @@ def reverse_rates(vehicle: Vehicle, joints, k0):
     b_n)``: ``a_n = v_n / |v_0|`` (negative while reversing) and ``b_n =
     dphi_n / ds``.
     """
-    joints = np.asarray(joints, float)
-    a = -np.ones(joints.shape[:-1])
-    b = -np.asarray(k0, float) * np.ones(joints.shape[:-1])
-    rates = np.empty(joints.shape)
-    for i, (lb, lf) in enumerate(zip(vehicle.hitch_offsets, vehicle.tongues)):
-        th = joints[..., i]
-        cos_t, sin_t = np.cos(th), np.sin(th)
-        b_next = -(a * sin_t + lb * b * cos_t) / lf
-        rates[..., i] = b_next - b
-        a, b = a * cos_t - lb * b * sin_t, b_next
-    return rates, a, b
+    return joint_rates(vehicle, joints, k0, -1.0)
 
 
 def reverse_equilibrium(vehicle: Vehicle, kappa: float) -> tuple[np.ndarray, float] | None:
