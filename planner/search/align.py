@@ -24,7 +24,7 @@ tested against the goal (aligned), and driven clear.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -36,8 +36,30 @@ from .dock import _wrap
 from .rollout import _drives_clear
 
 if TYPE_CHECKING:
-    from .expand import Pass
-    from .options import SearchResult
+    from .options import SearchResult, _Query
+
+
+class AlignHost(Protocol):
+    """What the align shot uses of the search pass that tries it (:class:`planner.search.expand.Pass`).
+
+    Named here rather than imported, so that this module does not import the
+    pass that calls it.
+    """
+
+    q: _Query
+    n: int
+    batches: int
+    shot_range: Any
+    shot_target: Any
+    setup_metric: Any
+    store: Any
+    tally: Any
+
+    def charge(self, segs, metric=None) -> None: ...
+
+    def accept(self, st: np.ndarray, segs) -> bool: ...
+
+    def found(self, how: str, path: TractorPath) -> SearchResult | None: ...
 
 __all__ = ["align_shot", "approach_segments"]
 
@@ -118,7 +140,7 @@ def _ends_aligned(vehicle, state: np.ndarray, segs: tuple[Segment, ...], toleran
     return bool(np.max(np.abs(traj.joint_angles[-1])) <= _SAFETY * tolerance)
 
 
-def align_shot(p: Pass, node: int) -> SearchResult | None:
+def align_shot(p: AlignHost, node: int) -> SearchResult | None:
     """Step 2b of :meth:`Pass.steps` for an aligned goal: an align shot from ``node``; the answer if it passes.
 
     Tried where the analytic shot is (near the goal, thinned alike), for
