@@ -21,6 +21,7 @@ from planner.io.scenarios import build
 from planner.model.path import Pose, Segment, TractorPath
 from planner.model.vehicle import load_vehicle
 from planner.pipeline import PlanRequest, PlanStatus, plan
+from planner.sampling.tractor import TractorQuery, TractorStatus, plan_tractor
 
 NEAR_PALLETS = Pose(12.475, 2.4, 0.0)  # trailer 4's rear at x = 2.525 m, 0.025 m from the pallets
 GAP = 0.025
@@ -169,3 +170,16 @@ def test_verify_holds_a_hand_drawn_path_to_the_full_clearance_at_its_start(wareh
     drawn.write_text(json.dumps(path_to_dict(TractorPath(NEAR_PALLETS, (Segment(0.0, 1, 5.0),)))))
     assert main(["verify", "--map", str(tmp_path / "w.yaml"), "--vehicle", "tugger-train", str(drawn)]) == 1
     assert "trailer 4" in capsys.readouterr().out
+
+
+def test_stage_1_says_margin_not_collision_for_a_tractor_that_stands_clear(warehouse, train):
+    """plan_tractor's own reason (the API's stage 1): a tractor 0.20 m from the wall against a 0.30 m margin stands
+    inside the margin, and only a body short of the margin by more than the margin itself is in collision."""
+    radius = 1.0 / train.tractor.max_curvature
+    for start, clearance, words in ((Pose(18.0, 1.0, 0.0), 0.3, "stands inside the tractor's planning margin"),
+                                    (Pose(18.0, 0.6, 0.0), 0.1, "is in collision")):
+        found = plan_tractor(warehouse, TractorQuery(start=start, goal=Pose(30.0, 2.4, 0.0), turning_radius=radius,
+                                                     footprint=train.tractor.body, clearance=clearance,
+                                                     max_iterations=10))
+        assert found.status is TractorStatus.INVALID_START
+        assert words in found.reason, found.reason

@@ -611,7 +611,10 @@ def plan_tractor(grid: OccupancyGrid, query: TractorQuery, *,
                                (goal, "goal", TractorStatus.INVALID_GOAL)):
         if not nominal(pose.x, pose.y, wrap_angle(pose.yaw)):
             why = _describe_invalid(grid, pose, query.footprint, query.clearance)
-            return result(status, f"{name} ({pose.x:.2f}, {pose.y:.2f}, {pose.yaw:.2f} rad) is in collision: {why}")
+            # short of the margin by less than the margin itself: the body is clear, only too close for stage 1
+            margin = float(_pose_margins(grid, pose.as_array(), query.footprint, query.clearance)[0])
+            what = "is in collision" if margin < -query.clearance else "stands inside the tractor's planning margin"
+            return result(status, f"{name} ({pose.x:.2f}, {pose.y:.2f}, {pose.yaw:.2f} rad) {what}: {why}")
 
     # margins so that nothing between two checked poses touches (module docstring)
     margin = _sampling_margin(offsets, r, step)
