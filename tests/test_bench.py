@@ -315,6 +315,7 @@ def test_ompl_logs_load_into_the_planner_arena_database(tiny_scenario, tmp_path,
     import sqlite3
     import subprocess
     import sys
+    from pathlib import Path
 
     logs = tmp_path / "logs"
     code = command.main(["--scenario", str(tiny_scenario), "--jobs", "1", "--ompl-log", str(logs), "--no-progress",
@@ -322,9 +323,10 @@ def test_ompl_logs_load_into_the_planner_arena_database(tiny_scenario, tmp_path,
     assert code == 0
     assert sorted(os.listdir(logs)) == ["tiny-q0.log"]
     db = tmp_path / "bench.db"
-    # the script the ompl wheel installs, run as that wheel ships it
-    proc = subprocess.run([sys.executable, "-c", "import sys; from ompl.ompl_benchmark_statistics import main; "
-                           "sys.exit(main())", str(logs / "tiny-q0.log"), "-d", str(db)],
+    # the console script the ompl wheel installs beside this interpreter, run as a user runs it
+    script = Path(sys.executable).parent / "ompl_benchmark_statistics"
+    assert script.is_file(), f"the ompl wheel's ompl_benchmark_statistics is not installed beside {sys.executable}"
+    proc = subprocess.run([str(script), str(logs / "tiny-q0.log"), "-d", str(db)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((tmp_path / "bench.json").read_text())
@@ -339,6 +341,9 @@ def test_ompl_logs_load_into_the_planner_arena_database(tiny_scenario, tmp_path,
         rows = con.execute("SELECT plannerid, seed, solved, time, status, peak_joint_ratio, expansions "
                            "FROM runs ORDER BY plannerid, seed").fetchall()
         statuses = [v for (v,) in con.execute("SELECT description FROM enums WHERE name='status' ORDER BY value")]
+        stages = [v for (v,) in con.execute("SELECT description FROM enums WHERE name='stage' ORDER BY value")]
+        stage_rows = con.execute("SELECT seed, stage FROM runs WHERE plannerid = (SELECT id FROM plannerConfigs "
+                                 "WHERE name = 'trailer_planner_rrtconnect') ORDER BY seed").fetchall()
     finally:
         con.close()
     plan_rows = [r for r in rows if planners[r[0]] == "trailer_planner_rrtconnect"]
@@ -354,6 +359,12 @@ def test_ompl_logs_load_into_the_planner_arena_database(tiny_scenario, tmp_path,
             assert ratio == pytest.approx(run["peak_theta_ratio"], rel=1e-12)
         else:
             assert ratio is None
+    # the stage that delivered, by the name the run reports ("tractor": stage 1, "chain": stage 2); a run
+    # without a stage (none delivered) is NULL
+    assert stages[:2] == ["tractor", "chain"]
+    assert any(by_seed[seed]["stage"] is not None for seed, _ in stage_rows)
+    for seed, stage in stage_rows:
+        assert (None if stage is None else stages[stage]) == by_seed[seed]["stage"]
     for _, seed, solved, time, _status, _ratio, _expansions in base_rows:
         assert bool(solved) == by_seed[seed]["baseline"]["chain_passed"]
         assert time == pytest.approx(by_seed[seed]["baseline"]["planning_time"], rel=1e-12)

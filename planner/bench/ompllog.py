@@ -66,7 +66,9 @@ BASELINE_PROPERTIES: tuple[tuple[str, str, str], ...] = (
     ("seed", "INTEGER", "seed"),
 )
 
-_STAGES = ("stage1", "stage2")
+# The stages PlanStatistics.stage names (planner.pipeline: "tractor" for stage 1's sampled path, "chain" for the
+# chain search's); a run whose stage is not among them would be logged empty (NULL), so _stages adds it.
+_STAGES = ("tractor", "chain")
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]+")
 
 
@@ -81,6 +83,16 @@ def _statuses(runs: Sequence[dict]) -> list[str]:
             names.append(s)
     if "error" not in names:
         names.append("error")  # a run whose worker raised has no status of its own
+    return names
+
+
+def _stages(runs: Sequence[dict]) -> list[str]:
+    """The ``stage`` enum: the pipeline's stages, then any other stage a run reports."""
+    names = list(_STAGES)
+    for r in runs:
+        s = r.get("stage")
+        if s is not None and s not in names:
+            names.append(str(s))
     return names
 
 
@@ -133,7 +145,7 @@ def experiment_logs(doc: dict) -> dict[str, str]:
         File name (``<scenario>-q<query>.log``) to the log's text, in the order the queries come.
     """
     runs = [r for r in doc.get("runs", []) if r.get("kind", "plan") == "plan"]
-    enums: dict[str, Sequence[str]] = {"status": _statuses(runs), "stage": _STAGES}
+    enums: dict[str, Sequence[str]] = {"status": _statuses(runs), "stage": _stages(runs)}
     scenarios = {sc["name"]: sc for sc in doc.get("scenarios", [])}
     groups: dict[tuple[str, int], list[dict]] = {}
     for r in runs:
