@@ -13,7 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 from planner.chain.trajectory import speed_profile
 from planner.check.verification import verify
 from planner.errors import InputError, PathError
-from planner.io.bagio import PROVENANCE_KEY, read_bag_path, unit_topic, write_bag
+from planner.io.bagio import PROVENANCE_KEY, read_bag_message, read_bag_path, unit_topic, write_bag
 from planner.io.navpath import nav_path_dict
 from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath
@@ -89,15 +89,13 @@ def test_a_bag_read_back_verifies_like_its_path(checked, tmp_path):
     assert again.passed
 
 
-def test_a_nav2_plan_recorded_in_a_bag_is_read_from_its_topic(tmp_path):
-    """A bag as `ros2 bag record /plan` writes it (SQLite storage here), read by topic and index."""
-    path = TractorPath(Pose(1.0, 2.0, 0.3), (Segment(0.0, 1, 2.0), Segment(0.2, 1, 2.0)))
-    folder = tmp_path / "nav2"
-    with Writer(folder, version=8, storage_plugin=StoragePlugin.SQLITE3) as writer:
+def _record_nav2(folder, paths_and_steps, storage=StoragePlugin.SQLITE3, version=8):
+    """A bag as `ros2 bag record /plan` writes it: /plan messages (one per (path, step)) beside another topic."""
+    with Writer(folder, version=version, storage_plugin=storage) as writer:
         conn = writer.add_connection("/plan", "nav_msgs/msg/Path", typestore=TYPES)
         other = writer.add_connection("/odom_like", "std_msgs/msg/String", typestore=TYPES)
         writer.write(other, 5, TYPES.serialize_cdr(MSG["std_msgs/msg/String"](data="x"), "std_msgs/msg/String"))
-        for k, step in enumerate((0.5, 0.1)):
+        for k, (path, step) in enumerate(paths_and_steps):
             d = nav_path_dict(path, step=step, frame_id="map")
             msg = MSG["nav_msgs/msg/Path"](
                 header=MSG["std_msgs/msg/Header"](stamp=MSG["builtin_interfaces/msg/Time"](sec=k, nanosec=0),
@@ -110,6 +108,13 @@ def test_a_nav2_plan_recorded_in_a_bag_is_read_from_its_topic(tmp_path):
                         orientation=MSG["geometry_msgs/msg/Quaternion"](**p["pose"]["orientation"])))
                     for p in d["poses"]])
             writer.write(conn, 10 + k, TYPES.serialize_cdr(msg, "nav_msgs/msg/Path"))
+    return folder
+
+
+def test_a_nav2_plan_recorded_in_a_bag_is_read_from_its_topic(tmp_path):
+    """A bag as `ros2 bag record /plan` writes it (SQLite storage here), read by topic and index."""
+    path = TractorPath(Pose(1.0, 2.0, 0.3), (Segment(0.0, 1, 2.0), Segment(0.2, 1, 2.0)))
+    folder = _record_nav2(tmp_path / "nav2", [(path, 0.5), (path, 0.1)])
     first, second = read_bag_path(folder, "/plan"), read_bag_path(folder / "metadata.yaml", "/plan", index=1)
     assert len(first.s) == 9 and len(second.s) == 41
     assert first.length == pytest.approx(4.0, abs=2e-3) and second.length == pytest.approx(4.0, abs=1e-4)
@@ -117,16 +122,50 @@ def test_a_nav2_plan_recorded_in_a_bag_is_read_from_its_topic(tmp_path):
         read_bag_path(folder, "/nope")
     with pytest.raises(PathError, match="carries std_msgs/msg/String"):
         read_bag_path(folder, "/odom_like")
-    with pytest.raises(PathError, match="fewer than 3 message"):
+    with pytest.raises(PathError, match=r"has 2 message\(s\): give -2 to 1"):
         read_bag_path(folder, "/plan", index=2)
+    with pytest.raises(PathError, match=r"has 2 message\(s\)"):
+        read_bag_path(folder, "/plan", index=-3)
+    # negative counts from the end: -1 is the last message, -2 the first of two
+    assert len(read_bag_path(folder, "/plan", index=-1).s) == 41 and len(read_bag_path(folder, "/plan", -2).s) == 9
+    last = read_bag_message(folder, "/plan", -1)
+    assert (last.index, last.count, last.log_time_ns, last.topic) == (1, 2, 11, "/plan")
+    assert last.describe() == "message 2 of 2 on /plan (0-based index 1)"
     with pytest.raises(PathError, match="odom"):  # a plan in the map frame is not one in odom
         read_bag_path(folder, "/plan", frame_id="odom")
+
+
+@pytest.mark.parametrize("storage", [StoragePlugin.MCAP, StoragePlugin.SQLITE3], ids=["mcap", "db3"])
+def test_a_single_storage_file_is_a_bag_too(tmp_path, storage):
+    """`--bag FILE`: the .mcap (or .db3) file alone, without its folder's metadata.yaml, as a bag is often shared."""
+    short = TractorPath(Pose(1.0, 2.0, 0.3), (Segment(0.0, 1, 2.0), Segment(0.2, 1, 2.0)))
+    long = TractorPath(Pose(1.0, 2.0, 0.3), (Segment(0.0, 1, 5.0),))
+    folder = _record_nav2(tmp_path / "rec", [(short, 0.5), (long, 0.5), (short, 0.1)], storage=storage, version=9)
+    [storage_file] = [p for p in folder.iterdir() if p.suffix in (".mcap", ".db3")]
+    alone = tmp_path / f"plan{storage_file.suffix}"
+    storage_file.rename(alone)  # the file on its own: no metadata.yaml anywhere near it
+    first, middle, last = (read_bag_message(alone, "/plan", k) for k in (0, 1, -1))
+    assert [m.index for m in (first, middle, last)] == [0, 1, 2] and {m.count for m in (first, middle, last)} == {3}
+    assert first.path.length == pytest.approx(4.0, abs=2e-3) and middle.path.length == pytest.approx(5.0, abs=1e-6)
+    assert len(first.path.s) == 9 and len(last.path.s) == 41
+    with pytest.raises(PathError, match=r"is not in the bag \(its topics: /odom_like, /plan\)"):
+        read_bag_path(alone, "/nope")
 
 
 def test_bad_bags_and_arguments_are_typed_errors(checked, tmp_path):
     vehicle, _, report = checked
     with pytest.raises(PathError, match="no metadata.yaml"):
         read_bag_path(tmp_path, "/plan")
+    (tmp_path / "plan.bag").write_text("ROS 1")
+    with pytest.raises(PathError, match="not a rosbag2 folder, an .mcap or a .db3 file"):
+        read_bag_path(tmp_path / "plan.bag", "/plan")
+    with pytest.raises(PathError, match="does not exist"):
+        read_bag_path(tmp_path / "gone.mcap", "/plan")
+    (tmp_path / "junk.mcap").write_bytes(b"not an mcap file at all")
+    with pytest.raises(PathError, match="cannot be read"):
+        read_bag_path(tmp_path / "junk.mcap", "/plan")
+    with pytest.raises(InputError, match="must be an integer"):
+        read_bag_path(tmp_path, "/plan", index=1.0)  # type: ignore[arg-type]
     damaged = tmp_path / "damaged"
     damaged.mkdir()
     (damaged / "metadata.yaml").write_text("rosbag2_bagfile_information: [1, 2\n")
@@ -178,7 +217,24 @@ def test_plan_verify_and_follow_write_bags_and_verify_reads_one(tmp_path, capsys
                  "--topic", "/trailer_planner/plan", "--rosbag", str(tmp_path / "verify_bag")])
     out = capsys.readouterr().out
     assert code == 0 and "PASS" in out.upper(), out
+    assert out.splitlines()[0] == f"bag: verifying message 1 of 1 on /trailer_planner/plan (0-based index 0) of {bag}"
     assert (tmp_path / "verify_bag" / "metadata.yaml").is_file()
+    # the bag's .mcap file on its own (--bag FILE), its last message picked from the end, as JSON
+    code = main(["verify", "--map", warehouse, "--vehicle", "tugger-train",
+                 "--bag", str(bag / "trailer_planner_0.mcap"), "--topic", "/trailer_planner/plan",
+                 "--bag-message", "-1", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0 and doc["passed"] is True
+    assert doc["bag_message"] == {"topic": "/trailer_planner/plan", "index": 0, "count": 1, "log_time_ns": 0}
+    assert doc["provenance"]["config"]["bag_message"] == 0
+    assert main(["verify", "--map", warehouse, "--vehicle", "tugger-train", "--bag", str(bag),
+                 "--topic", "/trailer_planner/plan", "--bag-message", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (f"trailer-planner: {bag}: --bag-message = 1: the topic /trailer_planner/plan has 1 "
+                           "message(s): give -1 to 0")
+    assert len(err.strip().splitlines()) == 1
+    assert main(["verify", "--map", warehouse, "--vehicle", "tugger-train", "plan.json", "--bag-message", "2"]) == 2
+    assert "--bag-message = 2: picks a message of --bag; give --bag too" in capsys.readouterr().err
     assert main(["verify", "--map", warehouse, "--vehicle", "tugger-train", "--bag", str(bag)]) == 2
     assert "topic = '/plan': is not in the bag" in capsys.readouterr().err
     assert main(["verify", "--map", warehouse, "--vehicle", "tugger-train"]) == 2

@@ -214,11 +214,17 @@ def _cmd_verify(args) -> int:
         raise ConfigError("path", args.path, "give a path file or --bag (a recorded ROS 2 bag), one of them")
     path: TractorPath | SampledPath
     notes: list[str] = []  # what the file lacked that its reading assumed (a heading-less reverse)
+    bag_message = None
     if args.bag is not None:
-        from planner.io.bagio import read_bag_path
+        from planner.io.bagio import read_bag_message
 
-        # a nav_msgs/Path recorded on --topic (Nav2's planner output is /plan), in the map's frame
-        path = read_bag_path(args.bag, args.topic, frame_id=args.frame_id)
+        # a nav_msgs/Path recorded on --topic (Nav2's planner output is /plan), in the map's frame; a bag
+        # recorded while Nav2 replans holds many, so the output names the one verified
+        with _cli_names({"index": "--bag-message"}):
+            bag_message = read_bag_message(args.bag, args.topic, args.bag_message, frame_id=args.frame_id)
+        path = bag_message.path
+    elif args.bag_message != 0:
+        raise ConfigError("--bag-message", args.bag_message, "picks a message of --bag; give --bag too")
     else:
         # .json, nav_msgs/Path .yaml (in the map's frame, --frame-id), or x,y[,yaw] .csv
         path, notes = load_path_noted(args.path, frame_id=args.frame_id)
@@ -231,6 +237,7 @@ def _cmd_verify(args) -> int:
     run_id = new_run_id()
     prov = provenance(run_id=run_id, command="verify", map=args.map, vehicle=args.vehicle, path=args.path,
                       bag=args.bag, topic=args.topic if args.bag is not None else None,
+                      bag_message=None if bag_message is None else bag_message.index,
                       start_joints=args.start_joints,
                       step=args.step, clearance=args.clearance, unit_clearance=args.unit_clearance,
                       clearance_tractor=args.clearance_tractor, clearance_trailers=args.clearance_trailers)
@@ -258,9 +265,14 @@ def _cmd_verify(args) -> int:
         out = report.to_dict()
         if notes:
             out["input_notes"] = notes
+        if bag_message is not None:
+            out["bag_message"] = {"topic": bag_message.topic, "index": bag_message.index,
+                                  "count": bag_message.count, "log_time_ns": bag_message.log_time_ns}
         out["provenance"] = prov
         print(json.dumps(to_jsonable(out), indent=2))
     else:
+        if bag_message is not None:
+            print(f"bag: verifying {bag_message.describe()} of {args.bag}")
         print(report.summary())
         for note in notes:
             print(f"note: {note}")
@@ -683,11 +695,14 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("path", nargs="?", metavar="PATH",
                    help="path file: trailer-planner JSON, nav_msgs/Path YAML (.yaml) "
                         "or x,y[,yaw] CSV (.csv); curvature and direction derived where missing")
-    p.add_argument("--bag", metavar="DIR",
-                   help="instead of a path file, a recorded ROS 2 bag (rosbag2 folder, MCAP or SQLite): the "
-                        "nav_msgs/Path on --topic (needs the [ros] extra)")
+    p.add_argument("--bag", metavar="BAG",
+                   help="instead of a path file, a recorded ROS 2 bag: a rosbag2 folder, or one .mcap or .db3 "
+                        "file; the nav_msgs/Path on --topic (needs the [ros] extra)")
     p.add_argument("--topic", default="/plan", metavar="TOPIC",
                    help="the bag's nav_msgs/Path topic to verify (Nav2's planner output is /plan)")
+    p.add_argument("--bag-message", type=int, default=0, metavar="K",
+                   help="which of the topic's messages to verify, 0-based in log order; negative counts from "
+                        "the end (-1: the last, Nav2's latest plan); the output says which of how many")
     p.add_argument("--step", type=float, metavar="M", help="simulation step in m (default: half a cell, 0.5-5 cm)")
     p.add_argument("--start-joints", metavar="DEG,DEG,...",
                    help="joint angles at the start, one per trailer (deg); default: those the path file "

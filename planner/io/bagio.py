@@ -9,8 +9,9 @@ pure-Python ``rosbags`` package (the ``ros`` extra) this module
   ``trailer_1``, ...), and the unit footprints along the path as
   ``visualization_msgs/msg/MarkerArray`` on ``<prefix>/footprints`` (one closed
   ``LINE_STRIP`` per unit and sampled node, namespaced by unit);
-* reads a ``nav_msgs/msg/Path`` back from a recorded bag (:func:`read_bag_path`),
-  for example the ``/plan`` topic Nav2's planner server publishes, as a
+* reads a ``nav_msgs/msg/Path`` back from a recorded bag (:func:`read_bag_path`,
+  :func:`read_bag_message`), a rosbag2 folder or a single ``.mcap`` or ``.db3``
+  file, for example the ``/plan`` topic Nav2's planner server publishes, as a
   :class:`planner.model.path.SampledPath` for :func:`planner.check.verification.verify`.
 
 Stamps: every message is logged at the bag's start time ``stamp_ns``; each
@@ -30,6 +31,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -44,12 +46,15 @@ from planner.model.vehicle import Vehicle
 
 from .navpath import path_from_nav
 
-__all__ = ["PROVENANCE_KEY", "STORAGE_FILE", "bag_writer", "read_bag_path", "unit_topic", "write_bag"]
+__all__ = ["PROVENANCE_KEY", "STORAGE_FILE", "BagPath", "bag_writer", "read_bag_message", "read_bag_path", "unit_topic",
+           "write_bag"]
 
 #: The bag metadata's custom_data key that holds the provenance, as compact JSON.
 PROVENANCE_KEY = "trailer_planner.provenance"
 #: The bag's one storage file, beside its metadata.yaml.
 STORAGE_FILE = "trailer_planner_0.mcap"
+# storage files read on their own, without a rosbag2 folder's metadata.yaml (rosbags reads their own index)
+_STORAGE_FILES = (".mcap", ".db3")
 
 _PATH = "nav_msgs/msg/Path"
 _MARKERS = "visualization_msgs/msg/MarkerArray"
@@ -245,18 +250,134 @@ def _as_mapping(msg) -> dict[str, Any]:
     }
 
 
-def read_bag_path(path: str | os.PathLike, topic: str = "/plan", index: int = 0,
-                  frame_id: str | None = "map") -> SampledPath:
-    """A ``nav_msgs/msg/Path`` from a recorded rosbag2 (MCAP or SQLite storage) as a sampled path.
+@dataclass(frozen=True)
+class BagPath:
+    """One ``nav_msgs/msg/Path`` read from a bag, and which of the topic's messages it was.
+
+    Attributes
+    ----------
+    path : SampledPath
+        The message as :func:`planner.io.navpath.path_from_nav` derives it.
+    topic : str
+        The topic it was read from.
+    index : int
+        Its place among the topic's messages in log order, 0-based (a negative
+        request resolved: -1 is ``count - 1``).
+    count : int
+        How many messages the topic has in the bag.
+    log_time_ns : int
+        The time the bag logged it (ns since the epoch).
+    """
+
+    path: SampledPath
+    topic: str
+    index: int
+    count: int
+    log_time_ns: int
+
+    def describe(self) -> str:
+        """One line for a person, e.g. ``message 3 of 5 on /plan (0-based index 2)``."""
+        return f"message {self.index + 1} of {self.count} on {self.topic} (0-based index {self.index})"
+
+
+def _storage(path: str | os.PathLike) -> Path:
+    """The bag to open: a rosbag2 folder, or one MCAP (``.mcap``) or SQLite (``.db3``) storage file on its own."""
+    target = Path(path)
+    if target.name == "metadata.yaml":
+        target = target.parent
+    if target.is_dir():
+        if not (target / "metadata.yaml").is_file():
+            raise PathError("bag", str(path), "is not a rosbag2 folder (no metadata.yaml) nor an .mcap or .db3 file")
+        return target
+    if target.suffix not in _STORAGE_FILES:
+        raise PathError("bag", str(path), "is not a rosbag2 folder, an .mcap or a .db3 file")
+    if not target.is_file():
+        raise PathError("bag", str(path), "does not exist")
+    return target
+
+
+def read_bag_message(path: str | os.PathLike, topic: str = "/plan", index: int = 0,
+                     frame_id: str | None = "map") -> BagPath:
+    """A ``nav_msgs/msg/Path`` from a recorded bag, with which message of how many on its topic it is.
+
+    The bag is a rosbag2 folder (``metadata.yaml`` beside MCAP or SQLite storage)
+    or one storage file on its own (``.mcap`` as ``ros2 bag record`` writes it
+    by default, or ``.db3``): rosbags' :class:`rosbags.rosbag2.Reader` reads
+    the file's own index and schemas, so no metadata need be written for it.
 
     Parameters
     ----------
     path : path-like
-        The bag folder (or its ``metadata.yaml``).
+        The bag folder (or its ``metadata.yaml``), or an ``.mcap`` or ``.db3`` file.
     topic : str
         The topic to read, e.g. ``/plan`` (Nav2's planner output).
     index : int
-        Which message on that topic, in log order (0: the first).
+        Which message on that topic, in log order, 0-based: 0 is the first;
+        a negative index counts from the end (-1: the last, Nav2's latest plan).
+    frame_id : str or None
+        The map's frame: a path or pose in another frame is refused, as
+        :func:`planner.io.navpath.path_from_nav` explains; ``None`` accepts any.
+
+    Returns
+    -------
+    BagPath
+        The path, its resolved 0-based index, the topic's message count and the log time.
+
+    Raises
+    ------
+    PathError
+        The bag cannot be read, has no such topic (the message names the topics it has),
+        the topic is not a nav_msgs/msg/Path, or has no message at ``index``.
+    """
+
+    Reader, _, _, types = _rosbags()
+    if not isinstance(index, int) or isinstance(index, bool):
+        raise InputError("index", index, "must be an integer (0 the first message, -1 the last)")
+    storage = _storage(path)
+    try:
+        with Reader(storage) as reader:
+            connections = [c for c in reader.connections if c.topic == topic]
+            if not connections:
+                have = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
+                raise PathError("topic", topic, f"is not in the bag (its topics: {have})", str(storage))
+            wrong = [c.msgtype for c in connections if c.msgtype != _PATH]
+            if wrong:
+                raise PathError("topic", topic, f"carries {wrong[0]}, not {_PATH}", str(storage))
+            count = sum(int(c.msgcount) for c in connections)
+            wanted = index + count if index < 0 else index
+            if not 0 <= wanted < count:
+                have = (f"has {count} message(s): give -{count} to {count - 1}" if count
+                        else "has no message")
+                raise PathError("index", index, f"the topic {topic} {have}", str(storage))
+            for k, (conn, log_ns, raw) in enumerate(reader.messages(connections=connections)):
+                if k == wanted:
+                    msg = types.deserialize_cdr(raw, conn.msgtype)
+                    found = path_from_nav(_as_mapping(msg), source=f"{storage}:{topic}[{wanted}]",
+                                          frame_id=frame_id)
+                    return BagPath(found, topic, wanted, count, int(log_ns))
+    except PathError:
+        raise
+    except Exception as exc:  # rosbags' own errors: a damaged or unsupported bag
+        raise PathError("bag", str(storage), f"cannot be read ({type(exc).__name__}: {exc})") from None
+    # the index said more messages than the storage yielded: a bag cut short while recording
+    raise PathError("index", index, f"the topic {topic} lists {count} message(s) but fewer could be read",
+                    str(storage))
+
+
+def read_bag_path(path: str | os.PathLike, topic: str = "/plan", index: int = 0,
+                  frame_id: str | None = "map") -> SampledPath:
+    """A ``nav_msgs/msg/Path`` from a recorded rosbag2 (folder, ``.mcap`` or ``.db3``) as a sampled path.
+
+    :func:`read_bag_message` without the message's place: see it for the bags read.
+
+    Parameters
+    ----------
+    path : path-like
+        The bag folder (or its ``metadata.yaml``), or an ``.mcap`` or ``.db3`` file.
+    topic : str
+        The topic to read, e.g. ``/plan`` (Nav2's planner output).
+    index : int
+        Which message on that topic, in log order, 0-based (0: the first; -1: the last).
     frame_id : str or None
         The map's frame: a path or pose in another frame is refused, as
         :func:`planner.io.navpath.path_from_nav` explains; ``None`` accepts any.
@@ -270,32 +391,6 @@ def read_bag_path(path: str | os.PathLike, topic: str = "/plan", index: int = 0,
     ------
     PathError
         The bag cannot be read, has no such topic (the message names the topics it has),
-        the topic is not a nav_msgs/msg/Path, or has fewer messages than ``index + 1``.
+        the topic is not a nav_msgs/msg/Path, or has no message at ``index``.
     """
-
-    Reader, _, _, types = _rosbags()
-    folder = Path(path)
-    if folder.name == "metadata.yaml":
-        folder = folder.parent
-    if not isinstance(index, int) or isinstance(index, bool) or index < 0:
-        raise InputError("index", index, "must be an integer >= 0")
-    if not (folder / "metadata.yaml").is_file():
-        raise PathError("bag", str(path), "is not a rosbag2 folder (no metadata.yaml)")
-    try:
-        with Reader(folder) as reader:
-            connections = [c for c in reader.connections if c.topic == topic]
-            if not connections:
-                have = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
-                raise PathError("topic", topic, f"is not in the bag (its topics: {have})", str(folder))
-            wrong = [c.msgtype for c in connections if c.msgtype != _PATH]
-            if wrong:
-                raise PathError("topic", topic, f"carries {wrong[0]}, not {_PATH}", str(folder))
-            for k, (conn, _, raw) in enumerate(reader.messages(connections=connections)):
-                if k == index:
-                    msg = types.deserialize_cdr(raw, conn.msgtype)
-                    return path_from_nav(_as_mapping(msg), source=f"{folder}:{topic}[{index}]", frame_id=frame_id)
-    except PathError:
-        raise
-    except Exception as exc:  # rosbags' own errors: a damaged or unsupported bag
-        raise PathError("bag", str(folder), f"cannot be read ({type(exc).__name__}: {exc})") from None
-    raise PathError("index", index, f"the topic {topic} has fewer than {index + 1} message(s)", str(folder))
+    return read_bag_message(path, topic, index, frame_id).path
