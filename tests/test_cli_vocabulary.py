@@ -114,9 +114,63 @@ def test_follow_writes_nav_path_and_dxf_like_plan_and_verify(tmp_path, capsys):
 
 
 def test_bench_refuses_abbreviated_options_like_trailer_planner(capsys):
+    """``python -m planner.bench --jo 1`` and ``trailer-planner bench --jo 1``: the same words, the same hint."""
     with pytest.raises(SystemExit) as stop:
         bench_main(["--jo", "1"])
-    assert stop.value.code == 2 and "--jo" in capsys.readouterr().err
+    alone = capsys.readouterr().err
+    assert stop.value.code == 2
+    assert main(["bench", "--jo", "1"]) == 2
+    inside = capsys.readouterr().err
+    assert alone == "python -m planner.bench: unknown option --jo (did you mean --jobs?)\n"
+    assert inside == "trailer-planner bench: unknown option --jo (did you mean --jobs?)\n"
+    with pytest.raises(SystemExit):
+        bench_main(["--scen", "x.yaml"])
+    assert capsys.readouterr().err.endswith("unknown option --scen (did you mean --scenario?)\n")
+
+
+# the options whose value differs in kind from one command to another, and why: any other option that two
+# commands share is spelt with one metavar on both
+_METAVAR_DIFFERS = {
+    "--out": "the command's own output: a JSON file, the demo's folder, the matrix's CSV",
+    "--json": "matrix --json takes its old FILE form for a release (--json-file); elsewhere a plain switch",
+}
+
+
+def test_an_option_two_commands_share_has_one_metavar():
+    """``--start-joints DEG,DEG,...`` on plan and verify was ``DEG,...`` on show and check-pose: one spelling."""
+    seen: dict[str, dict[str, list[str]]] = {}
+    for name, parser in _subparsers().items():
+        for action in parser._actions:
+            if action.help == argparse.SUPPRESS:
+                continue
+            for option in action.option_strings:
+                seen.setdefault(option, {}).setdefault(str(action.metavar), []).append(name)
+    assert set(seen["--start-joints"]) == {"DEG,DEG,..."}, seen["--start-joints"]
+    assert set(seen["--joints"]) == {"DEG,DEG,..."} and set(seen["--start"]) == {"X,Y,YAW_DEG"}
+    assert {"plan", "verify", "show", "check-pose"} <= set(seen["--start-joints"]["DEG,DEG,..."])
+    differing = {option: forms for option, forms in seen.items() if len(forms) > 1}
+    assert set(differing) <= set(_METAVAR_DIFFERS), differing
+
+
+@pytest.mark.parametrize("command, spelt, meant", [("plan", "--pose", "--start"),
+                                                   ("plan", "--joints", "--start-joints"),
+                                                   ("verify", "--joints", "--start-joints")])
+def test_show_and_check_pose_spellings_point_to_plans(command, spelt, meant, capsys):
+    """show and check-pose accept plan's --start/--start-joints; plan and verify point theirs back."""
+    argv = (PLAN if command == "plan" else ["verify", "--map", "m.yaml", "--vehicle", "semitrailer", "p.json"])
+    assert main(argv + [spelt, "-1,2,0" if spelt == "--pose" else "5"]) == 2
+    err = capsys.readouterr().err
+    assert err == f"trailer-planner {command}: unknown option {spelt} ({command} calls it {meant})\n"
+
+
+def test_follow_tolerance_says_its_unit_and_default(capsys):
+    action = _subparsers()["follow"]._option_string_actions["--tolerance"]
+    assert action.default is None and action.metavar == "M"
+    assert ", m " in action.help and "default: none" in action.help  # metres, and no tolerance unless given
+    with pytest.raises(SystemExit):
+        main(["follow", "--help"])
+    helptext = " ".join(capsys.readouterr().out.split())
+    assert "--tolerance M largest deviation from the line accepted, m" in helptext
 
 
 def test_every_default_is_said_once_and_every_value_has_a_metavar():
@@ -149,7 +203,12 @@ def test_bench_usage_errors_are_one_line_like_trailer_planners(capsys):
         bench_main(["--no-such-option"])
     assert stop.value.code == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "unrecognized arguments: --no-such-option" in err
+    assert err == "python -m planner.bench: unknown option --no-such-option\n"
+    with pytest.raises(SystemExit) as stop:
+        bench_main(["--jobs"])  # argparse's own errors are one line too
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--jobs: expected one argument" in err
 
 
 @pytest.mark.parametrize("command", ["show", "check-pose"])

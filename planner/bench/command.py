@@ -18,9 +18,53 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from planner.core.choices import nearest
 from planner.errors import ConfigError, exit_status
 
-__all__ = ["add_arguments", "run_from_args", "register", "main"]
+__all__ = ["add_arguments", "run_from_args", "register", "main", "unknown_option"]
+
+
+def unknown_option(parser: argparse.ArgumentParser, tokens: Sequence[str],
+                   synonyms: dict[str, str] | None = None) -> str | None:
+    """``PROG: unknown option --jo (did you mean --jobs?)`` for the first option ``parser`` lacks, else ``None``.
+
+    Both command lines say an unknown option in these words (``trailer-planner`` for each command, this
+    module's :func:`main` for ``python -m planner.bench``), before argparse would, since argparse says
+    "unrecognized arguments" without a suggestion.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The (sub)command's parser; its ``prog`` begins the message.
+    tokens : sequence of str
+        The command line after the command's name; reading stops at ``--``.
+    synonyms : dict, optional
+        Another command's spelling to this one's (``--pose`` to ``--start``): when the parser has the
+        right-hand option, the message names it ("plan calls it --start") instead of a near miss.
+
+    Returns
+    -------
+    str or None
+        The one-line message, or ``None`` when every option is known.
+    """
+    known = {o for a in parser._actions for o in a.option_strings}
+    for token in tokens:
+        if token == "--":
+            break
+        if not token.startswith("--"):
+            continue
+        name = token.split("=", 1)[0]
+        if name in known:
+            continue
+        other = (synonyms or {}).get(name)
+        if other in known:
+            return f"{parser.prog}: unknown option {name} ({parser.prog.split()[-1]} calls it {other})"
+        # an old spelling still accepted (its help suppressed) is not one to suggest
+        current = [o for a in parser._actions if a.help != argparse.SUPPRESS for o in a.option_strings]
+        near = nearest(name.lstrip("-"), [o.lstrip("-") for o in current if o.startswith("--")])
+        hint = f" (did you mean --{near}?)" if near else ""
+        return f"{parser.prog}: unknown option {name}{hint}"
+    return None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -128,5 +172,9 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m planner.bench
     # a prefix such as --sc must not quietly mean --scenario, as in trailer-planner
     parser = _OneLineParser(prog=prog, description="Benchmark planning speed and reliability.", allow_abbrev=False)
     add_arguments(parser)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    unknown = unknown_option(parser, argv)
+    if unknown:  # in trailer-planner bench's words: the option, and the nearest one
+        parser.exit(2, unknown + "\n")
     args = parser.parse_args(argv)
     return exit_status(parser.prog, lambda: run_from_args(args))

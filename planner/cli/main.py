@@ -11,6 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from planner.bench.command import register as register_bench
+from planner.bench.command import unknown_option
 from planner.check.relief import EndRelief
 from planner.errors import ConfigError, InputError, TrailerPlannerError, exit_status
 from planner.model.goalunit import goal_unit_index, parse_goal_unit
@@ -44,6 +45,13 @@ __all__ = ["main"]
 
 class _UsageError(Exception):
     pass
+
+
+# one spelling of a joint-angle list on every command (plan, verify, show, check-pose)
+_JOINTS_METAVAR = "DEG,DEG,..."
+# an option one command spells one way and another command the other way: on a command that has only the
+# other spelling, the unknown option is pointed to it ("plan calls it --start") rather than to a near miss
+_SYNONYMS = {"--pose": "--start", "--joints": "--start-joints"}
 
 
 class _HelpFormatter(argparse.HelpFormatter):
@@ -442,7 +450,7 @@ def _joints_arg(text: str | None, vehicle, flag: str = "--start-joints"):
     try:
         degrees = [float(p) for p in text.split(",")]
     except ValueError:
-        raise InputError(flag, text, "must be DEG,DEG,... (one angle per trailer, degrees)") from None
+        raise InputError(flag, text, f"must be {_JOINTS_METAVAR} (one angle per trailer, degrees)") from None
     if len(degrees) != vehicle.n_trailers:
         raise InputError(flag, text, f"needs {vehicle.n_trailers} angle(s) for {vehicle.name}, one per trailer (deg)")
     if not all(math.isfinite(d) for d in degrees):
@@ -704,7 +712,7 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="which of the topic's messages to verify, 0-based in log order; negative counts from "
                         "the end (-1: the last, Nav2's latest plan); the output says which of how many")
     p.add_argument("--step", type=float, metavar="M", help="simulation step in m (default: half a cell, 0.5-5 cm)")
-    p.add_argument("--start-joints", metavar="DEG,DEG,...",
+    p.add_argument("--start-joints", metavar=_JOINTS_METAVAR,
                    help="joint angles at the start, one per trailer (deg); default: those the path file "
                         "records (a plan's output), else a straight chain")
     _add_clearance_args(p)
@@ -744,7 +752,7 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_tractor_margin(p)
     p.add_argument("--goal-unit", metavar="tractor|last|N", default="tractor",
                    help="the unit whose axle pose --goal is (last: the last trailer)")
-    p.add_argument("--start-joints", metavar="DEG,DEG,...", help="joint angles at the start, one per trailer (deg)")
+    p.add_argument("--start-joints", metavar=_JOINTS_METAVAR, help="joint angles at the start, one per trailer (deg)")
     _add_max_expansions_arg(p)
     _add_chain_outputs(p, out="write the path, chain, trajectory and report as JSON",
                        csv="write the trajectory samples as CSV (# provenance header)",
@@ -758,7 +766,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", metavar="VEHICLE", help="a preset name or a vehicle YAML file (with --pose)")
     p.add_argument("--pose", "--start", dest="pose", metavar="X,Y,YAW_DEG",
                    help="tractor pose (m, m, deg); --start as on plan")
-    p.add_argument("--joints", "--start-joints", dest="joints", metavar="DEG,...",
+    p.add_argument("--joints", "--start-joints", dest="joints", metavar=_JOINTS_METAVAR,
                    help="joint angles theta_1..theta_n in deg (default straight); --start-joints as on plan")
     _add_clearance_args(p)
     p.add_argument("--window", metavar="X0,Y0,X1,Y1", help="draw only this part of the map (m, map frame)")
@@ -771,7 +779,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", required=True, metavar="VEHICLE", help="a preset name or a vehicle YAML file")
     p.add_argument("--pose", "--start", dest="pose", required=True, metavar="X,Y,YAW_DEG",
                    help="tractor pose (m, m, deg); --start as on plan")
-    p.add_argument("--joints", "--start-joints", dest="joints", metavar="DEG,...",
+    p.add_argument("--joints", "--start-joints", dest="joints", metavar=_JOINTS_METAVAR,
                    help="joint angles theta_1..theta_n in deg (default straight); --start-joints as on plan")
     _add_clearance_args(p)
     p.add_argument("--json", action="store_true", help="print the verdict as JSON")
@@ -828,27 +836,16 @@ def _looks_numeric(text: str) -> bool:
 
 
 def _unknown_option(parser: argparse.ArgumentParser, argv: Sequence[str]) -> str | None:
-    """A message for the first option the chosen command does not have, with the nearest one."""
-    from planner.core.choices import nearest
+    """A message for the first option the chosen command does not have, with the nearest one.
 
+    The same words as ``python -m planner.bench`` says them (:func:`planner.bench.command.unknown_option`), and
+    an option another command spells differently (:data:`_SYNONYMS`) is pointed to this command's spelling.
+    """
     sub_action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     command = next((t for t in argv if t in sub_action.choices), None)
     target = sub_action.choices[command] if command else parser
-    known = [o for a in target._actions for o in a.option_strings]
     after = list(argv)[list(argv).index(command) + 1:] if command else list(argv)
-    for token in after:
-        if token == "--":
-            break
-        if not token.startswith("--"):
-            continue
-        name = token.split("=", 1)[0]
-        if name not in known:
-            # an old spelling still accepted (its help suppressed) is not one to suggest
-            current = [o for a in target._actions if a.help != argparse.SUPPRESS for o in a.option_strings]
-            near = nearest(name.lstrip("-"), [o.lstrip("-") for o in current if o.startswith("--")])
-            hint = f" (did you mean --{near}?)" if near else ""
-            return f"{target.prog}: unknown option {name}{hint}"
-    return None
+    return unknown_option(target, after, synonyms=_SYNONYMS)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -228,7 +228,9 @@ def register(sub) -> None:
                    help="the drawn line: GeoJSON LineString, DXF LWPOLYLINE or CSV x,y (map metres)")
     p.add_argument("--lookahead", type=float, metavar="M",
                    help="pure pursuit look-ahead (default half the tractor's body length)")
-    p.add_argument("--tolerance", type=float, metavar="M", help="largest deviation from the line accepted")
+    p.add_argument("--tolerance", type=float, metavar="M",
+                   help="largest deviation from the line accepted, m (the tractor's axle; the last trailer's with "
+                        "--reverse); default: none, the deviation is reported but not judged")
     p.add_argument("--corner-tolerance", type=float, default=0.1, metavar="M",
                    help="how far a rounded corner may stay from a drawn vertex, m")
     p.add_argument("--reverse", action="store_true",
