@@ -535,7 +535,14 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         The map; unknown cells are occupied unless the grid says otherwise,
         and outside the map is a collision.
     vehicle : Vehicle
+        The tractor and its trailers (:func:`~planner.model.vehicle.load_vehicle`
+        makes one from a preset or a YAML file): their geometry, joint limits
+        and steering lock decide what is feasible.
     request : PlanRequest
+        What to plan: the start and goal poses (m, m, rad), the start's joint
+        angles, the goal unit and tolerance, the seed, the time budget (s) and
+        the option groups of the stages (``sampling``, ``search``, ``verify``,
+        ``smoothing``).
     progress : callable, optional
         Called with a :class:`~planner.core.progress.Progress` at each stage of each
         attempt (for a progress line; it must be cheap and must not raise).

@@ -133,6 +133,10 @@ def check_pose(grid: OccupancyGrid, vehicle: Vehicle, pose: Pose, joint_angles=N
     Returns
     -------
     PoseCheck
+        ``passed`` when every unit is free with its required clearance; per
+        unit its corners, obstacle clearance (m) and verdict; the violations
+        (``in_collision`` tells a collision from a pose inside the margin) and
+        the verification report behind them.
     """
 
     if isinstance(grid, Vehicle) and isinstance(vehicle, OccupancyGrid):

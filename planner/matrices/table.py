@@ -621,6 +621,10 @@ def matrix(grid: OccupancyGrid, vehicles, stations: StationSet, request: PlanReq
     Returns
     -------
     MatrixTable
+        One row per (vehicle, from, to) in a fixed order (vehicles, then the
+        pairs in the stations' order), each with its plan's status, reason and
+        figures; how many were planned by this call and how many resumed from
+        the journal, the wall time (s), the workers and the backend.
 
     Raises
     ------
