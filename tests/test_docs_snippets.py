@@ -198,7 +198,8 @@ def test_every_block_is_checked_or_says_why():
 
 
 def test_readme_set_up_commands_are_what_ci_runs():
-    """The README's two set-up commands stay first, and .ci/run runs the second's install and tests."""
+    """The README's two set-up commands stay first, and .ci/run runs both: the first verbatim in a fresh
+    temporary copy of the checkout (so the demo writes nothing into it), the second's install and tests."""
     first = next(b for b in ALL_BLOCKS if b.page.name == "README.md")
     assert first.directive.startswith("skip"), "the set-up block is run by .ci/run, not here"
     install, tests = first.text.strip().splitlines()
@@ -208,6 +209,15 @@ def test_readme_set_up_commands_are_what_ci_runs():
     ci = (ROOT / ".ci" / "run").read_text()
     assert "python3 -m venv .venv" in ci
     assert ".venv/bin/pip install -q '.[test]' && .venv/bin/python -m pytest -q -p no:cacheprovider" in ci
+    # the first command, joined as the script writes it over two lines, inside a subshell in the copy
+    code = [line.split("#")[0].strip() for line in ci.splitlines() if not line.lstrip().startswith("#")]
+    joined = " ".join(code)
+    assert install in joined, "the README's first command is not in .ci/run"
+    demo = joined[:joined.index(install)]
+    assert demo.rstrip().endswith('(cd "$demo_dir/src" && export TMPDIR="$demo_dir/tmp" &&'), demo[-200:]
+    assert 'demo_dir="$(mktemp -d' in joined and "trap 'rm -rf \"$demo_dir\"' EXIT" in joined
+    assert "failed\" >&2 exit 1" in joined[joined.index(install):]  # loudly, with a non-zero exit
+    assert joined.index(install) < joined.index("-m pytest")  # the tests' summary stays the run's last
 
 
 def test_api_reference_lists_every_public_name():
