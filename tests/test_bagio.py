@@ -152,6 +152,19 @@ def test_a_single_storage_file_is_a_bag_too(tmp_path, storage):
         read_bag_path(alone, "/nope")
 
 
+def test_a_storage_file_alone_with_a_rosbags_that_reads_folders_only_says_so(tmp_path):
+    """rosbags before 0.11 keyed its Reader's plugins by storage id (mcap, sqlite3) and read folders only."""
+    from planner.io.bagio import _storage
+
+    class FolderOnlyReader:  # the plugin table as rosbags 0.10 has it
+        STORAGE_PLUGINS = {"mcap": object, "sqlite3": object}
+
+    (tmp_path / "plan.mcap").write_bytes(b"")
+    with pytest.raises(PathError, match=r"needs rosbags >= 0.11 .*give its rosbag2 folder instead"):
+        _storage(tmp_path / "plan.mcap", FolderOnlyReader)
+    assert _storage(tmp_path / "plan.mcap", Reader) == tmp_path / "plan.mcap"  # the installed one reads it
+
+
 def test_bad_bags_and_arguments_are_typed_errors(checked, tmp_path):
     vehicle, _, report = checked
     with pytest.raises(PathError, match="no metadata.yaml"):

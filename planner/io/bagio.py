@@ -280,8 +280,12 @@ class BagPath:
         return f"message {self.index + 1} of {self.count} on {self.topic} (0-based index {self.index})"
 
 
-def _storage(path: str | os.PathLike) -> Path:
-    """The bag to open: a rosbag2 folder, or one MCAP (``.mcap``) or SQLite (``.db3``) storage file on its own."""
+def _storage(path: str | os.PathLike, reader) -> Path:
+    """The bag to open: a rosbag2 folder, or one MCAP (``.mcap``) or SQLite (``.db3``) storage file on its own.
+
+    ``reader`` is rosbags' ``Reader``: from rosbags 0.11 it opens a storage file by its suffix; an older
+    one reads folders only, which is said instead of a reader error about a missing metadata.yaml.
+    """
     target = Path(path)
     if target.name == "metadata.yaml":
         target = target.parent
@@ -293,6 +297,9 @@ def _storage(path: str | os.PathLike) -> Path:
         raise PathError("bag", str(path), "is not a rosbag2 folder, an .mcap or a .db3 file")
     if not target.is_file():
         raise PathError("bag", str(path), "does not exist")
+    if target.suffix not in getattr(reader, "STORAGE_PLUGINS", {}):
+        raise PathError("bag", str(path), "is one storage file: reading it alone needs rosbags >= 0.11 "
+                        "(pip install -U rosbags); give its rosbag2 folder instead")
     return target
 
 
@@ -333,7 +340,7 @@ def read_bag_message(path: str | os.PathLike, topic: str = "/plan", index: int =
     Reader, _, _, types = _rosbags()
     if not isinstance(index, int) or isinstance(index, bool):
         raise InputError("index", index, "must be an integer (0 the first message, -1 the last)")
-    storage = _storage(path)
+    storage = _storage(path, Reader)
     try:
         with Reader(storage) as reader:
             connections = [c for c in reader.connections if c.topic == topic]
