@@ -54,7 +54,7 @@ from planner.chain.steering import SteeringLimit, steering_limit
 from planner.chain.trajectory import SpeedLimits, Trajectory, speed_profile
 from planner.check.verification import VerificationReport, VerifyOptions, verify
 from planner.core import validate as val
-from planner.core.budget import Budget
+from planner.core.budget import Budget, PlanCancelled
 from planner.core.choices import planner_name as canonical_planner
 from planner.core.progress import Progress, ProgressCallback
 from planner.io.pathio import chain_to_dict, path_to_dict
@@ -579,11 +579,24 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     unit = request.goal_unit_index(vehicle)
 
     def tell(stage: str, attempt: int, note: str = "") -> None:
+        out.step = stage
         if progress is not None:
             elapsed = budget.elapsed()
             progress(Progress(stage, attempt, request.sampling.max_attempts, elapsed, request.time_limit - elapsed,
                               note))
 
+    with budget.watched():
+        try:
+            return _planned(grid, vehicle, request, unit, out, tell, cache)
+        except PlanCancelled:
+            # a checkpoint inside a unit of work (a verification, the fit, a search batch) saw the cancel
+            return out.finish(PlanStatus.CANCELLED, f"cancelled after {budget.elapsed():.3f} s, during {out.step}")
+
+
+def _planned(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest, unit: int, out: _Outcome,
+             tell: Callable[..., None], cache: SearchCache | None) -> PlanResult:
+    """The body of :func:`plan` (its Notes list the steps), within the budget ``out`` holds."""
+    budget = out.budget
     ready = _pre_checks(grid, vehicle, request, unit, out, tell, cache)
     if isinstance(ready, PlanResult):
         return ready
@@ -618,6 +631,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     if first is None:
         first = budget.elapsed()
     # the final verification: a stage-2 path passes the same independent check as every other
+    out.step = "the final verification"
     report = verify(vehicle, grid, search.path, ready.options, world=ready.world)
     miss = schedule.tolerance.miss(report) if report.passed else ""
     if report.passed and not miss:
@@ -664,6 +678,7 @@ class _Outcome:
         self.radius = math.nan  # the turning radius as stage 1's repairs left it
         self.search_stats: dict = {}
         self.align_note = ""  # why an aligned arrival may not exist, added to a plan that found none
+        self.step = "the pre-checks"  # what the plan is doing, as its progress line says it (a cancel names it)
         # smooths a verified path before it is returned (set once the map's world and the goal are known)
         self.smoother: Callable[..., tuple[TractorPath, VerificationReport, SmoothingSummary]] | None = None
 
@@ -680,8 +695,12 @@ class _Outcome:
         success = status is PlanStatus.SUCCESS
         smoothing = None
         if success and path is not None and report is not None and self.smoother is not None:
+            self.step = "smoothing"
             path, report, smoothing = self.smoother(path, report, radius=self.radius, stop=budget.expired)
             first_verified = budget.elapsed()  # the returned path's final verification is the smoothed one's
+            if budget.cancelled():  # the smoothing pass stops at a cancel with what it has: no path after all
+                return self.finish(PlanStatus.CANCELLED, f"cancelled after {budget.elapsed():.3f} s, during "
+                                   "smoothing")
         trajectory = speed_profile(report.trajectory, request.speed,
                                    curvature_rate=self.vehicle.tractor.curvature_rate) if (
             report is not None and path is not None and success) else None

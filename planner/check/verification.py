@@ -35,6 +35,7 @@ from planner.chain.interunit import (
 )
 from planner.chain.kinematics import ChainTrajectory, simulate
 from planner.chain.offtracking import off_tracking
+from planner.core.budget import checkpoint
 from planner.core.outputs import to_jsonable
 from planner.core.validate import LIMITS, boolean, length, real
 from planner.errors import ConfigError, PathError
@@ -584,6 +585,7 @@ def _converged_replay(vehicle: Vehicle, path, traj, step: float, initial_joint_a
     if vehicle.n_trailers == 0 or not len(traj.s) or not np.any(traj.direction < 0):
         return traj, step
     while step / 2.0 >= _FINEST_REPLAY_STEP:
+        checkpoint()  # each halving replays the whole path at twice the nodes
         finer = simulate(vehicle, path, step=step / 2.0, initial_joint_angles=initial_joint_angles)
         moved = 0.0
         for u in range(vehicle.n_units):
@@ -642,9 +644,11 @@ def verify(
     options = _start_joints(vehicle, path, options or VerifyOptions())
     step = options.resolved_step(grid, None if isinstance(path, PathNodes) else path.length)
     world = world or ObstacleWorld(grid)
+    checkpoint()  # a plan's cancel stops it between (and within) verifications, not only between its stages
     traj = simulate(vehicle, path, step=step, initial_joint_angles=options.initial_joint_angles)
     if options.step is None:
         traj, step = _converged_replay(vehicle, path, traj, step, options.initial_joint_angles)
+    checkpoint()
     names = vehicle.unit_names
     violations: list[Violation] = []
     s = traj.s
@@ -678,6 +682,7 @@ def verify(
     body_centres = unit_centres(vehicle, traj.poses)  # (N, units, 2), shared by the checks below
     clearances = []
     for u in range(vehicle.n_units):
+        checkpoint()
         required = _required_along(vehicle, traj, u, options)
         value, k, failing, exact, centres, yaws, hl, hw = _obstacle_clearance(
             world, grid, vehicle, traj, u, required, body_centres)
@@ -724,6 +729,7 @@ def verify(
             best_pair, best_value, best_s = pair, nearest, float(s[k])
         violations.extend(_nonadjacent_violations(vehicle, traj, body_centres, options.unit_clearance))
 
+    checkpoint()
     off, off_s, off_series = off_tracking(traj)
     return VerificationReport(
         passed=not violations,

@@ -10,11 +10,52 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 
 from planner.errors import BudgetSpent, ConfigError
 
-__all__ = ["Budget"]
+__all__ = ["Budget", "PlanCancelled", "checkpoint"]
+
+
+class PlanCancelled(Exception):
+    """Raised by :func:`checkpoint` once the running plan's cancel checker has said true.
+
+    Control flow, not an error a caller sees: :func:`planner.pipeline.plan`
+    catches it and answers ``cancelled``. It lets a cancel stop work that
+    holds no budget of its own (a whole-chain verification, the
+    continuous-curvature fit) without a ``stop`` argument in every signature.
+    """
+
+
+# The budget of the plan running in this context (thread, task), watched by checkpoint(); None outside plan().
+_WATCHED: ContextVar[Budget | None] = ContextVar("trailer_planner_watched_budget", default=None)
+
+
+def checkpoint() -> None:
+    """Raise :class:`PlanCancelled` if the plan running in this context has been cancelled; else nothing.
+
+    Cheap (a context-variable read; the cancel checker is asked only within
+    a plan that has one), so it may sit between any two units of work of
+    tens of milliseconds. Outside :func:`planner.pipeline.plan` it does
+    nothing. The time limit never raises here: the stages end on it
+    themselves, with what they have.
+
+    Examples
+    --------
+    >>> checkpoint()  # no plan is running: nothing happens
+    >>> b = Budget(1.0, cancel=lambda: True)
+    >>> with b.watched():
+    ...     try:
+    ...         checkpoint()
+    ...     except PlanCancelled:
+    ...         print("cancelled")
+    cancelled
+    """
+    budget = _WATCHED.get()
+    if budget is not None and budget.cancelled():
+        raise PlanCancelled
 
 
 class Budget:
@@ -54,6 +95,10 @@ class Budget:
     the clock: once it returns true the budget counts as spent for good
     (:meth:`cancelled`), so every stage stops at its next poll as it would at
     the time limit, and :func:`planner.pipeline.plan` answers ``cancelled``.
+    Work that holds no budget (a whole-chain verification, the
+    continuous-curvature fit, a stage-2 batch's steps) polls it through
+    :func:`checkpoint` while :meth:`watched`, so a cancel does not wait for
+    such a unit of work to end.
 
     Parameters
     ----------
@@ -109,6 +154,15 @@ class Budget:
         self.time_limit = float(time_limit)
         self.clock = clock or time.perf_counter
         self.started = self.clock()
+
+    @contextmanager
+    def watched(self) -> Iterator[Budget]:
+        """Within the block, :func:`checkpoint` raises :class:`PlanCancelled` once this budget is cancelled."""
+        token = _WATCHED.set(self)
+        try:
+            yield self
+        finally:
+            _WATCHED.reset(token)
 
     def elapsed(self) -> float:
         """Seconds since the budget was made."""
@@ -211,5 +265,5 @@ class Budget:
         return self.elapsed() >= self.time_limit
 
     def overrun(self) -> float:
-        """Seconds past the limit so far (0 while within it)."""
-        return max(0.0, -self.remaining())
+        """Seconds past the limit so far (0 while within it); a bookkeeping figure, so it does not poll ``cancel``."""
+        return max(0.0, self.elapsed() - self.time_limit)

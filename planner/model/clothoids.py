@@ -74,6 +74,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import fresnel
 
+from planner.core.budget import checkpoint
 from planner.core.validate import LIMITS, real
 from planner.errors import ConfigError, PathError
 
@@ -1190,6 +1191,7 @@ def _close(origin: np.ndarray, target: np.ndarray, base_k0: np.ndarray, base_k1:
     for _ in range(_FIT_ITERATIONS):
         if _miss_size(residual) <= _FIT_AIM or not params.size:
             break
+        checkpoint()
         if jac is None:
             jac, fresh = _closure_jacobian(origin, *unpack(params), direction, free_len, free_k), True
         step = weights * np.linalg.lstsq(jac * weights[None, :], -residual, rcond=None)[0]
@@ -1260,6 +1262,7 @@ def continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *,
     out: list[Segment] = []
     pose = path.start
     for k, stretch in enumerate(stretches):
+        checkpoint()  # a long path's fit takes tens of ms: a plan's cancel is seen between its stretches
         pieces = [_piece(s.curvature, s.end_curvature, s.length, s.direction) for s in stretch]
         fitted = rate_limited(pose, pieces, sigma_max, kappa_max, zero_start=zero_start[k], zero_end=zero_end[k])
         if fitted is None:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.chain.kinematics import simulate
+from planner.core.budget import checkpoint
 from planner.model.path import Pose, Segment, TractorPath, merge_pieces
 
 from .align import align_shot
@@ -366,6 +367,7 @@ class Pass:
     def accept(self, st: np.ndarray, segs) -> bool:
         """Whether a shot's ``segs`` from chain state ``st`` end at the goal and drive clear."""
         q = self.q
+        checkpoint()  # a shot's replay and checks: a batch may try several
         traj = shot_replay(q, st, segs)
         if not self.at_goal(traj.poses[-1:, self.gu], traj.joint_angles[-1:])[0]:
             return False
@@ -429,8 +431,10 @@ class Pass:
                 answer = align_shot(self, batch[0])
             if answer is not None:
                 return answer
+            checkpoint()
             if self.setups and self.batches % 2 == 0:  # 3. every second batch, curves to the set-up poses
                 self.try_setups(batch[0])
+            checkpoint()  # a batch's shots and its rollouts each take tens of ms: a cancel need not wait for both
             children = self.expand(batch)  # 4. primitives, simulated and checked
             if children is None:
                 continue

@@ -65,6 +65,7 @@ from planner.chain.kinematics import ChainTrajectory, simulate
 from planner.check.collision import ObstacleWorld
 from planner.check.footprint import clearance_lower_bound
 from planner.check.verification import VerificationReport, VerifyOptions, verify
+from planner.core.budget import checkpoint
 from planner.model.clothoids import cc_dubins, cc_reeds_shepp, continuous_path
 from planner.model.fresnel import clothoid_poses
 from planner.model.grid import OccupancyGrid
@@ -209,6 +210,7 @@ def _check(vehicle: Vehicle, grid: OccupancyGrid, world: ObstacleWorld, options:
                     initial_joint_angles=joints)
     if not chain_clear(vehicle, grid, world, head, options):
         return None
+    checkpoint()  # the rest of the path is most of a check's work
     if rest:
         tail = simulate(vehicle, TractorPath(Pose(*map(float, rejoin)), tuple(rest)), step=step,
                         initial_joint_angles=head.joint_angles[-1])
@@ -321,6 +323,7 @@ def smooth_path(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, trajec
             if checks >= settings.max_checks or curves >= settings.max_curves:
                 break
             curves += 1
+            checkpoint()  # a CC curve costs a fraction of a ms, and a sweep may compute hundreds without a check
             if j > end:
                 new = _rs_curve(radius, poses[i], poses[j], sharpness)  # type: ignore[arg-type]
             else:
