@@ -1,9 +1,12 @@
 """The demo tells its story (issue 24 item 10).
 
-The demo's plan is stage 2's, found after stage 1's only candidate failed
-verification (trailer 4 clips the rack): its picture and its recording show
-that candidate although there is one attempt; the DXF is written or its
-absence is said in one line; the DXF header's extents frame the drawing.
+A plan whose stage 1 candidate failed verification (a trailer clips the rack)
+shows that candidate in its picture and its recording although there is one
+attempt. The demo's own plan passes at its first candidate, so the demo also
+plans the tractor alone, as a chain-unaware planner would, and draws what that
+path does to the carts (``test_examples.py`` checks the real demo's run); the
+DXF is written or its absence is said in one line; the DXF header's extents
+frame the drawing.
 """
 
 from __future__ import annotations
@@ -120,3 +123,37 @@ def test_the_demo_says_in_one_line_why_there_is_no_dxf():
         "no DXF written: the plan has no path checked for the whole chain to draw"]
     assert _demo_absences({"png": None, "dxf": "p.dxf"}, ["p.dxf"]) == [
         "no picture written: pip install matplotlib (or '.[png]') for plan.png"]
+
+
+def _tractor_only(path, report):
+    from planner.analysis.baseline import TractorOnly
+    from planner.sampling.tractor import PlannerName, TractorPlan, TractorStatus
+
+    plan = TractorPlan(TractorStatus.EXACT, path, path.length, 0.01, 0.02, PlannerName("bitstar"), 0)
+    return TractorOnly(plan, report, 4.0, 4000)
+
+
+def test_the_tractor_only_comparison_is_drawn_and_recorded_with_the_unit_it_makes_clip(story, grid, tmp_path):
+    pytest.importorskip("rerun")
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    from viz.plots import _draw_baseline, plot_plan
+    from viz.recording import record_plan
+
+    clipping = story.attempts[0]
+    baseline = _tractor_only(clipping.path, clipping.report)
+    worst = clipping.report.first_violation()
+    assert baseline.chain_passed is False and baseline.describe().startswith("the tractor alone (bitstar, 4000 ")
+    assert clipping.report.unit_names[worst.unit] in baseline.describe()
+    labels = _draw_baseline(Figure().add_subplot(), baseline, story.report.unit_names, step=0.05)
+    assert labels[0].startswith("the tractor alone, trailers ignored")
+    assert labels[1].startswith(f"tractor alone, rejected: {clipping.report.unit_names[worst.unit]}")
+    assert plot_plan(story, grid, tmp_path / "p.png", baseline=baseline).stat().st_size > 0
+    summary = record_plan(story, grid, tmp_path / "p.rrd", baseline=baseline)
+    assert any(e.startswith("world/baseline/tractor_path") for e in summary.entities)
+    assert "world/baseline/note" in summary.entities
+    assert any(e.startswith("world/baseline/violations") for e in summary.entities)
+    without = record_plan(story, grid, tmp_path / "q.rrd")
+    assert not any(e.startswith("world/baseline") for e in without.entities) and without.recording_id != \
+        summary.recording_id

@@ -40,6 +40,14 @@ def test_demo_writes_every_output(demo):
     assert str(tmp_path) in out
 
 
+def test_demo_shows_what_the_tractor_planned_alone_does_to_the_carts(demo):
+    """Issue 24 item 10: the demo's story. Its plan passes at once, so the comparison is the tractor planned
+    alone (the same BIT*, run towards the tractor's shortest path): a cart of that path clips a rack."""
+    code, out, _ = demo
+    line = next(x for x in out.splitlines() if x.startswith("for comparison, the tractor alone"))
+    assert "iterations" in line and "trailer" in line and "clearance" in line and "drawn in the picture" in line
+
+
 def test_api_example_runs(tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / "plan_api.py"), str(tmp_path),
                            *COUNTED, "--time-limit", "300"], capture_output=True, text=True, timeout=600, env=ENV)

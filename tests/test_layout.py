@@ -91,7 +91,6 @@ LAZY_ALLOWED: dict[str, str] = {
     "planner.bench.scenario -> planner.model.vehicle": _COMMAND_START,
     "planner.bench.suite -> planner.core.outputs": _COMMAND_START,
     "planner.bench.tasks -> planner.bench.checks": _COMMAND_START,
-    "planner.bench.tasks -> planner.chain.steering": _COMMAND_START,
     "planner.bench.tasks -> planner.model.vehicle": _COMMAND_START,
     "planner.cli.args -> planner.core.files": _COMMAND_START,
     "planner.cli.args -> planner.core.outputs": _COMMAND_START,

@@ -21,6 +21,7 @@ from planner.errors import OptionalDependencyError
 
 from .style import (
     ATTEMPT_COLOUR,
+    BASELINE_COLOUR,
     FORBIDDEN_COLOUR,
     PATH_FORWARD,
     PATH_REVERSE,
@@ -180,7 +181,7 @@ def _map_figure(Figure, grid, lo, hi, legend_width: float):
 
 
 def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str | None = None,
-              provenance: dict | None = None, ends=None) -> Path:
+              provenance: dict | None = None, ends=None, baseline=None) -> Path:
     """Draw the swept path of a plan or a verification on its map and save it as PNG.
 
     Shows the map (at its origin and resolution), every unit's swept envelope
@@ -209,6 +210,10 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
     ends : sequence of planner.check.posecheck.PoseCheck, optional
         For a plan without a path: the chain checked at the start and at the goal
         (:func:`planner.check.posecheck.plan_end_checks`), drawn with the turning circles.
+    baseline : planner.analysis.baseline.TractorOnly, optional
+        The tractor planned alone (trailers ignored) and the chain's report along
+        it: its path is drawn dotted, and the unit at its first violation outlined
+        and named in the legend (what a chain-unaware planner would have returned).
 
     Returns
     -------
@@ -267,6 +272,9 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
                 ax.add_patch(Circle((x, y), r, fill=False, ec=rgb(FORBIDDEN_COLOUR), ls="--", lw=1.0, zorder=3,
                                     label=None if discs_labelled else "forbidden discs (repair)"))
                 discs_labelled = True
+
+    if baseline is not None and baseline.path is not None:
+        _draw_baseline(ax, baseline, names, step=report.step if report is not None else 0.05)
 
     if report is not None:
         traj = report.trajectory
@@ -332,6 +340,38 @@ def plot_plan(result_or_report, grid, png_path: str | os.PathLike, *, title: str
     return save_png(fig, Canvas, png_path, provenance)
 
 
+def _draw_baseline(ax, baseline, names, *, step: float) -> list[str]:
+    """The tractor-only path (dotted) and its first violation (the unit outlined there); returns the labels drawn."""
+    nodes = baseline.path.nodes(step)
+    label = f"the tractor alone, trailers ignored ({baseline.path.length:.1f} m)"
+    ax.plot(nodes.poses[:, 0], nodes.poses[:, 1], color=rgb(BASELINE_COLOUR), lw=1.1, ls=(0, (1, 1.5)), zorder=3,
+            label=label)
+    labels = [label]
+    if baseline.report is not None:
+        labels += _draw_violation(ax, baseline.report, names, "tractor alone", BASELINE_COLOUR)
+    return labels
+
+
+def _draw_violation(ax, report, names, who: str, fill) -> list[str]:
+    """A rejected path's first violation: the offending unit outlined there, marked, named in the legend."""
+    from matplotlib.patches import Polygon
+
+    from planner.chain.interunit import unit_corners
+
+    worst = report.first_violation()
+    if worst is None:
+        return []
+    traj = report.trajectory
+    k = int(np.argmin(np.abs(traj.s - worst.s)))
+    colour = rgb(VIOLATION_COLOURS.get(worst.kind.value, (255, 0, 0)))
+    corners = unit_corners(report.vehicle, traj.poses[k:k + 1])[0, worst.unit]
+    ax.add_patch(Polygon(corners, closed=True, fc=rgb(fill, 0.25), ec=colour, ls="--", lw=1.2, zorder=8))
+    label = f"{who}, rejected: {worst.describe(names, short=True)}"
+    ax.plot([worst.x], [worst.y], marker="X", ms=9, color=rgb(fill), mec=colour, mew=1.2, ls="none", zorder=9,
+            label=label)
+    return [label]
+
+
 def _draw_rejected(ax, attempt, names):
     """A rejected candidate's first violation: the offending unit's outline there, marked and named in the legend.
 
@@ -339,22 +379,7 @@ def _draw_rejected(ax, attempt, names):
     clips the rack), not only the tractor path it took; the first violation
     is the one the plan's reason names.
     """
-    from matplotlib.patches import Polygon
-
-    from planner.chain.interunit import unit_corners
-
-    report = attempt.report
-    worst = report.first_violation()
-    if worst is None:
-        return
-    traj = report.trajectory
-    k = int(np.argmin(np.abs(traj.s - worst.s)))
-    colour = rgb(VIOLATION_COLOURS.get(worst.kind.value, (255, 0, 0)))
-    corners = unit_corners(report.vehicle, traj.poses[k:k + 1])[0, worst.unit]
-    ax.add_patch(Polygon(corners, closed=True, fc=rgb(ATTEMPT_COLOUR, 0.25), ec=colour, ls="--", lw=1.2,
-                         zorder=8))
-    ax.plot([worst.x], [worst.y], marker="X", ms=9, color=rgb(ATTEMPT_COLOUR), mec=colour, mew=1.2, ls="none",
-            zorder=9, label=f"attempt {attempt.index + 1}, rejected: {worst.describe(names, short=True)}")
+    _draw_violation(ax, attempt.report, names, f"attempt {attempt.index + 1}", ATTEMPT_COLOUR)
 
 
 TIGHTEST = (0.9, 0.0, 0.7)

@@ -48,6 +48,7 @@ from planner.errors import OptionalDependencyError
 
 from .style import (
     ATTEMPT_COLOUR,
+    BASELINE_COLOUR,
     FORBIDDEN_COLOUR,
     PATH_FORWARD,
     PATH_REVERSE,
@@ -599,6 +600,18 @@ def _log_attempts(out: _Rrd, attempts, names, step: float) -> list[np.ndarray]:
     return focus
 
 
+def _log_baseline(out: _Rrd, baseline, names, step: float) -> None:
+    """The tractor planned alone (trailers ignored) under ``world/baseline``: its path, the chain's violations."""
+    rr = out.rr
+    nodes = baseline.path.nodes(step)
+    shade = (BASELINE_COLOUR, tuple(int(0.6 * c + 0.4 * 255) for c in BASELINE_COLOUR))
+    _log_polyline_by_direction(out, "world/baseline/tractor_path", nodes.poses[:, :2], nodes.direction, _Z_PATH,
+                               shade, 1.5)
+    if baseline.report is not None:
+        _log_violations(out, "world/baseline/violations", baseline.report.violations, names)
+    out.log("world/baseline/note", rr.TextDocument(baseline.describe(), media_type="text/plain"))
+
+
 def _plan_text(result) -> str:
     st = result.statistics
     lines = [f"status: {result.status.value}", f"reason: {result.reason}",
@@ -613,7 +626,7 @@ def _plan_text(result) -> str:
     return "\n".join(lines)
 
 
-def record_plan(result, grid, path: str | os.PathLike) -> RecordingSummary:
+def record_plan(result, grid, path: str | os.PathLike, *, baseline=None) -> RecordingSummary:
     """Write a recording of a planning result: the verified path, its speed profile and the attempts.
 
     The returned path (or, on failure, the last verified candidate) is shown as
@@ -629,6 +642,10 @@ def record_plan(result, grid, path: str | os.PathLike) -> RecordingSummary:
     grid : planner.model.grid.OccupancyGrid
     path : str or PathLike
         The ``.rrd`` file to write (replaced atomically).
+    baseline : planner.analysis.baseline.TractorOnly, optional
+        The tractor planned alone (trailers ignored) and the chain's report
+        along it, logged under ``world/baseline`` with its violations and shown
+        in a view of its own: what a chain-unaware planner would have returned.
 
     Returns
     -------
@@ -637,6 +654,7 @@ def record_plan(result, grid, path: str | os.PathLike) -> RecordingSummary:
     rr, rrb = _import_rerun()
     started = time.perf_counter()
     report = result.report
+    baseline = baseline if baseline is not None and baseline.path is not None else None
     speed = result.trajectory if report is not None else None
     if speed is not None and len(speed.time) != len(report.trajectory.s):
         speed = None  # a profile of another sampling cannot index these rows
@@ -646,16 +664,20 @@ def record_plan(result, grid, path: str | os.PathLike) -> RecordingSummary:
     goal = (request.goal.x, request.goal.y, request.goal.yaw)
     rid = _digest("plan", result.status.value, _trajectory_key(report.trajectory) if report else None,
                   _grid_key(grid), result.vehicle.name, start, goal,
-                  [(a.index, a.tractor_status, a.forbidden) for a in result.attempts])
+                  [(a.index, a.tractor_status, a.forbidden) for a in result.attempts],
+                  None if baseline is None else _trajectory_key(baseline.report.trajectory)
+                  if baseline.report is not None else baseline.path.length)
     focus = [np.array([start[:2], goal[:2]])]
     if grid is not None:
         focus.append(_map_corners(grid))
     if report is not None:
         focus.append(report.trajectory.poses[:, :, :2].reshape(-1, 2))
     focus = np.concatenate(focus)
-    views = [_map_view(rrb, "map", focus, contents=["+ world/**", "- world/attempts/**"])]
+    views = [_map_view(rrb, "map", focus, contents=["+ world/**", "- world/attempts/**", "- world/baseline/**"])]
     if repaired:
-        views.append(_map_view(rrb, "attempts", focus))
+        views.append(_map_view(rrb, "attempts", focus, contents=["+ world/**", "- world/baseline/**"]))
+    if baseline is not None:
+        views.append(_map_view(rrb, "tractor alone", focus, contents=["+ world/**", "- world/attempts/**"]))
     bp = _blueprint(rrb, views, _plot_views(grid is not None and report is not None, speed is not None),
                     "report")
     names = tuple(report.unit_names) if report is not None else result.vehicle.unit_names
@@ -671,9 +693,11 @@ def record_plan(result, grid, path: str | os.PathLike) -> RecordingSummary:
             _log_pose_arrow(out, "world/path/start", start, "start", (0, 150, 0), arrow)
             _log_pose_arrow(out, "world/path/goal", goal, "goal", (200, 0, 0), arrow)
             out.log("report/summary", rr.TextDocument(_plan_text(result), media_type="text/plain"))
+        step = report.step if report is not None else 0.05
         if repaired:
-            step = report.step if report is not None else 0.05
             _log_attempts(out, result.attempts, names, step)
+        if baseline is not None:
+            _log_baseline(out, baseline, names, step)
         out.flush()
         elapsed = time.perf_counter() - started
     return RecordingSummary(Path(path), rid, tuple(sorted(out.entities)), steps, elapsed)

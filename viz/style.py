@@ -17,6 +17,7 @@ __all__ = [
     "PATH_REVERSE",
     "VIOLATION_COLOURS",
     "ATTEMPT_COLOUR",
+    "BASELINE_COLOUR",
     "FORBIDDEN_COLOUR",
     "shown_attempts",
     "unit_colour",
@@ -42,6 +43,7 @@ VIOLATION_COLOURS = {
     "outside_map": (120, 0, 0),
 }
 ATTEMPT_COLOUR = (110, 110, 110)
+BASELINE_COLOUR = (225, 120, 0)  # the tractor planned alone: orange, apart from the attempts' grey
 FORBIDDEN_COLOUR = (230, 60, 60)
 
 

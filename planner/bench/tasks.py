@@ -94,30 +94,17 @@ def _violation_kinds(report) -> list[str]:
 
 def _baseline(grid, vehicle, request) -> dict:
     """The tractor alone, as a chain-unaware planner would plan it, then checked for the whole chain."""
-    from planner.chain.steering import steering_limit
-    from planner.check.verification import VerifyOptions, verify
-    from planner.sampling.tractor import TractorQuery, plan_tractor
+    from planner.analysis.baseline import tractor_only
 
-    radius = request.planning_radius(steering_limit(vehicle))  # the one derivation, as plan() makes it
-    query = TractorQuery(start=request.start, goal=request.goal, turning_radius=radius,
-                         footprint=vehicle.tractor.body, allow_reverse=request.allow_reverse,
-                         planner=request.sampling.planner, time_limit=request.time_limit, seed=request.seed,
-                         clearance=request.sampling.tractor_clearance, max_iterations=request.sampling.max_iterations,
-                         improve_time=request.sampling.improve_time)
-    tractor = plan_tractor(grid, query)
-    out = {"status": tractor.status.value, "found": tractor.path is not None, "turning_radius": radius,
+    t = time.perf_counter()
+    only = tractor_only(grid, vehicle, request)
+    tractor, report = only.tractor, only.report
+    out = {"status": tractor.status.value, "found": tractor.path is not None, "turning_radius": only.turning_radius,
            "planning_time": tractor.planning_time, "time_to_first_solution": tractor.time_to_first_solution,
-           "length": tractor.length, "chain_passed": None, "violations": [], "first_violation": None,
-           "verify_time": None}
-    if tractor.path is not None:
-        options = VerifyOptions(step=request.verify.step, obstacle_clearance=request.verify.obstacle_clearance,
-                                unit_clearance=request.verify.unit_clearance,
-                                initial_joint_angles=request.verify.initial_joint_angles)
-        t = time.perf_counter()
-        report = verify(vehicle, grid, tractor.path, options)
-        out["verify_time"] = time.perf_counter() - t
-        out["chain_passed"] = bool(report.passed)
-        out["violations"] = _violation_kinds(report)
+           "length": tractor.length, "chain_passed": only.chain_passed, "violations": _violation_kinds(report),
+           "first_violation": None, "verify_time": None}
+    if report is not None:
+        out["verify_time"] = time.perf_counter() - t - tractor.planning_time
         v = report.first_violation()
         out["first_violation"] = v.describe(report.unit_names) if v is not None else None
     return out

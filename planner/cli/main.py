@@ -311,21 +311,25 @@ def _pose_arg(text: str, name: str):
 
 
 def _plan_run(result, grid, vehicle, prov, targets, *, frame_id: str, nav_path_step: float, geo_origin,
-              map_name: str) -> ChainRun:
-    """A plan's result as the table of outputs renders it (:mod:`planner.cli.outputs`)."""
+              map_name: str, baseline=None) -> ChainRun:
+    """A plan's result as the table of outputs renders it (:mod:`planner.cli.outputs`).
+
+    ``baseline`` (a :class:`planner.analysis.baseline.TractorOnly`) is drawn beside the plan in the recording
+    and the picture: the tractor planned alone, and what its path does to the trailers.
+    """
     report = result.report
 
     def recording(tmp) -> None:
         from viz.recording import record_plan
 
-        record_plan(result, grid, tmp)
+        record_plan(result, grid, tmp, baseline=baseline)
 
     def picture(tmp) -> None:
         from planner.check.posecheck import plan_end_checks
         from viz.plots import plot_plan
 
         ends = plan_end_checks(grid, result) if result.path is None else None
-        plot_plan(result, grid, tmp, provenance=prov, ends=ends)
+        plot_plan(result, grid, tmp, provenance=prov, ends=ends, baseline=baseline)
 
     t = result.trajectory
     return ChainRun(targets, prov["run_id"], prov, vehicle, grid, result.path, report,
@@ -511,6 +515,7 @@ def _cmd_demo(args) -> int:
     import tempfile
     from pathlib import Path
 
+    from planner.analysis.baseline import tractor_only
     from planner.core.files import check_output_path, new_run_id
     from planner.core.outputs import provenance
     from planner.io.mapio import load_map
@@ -536,6 +541,9 @@ def _cmd_demo(args) -> int:
     request = PlanRequest.from_flat(start=start, goal=goal, seed=args.seed, time_limit=args.time,
                                     max_iterations=args.iterations, max_expansions=args.max_expansions)
     result = plan(grid, vehicle, request)
+    # the story the picture tells: what the same OMPL planner returns for the tractor alone, run towards its
+    # shortest path as a chain-unaware planner is asked to, and what that path does to the carts
+    baseline = tractor_only(grid, vehicle, request, max_iterations=DEMO["baseline_iterations"])
     prov = provenance(run_id=new_run_id(), command="demo", map=str(map_yaml), vehicle=DEMO["vehicle"],
                       request=request.to_dict())
     # the demo's outputs are its folder's files, each written where its optional package is installed
@@ -548,9 +556,10 @@ def _cmd_demo(args) -> int:
     written = write_chain_outputs(_plan_run(result, grid, vehicle, prov,
                                             {k: None if v is None else str(v) for k, v in targets.items()},
                                             frame_id="map", nav_path_step=0.05, geo_origin=None,
-                                            map_name=str(map_yaml)))
+                                            map_name=str(map_yaml), baseline=baseline))
     print(f"demo: {DEMO['vehicle']} on the {DEMO['map']} map ({DEMO['what']})")
     print(_format_plan(result))
+    print(f"for comparison, {baseline.describe()} (drawn in the picture and the recording)")
     for w in written:
         print(f"wrote {w}")
     if not _have("rerun"):

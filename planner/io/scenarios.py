@@ -438,6 +438,9 @@ DEMO: dict[str, Any] = {
     "vehicle": "tugger-train",
     "query": 0,
     "what": "staging area -> bay, round a rack corner the trailers cut",
+    # the tractor-only comparison's OMPL iterations: enough for BIT* to come near the tractor's shortest path
+    # (about 47 m, hugging the rack corners), which is what makes the carts clip them
+    "baseline_iterations": 4000,
 }
 
 
