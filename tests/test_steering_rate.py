@@ -55,6 +55,27 @@ def test_every_preset_with_a_steering_lock_has_a_rate():
             assert tractor.lock_to_lock_time is None, name
 
 
+def test_the_vehicles_page_states_each_presets_rate_and_wheelbase_as_its_file_does():
+    """docs/guide/vehicles.md's table of steering rates and wheelbases says what each preset file holds."""
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "vehicles.md").read_text()
+    head = "| preset | lock_to_lock_time (s) | σ at 1.5 m/s (1/m²) | wheelbase (m) |"
+    rows = page[page.index(head):].split("\n")[2:]
+    table = {}
+    for row in rows:
+        if not row.startswith("|"):
+            break
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        table[cells[0]] = cells
+    assert set(table) == set(preset_names())
+    for name, cells in table.items():
+        tractor = load_vehicle(name).tractor
+        rate = "—" if tractor.lock_to_lock_time is None else f"{tractor.lock_to_lock_time:g}"
+        wheelbase = "—" if tractor.wheelbase is None else f"{tractor.wheelbase:g}"
+        assert cells[1] == rate and (cells[3] == wheelbase if wheelbase == "—" else float(cells[3]) == tractor.wheelbase), name
+
+
 def test_limits_prints_sigma_beside_gamma_and_in_json(capsys):
     assert main(["limits", "semitrailer"]) == 0
     lines = capsys.readouterr().out.splitlines()

@@ -11,7 +11,7 @@
 # axle, the kingpin on the dolly axle, steering lock 0.73 rad = 42 deg); they
 # were not re-read from the paper for this file, so treat the preset as
 # "LiU-like", not as the vehicle's data.
-# max_curvature = tan(0.73) / 4.62 = 0.194 1/m.
+# max_curvature = tan(0.73) / 4.62 = 0.194 1/m; wheelbase 4.62 m (L1), so the outputs carry the road-wheel angle.
 # Bodies (assumed, typical of a 6x4 tractor, an A-dolly and a 13.6 m
 # semitrailer, width 2.55 m): truck front 4.62 + 1.45 m overhang ahead of the
 # drive axle, frame 1.2 m behind it; dolly 1.2 m frame about its axle;
@@ -21,7 +21,8 @@
 # the source gives none.
 name: general-2-trailer
 description: "General 2-trailer (LiU-like): car-like truck, off-axle hitch 1.66 m, dolly, semitrailer"
-tractor: {front: 6.07, rear: 1.2, width: 2.55, hitch_offset: 1.66, max_curvature: 0.194, lock_to_lock_time: 6.0}
+tractor: {front: 6.07, rear: 1.2, width: 2.55, hitch_offset: 1.66, max_curvature: 0.194, lock_to_lock_time: 6.0,
+          wheelbase: 4.62}
 trailers:
   - {tongue: 3.87, hitch_offset: 0.0, joint_limit_deg: 60, front: 0.6, rear: 0.6, width: 2.4}
   - {tongue: 8.0, hitch_offset: 0.0, joint_limit_deg: 60, front: 9.6, rear: 4.0, width: 2.55}
