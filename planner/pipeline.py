@@ -552,9 +552,12 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     cancel : callable, optional
         ``cancel() -> bool``, as a planner server's cancel checker (Nav2's
         ``cancel_checker``): polled wherever the budget is (OMPL's termination
-        condition, between stage-2 batches, between the pre-checks); once it
-        returns true the plan stops at that poll and returns ``cancelled``,
-        with no path. It must be cheap and must not raise.
+        condition, between stage-2 batches, between the pre-checks) and at
+        the checkpoints inside units of work (each verification, the
+        continuous-curvature fit, the smoothing pass, a batch's steps and
+        shots: :func:`planner.core.budget.checkpoint`); once it returns true
+        the plan stops at that poll and returns ``cancelled``, with no path.
+        It must be cheap and must not raise.
     cache : SearchCache, optional
         Stage 2's tables kept for later plans on the same grid object with
         the same vehicle (:class:`~planner.search.heuristics.SearchCache`,
