@@ -144,3 +144,15 @@ def test_a_recording_of_a_clothoid_path_draws_the_clothoid(tmp_path):
     assert {"world/path/tractor", "plots/curvature/tractor"} <= set(summary.entities)
     drawn = report.trajectory.poses[:, 0, :2]
     assert np.allclose(drawn[-1], fresnel_point(UP), atol=1e-12)
+
+
+def test_cli_verify_of_a_curvature_end_beyond_the_steering_lock_is_one_line_exit_2(tmp_path, capsys):
+    """Issue 21's bad input: a ramp to a curvature the tractor cannot steer (auriga's lock is below 5 1/m)."""
+    data = path_to_dict(clothoid_path())
+    data["segments"][1]["curvature_end"] = 5.0
+    file = tmp_path / "past_lock.json"
+    file.write_text(json.dumps(data))
+    code = main(["verify", "--vehicle", "auriga-alpha-like", str(file), "--map", "maps/warehouse.yaml"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "segments[1].curvature_end" in err and "steering lock" in err

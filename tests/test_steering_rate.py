@@ -107,3 +107,35 @@ def test_the_plan_output_says_what_it_assumed_of_the_steering(capsys):
     assert main(["plan", "--map", "maps/warehouse.yaml", "--vehicle", "agv-cart", "--start", "18,5.3,0",
                  "--goal", "26,5.3,0", "--iterations", "200"]) == 0
     assert "steering: assumed instant (the vehicle has no lock_to_lock_time)" in capsys.readouterr().out
+
+
+def test_max_speed_on_the_command_line_sets_sigma_for_limits_and_plan(capsys, tmp_path):
+    """Issue 21 item 1: ``--max-speed`` is v_max of sigma = 2 max_curvature / (v_max T), on limits and plan."""
+    assert main(["limits", "semitrailer", "--max-speed", "3", "--json"]) == 0
+    rate = json.loads(capsys.readouterr().out)["steering_rate"]
+    assert rate["max_speed"] == 3.0 and rate["sharpness_limit"] == pytest.approx(2 * 0.28 / (3.0 * 6.0), rel=1e-12)
+    out = tmp_path / "p.json"
+    code = main(["plan", "--map", "maps/yard.yaml", "--vehicle", "semitrailer", "--start", "30,12,0", "--goal",
+                 "29,33,90", "--max-speed", "1", "--iterations", "300", "--max-expansions", "3000", "--time", "300",
+                 "--out", str(out)])
+    assert code == 0
+    steering = json.loads(out.read_text())["statistics"]["steering_rate"]
+    assert steering["max_speed"] == 1.0 and steering["sharpness_limit"] == pytest.approx(2 * 0.28 / 6.0, rel=1e-12)
+    assert "at 1 m/s" in capsys.readouterr().out
+    for bad in ("0", "-1", "nan", "101"):
+        assert main(["limits", "semitrailer", "--max-speed", bad]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "--max-speed" in err
+
+
+def test_the_plan_output_reports_the_weave_before_and_after_smoothing(capsys, tmp_path):
+    """Issue 21 item 3: the plan output (not only its JSON) gives flips and steering effort, as found and returned."""
+    out = tmp_path / "p.json"
+    assert main(["plan", "--map", "maps/warehouse.yaml", "--vehicle", "tugger-train", "--start", "18,5.3,0",
+                 "--goal", "8,28.25,180", "--iterations", "1000", "--max-expansions", "20000", "--time", "300",
+                 "--out", str(out)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.strip().startswith("weave:"))
+    smoothing = json.loads(out.read_text())["statistics"]["smoothing"]
+    before, after = smoothing["before"], smoothing["after"]
+    assert f"{before['curvature_sign_flips']} -> {after['curvature_sign_flips']} curvature sign flip(s)" in line
+    assert f"{before['steering_effort_per_10m']:.3f} -> {after['steering_effort_per_10m']:.3f} 1/m per 10 m" in line

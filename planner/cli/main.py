@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 
@@ -116,7 +117,7 @@ def _cmd_limits(args) -> int:
         from viz.recording import record_limits
 
         atomic_path(args.rrd, lambda tmp: record_limits(limit, vehicle, tmp))
-    rate = _steering_rate(vehicle)
+    rate = _steering_rate(vehicle, _speed_limits(args).max_speed)
     if args.json:
         payload = limit.to_dict()
         payload["steering_rate"] = rate
@@ -135,11 +136,45 @@ def _cmd_limits(args) -> int:
     return 0
 
 
-def _steering_rate(vehicle) -> dict:
-    """sigma of the vehicle at the speed profile's default maximum speed, for `limits` (issue 21)."""
+def _add_max_speed(p, what: str) -> None:
+    """``--max-speed M/S``: :class:`~planner.chain.trajectory.SpeedLimits`' ``max_speed`` (default its 1.5 m/s)."""
     from planner.chain.trajectory import SpeedLimits
 
-    max_speed = SpeedLimits().max_speed
+    p.add_argument("--max-speed", type=float, default=SpeedLimits().max_speed, metavar="M/S",
+                   help=f"{what}, m/s")
+
+
+def _speed_limits(args):
+    """The speed limits the command line asks for (``--max-speed``), its error naming the flag."""
+    from planner.chain.trajectory import SpeedLimits
+
+    try:
+        return SpeedLimits(max_speed=args.max_speed)
+    except ConfigError as exc:
+        raise InputError("--max-speed", args.max_speed, "must be a speed in (0, 100] m/s") from exc
+
+
+def _check_clothoid_ends(path, vehicle) -> None:
+    """A clothoid segment may not ramp past the tractor's steering lock: ``segments[i].curvature_end`` names it.
+
+    Issue 21's bad input: an arc's curvature above the chain's limit is the
+    verification's to report (a warning where it steers tighter than
+    gamma_0m, a failure where the chain cannot follow), but a ramp to a
+    curvature the tractor cannot steer at all is a file that describes no
+    motion of this vehicle.
+    """
+    lock = vehicle.tractor.max_curvature
+    if not math.isfinite(lock):
+        return
+    for i, seg in enumerate(getattr(path, "segments", ())):
+        end = seg.curvature_end
+        if end is not None and abs(end) > lock * (1.0 + 1e-9):
+            raise InputError(f"segments[{i}].curvature_end", end,
+                             f"is beyond the tractor's steering lock, max_curvature {lock:g} 1/m of {vehicle.name}")
+
+
+def _steering_rate(vehicle, max_speed: float) -> dict:
+    """sigma of the vehicle at the speed profile's maximum speed ``max_speed`` (m/s), for `limits` (issue 21)."""
     return {"lock_to_lock_time": vehicle.tractor.lock_to_lock_time, "max_speed": max_speed,
             "sharpness_limit": vehicle.tractor.sharpness_limit(max_speed)}
 
@@ -236,6 +271,7 @@ def _cmd_verify(args) -> int:
     else:
         # .json, nav_msgs/Path .yaml (in the map's frame, --frame-id), or x,y[,yaw] .csv
         path, notes = load_path_noted(args.path, frame_id=args.frame_id)
+    _check_clothoid_ends(path, vehicle)
     given = _joints_arg(args.start_joints, vehicle)
     _check_start_joints(args, path, given, vehicle)
     # gamma_0m lets the report warn where the path steers tighter than the chain can hold (issue 10)
@@ -414,6 +450,17 @@ def _format_plan(result) -> str:
                      f"{result.path.cusps} cusp(s), {result.trajectory.duration:.1f} s at the speed profile")
         lines.append("  joint angles at the goal: "
                      + ", ".join(f"{math.degrees(t):.2f} deg" for t in result.joint_angles_at_goal))
+        smoothing = s.smoothing
+        if smoothing is not None:  # issue 21: the weave, as found and as returned
+            b, a = smoothing.before, smoothing.after
+            if smoothing.kept:
+                how = f"{smoothing.shortcuts} shortcut(s)" + (", fitted continuous" if smoothing.fitted else "")
+            elif smoothing.shortcuts:
+                how = "the smoothed path failed verification: returned as found"
+            else:
+                how = f"no shortcut passed in {smoothing.checks} chain check(s): returned as found"
+            lines.append(f"  weave: {b.flips} -> {a.flips} curvature sign flip(s), steering effort {b.effort:.3f} -> "
+                         f"{a.effort:.3f} 1/m per 10 m ({how})")
     if result.report is not None:
         lines.append(result.report.summary())
     return "\n".join(lines)
@@ -487,6 +534,8 @@ def _request_from_args(args, start, goal, vehicle=None):
         extra["smoothing"] = SmoothingOptions(enabled=False)
     if getattr(args, "continuous_at_cusps", False):
         extra["continuous_at_cusps"] = True
+    if getattr(args, "max_speed", None) is not None:
+        extra["speed"] = _speed_limits(args)
     with _cli_names(_PLAN_FLAGS):
         return PlanRequest.from_flat(start=start, goal=goal, planner=args.planner, time_limit=args.time, seed=args.seed,
                                      allow_reverse=args.allow_reverse, align=args.align,
@@ -703,6 +752,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--curvature-tolerance", type=float, default=1e-4, metavar="PER_M",
                    help="bisection tolerance of gamma_0m in 1/m")
     _add_deprecated(p, "--tolerance", "--curvature-tolerance", type=float, metavar="PER_M")
+    _add_max_speed(p, "the speed the curvature rate sigma is printed for")
     p.add_argument("--rrd", metavar="FILE.rrd", help="write a rerun recording of the step response")
     p.set_defaults(func=_cmd_limits)
 
@@ -754,6 +804,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--continuous-at-cusps", action="store_true",
                    help="with a steering rate: keep the curvature continuous through cusps too (for vehicles that "
                         "must not steer standing still)")
+    _add_max_speed(p, "the speed profile's maximum speed, which sets the path's curvature rate sigma")
     p.add_argument("--radius-margin", type=float, default=1.05, metavar="X",
                    help="plan at this multiple (>= 1) of the minimum turning radius 1/gamma_0m")
     _add_clearance_args(p)
