@@ -28,7 +28,6 @@ import fcl
 import numpy as np
 
 from planner.check.footprint import clearance_lower_bound
-from planner.core.geometry import box_corners
 from planner.core.validate import real
 from planner.errors import ConfigError, VehicleError
 from planner.model.grid import OccupancyGrid
@@ -368,15 +367,15 @@ class ObstacleWorld:
             p_body[rows[j]] = body_point
         return dist, p_body[:, :2].copy(), p_obst[:, :2].copy()
 
-    def distance_within(self, centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float,
-                        reach: float) -> np.ndarray:
+    def distance_within(self, centers: np.ndarray, yaws: np.ndarray, half_length, half_width,
+                        reach) -> np.ndarray:
         """Exact distance [m] from each oriented box to the obstacles and the outside, where below ``reach``.
 
         The unsigned distance of :meth:`distance` (0 when touching or
         overlapping, 0 for a box not wholly inside the map), computed in numpy
         without fcl: the box against the obstacle rectangles near it (a bucket
-        index of the rectangles, buckets of ``reach`` + the box's
-        circumradius; the separating-axis test, then vertex distances), and
+        index of the rectangles, buckets of the largest ``reach`` + the largest
+        box's circumradius; the separating-axis test, then vertex distances), and
         against the map's edges by its corners. For the many boxes a search
         asks about at once: fcl's manager calls back into Python for every
         candidate pair (measured on the Nav2 warehouse, boxes 0-0.3 m from the
@@ -388,10 +387,14 @@ class ObstacleWorld:
 
         Parameters
         ----------
-        centers, yaws, half_length, half_width
-            The boxes, as for :meth:`distance` (m, rad).
-        reach : float
-            Distances of interest lie below this (m, > 0).
+        centers, yaws
+            The boxes' centres (N, 2) and headings (N,), as for :meth:`distance` (m, rad).
+        half_length, half_width : float or array_like (N,)
+            The boxes' half sizes (m): one size for all, or one per box (the
+            units of a chain asked about in one call, so that the fixed cost
+            is paid once).
+        reach : float or array_like (N,)
+            Distances of interest lie below this (m, > 0), for all boxes or per box.
 
         Returns
         -------
@@ -400,56 +403,70 @@ class ObstacleWorld:
         """
         centers, yaws = _poses(centers, yaws)
         n = centers.shape[0]
+        hl = np.broadcast_to(np.asarray(half_length, float), (n,))
+        hw = np.broadcast_to(np.asarray(half_width, float), (n,))
+        limit = np.broadcast_to(np.asarray(reach, float), (n,))
         if n < _FEW_BOXES:
-            return self.distance(centers, yaws, half_length, half_width, signed=False).distance
-        out = np.full(n, float(reach))
+            out = np.empty(n)
+            sizes = np.stack([hl, hw], -1)
+            for size in np.unique(sizes, axis=0) if n else ():
+                rows = np.flatnonzero((sizes == size).all(axis=1))
+                out[rows] = self.distance(centers[rows], yaws[rows], float(size[0]), float(size[1]),
+                                          signed=False).distance
+            return out
         ox, oy, oyaw = self.grid.origin
         # into the map's own axes, where the rectangles are axis-aligned
-        c, s = math.cos(oyaw), math.sin(oyaw)
-        rel = centers - np.array([ox, oy])
-        local = np.column_stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1]]) + np.array([ox, oy])
-        corners = box_corners(local, yaws - oyaw, half_length, half_width)  # (N, 4, 2)
-        # the outside: a convex box inside the map is nearest the map's edge at a corner
+        if oyaw == 0.0:
+            px, py, heading = centers[:, 0], centers[:, 1], yaws
+        else:
+            c, s = math.cos(oyaw), math.sin(oyaw)
+            rx, ry = centers[:, 0] - ox, centers[:, 1] - oy
+            px, py, heading = c * rx + s * ry + ox, -s * rx + c * ry + oy, yaws - oyaw
+        cos_h, sin_h = np.cos(heading), np.sin(heading)
+        # the box's axis-aligned extent: its corners are the centre +- (ex, ey) at the extremes
+        ex = hl * np.abs(cos_h) + hw * np.abs(sin_h)
+        ey = hl * np.abs(sin_h) + hw * np.abs(cos_h)
+        # the outside: a convex box inside the map is nearest the map's edge at a corner, i.e. at its extent
         x0, y0 = ox, oy
         x1, y1 = ox + self.grid.width_m, oy + self.grid.height_m
-        edge = np.minimum(np.minimum(corners[..., 0] - x0, x1 - corners[..., 0]),
-                          np.minimum(corners[..., 1] - y0, y1 - corners[..., 1])).min(axis=-1)
-        out = np.minimum(out, np.maximum(edge, 0.0))
-        index = self._buckets(float(reach) + math.hypot(half_length, half_width))
-        size, first, members, shape = index
-        near = out > 0.0
-        if not near.any() or not len(self.rectangles):
+        edge = np.minimum(np.minimum(px - ex - x0, x1 - px - ex), np.minimum(py - ey - y0, y1 - py - ey))
+        out = np.minimum(limit, np.maximum(edge, 0.0))
+        ids = np.flatnonzero(out > 0.0)
+        if not ids.size or not len(self.rectangles):
             return out
-        ids = np.flatnonzero(near)
-        box_lo, box_hi = corners.min(axis=1), corners.max(axis=1)  # (N, 2)
-        lo = np.floor((box_lo[ids] - reach - np.array([x0, y0])) / size).astype(np.int64)
-        hi = np.floor((box_hi[ids] + reach - np.array([x0, y0])) / size).astype(np.int64)
-        lo = np.clip(lo, 0, np.array(shape) - 1)
-        hi = np.clip(hi, 0, np.array(shape) - 1)
-        box_of, rect_of = [], []
-        # buckets are at least as large as a box's circumradius and the reach: three at most per axis
-        for dx in (0, 1, 2):
-            for dy in (0, 1, 2):
-                bx, by = lo[:, 0] + dx, lo[:, 1] + dy
-                ok = (bx <= hi[:, 0]) & (by <= hi[:, 1])
-                b = bx[ok] * shape[1] + by[ok]
-                counts = first[b + 1] - first[b]
-                # each bucket's members first[b] .. first[b + 1] - 1, one row per (box, member)
-                within = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-                rect_of.append(members[np.repeat(first[b], counts) + within])
-                box_of.append(np.repeat(ids[ok], counts))
-        boxes = np.concatenate(box_of)
-        if not boxes.size:
+        size, first, members, shape = self._buckets(float(limit.max()) + float(np.hypot(hl, hw).max()))
+        span_x, span_y = ex[ids] + limit[ids], ey[ids] + limit[ids]
+        bx0 = np.clip(np.floor((px[ids] - span_x - x0) / size).astype(np.int64), 0, shape[0] - 1)
+        by0 = np.clip(np.floor((py[ids] - span_y - y0) / size).astype(np.int64), 0, shape[1] - 1)
+        bx1 = np.clip(np.floor((px[ids] + span_x - x0) / size).astype(np.int64), 0, shape[0] - 1)
+        by1 = np.clip(np.floor((py[ids] + span_y - y0) / size).astype(np.int64), 0, shape[1] - 1)
+        # buckets are at least as large as a box's circumradius and the reach: three at most per axis, all
+        # nine offsets at once
+        three = np.arange(3)
+        bx = bx0[:, None, None] + three[None, :, None]
+        by = by0[:, None, None] + three[None, None, :]
+        ok = (bx <= bx1[:, None, None]) & (by <= by1[:, None, None])  # (M, 3, 3)
+        b = (bx * shape[1] + by)[ok]
+        counts = first[b + 1] - first[b]
+        total = int(counts.sum())
+        if not total:
             return out
-        rects = self.rectangles[np.concatenate(rect_of)]
-        # the gap between the box's bounding box and a rectangle bounds the distance from below
-        blo, bhi = box_lo[boxes], box_hi[boxes]
-        gap = np.hypot(np.maximum(0.0, np.maximum(rects[:, 0] - bhi[:, 0], blo[:, 0] - rects[:, 2])),
-                       np.maximum(0.0, np.maximum(rects[:, 1] - bhi[:, 1], blo[:, 1] - rects[:, 3])))
-        close = gap < out[boxes]
-        boxes, rects = boxes[close], rects[close]
-        d = _box_rectangle_distance(local[boxes], (yaws - oyaw)[boxes], corners[boxes], half_length, half_width,
-                                    rects)
+        # each bucket's members first[b] .. first[b + 1] - 1, one row per (box, member)
+        ends = np.cumsum(counts)
+        within = np.arange(total) - np.repeat(ends - counts, counts)
+        rect = members[np.repeat(first[b], counts) + within]
+        boxes = np.repeat(np.broadcast_to(ids[:, None, None], ok.shape)[ok], counts)
+        # the gap between the box's extent and a rectangle bounds the distance from below: most pairs stop here
+        r = self.rectangles
+        qx, qy, sx, sy = px[boxes], py[boxes], ex[boxes], ey[boxes]
+        gx = np.maximum(np.maximum(r[rect, 0] - (qx + sx), (qx - sx) - r[rect, 2]), 0.0)
+        gy = np.maximum(np.maximum(r[rect, 1] - (qy + sy), (qy - sy) - r[rect, 3]), 0.0)
+        close = np.flatnonzero(gx * gx + gy * gy < np.square(out[boxes]))
+        if not close.size:
+            return out
+        boxes, rect = boxes[close], rect[close]
+        d = _box_rectangle_distance(px[boxes], py[boxes], cos_h[boxes], sin_h[boxes], hl[boxes], hw[boxes],
+                                    r[rect])
         np.minimum.at(out, boxes, d)
         return out
 
@@ -584,38 +601,40 @@ def _one_box_rectangle_distance(px: float, py: float, c: float, s: float, half_l
     return best
 
 
-def _box_rectangle_distance(centres: np.ndarray, yaws: np.ndarray, corners: np.ndarray, half_length: float,
-                            half_width: float, rects: np.ndarray) -> np.ndarray:
+def _box_rectangle_distance(px: np.ndarray, py: np.ndarray, c: np.ndarray, s: np.ndarray, half_length: np.ndarray,
+                            half_width: np.ndarray, rects: np.ndarray) -> np.ndarray:
     """Exact distance [m] between oriented boxes and axis-aligned rectangles, pairwise; 0 where they overlap.
 
     Overlap by the separating-axis test on the four axes of the pair;
     otherwise the distance of two disjoint convex polygons, which a vertex of
     one of them attains: the least of every vertex's distance to the other.
-    ``corners`` (P, 4, 2) are the boxes' (:func:`planner.core.geometry.box_corners`);
-    ``rects`` (P, 4) ``[x_min, y_min, x_max, y_max]``.
+    The boxes (P,): centres ``px, py``, the cosine ``c`` and sine ``s`` of
+    their headings, half sizes (m); ``rects`` (P, 4) ``[x_min, y_min, x_max, y_max]``.
     """
-    c, s = np.cos(yaws), np.sin(yaws)
     ac, as_ = np.abs(c), np.abs(s)
-    mid = 0.5 * (rects[:, :2] + rects[:, 2:])
-    half = 0.5 * (rects[:, 2:] - rects[:, :2])
-    rel = centres - mid
-    along = rel[:, 0] * c + rel[:, 1] * s
-    across = -rel[:, 0] * s + rel[:, 1] * c
-    apart = ((np.abs(rel[:, 0]) > half[:, 0] + half_length * ac + half_width * as_)
-             | (np.abs(rel[:, 1]) > half[:, 1] + half_length * as_ + half_width * ac)
-             | (np.abs(along) > half_length + half[:, 0] * ac + half[:, 1] * as_)
-             | (np.abs(across) > half_width + half[:, 0] * as_ + half[:, 1] * ac))
-    # the box's corners against the rectangle
-    gx = np.maximum(np.abs(corners[..., 0] - mid[:, None, 0]) - half[:, None, 0], 0.0)
-    gy = np.maximum(np.abs(corners[..., 1] - mid[:, None, 1]) - half[:, None, 1], 0.0)
-    to_rect = np.hypot(gx, gy).min(axis=1)
+    hx, hy = 0.5 * (rects[:, 2] - rects[:, 0]), 0.5 * (rects[:, 3] - rects[:, 1])
+    rx, ry = px - 0.5 * (rects[:, 0] + rects[:, 2]), py - 0.5 * (rects[:, 1] + rects[:, 3])
+    along = rx * c + ry * s
+    across = -rx * s + ry * c
+    apart = ((np.abs(rx) > hx + half_length * ac + half_width * as_)
+             | (np.abs(ry) > hy + half_length * as_ + half_width * ac)
+             | (np.abs(along) > half_length + hx * ac + hy * as_)
+             | (np.abs(across) > half_width + hx * as_ + hy * ac))
+    sign_a = np.array([1.0, -1.0, -1.0, 1.0])
+    sign_b = np.array([1.0, 1.0, -1.0, -1.0])
+    # the box's corners against the rectangle (relative to its middle)
+    la, lb = (half_length * c)[:, None], (half_width * s)[:, None]
+    ma, mb = (half_length * s)[:, None], (half_width * c)[:, None]
+    qx = rx[:, None] + sign_a * la - sign_b * lb
+    qy = ry[:, None] + sign_a * ma + sign_b * mb
+    to_rect = np.hypot(np.maximum(np.abs(qx) - hx[:, None], 0.0), np.maximum(np.abs(qy) - hy[:, None], 0.0)).min(axis=1)
     # the rectangle's corners against the box, in the box's frame
-    rx = np.stack([rects[:, 0], rects[:, 2], rects[:, 2], rects[:, 0]], axis=1) - centres[:, None, 0]
-    ry = np.stack([rects[:, 1], rects[:, 1], rects[:, 3], rects[:, 3]], axis=1) - centres[:, None, 1]
-    u = np.maximum(np.abs(rx * c[:, None] + ry * s[:, None]) - half_length, 0.0)
-    v = np.maximum(np.abs(-rx * s[:, None] + ry * c[:, None]) - half_width, 0.0)
-    to_box = np.hypot(u, v).min(axis=1)
+    u = -along[:, None] + sign_a * (hx * c)[:, None] + sign_b * (hy * s)[:, None]
+    v = -across[:, None] - sign_a * (hx * s)[:, None] + sign_b * (hy * c)[:, None]
+    to_box = np.hypot(np.maximum(np.abs(u) - half_length[:, None], 0.0),
+                      np.maximum(np.abs(v) - half_width[:, None], 0.0)).min(axis=1)
     return np.where(apart, np.minimum(to_rect, to_box), 0.0)
+
 
 def _placed_box(centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float):
     """One fcl query box, placed at every pose in turn: yields ``(i, box)``."""

@@ -20,7 +20,7 @@ import numpy as np
 
 from planner.chain.kinematics import simulate
 from planner.core.budget import checkpoint
-from planner.model.path import Pose, Segment, TractorPath, merge_pieces
+from planner.model.path import Pose, Segment, TractorPath
 
 from .align import align_shot
 from .continuous import clothoid_length, curvature_defects, path_of_pieces, ramped
@@ -42,6 +42,7 @@ from .rollout import (
     check_chain,
     clothoid_rollout,
     rollout,
+    step_pieces,
     unit_poses,
 )
 
@@ -648,12 +649,14 @@ class Pass:
             owner_all = np.concatenate([owner_all, np.repeat(np.arange(B), n_steer)])
             dir_all = np.concatenate([dir_all, np.full(B * n_steer, -1.0)])
             cost_all = np.concatenate([cost_all, np.tile(pr.steer_cost, B)])
-            hstep = length / curv.shape[1]
-            for row in curv:
-                segs_all.append(tuple(tuple(p) for p in merge_pieces((c, -1, hstep) for c in row.tolist())))
         good = np.flatnonzero(ok_all)
         if not good.size:
             return None
+        if n_steer:  # the steered primitives' pieces, for those that passed only
+            steered = good[good >= B * n_prim]
+            segs_all.extend([None] * (B * n_steer))
+            for i, pieces in zip(steered.tolist(), step_pieces(curv[steered - B * n_prim], length / curv.shape[1])):
+                segs_all[i] = pieces
         owner = np.array(batch)[owner_all[good]]
         dirs_good = dir_all[good]
         parent_dir = np.array([self.store.direction[b] for b in owner])

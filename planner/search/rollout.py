@@ -30,6 +30,7 @@ again, independently, by :func:`planner.check.verification.verify`.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -43,7 +44,8 @@ from planner.model.grid import OccupancyGrid
 from planner.model.path import arc_points
 from planner.model.vehicle import Vehicle
 
-__all__ = ["ChainModel", "RolloutResult", "chain_model", "check_chain", "clothoid_rollout", "rollout", "unit_poses"]
+__all__ = ["ChainModel", "RolloutResult", "chain_model", "check_chain", "clothoid_rollout", "rollout", "step_pieces",
+           "unit_poses"]
 
 _ROUNDING_SLACK = 1e-9
 _JOINT_MARGIN = 1e-3  # rad kept inside each effective joint limit, against rounding differences with verification
@@ -68,6 +70,8 @@ class ChainModel:
         Largest distance (m) from a unit's body centre to the far side of its
         covering circles: a body centre whose field value exceeds it by two
         cell diagonals and the margin clears every circle.
+    half_length, half_width : ndarray (units,)
+        Every unit's body half sizes (m), for the exact distances.
     """
 
     vehicle: Vehicle
@@ -81,6 +85,8 @@ class ChainModel:
     pairs: tuple[tuple[int, int], ...]
     resolution: float
     reach: np.ndarray
+    half_length: np.ndarray
+    half_width: np.ndarray
 
 
 def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
@@ -126,6 +132,8 @@ def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
         resolution=float(resolution),
         reach=np.array([np.max(np.abs(np.asarray(offsets[lo:hi]) - b.center_offset) + np.asarray(radii[lo:hi]))
                         for b, lo, hi in zip(vehicle.bodies, starts, starts[1:] + [len(units)])]),
+        half_length=np.array([b.half_length for b in vehicle.bodies]),
+        half_width=np.array([b.half_width for b in vehicle.bodies]),
     )
 
 
@@ -321,21 +329,17 @@ def _first_failures(model: ChainModel, grid: OccupancyGrid, world, poses: np.nda
         if world is None:
             fail_alive = np.minimum(fail_alive, first(np.asarray(und.any(axis=-1))))
         else:
-            idx = np.nonzero(und)
+            # every unit's undecided boxes in one call (its fixed cost once), each with its own size and reach
+            i, k, u = np.nonzero(und)
+            reach = np.maximum(margin, 0.0 if hard_below is None else hard_below) + 0.01
+            d = world.distance_within(centres[i, k, u], pa[i, k, u, 2], model.half_length[u], model.half_width[u],
+                                      reach[u])
+            exact_checks += len(i)
+            bad = d <= margin[u]
             exact_bad = np.zeros(und.shape[:2], bool)
-            for u in range(vehicle.n_units):
-                sel = idx[2] == u
-                if not sel.any():
-                    continue
-                i, k = idx[0][sel], idx[1][sel]
-                body = vehicle.bodies[u]
-                reach = max(float(margin[u]), 0.0 if hard_below is None else float(hard_below[u])) + 0.01
-                d = world.distance_within(centres[i, k, u], pa[i, k, u, 2], body.half_length, body.half_width, reach)
-                exact_checks += int(sel.sum())
-                bad = d <= margin[u]
-                exact_bad[i[bad], k[bad]] = True
-                if hard_below is not None:
-                    hard[i[d < hard_below[u] - 2.0 * _ROUNDING_SLACK]] = True
+            exact_bad[i[bad], k[bad]] = True
+            if hard_below is not None:
+                hard[i[d < hard_below[u] - 2.0 * _ROUNDING_SLACK]] = True
             fail_alive = np.minimum(fail_alive, first(exact_bad))
     # back to full node indices: a failure at sub-node j is at node sub[j]
     fail_sub = np.where(fail_alive < Ks, sub[np.minimum(fail_alive, Ks - 1)], K)
@@ -548,6 +552,40 @@ def _judged(model, grid, world, vehicle, tractor, joints, *, obstacle_margin, jo
     ok = first_fail == K
     fail_node = np.where(ok, K + 1, first_fail + 1)
     return RolloutResult(ok=ok, end=end, end_poses=poses[:, -1], fail_node=fail_node, exact_checks=exact)
+
+
+def step_pieces(curvature: np.ndarray, step: float, direction: int = -1) -> list[tuple]:
+    """The pieces ``(curvature, direction, length)`` of motions driven in steps of ``step`` m, one per row (G, K).
+
+    Each row's steps at one curvature, consecutive steps of equal curvature
+    joined (their lengths summed in order, as
+    :func:`planner.model.path.merge_pieces` sums them, so the pieces are
+    the same to the bit): the tractor pieces of a steered reverse
+    primitive, whose law moves the curvature at almost every step, built in
+    one pass over the rows instead of piece by piece.
+    """
+    rows = np.asarray(curvature, float)
+    if not rows.size:
+        return [() for _ in range(len(rows))]
+    same = rows[:, 1:] == rows[:, :-1]
+    sums = [float(step)]
+    for _ in range(rows.shape[1] - 1):  # the lengths of runs of 1..K steps, summed as merge_pieces does
+        sums.append(sums[-1] + step)
+    out: list[tuple] = []
+    for row, joined in zip(rows.tolist(), same.any(axis=1).tolist()):
+        if not joined:
+            out.append(tuple(zip(row, itertools.repeat(direction), itertools.repeat(sums[0]))))
+            continue
+        pieces: list[tuple] = []
+        run = 0
+        for j, k in enumerate(row):
+            if j + 1 < len(row) and row[j + 1] == k:
+                run += 1
+                continue
+            pieces.append((k, direction, sums[run]))
+            run = 0
+        out.append(tuple(pieces))
+    return out
 
 
 def _check_spacing(q) -> tuple[int, np.ndarray]:
