@@ -72,6 +72,9 @@ class ChainModel:
         cell diagonals and the margin clears every circle.
     half_length, half_width : ndarray (units,)
         Every unit's body half sizes (m), for the exact distances.
+    circle_reach : ndarray (C,)
+        Each circle's distance from its unit's body centre plus its radius (m):
+        ``reach`` circle by circle.
     """
 
     vehicle: Vehicle
@@ -87,6 +90,7 @@ class ChainModel:
     reach: np.ndarray
     half_length: np.ndarray
     half_width: np.ndarray
+    circle_reach: np.ndarray
 
 
 def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
@@ -134,6 +138,8 @@ def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
                         for b, lo, hi in zip(vehicle.bodies, starts, starts[1:] + [len(units)])]),
         half_length=np.array([b.half_length for b in vehicle.bodies]),
         half_width=np.array([b.half_width for b in vehicle.bodies]),
+        circle_reach=np.abs(np.array(offsets, float) - np.array([vehicle.bodies[u].center_offset for u in units]))
+        + np.array(radii, float),
     )
 
 
@@ -378,17 +384,24 @@ def _circle_bounds(model: ChainModel, grid: OccupancyGrid, pa: np.ndarray, centr
             if not ia.size:
                 continue
             lo, hi = int(bounds[u]), int(bounds[u + 1])
+            # circle by circle, the same rule: the centre's value clears a circle within its own reach of it, and
+            # only the others are looked up (the ends of a long body, mostly); an open unit has one at least
+            need = np.nonzero(centre_field[ia, ik, u][:, None]
+                              <= model.circle_reach[lo:hi] + (2.0 * diag + margin[u] + 2.0 * _ROUNDING_SLACK))
+            row, circle = need
             sel = pa[ia, ik, u]  # (M, 3)
-            off = model.circle_offset[lo:hi]
-            points = np.empty((len(ia), hi - lo, 2))
-            points[..., 0] = sel[:, 0:1] + off * np.cos(sel[:, 2:3])
-            points[..., 1] = sel[:, 1:2] + off * np.sin(sel[:, 2:3])
-            field = grid.distance_at(points)  # (M, circles of u)
-            margin_c = field - (model.circle_radius[lo:hi] + diag + margin[u] + _ROUNDING_SLACK)
-            bound[ia, ik, u] = margin_c.min(axis=-1)
+            off = model.circle_offset[lo:hi][circle]
+            points = np.empty((len(row), 2))
+            points[:, 0] = sel[row, 0] + off * np.cos(sel[row, 2])
+            points[:, 1] = sel[row, 1] + off * np.sin(sel[row, 2])
+            field = grid.distance_at(points)  # (L,), rows in order
+            margin_c = field - (model.circle_radius[lo:hi][circle] + diag + margin[u] + _ROUNDING_SLACK)
+            starts = np.flatnonzero(np.diff(row, prepend=-1))
+            bound[ia, ik, u] = np.minimum.reduceat(margin_c, starts)
             # an obstacle certainly within the disc inscribed in the body around a circle centre:
             # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
-            certain[ia, ik, u] = (field - 0.5 * res + 0.5 * diag < model.circle_inscribed[lo:hi]).any(axis=-1)
+            certain[ia, ik, u] = np.logical_or.reduceat(field - 0.5 * res + 0.5 * diag
+                                                        < model.circle_inscribed[lo:hi][circle], starts)
     return bound, certain
 
 
