@@ -45,7 +45,7 @@ __all__ = [
 # axis, and once z outgrows the obstacles' footprint queries get 5-10x slower.
 PENETRATION_CAP = 1.0
 
-# below this many boxes :meth:`ObstacleWorld.distance_within` asks fcl (measured crossover ~10)
+# below this many boxes :meth:`ObstacleWorld.distance` asks fcl alone
 _FEW_BOXES = 12
 # ObstacleWorld.distance takes the numpy box distances of a batch where they are below this (m): a verification
 # asks about boxes near obstacles; farther ones cost numpy more rectangles a box than one fcl query does
@@ -380,10 +380,10 @@ class ObstacleWorld:
         asks about at once: fcl's manager calls back into Python for every
         candidate pair (measured on the Nav2 warehouse, boxes 0-0.3 m from the
         racks: 31 us a box with fcl, 5 us here, the same distances to 1e-14 m).
-        Fewer than a dozen boxes go to fcl: numpy's fixed cost per call
-        (~0.4 ms) is that of ~10 boxes in fcl. Verification keeps fcl, as the
-        independent check. Where the distance is ``reach`` or more the value is
-        only known to be at least ``reach``.
+        Even one box costs numpy less than fcl's query here (the nine buckets'
+        candidates are gathered at once, and the box's extent stands for its
+        corners). Verification keeps fcl, as the independent check. Where the
+        distance is ``reach`` or more the value is only known to be at least ``reach``.
 
         Parameters
         ----------
@@ -406,14 +406,6 @@ class ObstacleWorld:
         hl = np.broadcast_to(np.asarray(half_length, float), (n,))
         hw = np.broadcast_to(np.asarray(half_width, float), (n,))
         limit = np.broadcast_to(np.asarray(reach, float), (n,))
-        if n < _FEW_BOXES:
-            out = np.empty(n)
-            sizes = np.stack([hl, hw], -1)
-            for size in np.unique(sizes, axis=0) if n else ():
-                rows = np.flatnonzero((sizes == size).all(axis=1))
-                out[rows] = self.distance(centers[rows], yaws[rows], float(size[0]), float(size[1]),
-                                          signed=False).distance
-            return out
         ox, oy, oyaw = self.grid.origin
         # into the map's own axes, where the rectangles are axis-aligned
         if oyaw == 0.0:

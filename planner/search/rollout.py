@@ -30,6 +30,7 @@ again, independently, by :func:`planner.check.verification.verify`.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable
@@ -75,6 +76,8 @@ class ChainModel:
     circle_reach : ndarray (C,)
         Each circle's distance from its unit's body centre plus its radius (m):
         ``reach`` circle by circle.
+    centre_offset : ndarray (units,)
+        How far each unit's body centre is ahead of its axle (m).
     """
 
     vehicle: Vehicle
@@ -91,6 +94,7 @@ class ChainModel:
     half_length: np.ndarray
     half_width: np.ndarray
     circle_reach: np.ndarray
+    centre_offset: np.ndarray
 
 
 def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
@@ -140,6 +144,7 @@ def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
         half_width=np.array([b.half_width for b in vehicle.bodies]),
         circle_reach=np.abs(np.array(offsets, float) - np.array([vehicle.bodies[u].center_offset for u in units]))
         + np.array(radii, float),
+        centre_offset=np.array([b.center_offset for b in vehicle.bodies], float),
     )
 
 
@@ -301,7 +306,7 @@ def _first_failures(model: ChainModel, grid: OccupancyGrid, world, poses: np.nda
             for contact in joint_contacts(vehicle):
                 bad |= contact.clearance(joints[..., contact.joint - 1]) < unit_clearance
         fail = np.minimum(fail, first(bad))
-    sub = np.unique(np.concatenate([np.arange(0, K, max(1, int(every))), [K - 1]]))
+    sub = _checked_nodes(K, max(1, int(every)))
     fail_full = fail
     fail = np.searchsorted(sub, fail_full)  # in terms of the sub-sampled nodes
     Ks = len(sub)
@@ -309,8 +314,8 @@ def _first_failures(model: ChainModel, grid: OccupancyGrid, world, poses: np.nda
     alive = np.flatnonzero(fail_full == K) if hard_below is not None else np.flatnonzero(fail > 0)
     if not alive.size:
         return fail_full, 0, soft
-    pa = poses[alive][:, sub]
-    centres = _body_centres(vehicle, pa)  # (A, Ks, units, 2)
+    pa = poses[np.ix_(alive, sub)]
+    centres = _body_centres(model, pa)  # (A, Ks, units, 2)
     bound, certain = _circle_bounds(model, grid, pa, centres, margin)
     bad_obstacle = np.asarray(certain.any(axis=-1))
     undecided = (bound <= 0.0) & ~certain
@@ -405,10 +410,22 @@ def _circle_bounds(model: ChainModel, grid: OccupancyGrid, pa: np.ndarray, centr
     return bound, certain
 
 
-def _body_centres(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
-    offsets = np.array([b.center_offset for b in vehicle.bodies])
+def _body_centres(model: ChainModel, poses: np.ndarray) -> np.ndarray:
+    """Every unit's body centre (..., units, 2) at its axle poses (..., units, 3) (m)."""
     yaw = poses[..., 2]
-    return poses[..., :2] + np.stack([offsets * np.cos(yaw), offsets * np.sin(yaw)], -1)
+    out = np.empty(poses.shape[:-1] + (2,))
+    np.multiply(model.centre_offset, np.cos(yaw), out=out[..., 0])
+    np.multiply(model.centre_offset, np.sin(yaw), out=out[..., 1])
+    out += poses[..., :2]
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _checked_nodes(K: int, every: int) -> np.ndarray:
+    """The nodes (0..K-1) whose obstacles :func:`check_chain` checks: every ``every``-th and the last (read-only)."""
+    sub = np.unique(np.concatenate([np.arange(0, K, every), [K - 1]]))
+    sub.setflags(write=False)
+    return sub
 
 
 def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvature: np.ndarray,
