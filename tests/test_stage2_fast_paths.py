@@ -5,7 +5,11 @@
 - :meth:`TractorPath.segment_starts` drives arcs all at once, to the bit of driving them one by one;
 - :func:`merge_pieces` and :func:`wrap_angle` as before;
 - :class:`planner.search.heuristics.ShotScreen` refuses a shot's curve before its segments are recovered only
-  when the tractor's body is within the required clearance at one of the nodes the shot's check reads.
+  when the tractor's body is within the required clearance at one of the nodes the shot's check reads;
+- the rollout's checks: the exact box distances of every unit in one call (a size and a reach per box) are
+  those of one size at a time and fcl's below the reach; the steered primitives' pieces built from runs are
+  merge_pieces' to the bit; covering circles skipped where the body centre clears them leave every decision
+  as a lookup of every circle.
 
 Seeded generators, counts only: no clock.
 """
@@ -21,8 +25,9 @@ from planner.errors import PathError
 from planner.model.grid import OccupancyGrid
 from planner.model.omplcurves import CurveMetric
 from planner.model.path import Pose, Segment, TractorPath, _segment_end, merge_pieces, wrap_angle
-from planner.model.vehicle import Body, Tractor, Trailer, Vehicle
+from planner.model.vehicle import Body, Tractor, Trailer, Vehicle, load_vehicle
 from planner.search.heuristics import ShotScreen
+from planner.search.rollout import _circle_bounds, chain_model, step_pieces, unit_poses
 
 
 def _one_by_one(path: TractorPath) -> np.ndarray:
@@ -159,3 +164,100 @@ def test_the_screen_lets_a_clear_curve_through_and_stops_one_through_a_block():
     metric = CurveMetric(1.5, False, _screen(grid, 1.5))
     assert metric.segments(Pose(2.0, 8.85, 0.0), Pose(14.0, 8.85, 0.0))  # between a block and the wall
     assert metric.segments(Pose(2.0, 4.0, 0.0), Pose(7.0, 4.0, 0.0)) == ()  # through the first block
+
+
+# ------------------------------------------------------------------ the rollout's checks (this round)
+
+
+def _boxes_near_the_blocks(rng, n):
+    """``n`` box poses around the hall's blocks and walls, some overlapping them, some outside the map."""
+    centres = np.column_stack([rng.uniform(-0.5, 16.5, n), rng.uniform(-0.5, 10.5, n)])
+    return centres, rng.uniform(-math.pi, math.pi, n)
+
+
+def test_box_distances_with_a_size_and_reach_per_box_are_those_of_one_size_at_a_time_and_fcl_below_the_reach():
+    """distance_within with per-box sizes (every unit of a chain in one call) gives each box what a call for its
+    size alone gives, and fcl's distance wherever that is below the box's reach, for one box as for many."""
+    world = ObstacleWorld.of(_hall())
+    rng = np.random.default_rng(23)
+    sizes = np.array([[0.8, 0.3], [0.3, 0.6], [2.5, 1.25]])
+    reaches = np.array([0.15, 0.4, 1.0])
+    checked = 0
+    for n in (1, 2, 5, 40, 300):
+        centres, yaws = _boxes_near_the_blocks(rng, n)
+        unit = rng.integers(0, len(sizes), n)
+        got = world.distance_within(centres, yaws, sizes[unit, 0], sizes[unit, 1], reaches[unit])
+        for u, (hl, hw) in enumerate(sizes):
+            rows = np.flatnonzero(unit == u)
+            if not rows.size:
+                continue
+            alone = world.distance_within(centres[rows], yaws[rows], hl, hw, reaches[u])
+            assert np.array_equal(np.minimum(got[rows], reaches[u]), np.minimum(alone, reaches[u]))
+            exact = world.distance(centres[rows], yaws[rows], hl, hw, signed=False).distance
+            below = exact < reaches[u] - 1e-9
+            assert np.allclose(got[rows][below], exact[below], rtol=0.0, atol=1e-9)
+            assert np.all(got[rows][~below] >= reaches[u] - 1e-9)
+            checked += int(below.sum())
+    assert checked > 100  # the comparison saw boxes near obstacles, overlapping ones (0) among them
+
+
+def test_step_pieces_are_merge_pieces_to_the_bit():
+    """The steered primitives' pieces, built row by row from runs, are merge_pieces' of the steps one by one."""
+    rng = np.random.default_rng(5)
+    for trial in range(400):
+        K = int(rng.integers(1, 90))
+        if trial % 3 == 0:
+            row = rng.normal(size=K)  # the law moves the curvature at every step
+        else:
+            row = rng.choice([0.25, -0.25, 0.1, math.nan, 0.1 + 1e-12], K)  # clipped runs, and a NaN
+        h = float(rng.uniform(0.005, 0.2))
+        expected = tuple(tuple(p) for p in merge_pieces((k, -1, h) for k in row.tolist()))
+        assert repr(step_pieces(row[None], h)[0]) == repr(expected)
+    assert step_pieces(np.zeros((0, 5)), 0.1) == []
+
+
+def _yard() -> OccupancyGrid:
+    """A 60 m x 40 m walled yard with blocks, for a long chain."""
+    v = np.zeros((400, 600), np.int8)
+    v[:3, :] = v[-3:, :] = 100
+    v[:, :3] = v[:, -3:] = 100
+    v[100:260, 150:170] = 100
+    v[250:330, 380:460] = 100
+    return OccupancyGrid(v, RES)
+
+
+@pytest.mark.parametrize("where", ["hall", "yard"])
+def test_the_circle_bounds_decide_as_a_lookup_of_every_circle_would(where):
+    """Skipping the circles the body centre's value clears leaves every unit's decision as looking them all up
+    gives: the bound's sign (clear or not) and certain contact, node by node, on poses near obstacles."""
+    grid, vehicle = (_hall(), _vehicle()) if where == "hall" else (_yard(), load_vehicle("semitrailer"))
+    model = chain_model(vehicle, grid.resolution)
+    rng = np.random.default_rng(7)
+    n = 4000
+    w, h = grid.width_m, grid.height_m
+    tractor = np.column_stack([rng.uniform(0.5, w - 0.5, n), rng.uniform(0.5, h - 0.5, n), rng.uniform(-3.2, 3.2, n)])
+    poses = unit_poses(vehicle, tractor, rng.uniform(-1.2, 1.2, (n, vehicle.n_trailers))).reshape(
+        40, 100, vehicle.n_units, 3)
+    margin = np.linspace(0.12, 0.2, vehicle.n_units)
+    centres = poses[..., :2] + model.centre_offset[:, None] * np.stack([np.cos(poses[..., 2]),
+                                                                         np.sin(poses[..., 2])], -1)
+    bound, certain = _circle_bounds(model, grid, poses, centres, margin)
+    diag = grid.resolution * math.sqrt(2.0)
+    centre_field = grid.distance_at(centres)
+    skipped = 0
+    for u in range(vehicle.n_units):
+        lo, hi = model.unit_slices[u], model.unit_slices[u + 1] if u + 1 < vehicle.n_units else len(model.circle_unit)
+        off = model.circle_offset[lo:hi]
+        p = poses[..., u, :]
+        points = np.stack([p[..., 0, None] + off * np.cos(p[..., 2, None]),
+                           p[..., 1, None] + off * np.sin(p[..., 2, None])], -1)
+        field = grid.distance_at(points.reshape(-1, 2)).reshape(points.shape[:-1])
+        full = (field - (model.circle_radius[lo:hi] + diag + margin[u] + 1e-9)).min(axis=-1)
+        touching = (field - 0.5 * grid.resolution + 0.5 * diag < model.circle_inscribed[lo:hi]).any(axis=-1)
+        assert np.array_equal(bound[..., u] > 0.0, full > 0.0)
+        assert np.array_equal(certain[..., u], touching)
+        assert 0 < int((full <= 0.0).sum()) < full.size  # some nodes near the blocks, some clear
+        # circles of units the centre leaves open that it clears alone: those the bounds did not look up
+        cleared = centre_field[..., u, None] > model.circle_reach[lo:hi] + 2.0 * diag + margin[u] + 2e-9
+        skipped += int((cleared & ~cleared.all(axis=-1, keepdims=True)).sum())
+    assert skipped > 0
