@@ -403,9 +403,7 @@ class ObstacleWorld:
         """
         centers, yaws = _poses(centers, yaws)
         n = centers.shape[0]
-        hl = np.broadcast_to(np.asarray(half_length, float), (n,))
-        hw = np.broadcast_to(np.asarray(half_width, float), (n,))
-        limit = np.broadcast_to(np.asarray(reach, float), (n,))
+        hl, hw, limit = (_per_box(v, n) for v in (half_length, half_width, reach))
         ox, oy, oyaw = self.grid.origin
         # into the map's own axes, where the rectangles are axis-aligned
         if oyaw == 0.0:
@@ -428,10 +426,11 @@ class ObstacleWorld:
             return out
         size, first, members, shape = self._buckets(float(limit.max()) + float(np.hypot(hl, hw).max()))
         span_x, span_y = ex[ids] + limit[ids], ey[ids] + limit[ids]
-        bx0 = np.clip(np.floor((px[ids] - span_x - x0) / size).astype(np.int64), 0, shape[0] - 1)
-        by0 = np.clip(np.floor((py[ids] - span_y - y0) / size).astype(np.int64), 0, shape[1] - 1)
-        bx1 = np.clip(np.floor((px[ids] + span_x - x0) / size).astype(np.int64), 0, shape[0] - 1)
-        by1 = np.clip(np.floor((py[ids] + span_y - y0) / size).astype(np.int64), 0, shape[1] - 1)
+        # bucket ranges clamped onto the index (np.clip's wrapper costs more than the two ufuncs)
+        bx0 = np.minimum(np.maximum(np.floor((px[ids] - span_x - x0) / size), 0), shape[0] - 1).astype(np.int64)
+        by0 = np.minimum(np.maximum(np.floor((py[ids] - span_y - y0) / size), 0), shape[1] - 1).astype(np.int64)
+        bx1 = np.minimum(np.maximum(np.floor((px[ids] + span_x - x0) / size), 0), shape[0] - 1).astype(np.int64)
+        by1 = np.minimum(np.maximum(np.floor((py[ids] + span_y - y0) / size), 0), shape[1] - 1).astype(np.int64)
         # buckets are at least as large as a box's circumradius and the reach: three at most per axis, all
         # nine offsets at once
         three = np.arange(3)
@@ -567,6 +566,16 @@ class ObstacleWorld:
         out |= ~self.grid.contains(centers)
         return out
 
+
+
+def _per_box(value, n: int) -> np.ndarray:
+    """A float or an (n,) array of floats as an (n,) array."""
+    out = np.asarray(value, float)
+    if out.ndim == 0:
+        return np.full(n, float(out))
+    if out.shape != (n,):
+        raise ValueError(f"a size or reach per box must have shape ({n},), got {out.shape}")
+    return out
 
 
 def _one_box_rectangle_distance(px: float, py: float, c: float, s: float, half_length: float, half_width: float,

@@ -391,9 +391,11 @@ def _circle_bounds(model: ChainModel, grid: OccupancyGrid, pa: np.ndarray, centr
             lo, hi = int(bounds[u]), int(bounds[u + 1])
             # circle by circle, the same rule: the centre's value clears a circle within its own reach of it, and
             # only the others are looked up (the ends of a long body, mostly); an open unit has one at least
-            need = np.nonzero(centre_field[ia, ik, u][:, None]
-                              <= model.circle_reach[lo:hi] + (2.0 * diag + margin[u] + 2.0 * _ROUNDING_SLACK))
-            row, circle = need
+            need = centre_field[ia, ik, u][:, None] <= model.circle_reach[lo:hi] + (2.0 * diag + margin[u]
+                                                                                  + 2.0 * _ROUNDING_SLACK)
+            row, circle = np.nonzero(need)
+            counts = need.sum(axis=1)
+            starts = np.cumsum(counts) - counts  # each open unit's first looked-up circle (it has one at least)
             sel = pa[ia, ik, u]  # (M, 3)
             off = model.circle_offset[lo:hi][circle]
             points = np.empty((len(row), 2))
@@ -401,7 +403,6 @@ def _circle_bounds(model: ChainModel, grid: OccupancyGrid, pa: np.ndarray, centr
             points[:, 1] = sel[row, 1] + off * np.sin(sel[row, 2])
             field = grid.distance_at(points)  # (L,), rows in order
             margin_c = field - (model.circle_radius[lo:hi][circle] + diag + margin[u] + _ROUNDING_SLACK)
-            starts = np.flatnonzero(np.diff(row, prepend=-1))
             bound[ia, ik, u] = np.minimum.reduceat(margin_c, starts)
             # an obstacle certainly within the disc inscribed in the body around a circle centre:
             # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
