@@ -21,7 +21,7 @@ import numpy as np
 from planner.chain.kinematics import simulate
 from planner.model.path import Pose, Segment, TractorPath, merge_pieces
 
-from .align import align_shot
+from .align import align_shot, approach_heuristic
 from .continuous import clothoid_length, curvature_defects, path_of_pieces, ramped
 from .dock import (
     _wrap,
@@ -241,7 +241,7 @@ class Pass:
         self._continuous_setup()
         # obstacles are checked every ~cell; the margin covers a body point's motion in between
         self.every, self.margin = _check_spacing(q)
-        self.heuristic = goal_heuristic(q, o)
+        self.heuristic = approach_heuristic(q, o, goal_heuristic(q, o))  # an aligned goal: via its pre-goal
         self.yaw_bins = max(1, round(2 * math.pi / o.yaw_resolution))
         self._shot_setup()
         self.setups = self._clear_setups()
