@@ -894,7 +894,8 @@ class _Schedule:
         if stage1.verified is not None:
             # the time to the first verified path: the first solution is verified before it is improved
             first_verified = stage1.first_verified if stage1.first_verified is not None else self.budget.elapsed()
-            return out.finish(PlanStatus.SUCCESS, f"verified on attempt {stage1.verified.index + 1}",
+            relieved = f"; {stage1.relieved}" if stage1.relieved else ""  # an end inside the tractor's margin
+            return out.finish(PlanStatus.SUCCESS, f"verified on attempt {stage1.verified.index + 1}{relieved}",
                               stage1.verified.path, stage1.verified.report, stage1.attempts_made,
                               stage1.first_solution, first_verified, stage="tractor")
         return None

@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from planner.check.collision import ObstacleWorld
 from planner.check.posecheck import check_pose, end_relief
 from planner.check.relief import EndRelief, floor_clearance
 from planner.check.verification import VerifyOptions, ViolationKind, verify
@@ -21,7 +22,8 @@ from planner.io.scenarios import build
 from planner.model.path import Pose, Segment, TractorPath
 from planner.model.vehicle import load_vehicle
 from planner.pipeline import PlanRequest, PlanStatus, plan
-from planner.sampling.tractor import TractorQuery, TractorStatus, plan_tractor
+from planner.sampling.problem import end_lead, exact_tractor_check
+from planner.sampling.tractor import TractorQuery, TractorStatus, plan_tractor, tractor_validity_checker
 
 NEAR_PALLETS = Pose(12.475, 2.4, 0.0)  # trailer 4's rear at x = 2.525 m, 0.025 m from the pallets
 GAP = 0.025
@@ -77,13 +79,49 @@ def test_a_tractor_inside_its_planning_margin_but_clear_is_planned_out_of(wareho
     # the result says why stage 1 handed over
     assert "the tractor starts clear of obstacles but inside its 0.30 m planning margin" in result.reason
     assert result.report.passed and result.report.options.relief is None  # 0.20 m: outside the 0.10 m clearance
-    # without the chain search the start stays unplannable, and the reason says it is a margin, not a collision
+
+    # issue 24 item 6: without the chain search stage 1 plans out of it too (before: invalid_start), along a
+    # lead that keeps the clearance verification requires, and the reason says so
     alone = plan(warehouse, train, PlanRequest.from_flat(start=start, goal=Pose(30.0, 2.4, 0.0), tractor_clearance=0.3,
                                                          max_iterations=300, max_attempts=1, chain_search=False,
                                                          time_limit=120.0))
-    assert alone.status is PlanStatus.INVALID_START
-    assert "clear of obstacles but inside its 0.30 m planning margin" in alone.reason, alone.reason
-    assert "lower tractor_clearance" in alone.reason
+    assert alone.status is PlanStatus.SUCCESS and alone.statistics.stage == "tractor", alone.reason
+    assert "the tractor starts clear of obstacles but inside its 0.30 m planning margin: stage 1 plans out of it" \
+        in alone.reason, alone.reason
+    assert alone.report.passed and alone.report.obstacle_clearance[0].clearance >= 0.1
+    assert alone.path.start == start
+
+
+def test_stage_1_alone_plans_into_a_goal_inside_the_tractors_planning_margin(warehouse, train):
+    """The tractor's goal 0.20 m from the south wall, its planning margin 0.30 m: OMPL refuses such a goal, and
+    stage 1 alone used to end as invalid_goal; it plans into it along a gentle lead (a tight one swings the body's
+    front into the wall)."""
+    goal = Pose(32.0, 1.0, 0.0)
+    result = plan(warehouse, train, PlanRequest.from_flat(start=Pose(18.0, 2.4, 0.0), goal=goal, tractor_clearance=0.3,
+                                                          max_iterations=300, max_attempts=1, chain_search=False,
+                                                          time_limit=120.0))
+    assert result.status is PlanStatus.SUCCESS, result.reason
+    assert "the tractor ends clear of obstacles but inside its 0.30 m planning margin: stage 1 plans into it" \
+        in result.reason, result.reason
+    end = result.report.trajectory.poses[-1, 0]
+    assert math.hypot(end[0] - goal.x, end[1] - goal.y) <= 0.15
+    assert result.report.passed and result.report.obstacle_clearance[0].clearance >= 0.1
+
+
+def test_a_lead_keeps_what_verification_requires_and_none_leads_out_of_a_collision(warehouse, train):
+    world = ObstacleWorld.of(warehouse)
+    body = train.tractor.body
+    valid = tractor_validity_checker(warehouse, body, 0.35, exact_valid=exact_tractor_check(world, train, 0.35))
+    lead = end_lead(world, train, Pose(18.0, 1.0, 0.0), valid, keep=0.1, curvature=1 / 3.95, step=0.05)
+    assert lead is not None
+    segment, handover = lead
+    assert segment.direction == 1 and 0.0 < segment.length <= 6.0 * body.half_length
+    assert valid(handover.x, handover.y, handover.yaw)
+    driven = TractorPath(Pose(18.0, 1.0, 0.0), (segment,)).end_pose()
+    assert driven.x == pytest.approx(handover.x) and driven.y == pytest.approx(handover.y)
+    # asked to keep more than the wall leaves anywhere on the way out: no lead
+    assert end_lead(world, train, Pose(18.0, 1.0, 0.0), valid, keep=0.25, curvature=1 / 3.95, step=0.05) is None
+    assert end_lead(world, train, Pose(18.0, 0.6, 0.0), valid, keep=0.1, curvature=1 / 3.95, step=0.05) is None
 
 
 def test_verification_keeps_the_poses_own_clearance_near_it_and_the_full_one_beyond(warehouse, train):

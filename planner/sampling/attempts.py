@@ -28,7 +28,7 @@ from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath, wrap_angle
 from planner.model.vehicle import Vehicle
 from planner.sampling.continuous import Continuous
-from planner.sampling.problem import exact_tractor_check, pre_goal, run_in_length
+from planner.sampling.problem import end_lead, exact_tractor_check, pre_goal, run_in_length
 from planner.sampling.repair import RepairPolicy, RepairState, repair
 
 if TYPE_CHECKING:  # both load native libraries (fcl, OMPL): imported where stage 1 runs
@@ -176,6 +176,9 @@ class Stage1:
         self.first_verified: float | None = None
         self.stopped_by: str | None = None
         self.radius = settings.radius  # what the repairs make of the turning radius
+        # alone, stage 1 plans out of (into) an end inside the tractor's margin: the leads before and after OMPL's path
+        self.leads: tuple[tuple[Segment, ...], tuple[Segment, ...]] = ((), ())
+        self.relieved = ""  # what the leads did, for the plan's reason
         s = settings
         self.continuous = None if s.sharpness is None else Continuous(s.sharpness, 1.0 / s.radius,
                                                                       s.continuous_at_cusps)
@@ -204,8 +207,9 @@ class Stage1:
                 self.stopped_by = "clock"
                 return
             share, improve = times
+            start, target = (s.start, self.target) if s.stage2 else self._lead(clearance)
             query = TractorQuery(
-                start=s.start, goal=self.target, turning_radius=self.radius, allow_reverse=reverse,
+                start=start, goal=target, turning_radius=self.radius, allow_reverse=reverse,
                 planner=s.planner, time_limit=share, seed=s.seed + k, footprint=self.vehicle.tractor.body,
                 clearance=clearance, max_iterations=s.max_iterations, forbidden=tuple(forbidden),
                 improve_time=improve,
@@ -308,8 +312,43 @@ class Stage1:
             last = self.attempts_made[-1] if self.attempts_made else None
             self.stopped_by = "clock" if last is not None and last.path is None and not self.counted[-1] else "count"
 
+    def _lead(self, clearance: float) -> tuple[Pose, Pose]:
+        """Where OMPL plans from and to: the ends, or past the leads out of (into) an end inside the tractor's margin.
+
+        An end the planner's rule at ``clearance`` refuses, though the start
+        check found the tractor clear there, gets a lead
+        (:func:`planner.sampling.problem.end_lead`) that keeps the
+        tractor's own clearance near the end; the leads are driven before
+        (after) OMPL's path (:meth:`_verify`), and ``relieved`` says so.
+        """
+        from planner.sampling.tractor import tractor_validity_checker
+
+        s, body, step = self.settings, self.vehicle.tractor.body, self.grid.resolution
+        exact = exact_tractor_check(self.world, self.vehicle, clearance)
+        at_margin = tractor_validity_checker(self.grid, body, clearance, exact_valid=exact)
+        # OMPL's motions keep a sampling margin beyond the clearance (part of a step): the lead goes a cell further
+        beyond = tractor_validity_checker(self.grid, body, clearance + step,
+                                          exact_valid=exact_tractor_check(self.world, self.vehicle, clearance + step))
+        ends, notes = [s.start, self.target], []
+        leads: list[tuple[Segment, ...]] = [(), ()]
+        for i, (end, what) in enumerate(((s.start, "starts"), (self.target, "ends"))):
+            if (i == 1 and self.run_in > 0) or at_margin(end.x, end.y, wrap_angle(end.yaw)):
+                continue  # within the margin; a pre-goal is the aligning run-in's, not the tractor's goal
+            lead = end_lead(self.world, self.vehicle, end, beyond, keep=self.options.least_clearance(0),
+                            curvature=1.0 / self.radius, step=step, into=i == 1)
+            if lead is None:
+                continue  # no way out: plan_tractor says why the end is invalid
+            segment, ends[i] = lead
+            leads[i] = (segment,)
+            notes.append(f"the tractor {what} clear of obstacles but inside its {clearance:.2f} m planning margin: "
+                         f"stage 1 plans {'out of' if i == 0 else 'into'} it along a {segment.length:.2f} m lead "
+                         f"that keeps the clearance verification requires ({self.options.least_clearance(0):.2f} m)")
+        self.leads = (leads[0], leads[1])
+        self.relieved = "; ".join(notes)
+        return ends[0], ends[1]
+
     def _verify(self, tractor_path: TractorPath, k: int) -> tuple[TractorPath, VerificationReport]:
-        """The whole chain's verification of a tractor path (with the aligning run-in, if any).
+        """The whole chain's verification of a tractor path (with the leads and the aligning run-in, if any).
 
         With a steering rate the path verified (and returned) is the
         continuous-curvature conversion of the candidate; a candidate that
@@ -317,6 +356,9 @@ class Stage1:
         (its violations, if any, guide the repair; without any, the repair
         widens the turns, which gives the clothoids room).
         """
+        lead_out, lead_in = self.leads
+        if lead_out or lead_in:  # OMPL planned between the leads' ends
+            tractor_path = TractorPath(self.settings.start, lead_out + tractor_path.segments + lead_in)
         path = tractor_path.then(Segment(0.0, 1, self.run_in)) if self.run_in > 0 else tractor_path
         s = self.settings
         if self.run_in > 0 and s.check_align:  # steered where that arrives the straighter (issue 24 item 7)
