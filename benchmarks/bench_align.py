@@ -24,7 +24,8 @@ not the docking scenario's reversing ones), seeds 0 .. ``--seeds`` - 1 and
 ``--time-limit`` (default 10 s, the issue's target). Each call is timed in
 wall and in this process's CPU time (the machine may be shared: a wall-clock
 budget then buys less CPU, and ``--time-limit`` larger than 10 keeps the
-plans those of an idle machine, judged by the CPU column).
+plans those of an idle machine, judged by the CPU column; ``--cpu-clock``
+runs the budget itself on CPU time).
 
 Per query: verified k/n (``success`` within 10 s of wall, and of CPU), the
 wall and CPU time (median / max over the seeds), which stage delivered
@@ -70,13 +71,18 @@ def main(argv=None) -> None:
     ap.add_argument("--time-limit", type=float, default=TARGET_S,
                     help="each plan's budget (s); on a loaded machine a larger one keeps the plans those of an "
                          "idle machine (judge by the CPU column)")
+    ap.add_argument("--cpu-clock", action="store_true",
+                    help="run each plan's budget on this process's CPU time (plan's clock=time.process_time): on a "
+                         "loaded machine the budget then buys what it buys on an idle one (OMPL's own stop stays "
+                         "on the wall clock, so stage 1 gets less, never more)")
     ap.add_argument("--profile", default=None, help="write a cProfile (CPU time) of the plans here")
     args = ap.parse_args(argv)
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
     maps = [m for m in QUERIES if args.only in m]
     print(f"align: {sum(len(QUERIES[m]) for m in maps)} queries x {args.seeds} seeds, time limit "
-          f"{args.time_limit:g} s; python {platform.python_version()}, {os.cpu_count()} cpu(s), load average "
+          f"{args.time_limit:g} s ({'CPU' if args.cpu_clock else 'wall'} clock); python "
+          f"{platform.python_version()}, {os.cpu_count()} cpu(s), load average "
           f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the start")
     profiler = cProfile.Profile(time.process_time) if args.profile else None
     print(f"{'query':<14} {'wall<=10':>8} {'cpu<=10':>8} {'wall p50/max s':>15} {'cpu p50/max s':>15} "
@@ -96,7 +102,7 @@ def main(argv=None) -> None:
                 if profiler is not None:
                     profiler.enable()
                 w, c = time.perf_counter(), time.process_time()
-                result = plan(grid, vehicle, request)
+                result = plan(grid, vehicle, request, clock=time.process_time if args.cpu_clock else None)
                 w, c = time.perf_counter() - w, time.process_time() - c
                 if profiler is not None:
                     profiler.disable()

@@ -84,7 +84,7 @@ class AlignHost(Protocol):
 
 __all__ = ["ApproachHeuristic", "align_shot", "approach_heuristic", "approach_segments"]
 
-_LAW_STEP = 0.1  # m: the law's constant-curvature steps (the shot is simulated at the search's own step)
+_LAW_STEP = 0.25  # m: the law's constant-curvature steps (the shot is simulated at the search's own step)
 _ON_APPROACH_LATERAL = 1.0  # m: a node this close to the axis, ahead of the pre-goal, is steered from where it is
 _ON_APPROACH_HEADING = math.radians(30.0)
 _LINED_UP = math.radians(100.0)  # a node heading further from the goal's axis gets no shot
