@@ -87,7 +87,6 @@ __all__ = ["ApproachHeuristic", "align_shot", "approach_heuristic", "approach_se
 _LAW_STEP = 0.25  # m: the law's constant-curvature steps (the shot is simulated at the search's own step)
 _ON_APPROACH_LATERAL = 1.0  # m: a node this close to the axis, ahead of the pre-goal, is steered from where it is
 _ON_APPROACH_HEADING = math.radians(30.0)
-_LINED_UP = math.radians(100.0)  # a node heading further from the goal's axis gets no shot
 # the law is run from the node itself, off the axis, within this cone behind the goal: at least _LAW_ROOM pre-goal
 # distances ahead, its lateral offset at most _LAW_CONE of the distance ahead, heading within _LAW_HEADING
 _LAW_ROOM = 0.5
@@ -191,8 +190,8 @@ def align_shot(p: AlignHost, node: int) -> SearchResult | None:
     p.tally.analytic_shots += 1
     goal = p.shot_target
     ahead = (goal.x - st[0]) * math.cos(goal.yaw) + (goal.y - st[1]) * math.sin(goal.yaw)
-    if ahead <= 0.0 or abs(float(_wrap(st[2] - goal.yaw))) > _LINED_UP:
-        return None  # behind the goal, or heading away from it: a loop, which the search makes better
+    if ahead <= 0.0:
+        return None  # behind the goal: a loop back past it, which the search makes better
 
     def clear(traj) -> bool:
         ok, exact = _drives_clear(q, traj)
