@@ -12,11 +12,13 @@ clearance), ``goal_unit: last``, the query's start joints and the time limit.
 A run counts as docked when the plan succeeds *and* its path passes the
 whole-chain check again at 1 cm from the recorded start joints (finer where
 the 1 cm replay of a long reverse has not converged: :func:`recheck`), its
-goal unit ending within the request's goal tolerances on that replay. Per query the
-table gives docked runs of all, the median time of all runs (s, the plan's own
-``total_time``) and the median of stage 2's expansions, then the totals and
-the machine's load average. Wall-clock figures: run it on a quiet machine, and
-say the load with the figures.
+goal unit ending within the request's goal tolerances on that replay. Per
+query the table gives docked runs of all, the median time of all runs (s,
+the plan's own ``total_time``), the median CPU time of a plan (s,
+``time.process_time`` of its process: what a loaded machine inflates least)
+and the median of stage 2's expansions, then the totals, the CPU seconds of
+all runs and the machine's load average. Wall-clock figures: run it on a
+quiet machine, and say the load with the figures.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import math
 import os
 import statistics
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -85,7 +88,9 @@ def run_one(job: tuple) -> dict:
         grid = _GRIDS[scenario.map] = load_any(scenario.map)
     vehicle = load_vehicle(scenario.vehicle)
     request = request_for(scenario, query, seed, time_limit)
+    cpu = time.process_time()
     result = plan(grid, vehicle, request)
+    cpu = time.process_time() - cpu
     rechecked = False
     goal_miss = None
     recheck_step = None
@@ -97,7 +102,7 @@ def run_one(job: tuple) -> dict:
     stats = result.statistics
     return {"scenario": scenario.name, "query": index, "label": query.label, "seed": seed,
             "status": result.status.value, "docked": bool(result.ok and rechecked), "planned": bool(result.ok),
-            "time": stats.total_time, "expansions": stats.expansions, "stage": stats.stage,
+            "time": stats.total_time, "cpu": cpu, "expansions": stats.expansions, "stage": stats.stage,
             "reason": result.reason,
             "recheck_step": recheck_step, "goal_miss_m": None if goal_miss is None else goal_miss[0],
             "goal_miss_deg": None if goal_miss is None else math.degrees(goal_miss[1])}
@@ -145,16 +150,19 @@ def table(records: list[dict]) -> str:
     rows = {}
     for r in records:
         rows.setdefault((r["scenario"], r["query"], r["label"]), []).append(r)
-    lines = [f"{'query':<58} {'docked':>7} {'time median s':>14} {'expansions median':>18}  statuses"]
+    lines = [f"{'query':<58} {'docked':>7} {'time median s':>14} {'cpu median s':>13} {'expansions median':>18}"
+             "  statuses"]
     for (name, index, label), runs in rows.items():
         docked = sum(r["docked"] for r in runs)
         statuses = ", ".join(sorted({r["status"] for r in runs}))
         lines.append(f"{(name + ' q' + str(index) + ': ' + label)[:58]:<58} {docked:>3}/{len(runs):<3} "
-                     f"{_median([r['time'] for r in runs]):>14.2f} {_median([r['expansions'] for r in runs]):>18.0f}"
-                     f"  {statuses}")
+                     f"{_median([r['time'] for r in runs]):>14.2f} {_median([r['cpu'] for r in runs]):>13.2f} "
+                     f"{_median([r['expansions'] for r in runs]):>18.0f}  {statuses}")
     docked = sum(r["docked"] for r in records)
     lines.append(f"{'all':<58} {docked:>3}/{len(records):<3} {_median([r['time'] for r in records]):>14.2f} "
-                 f"{_median([r['expansions'] for r in records]):>18.0f}")
+                 f"{_median([r['cpu'] for r in records]):>13.2f} {_median([r['expansions'] for r in records]):>18.0f}")
+    cpu = [r["cpu"] for r in records]
+    lines.append(f"CPU seconds: {sum(cpu):.1f} in all, {max(cpu):.2f} the longest run")
     return "\n".join(lines)
 
 
