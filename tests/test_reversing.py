@@ -409,3 +409,41 @@ def test_a_reversing_shot_of_two_trailers_is_judged_on_the_fine_replay():
     judged = shot_replay(SimpleNamespace(vehicle=vehicle, step=0.05), state, segs)
     assert np.abs(judged.poses[-1] - fine.poses[-1]).max() <= 1e-3
     assert np.all(np.diff(judged.s) <= 0.05 + SUBSTEP + 1e-9) and len(judged.s) <= path.length / 0.05 + 3
+
+
+def test_a_reversed_chain_is_judged_at_its_goal_where_verifications_replays_end_it():
+    """replay_ends: verification's converged replay of the whole path, the one before it, and their limit.
+
+    A search's path is at its goal only when all three ends are (issue 22: a robot's last trailer ended at
+    2.97° of a 3° tolerance on the search's replay and 3.02° on verification's): the first is where verify()
+    leaves the chain, bit for bit, and every finer replay (a 1 cm re-check halves to 5 mm or 2.5 mm) lies
+    between the three.
+    """
+    from types import SimpleNamespace
+
+    from planner.check import verification
+    from planner.search import dock as dock_module
+    from planner.search.dock import replay_ends
+
+    assert (dock_module.REPLAY_TOLERANCE, dock_module.FINEST_REPLAY_STEP) == \
+        (verification._REPLAY_TOLERANCE, verification._FINEST_REPLAY_STEP)  # the mirror of verify's replay
+    vehicle = general_two_trailer()
+    state = _chain_behind(vehicle, (3.0, -20.0), -math.pi / 2 + 0.15, np.array([0.1, -0.1]))
+    segs = reverse_dock_shot(vehicle, state, Pose(0.0, 0.0, -math.pi / 2), gamma=0.19, step=0.025,
+                             max_length=60.0, stop_unit=2)
+    assert segs is not None
+    path = TractorPath(Pose(*state[:3]), segs)
+    q = SimpleNamespace(vehicle=vehicle, step=0.025, start_joints=state[3:])
+    poses, joints = replay_ends(q, path)
+    assert poses.shape == (3, 3, 3) and joints.shape == (3, 2)
+    grid = OccupancyGrid(np.zeros((1200, 1200), np.int8), 0.05, origin=(-30.0, -40.0, 0.0))
+    report = verify(vehicle, grid, path, VerifyOptions(initial_joint_angles=tuple(state[3:])))
+    assert report.step < 0.025  # verify refined its replay, from the search's step (half a 5 cm cell)
+    assert np.array_equal(report.trajectory.poses[-1], poses[0])
+    assert np.array_equal(report.trajectory.joint_angles[-1], joints[0])
+    lo, hi = poses.min(axis=0), poses.max(axis=0)
+    for h in (0.005, 0.0025, 0.001):
+        end = simulate(vehicle, path, step=h, initial_joint_angles=state[3:]).poses[-1]
+        assert np.all(end >= lo - 1e-9) and np.all(end <= hi + 1e-9), h
+    # forward paths and one-trailer chains replay alike at any step: nothing to judge
+    assert replay_ends(q, TractorPath(Pose(*state[:3]), (Segment(0.0, 1, 5.0),))) is None

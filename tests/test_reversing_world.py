@@ -81,13 +81,14 @@ def test_a_run_request_carries_the_query_and_the_table_counts_docked_runs(scenar
     assert request.allow_reverse and request.goal_unit == "last" and request.seed == 3
     assert request.verify.initial_joint_angles == pytest.approx(q.start_joints, abs=0)
     assert request.verify.obstacle_clearance == reversing_world.CLEARANCE
-    runs = [("success", 1.0, 10), ("no_path", 20.0, 900), ("success", 3.0, 30)]
+    runs = [("success", 1.0, 0.5, 10), ("no_path", 20.0, 9.0, 900), ("success", 3.0, 2.5, 30)]
     records = [{"scenario": "a", "query": 0, "label": "door", "seed": k, "status": st, "docked": st == "success",
-                "time": t, "expansions": e} for k, (st, t, e) in enumerate(runs)]
+                "time": t, "cpu": c, "expansions": e} for k, (st, t, c, e) in enumerate(runs)]
     text = bench_reversing.table(records)
     row = text.splitlines()[1]
-    assert "2/3" in row and " 3.00 " in row and " 30" in row and "no_path, success" in row
-    assert text.splitlines()[-1].startswith("all")
+    assert "2/3" in row and " 3.00 " in row and " 2.50 " in row and " 30" in row and "no_path, success" in row
+    assert text.splitlines()[-2].startswith("all")
+    assert text.splitlines()[-1] == "CPU seconds: 12.0 in all, 9.00 the longest run"
 
 
 @pytest.mark.slow
@@ -171,3 +172,26 @@ def test_the_recheck_refines_a_one_cm_replay_that_has_not_converged():
     report, step = bench_reversing.recheck(vehicle, grid, path, request)
     assert step < 0.01
     assert math.dist(report.trajectory.poses[-1, -1, :2], fine[:2]) < 0.05
+
+
+def test_robot_slot_3_docks_and_ends_within_the_tolerance_on_every_replay_that_judges_it():
+    """The search judges a reversed chain's end where verification's replays put it (issue 22).
+
+    The robot's last trailer reached slot 3 at 2.97° of the 3° tolerance on the search's own replay, and
+    verification's converged replay put it at 3.02°: the plan failed verification. Now the search goes on to
+    a path whose end passes verification and the 1 cm re-check alike.
+    """
+    from planner import load_any, load_vehicle, plan
+
+    s = {s.name: s for s in bench_reversing.load_world()}["docking-hall-2trailer-robot"]
+    vehicle, grid = load_vehicle(s.vehicle), load_any(s.map)
+    request = bench_reversing.request_for(s, s.queries[2], seed=0, time_limit=300.0, max_iterations=300,
+                                          max_attempts=1, max_expansions=3000)
+    result = plan(grid, vehicle, request)
+    assert result.ok, result.reason
+    assert result.statistics.stage == "chain"
+    tol = request.goal_tolerance
+    for report in (result.report, bench_reversing.recheck(vehicle, grid, result.path, request)[0]):
+        assert report.passed
+        miss, turn = bench_reversing.goal_error(report.trajectory, vehicle.n_trailers, request.goal)
+        assert miss <= tol.position and turn <= tol.heading

@@ -41,6 +41,7 @@ from .rollout import ChainModel, RolloutResult, _drives_clear, _judged
 __all__ = [
     "TrailerSteering",
     "max_trailer_curvature",
+    "replay_ends",
     "reverse_dock_shot",
     "setup_poses",
     "shot_replay",
@@ -441,6 +442,54 @@ def shot_replay(q: _Query, state: np.ndarray, segs) -> ChainTrajectory:
                                      [len(fine.s) - 1]]))
     return ChainTrajectory(fine.s[keep], fine.poses[keep], fine.joint_angles[keep], fine.hitches[keep],
                            fine.curvature[keep], fine.direction[keep], fine.speed_ratio[keep])
+
+
+# The converged replay of planner.check.verification.verify, mirrored (its constants are private to it):
+# halve the step from the search's (verification's own) until no unit moves by more than this between two
+# replays, or the step is this fine (tests/test_reversing.py checks the two agree).
+REPLAY_TOLERANCE = 0.005  # m
+FINEST_REPLAY_STEP = 0.0025  # m
+
+
+def replay_ends(q: _Query, path: TractorPath) -> tuple[np.ndarray, np.ndarray] | None:
+    """Where the chain ends on the replays that will judge ``path``: unit poses (3, units, 3), joints (3, n).
+
+    Reversing two trailers and more, a path's end depends on the replay's
+    step (each trailer amplifies an error by about ``exp(s / L_f)``), and a
+    search that judges its goal on its own integration (at
+    :data:`planner.chain.reversing.SUBSTEP`) can end on the tolerance's edge
+    that verification's replay, at another step, puts just outside it (issue
+    22: a robot's last trailer at 2.97° of a 3° tolerance on the search's
+    replay, 3.02° on verification's, 3.15° on a 1 cm re-check's 5 mm replay).
+    So the end is taken from the whole path replayed from the query's start
+    joints as :func:`planner.check.verification.verify` replays it (from
+    ``q.step``, its step, halved until converged: step ``h``), at ``2 h``
+    (the replay before it: a converged re-check from a coarser start, such
+    as the 1 cm one, lands between the two), and at their Richardson limit
+    ``f(h) + (f(h) - f(2 h)) / 3`` (the replay's error is second order in
+    the step, so finer replays lie between ``f(h)`` and it). A path is at its
+    goal when all three ends are. None for chains of fewer than two trailers
+    and for paths without reverse segments: their replays agree to rounding.
+    """
+    vehicle = q.vehicle
+    if vehicle.n_trailers < 2 or all(sg.direction > 0 for sg in path.segments):
+        return None
+    step = float(q.step)
+    traj = simulate(vehicle, path, step=step, initial_joint_angles=q.start_joints)
+    coarse = traj
+    while step / 2.0 >= FINEST_REPLAY_STEP:
+        finer = simulate(vehicle, path, step=step / 2.0, initial_joint_angles=q.start_joints)
+        moved = max(float(np.max(np.abs(np.interp(traj.s, finer.s, finer.poses[:, u, c]) - traj.poses[:, u, c])))
+                    for u in range(vehicle.n_units) for c in (0, 1))
+        coarse, traj, step = traj, finer, step / 2.0
+        if moved <= REPLAY_TOLERANCE:
+            break
+    poses = np.stack([traj.poses[-1], coarse.poses[-1], traj.poses[-1]])
+    joints = np.stack([traj.joint_angles[-1], coarse.joint_angles[-1], traj.joint_angles[-1]])
+    poses[2, :, :2] += (poses[0, :, :2] - poses[1, :, :2]) / 3.0
+    poses[2, :, 2] += _wrap(poses[0, :, 2] - poses[1, :, 2]) / 3.0
+    joints[2] += (joints[0] - joints[1]) / 3.0
+    return poses, joints
 
 
 # -------------------------------------------------------------------- shunt

@@ -26,6 +26,7 @@ from .continuous import clothoid_length, curvature_defects, path_of_pieces, ramp
 from .dock import (
     _wrap,
     max_trailer_curvature,
+    replay_ends,
     reverse_dock_shot,
     setup_poses,
     shot_replay,
@@ -339,12 +340,19 @@ class Pass:
                             self.o.resolution_text(), t.closest, t.closest_distance)
 
     def found(self, how: str, path: TractorPath) -> SearchResult | None:
-        """The answer with ``path``; with a steering rate, None when the path is not continuous within it.
+        """The answer with ``path``; None when a reversed chain's replays end it off the goal, or, with a
+        steering rate, when it is not continuous within it.
 
-        The search builds its paths continuous; this is the guard that a
-        path that is not is never returned as one (it would be a defect of
-        the search, and the search goes on instead).
+        A chain of two trailers and more ends where the replay's step puts it
+        (:func:`planner.search.dock.replay_ends`): judged where verification's
+        replays end it, a path on the tolerance's edge is not returned to fail
+        there. The search builds its paths continuous; the second guard makes
+        sure a path that is not is never returned as one (it would be a defect
+        of the search). Either way the search goes on instead.
         """
+        ends = replay_ends(self.q, path)  # a reversed chain: judged where verification's replays will end it
+        if ends is not None and not self.at_goal(ends[0][:, self.gu], ends[1]).all():
+            return None
         if self.sigma is not None:
             defects = curvature_defects(path, self.sigma, at_cusps=self.q.continuous_at_cusps)
             if defects.where is not None:
