@@ -195,3 +195,45 @@ def test_robot_slot_3_docks_and_ends_within_the_tolerance_on_every_replay_that_j
         assert report.passed
         miss, turn = bench_reversing.goal_error(report.trajectory, vehicle.n_trailers, request.goal)
         assert miss <= tol.position and turn <= tol.heading
+
+
+def test_verify_rechecks_a_two_cart_dock_from_the_start_joints_its_file_records(tmp_path, capsys):
+    """Issue 22's acceptance: ``verify`` re-checks a reversing plan of two trailers from its recorded bent start.
+
+    The plan (``plan --start-joints``, the AGV's two carts backed into slot 2) writes its start joints into its
+    file; ``verify`` on that file alone starts from them and sees the chain the plan saw; from a straight chain
+    the same tractor path is another motion.
+    """
+    import json
+
+    from planner.check.verification import verify
+    from planner.cli.main import main
+    from planner.io.pathio import load_path
+    from planner.model.path import TractorPath
+    from planner.model.vehicle import load_vehicle
+
+    s = {s.name: s for s in bench_reversing.load_world()}["docking-hall-agv-2-carts"]
+    q = s.queries[1]
+    out = tmp_path / "dock.json"
+    joints_deg = ",".join(f"{math.degrees(a):.9f}" for a in q.start_joints)
+    fmt = "{:.6f},{:.6f},{:.9f}"
+    assert main(["plan", "--map", s.map, "--vehicle", s.vehicle, "--start", fmt.format(*q.start[:2],
+                 math.degrees(q.start[2])), "--goal", fmt.format(*q.goal[:2], math.degrees(q.goal[2])),
+                 "--goal-unit", "last", "--allow-reverse", "--clearance", str(reversing_world.CLEARANCE),
+                 f"--start-joints={joints_deg}", "--iterations", "300", "--max-expansions", "3000", "--time", "300",
+                 "--out", str(out)]) == 0, capsys.readouterr()
+    planned = json.loads(out.read_text())
+    assert any(sg["direction"] < 0 for sg in planned["segments"])
+    capsys.readouterr()
+    assert main(["verify", "--map", s.map, "--vehicle", s.vehicle, str(out), "--clearance",
+                 str(reversing_world.CLEARANCE), "--json"]) == 0, capsys.readouterr()
+    report = json.loads(capsys.readouterr().out)
+    assert report["passed"]
+    assert report["options"]["initial_joint_angles"] == pytest.approx(list(q.start_joints), abs=1e-9)
+    assert report["peak_joint_angles_deg"] == pytest.approx(planned["report"]["peak_joint_angles_deg"], abs=1e-9)
+    vehicle, grid = load_vehicle(s.vehicle), load_map(s.map)
+    path = load_path(out)
+    recorded_end = np.asarray(planned["chain"]["unit_poses"][-1])
+    np.testing.assert_allclose(verify(vehicle, grid, path).trajectory.poses[-1], recorded_end, atol=1e-6)
+    straight = verify(vehicle, grid, TractorPath(path.start, path.segments))
+    assert np.hypot(*(straight.trajectory.poses[-1, -1, :2] - recorded_end[-1, :2])) > 0.1
