@@ -33,8 +33,12 @@ equilibria within 0.6 of each joint's reverse limit (the jack-knife angle of
 One trailer keeps its own law (:class:`planner.search.dock.TrailerSteering`,
 feedback linearisation of the one joint), which the search's recorded
 one-trailer paths were made with; this law covers ``n = 1`` as well, but in
-the search's place of that one it docked the semitrailer yard of the
-one-trailer benchmark worse (issue 22's closing note), so the swap is not made.
+the search's place of that one (primitives, dock shot and shunt) it docked
+fewer of the semitrailer's yard bays, each of its steered primitives and its
+dock shot costing the search more expansions there on its own (the
+semitrailer's long tongue and small lock make the LQR's joint response slower
+than the one-trailer law's), while the AGV's cart docked with fewer; measured
+twice (issue 22), so the swap is not made.
 
 Integration: behind the first trailer the chain's coefficients change within
 a step, and a reversing chain amplifies an error by about ``exp(s / L_f)``,

@@ -6,7 +6,8 @@ A passive trailer is unstable in reverse, so everything here that reverses a cha
 trailer and lets the tractor's curvature follow: a one-trailer chain by :class:`TrailerSteering`,
 a chain of two trailers and more by :class:`planner.chain.reversing.ReverseSteering` (the LQR about
 the chain's reverse equilibria, which covers one trailer too; the one-trailer law stays: with the
-LQR in its place the one-trailer docking benchmark lost its semitrailer yard, issue 22's closing note).
+LQR in its place the one-trailer docking benchmark docked fewer semitrailer yard bays, measured twice
+in issue 22).
 """
 
 from __future__ import annotations
