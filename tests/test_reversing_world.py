@@ -237,3 +237,25 @@ def test_verify_rechecks_a_two_cart_dock_from_the_start_joints_its_file_records(
     np.testing.assert_allclose(verify(vehicle, grid, path).trajectory.poses[-1], recorded_end, atol=1e-6)
     straight = verify(vehicle, grid, TractorPath(path.start, path.segments))
     assert np.hypot(*(straight.trajectory.poses[-1, -1, :2] - recorded_end[-1, :2])) > 0.1
+
+
+def test_a_tractor_goal_in_front_of_a_slot_docks_two_carts_and_shunts():
+    """The shunt reverses the last cart onto the slot's axis (it steered the first one's pose, the last only
+    for one trailer, so a chain of two never shunted: 'no shunt brought the tractor to its goal')."""
+    from planner import PlanRequest, load_any, load_vehicle, plan
+    from planner.search.dock import straight_chain_tractor_pose
+
+    s = {s.name: s for s in bench_reversing.load_world()}["docking-hall-agv-2-carts"]
+    vehicle, grid = load_vehicle(s.vehicle), load_any(s.map)
+    q = s.queries[1]
+    goal = straight_chain_tractor_pose(vehicle, 2, Pose(*q.goal))  # the tractor square to slot 2, carts in it
+    request = PlanRequest.from_flat(start=Pose(*q.start), goal=goal, goal_unit="tractor", seed=0, time_limit=300.0,
+                                    initial_joint_angles=tuple(q.start_joints), max_iterations=300, max_attempts=1,
+                                    max_expansions=3000, **dict(s.request))
+    result = plan(grid, vehicle, request)
+    assert result.ok, result.reason
+    assert result.statistics.stage == "chain" and "shunt" in result.reason
+    report, _ = bench_reversing.recheck(vehicle, grid, result.path, request)
+    assert report.passed
+    miss, turn = bench_reversing.goal_error(report.trajectory, 0, goal)
+    assert miss <= request.goal_tolerance.position and turn <= request.goal_tolerance.heading

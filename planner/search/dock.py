@@ -37,7 +37,7 @@ from planner.model.path import Pose, Segment, TractorPath
 from planner.model.vehicle import Vehicle
 
 from .options import SearchOptions, SearchResult, SearchStatus, _Query, _Tally
-from .rollout import ChainModel, RolloutResult, _drives_clear, _judged
+from .rollout import ChainModel, RolloutResult, _drives_clear, _judged, unit_poses
 
 __all__ = [
     "TrailerSteering",
@@ -504,8 +504,9 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
     straightens behind it), then reverses along the axis with the dock
     controller (:func:`reverse_dock_shot`) until the tractor is at its goal
     ``q.goal``. Returns ``docked`` with the whole path for the first shunt
-    that ends within the goal's tolerances and drives clear, else
-    ``EXPANSION_LIMIT`` with no path and why.
+    that ends within the goal's tolerances (for two trailers and more also
+    where verification's replays end the chain: :func:`replay_ends`) and
+    drives clear, else ``EXPANSION_LIMIT`` with no path and why.
     """
     from planner.model.omplcurves import CurveMetric
 
@@ -518,6 +519,10 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
     traj_docked = simulate(vehicle, docked.path, step=step, initial_joint_angles=q.start_joints)
     here = Pose(*(float(v) for v in traj_docked.poses[-1, 0]))
     length = vehicle.total_length
+    # the reverse leg steers the last trailer onto the bay's axis: its axle with the chain straight at the goal
+    # (``dock`` is the first trailer's, which is the last only for one trailer)
+    axle = unit_poses(vehicle, tg.as_array(), np.zeros(vehicle.n_trailers))[-1]
+    last = Pose(float(axle[0]), float(axle[1]), float(axle[2]))
     for d in o.shunts:
         out = Pose(tg.x + d * length * math.cos(tg.yaw), tg.y + d * length * math.sin(tg.yaw), tg.yaw)
         forward = metric.segments(here, out)
@@ -525,13 +530,13 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
             continue
         pulled = simulate(vehicle, TractorPath(here, forward), step=step,
                           initial_joint_angles=traj_docked.joint_angles[-1])
-        back = reverse_dock_shot(vehicle, np.concatenate([pulled.poses[-1, 0], pulled.joint_angles[-1]]), dock,
+        back = reverse_dock_shot(vehicle, np.concatenate([pulled.poses[-1, 0], pulled.joint_angles[-1]]), last,
                                  gamma=q.gamma, step=step, max_length=2.0 * (d + 1.0) * length, stop_unit=0)
         if back is None:
             continue
         traj = shot_replay(q, np.concatenate([[here.x, here.y, here.yaw], traj_docked.joint_angles[-1]]),
                            tuple(forward) + back)
-        if not _tractor_at_goal(q, traj):
+        if not _tractor_at_goal(q, traj.poses[-1, 0], traj.joint_angles[-1]):
             continue
         clear, ex = _drives_clear(q, traj)
         tally.exact_checks += ex
@@ -539,17 +544,19 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
         if clear:
             path = TractorPath.from_pieces(q.start, [(s.curvature, s.direction, s.length) for s in
                                                      docked.path.segments + tuple(forward) + back])
+            ends = replay_ends(q, path)  # the tractor at its goal where verification's replays end the chain too
+            if ends is not None and not all(_tractor_at_goal(q, p[0], j) for p, j in zip(*ends)):
+                continue
             return replace(docked, path=path, reason=f"{docked.reason}: the trailer docked, then a shunt {d:g} "
                                                      "vehicle lengths forward onto the bay's axis and straight back")
     return replace(docked, status=SearchStatus.EXPANSION_LIMIT, path=None,
                    reason=f"{docked.reason}, but no shunt brought the tractor to its goal")
 
 
-def _tractor_at_goal(q: _Query, traj) -> bool:
-    """Whether a trajectory ends with the tractor within ``q.goal``'s tolerances (and alignment, if asked)."""
+def _tractor_at_goal(q: _Query, end: np.ndarray, joints: np.ndarray) -> bool:
+    """Whether the tractor's pose ``end`` (3,), with the chain's ``joints`` (n,), is within ``q.goal``'s
+    tolerances (and alignment, if asked)."""
     goal, tg = q.goal, q.goal.pose
-    end = traj.poses[-1, 0]
     return not (math.hypot(end[0] - tg.x, end[1] - tg.y) > goal.position_tolerance
                 or abs(float(_wrap(end[2] - tg.yaw))) > goal.heading_tolerance
-                or (goal.align_tolerance is not None
-                    and float(np.max(np.abs(traj.joint_angles[-1]))) > goal.align_tolerance))
+                or (goal.align_tolerance is not None and float(np.max(np.abs(joints))) > goal.align_tolerance))
