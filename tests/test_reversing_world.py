@@ -81,13 +81,14 @@ def test_a_run_request_carries_the_query_and_the_table_counts_docked_runs(scenar
     assert request.allow_reverse and request.goal_unit == "last" and request.seed == 3
     assert request.verify.initial_joint_angles == pytest.approx(q.start_joints, abs=0)
     assert request.verify.obstacle_clearance == reversing_world.CLEARANCE
-    runs = [("success", 1.0, 10), ("no_path", 20.0, 900), ("success", 3.0, 30)]
+    runs = [("success", 1.0, 0.5, 10), ("no_path", 20.0, 9.0, 900), ("success", 3.0, 2.5, 30)]
     records = [{"scenario": "a", "query": 0, "label": "door", "seed": k, "status": st, "docked": st == "success",
-                "time": t, "expansions": e} for k, (st, t, e) in enumerate(runs)]
+                "time": t, "cpu": c, "expansions": e} for k, (st, t, c, e) in enumerate(runs)]
     text = bench_reversing.table(records)
     row = text.splitlines()[1]
-    assert "2/3" in row and " 3.00 " in row and " 30" in row and "no_path, success" in row
-    assert text.splitlines()[-1].startswith("all")
+    assert "2/3" in row and " 3.00 " in row and " 2.50 " in row and " 30" in row and "no_path, success" in row
+    assert text.splitlines()[-2].startswith("all")
+    assert text.splitlines()[-1] == "CPU seconds: 12.0 in all, 9.00 the longest run"
 
 
 @pytest.mark.slow
@@ -171,3 +172,90 @@ def test_the_recheck_refines_a_one_cm_replay_that_has_not_converged():
     report, step = bench_reversing.recheck(vehicle, grid, path, request)
     assert step < 0.01
     assert math.dist(report.trajectory.poses[-1, -1, :2], fine[:2]) < 0.05
+
+
+def test_robot_slot_3_docks_and_ends_within_the_tolerance_on_every_replay_that_judges_it():
+    """The search judges a reversed chain's end where verification's replays put it (issue 22).
+
+    The robot's last trailer reached slot 3 at 2.97° of the 3° tolerance on the search's own replay, and
+    verification's converged replay put it at 3.02°: the plan failed verification. Now the search goes on to
+    a path whose end passes verification and the 1 cm re-check alike.
+    """
+    from planner import load_any, load_vehicle, plan
+
+    s = {s.name: s for s in bench_reversing.load_world()}["docking-hall-2trailer-robot"]
+    vehicle, grid = load_vehicle(s.vehicle), load_any(s.map)
+    request = bench_reversing.request_for(s, s.queries[2], seed=0, time_limit=300.0, max_iterations=300,
+                                          max_attempts=1, max_expansions=3000)
+    result = plan(grid, vehicle, request)
+    assert result.ok, result.reason
+    assert result.statistics.stage == "chain"
+    tol = request.goal_tolerance
+    for report in (result.report, bench_reversing.recheck(vehicle, grid, result.path, request)[0]):
+        assert report.passed
+        miss, turn = bench_reversing.goal_error(report.trajectory, vehicle.n_trailers, request.goal)
+        assert miss <= tol.position and turn <= tol.heading
+
+
+def test_verify_rechecks_a_two_cart_dock_from_the_start_joints_its_file_records(tmp_path, capsys):
+    """Issue 22's acceptance: ``verify`` re-checks a reversing plan of two trailers from its recorded bent start.
+
+    The plan (``plan --start-joints``, the AGV's two carts backed into slot 2) writes its start joints into its
+    file; ``verify`` on that file alone starts from them and sees the chain the plan saw; from a straight chain
+    the same tractor path is another motion.
+    """
+    import json
+
+    from planner.check.verification import verify
+    from planner.cli.main import main
+    from planner.io.pathio import load_path
+    from planner.model.path import TractorPath
+    from planner.model.vehicle import load_vehicle
+
+    s = {s.name: s for s in bench_reversing.load_world()}["docking-hall-agv-2-carts"]
+    q = s.queries[1]
+    out = tmp_path / "dock.json"
+    joints_deg = ",".join(f"{math.degrees(a):.9f}" for a in q.start_joints)
+    fmt = "{:.6f},{:.6f},{:.9f}"
+    assert main(["plan", "--map", s.map, "--vehicle", s.vehicle, "--start", fmt.format(*q.start[:2],
+                 math.degrees(q.start[2])), "--goal", fmt.format(*q.goal[:2], math.degrees(q.goal[2])),
+                 "--goal-unit", "last", "--allow-reverse", "--clearance", str(reversing_world.CLEARANCE),
+                 f"--start-joints={joints_deg}", "--iterations", "300", "--max-expansions", "3000", "--time", "300",
+                 "--out", str(out)]) == 0, capsys.readouterr()
+    planned = json.loads(out.read_text())
+    assert any(sg["direction"] < 0 for sg in planned["segments"])
+    capsys.readouterr()
+    assert main(["verify", "--map", s.map, "--vehicle", s.vehicle, str(out), "--clearance",
+                 str(reversing_world.CLEARANCE), "--json"]) == 0, capsys.readouterr()
+    report = json.loads(capsys.readouterr().out)
+    assert report["passed"]
+    assert report["options"]["initial_joint_angles"] == pytest.approx(list(q.start_joints), abs=1e-9)
+    assert report["peak_joint_angles_deg"] == pytest.approx(planned["report"]["peak_joint_angles_deg"], abs=1e-9)
+    vehicle, grid = load_vehicle(s.vehicle), load_map(s.map)
+    path = load_path(out)
+    recorded_end = np.asarray(planned["chain"]["unit_poses"][-1])
+    np.testing.assert_allclose(verify(vehicle, grid, path).trajectory.poses[-1], recorded_end, atol=1e-6)
+    straight = verify(vehicle, grid, TractorPath(path.start, path.segments))
+    assert np.hypot(*(straight.trajectory.poses[-1, -1, :2] - recorded_end[-1, :2])) > 0.1
+
+
+def test_a_tractor_goal_in_front_of_a_slot_docks_two_carts_and_shunts():
+    """The shunt reverses the last cart onto the slot's axis (it steered the first one's pose, the last only
+    for one trailer, so a chain of two never shunted: 'no shunt brought the tractor to its goal')."""
+    from planner import PlanRequest, load_any, load_vehicle, plan
+    from planner.search.dock import straight_chain_tractor_pose
+
+    s = {s.name: s for s in bench_reversing.load_world()}["docking-hall-agv-2-carts"]
+    vehicle, grid = load_vehicle(s.vehicle), load_any(s.map)
+    q = s.queries[1]
+    goal = straight_chain_tractor_pose(vehicle, 2, Pose(*q.goal))  # the tractor square to slot 2, carts in it
+    request = PlanRequest.from_flat(start=Pose(*q.start), goal=goal, goal_unit="tractor", seed=0, time_limit=300.0,
+                                    initial_joint_angles=tuple(q.start_joints), max_iterations=300, max_attempts=1,
+                                    max_expansions=3000, **dict(s.request))
+    result = plan(grid, vehicle, request)
+    assert result.ok, result.reason
+    assert result.statistics.stage == "chain" and "shunt" in result.reason
+    report, _ = bench_reversing.recheck(vehicle, grid, result.path, request)
+    assert report.passed
+    miss, turn = bench_reversing.goal_error(report.trajectory, 0, goal)
+    assert miss <= request.goal_tolerance.position and turn <= request.goal_tolerance.heading

@@ -6,7 +6,8 @@ A passive trailer is unstable in reverse, so everything here that reverses a cha
 trailer and lets the tractor's curvature follow: a one-trailer chain by :class:`TrailerSteering`,
 a chain of two trailers and more by :class:`planner.chain.reversing.ReverseSteering` (the LQR about
 the chain's reverse equilibria, which covers one trailer too; the one-trailer law stays: with the
-LQR in its place the one-trailer docking benchmark lost its semitrailer yard, issue 22's closing note).
+LQR in its place the one-trailer docking benchmark docked fewer semitrailer yard bays, measured twice
+in issue 22).
 """
 
 from __future__ import annotations
@@ -36,11 +37,12 @@ from planner.model.path import Pose, Segment, TractorPath
 from planner.model.vehicle import Vehicle
 
 from .options import SearchOptions, SearchResult, SearchStatus, _Query, _Tally
-from .rollout import ChainModel, RolloutResult, _drives_clear, _judged
+from .rollout import ChainModel, RolloutResult, _drives_clear, _judged, unit_poses
 
 __all__ = [
     "TrailerSteering",
     "max_trailer_curvature",
+    "replay_ends",
     "reverse_dock_shot",
     "setup_poses",
     "shot_replay",
@@ -443,6 +445,54 @@ def shot_replay(q: _Query, state: np.ndarray, segs) -> ChainTrajectory:
                            fine.curvature[keep], fine.direction[keep], fine.speed_ratio[keep])
 
 
+# The converged replay of planner.check.verification.verify, mirrored (its constants are private to it):
+# halve the step from the search's (verification's own) until no unit moves by more than this between two
+# replays, or the step is this fine (tests/test_reversing.py checks the two agree).
+REPLAY_TOLERANCE = 0.005  # m
+FINEST_REPLAY_STEP = 0.0025  # m
+
+
+def replay_ends(q: _Query, path: TractorPath) -> tuple[np.ndarray, np.ndarray] | None:
+    """Where the chain ends on the replays that will judge ``path``: unit poses (3, units, 3), joints (3, n).
+
+    Reversing two trailers and more, a path's end depends on the replay's
+    step (each trailer amplifies an error by about ``exp(s / L_f)``), and a
+    search that judges its goal on its own integration (at
+    :data:`planner.chain.reversing.SUBSTEP`) can end on the tolerance's edge
+    that verification's replay, at another step, puts just outside it (issue
+    22: a robot's last trailer at 2.97° of a 3° tolerance on the search's
+    replay, 3.02° on verification's, 3.15° on a 1 cm re-check's 5 mm replay).
+    So the end is taken from the whole path replayed from the query's start
+    joints as :func:`planner.check.verification.verify` replays it (from
+    ``q.step``, its step, halved until converged: step ``h``), at ``2 h``
+    (the replay before it: a converged re-check from a coarser start, such
+    as the 1 cm one, lands between the two), and at their Richardson limit
+    ``f(h) + (f(h) - f(2 h)) / 3`` (the replay's error is second order in
+    the step, so finer replays lie between ``f(h)`` and it). A path is at its
+    goal when all three ends are. None for chains of fewer than two trailers
+    and for paths without reverse segments: their replays agree to rounding.
+    """
+    vehicle = q.vehicle
+    if vehicle.n_trailers < 2 or all(sg.direction > 0 for sg in path.segments):
+        return None
+    step = float(q.step)
+    traj = simulate(vehicle, path, step=step, initial_joint_angles=q.start_joints)
+    coarse = traj
+    while step / 2.0 >= FINEST_REPLAY_STEP:
+        finer = simulate(vehicle, path, step=step / 2.0, initial_joint_angles=q.start_joints)
+        moved = max(float(np.max(np.abs(np.interp(traj.s, finer.s, finer.poses[:, u, c]) - traj.poses[:, u, c])))
+                    for u in range(vehicle.n_units) for c in (0, 1))
+        coarse, traj, step = traj, finer, step / 2.0
+        if moved <= REPLAY_TOLERANCE:
+            break
+    poses = np.stack([traj.poses[-1], coarse.poses[-1], traj.poses[-1]])
+    joints = np.stack([traj.joint_angles[-1], coarse.joint_angles[-1], traj.joint_angles[-1]])
+    poses[2, :, :2] += (poses[0, :, :2] - poses[1, :, :2]) / 3.0
+    poses[2, :, 2] += _wrap(poses[0, :, 2] - poses[1, :, 2]) / 3.0
+    joints[2] += (joints[0] - joints[1]) / 3.0
+    return poses, joints
+
+
 # -------------------------------------------------------------------- shunt
 
 
@@ -454,8 +504,9 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
     straightens behind it), then reverses along the axis with the dock
     controller (:func:`reverse_dock_shot`) until the tractor is at its goal
     ``q.goal``. Returns ``docked`` with the whole path for the first shunt
-    that ends within the goal's tolerances and drives clear, else
-    ``EXPANSION_LIMIT`` with no path and why.
+    that ends within the goal's tolerances (for two trailers and more also
+    where verification's replays end the chain: :func:`replay_ends`) and
+    drives clear, else ``EXPANSION_LIMIT`` with no path and why.
     """
     from planner.model.omplcurves import CurveMetric
 
@@ -468,6 +519,10 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
     traj_docked = simulate(vehicle, docked.path, step=step, initial_joint_angles=q.start_joints)
     here = Pose(*(float(v) for v in traj_docked.poses[-1, 0]))
     length = vehicle.total_length
+    # the reverse leg steers the last trailer onto the bay's axis: its axle with the chain straight at the goal
+    # (``dock`` is the first trailer's, which is the last only for one trailer)
+    axle = unit_poses(vehicle, tg.as_array(), np.zeros(vehicle.n_trailers))[-1]
+    last = Pose(float(axle[0]), float(axle[1]), float(axle[2]))
     for d in o.shunts:
         out = Pose(tg.x + d * length * math.cos(tg.yaw), tg.y + d * length * math.sin(tg.yaw), tg.yaw)
         forward = metric.segments(here, out)
@@ -475,13 +530,13 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
             continue
         pulled = simulate(vehicle, TractorPath(here, forward), step=step,
                           initial_joint_angles=traj_docked.joint_angles[-1])
-        back = reverse_dock_shot(vehicle, np.concatenate([pulled.poses[-1, 0], pulled.joint_angles[-1]]), dock,
+        back = reverse_dock_shot(vehicle, np.concatenate([pulled.poses[-1, 0], pulled.joint_angles[-1]]), last,
                                  gamma=q.gamma, step=step, max_length=2.0 * (d + 1.0) * length, stop_unit=0)
         if back is None:
             continue
         traj = shot_replay(q, np.concatenate([[here.x, here.y, here.yaw], traj_docked.joint_angles[-1]]),
                            tuple(forward) + back)
-        if not _tractor_at_goal(q, traj):
+        if not _tractor_at_goal(q, traj.poses[-1, 0], traj.joint_angles[-1]):
             continue
         clear, ex = _drives_clear(q, traj)
         tally.exact_checks += ex
@@ -489,17 +544,19 @@ def shunt(q: _Query, o: SearchOptions, docked: SearchResult, dock: Pose) -> Sear
         if clear:
             path = TractorPath.from_pieces(q.start, [(s.curvature, s.direction, s.length) for s in
                                                      docked.path.segments + tuple(forward) + back])
+            ends = replay_ends(q, path)  # the tractor at its goal where verification's replays end the chain too
+            if ends is not None and not all(_tractor_at_goal(q, p[0], j) for p, j in zip(*ends)):
+                continue
             return replace(docked, path=path, reason=f"{docked.reason}: the trailer docked, then a shunt {d:g} "
                                                      "vehicle lengths forward onto the bay's axis and straight back")
     return replace(docked, status=SearchStatus.EXPANSION_LIMIT, path=None,
                    reason=f"{docked.reason}, but no shunt brought the tractor to its goal")
 
 
-def _tractor_at_goal(q: _Query, traj) -> bool:
-    """Whether a trajectory ends with the tractor within ``q.goal``'s tolerances (and alignment, if asked)."""
+def _tractor_at_goal(q: _Query, end: np.ndarray, joints: np.ndarray) -> bool:
+    """Whether the tractor's pose ``end`` (3,), with the chain's ``joints`` (n,), is within ``q.goal``'s
+    tolerances (and alignment, if asked)."""
     goal, tg = q.goal, q.goal.pose
-    end = traj.poses[-1, 0]
     return not (math.hypot(end[0] - tg.x, end[1] - tg.y) > goal.position_tolerance
                 or abs(float(_wrap(end[2] - tg.yaw))) > goal.heading_tolerance
-                or (goal.align_tolerance is not None
-                    and float(np.max(np.abs(traj.joint_angles[-1]))) > goal.align_tolerance))
+                or (goal.align_tolerance is not None and float(np.max(np.abs(joints))) > goal.align_tolerance))
