@@ -175,3 +175,40 @@ def test_plan_runs_the_curvature_state_search_only_when_asked():
     _assert_continuous(paths[True], sigma, at_cusps=False)
     assert any(s.curvature_end is not None for s in paths[True].segments)
     assert not any(s.curvature_end is not None for s in paths[False].segments)
+
+
+def test_a_short_arc_between_straights_is_two_clothoids_of_its_deflection():
+    """A Dubins curve's small correction (an arc shorter than its two clothoids) meets at a lower peak."""
+    from planner.search.continuous import ramped
+
+    sigma, k = 0.178, 0.253
+    segs = ramped((Segment(0.0, 1, 1.0), Segment(k, 1, 0.09), Segment(0.0, 1, 1.2), Segment(-k, 1, 0.46),
+                   Segment(0.0, 1, 1.0)), sigma)
+    assert segs is not None
+    path = TractorPath(Pose(0.0, 0.0, 0.0), segs)
+    assert is_continuous(path, sigma) and path.max_abs_curvature < k
+    # the heading turns as the arcs did, to rounding; the end moves by millimetres
+    stepped = TractorPath(Pose(0.0, 0.0, 0.0), (Segment(0.0, 1, 1.0), Segment(k, 1, 0.09), Segment(0.0, 1, 1.2),
+                                                 Segment(-k, 1, 0.46), Segment(0.0, 1, 1.0)))
+    a, b = path.end_pose(), stepped.end_pose()
+    assert abs(math.remainder(a.yaw - b.yaw, 2 * math.pi)) <= 1e-12
+    assert math.hypot(a.x - b.x, a.y - b.y) <= 0.01
+    assert math.isclose(path.length, stepped.length)
+    # straights too short for what the two clothoids reach into them: no ramped curve
+    assert ramped((Segment(0.0, 1, 0.1), Segment(k, 1, 0.09), Segment(0.0, 1, 0.1)), sigma) is None
+
+
+@pytest.mark.parametrize("bay_x, start", [(29.0, Pose(39.0, 34.0, 0.0)), (53.0, Pose(43.0, 34.0, math.pi))])
+def test_the_rate_limited_dock_steers_freely_at_its_cusp(bay_x, start):
+    """The docking benchmark's bays 3 and 7 (docking-yard-semitrailer): where the dock shot and the steered
+    reverse primitives follow a forward arrival (a cusp, where the vehicle stands) they start at the law's own
+    command, not ramping from the forward curvature; the search docks in about the arcs' count (90 and 98
+    expansions; 1,194 and 1,026 when they ramped from the forward curvature)."""
+    grid, vehicle, sigma, r = _search("yard", "semitrailer", start, Pose(bay_x, 45.4, -math.pi / 2), reverse=True,
+                                      cap=400, unit=1)
+    assert r.status is SearchStatus.FOUND, r.reason
+    assert r.expansions <= 200, r.expansions
+    assert "dock shot" in r.reason and r.path.cusps >= 1
+    _assert_continuous(r.path, sigma, at_cusps=False)
+    report = verify(vehicle, grid, r.path, VerifyOptions(obstacle_clearance=0.10))
+    assert report.passed, report.summary()

@@ -19,10 +19,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from planner.model.path import Pose, Segment, TractorPath
+import numpy as np
 
-__all__ = ["CurvatureDefects", "clothoid_length", "curvature_defects", "is_continuous", "path_of_pieces",
-           "piece_of_segment", "ramped"]
+from planner.chain.reversing import ReverseSteering
+from planner.model.path import Pose, Segment, TractorPath
+from planner.model.vehicle import Vehicle
+
+from .dock import TrailerSteering
+
+__all__ = ["CurvatureDefects", "clothoid_length", "curvature_defects", "dock_start", "is_continuous",
+           "path_of_pieces", "piece_of_segment", "ramped", "steered_start"]
 
 #: Slack (1/m, 1/m^2) of the check for rounding: the search's curvatures are level values or
 #: their differences over whole steps, so a real defect is many orders above it.
@@ -162,15 +168,25 @@ def ramped(segments, sharpness: float) -> tuple[Segment, ...] | None:
     second-order difference of the two heading profiles: millimetres to
     centimetres for the steps of a Dubins curve, which a goal tolerance
     takes (the caller simulates the result and checks where it ends). The
-    first and last pieces keep their curvature at the curve's ends. None
-    when a piece is shorter than the halves of the clothoids it must hold,
-    or the segments change direction or already hold clothoids.
+    first and last pieces keep their curvature at the curve's ends.
+
+    An arc between two straights too short to hold its two clothoids (a
+    small correction of a Dubins curve: a few degrees at full lock) becomes
+    two clothoids meeting at the peak ``sqrt(|kappa| length sharpness)``,
+    centred on the arc's middle: the same deflection, the elementary CC turn
+    of Fraichard & Scheuer (2004) without its arc, reaching into the
+    straights on either side. None when a piece is shorter than what its
+    neighbours' clothoids take of it, or the segments change direction or
+    already hold clothoids.
 
     Examples
     --------
     >>> segs = ramped([Segment(0.0, 1, 1.0), Segment(0.5, 1, 3.0), Segment(0.0, 1, 2.0)], 0.5)
     >>> [(s.curvature, s.end_curvature, s.length) for s in segs]
     [(0.0, 0.0, 0.5), (0.0, 0.5, 1.0), (0.5, 0.5, 2.0), (0.5, 0.0, 1.0), (0.0, 0.0, 1.5)]
+    >>> segs = ramped([Segment(0.0, 1, 1.0), Segment(0.5, 1, 0.25), Segment(0.0, 1, 1.0)], 0.5)
+    >>> [(s.curvature, s.end_curvature, s.length) for s in segs]
+    [(0.0, 0.0, 0.625), (0.0, 0.25, 0.5), (0.25, 0.0, 0.5), (0.0, 0.0, 0.625)]
     """
     live: list[list] = []
     for seg in segments:
@@ -184,10 +200,34 @@ def ramped(segments, sharpness: float) -> tuple[Segment, ...] | None:
             live.append([seg.curvature, seg.direction, seg.length])
     if not live:
         return None
-    ramps = [abs(b[0] - a[0]) / sharpness for a, b in zip(live, live[1:])] + [0.0]
+    n = len(live)
+    # the short arcs between straights, as their triangles' peaks (None: the piece keeps its curvature)
+    peak: list[float | None] = [None] * n
+    for i in range(1, n - 1):
+        k, length = live[i][0], live[i][2]
+        if k != 0.0 and live[i - 1][0] == 0.0 == live[i + 1][0] and length < abs(k) / sharpness:
+            peak[i] = math.copysign(math.sqrt(abs(k) * length * sharpness), k)
+    # what the clothoids take of each piece at its start and at its end (m)
+    head, tail = [0.0] * n, [0.0] * n
+    ramps = [0.0] * n  # the clothoid at the join after piece i (its length)
+    for i in range(n - 1):
+        if peak[i] is None and peak[i + 1] is None:
+            ramps[i] = abs(live[i + 1][0] - live[i][0]) / sharpness
+            tail[i] += 0.5 * ramps[i]
+            head[i + 1] += 0.5 * ramps[i]
+    for i, p in enumerate(peak):
+        if p is not None:
+            reach = abs(p) / sharpness - 0.5 * live[i][2]
+            tail[i - 1] += reach
+            head[i + 1] += reach
     out: list[Segment] = []
     for i, (k, d, length) in enumerate(live):
-        hold = length - 0.5 * ramps[i] - (0.5 * ramps[i - 1] if i else 0.0)
+        p = peak[i]
+        if p is not None:
+            w = abs(p) / sharpness
+            out.extend((Segment(0.0, d, w, curvature_end=p), Segment(p, d, w, curvature_end=0.0)))
+            continue
+        hold = length - head[i] - tail[i]
         if hold < -1e-12:
             return None
         if hold > 0.0:
@@ -195,3 +235,60 @@ def ramped(segments, sharpness: float) -> tuple[Segment, ...] | None:
         if ramps[i] > 0.0:
             out.append(Segment(k, d, ramps[i], curvature_end=live[i + 1][0]))
     return tuple(out)
+
+
+def steered_start(vehicle: Vehicle, gamma: float, states: np.ndarray, kappa_t: np.ndarray, arrival: np.ndarray,
+                  stands: np.ndarray, at_cusps: bool) -> np.ndarray:
+    """The tractor curvature (1/m) each steered reverse primitive starts at: free where the vehicle stands.
+
+    A node reached in reverse goes on from the curvature it arrived at
+    (``arrival``, 1/m): the path is continuous through it. At the root and
+    at a cusp (``stands``), where the vehicle stands and may steer, it
+    starts at what the trailer-steering law commands there, as the arcs'
+    search does (:class:`planner.search.dock.TrailerSteering` for one
+    trailer, :class:`planner.chain.reversing.ReverseSteering` for more),
+    so that the primitive steers the trailer from its first metre instead
+    of ramping away from the forward curvature it stood on; unless
+    ``at_cusps``, where it starts at the arrival curvature (straight at the
+    root).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    gamma : float
+        Largest |tractor curvature| (1/m).
+    states : ndarray (P, 3 + n)
+        The chain states the primitives start from.
+    kappa_t : ndarray (P,)
+        The last trailer's wanted curvature of each primitive (1/m).
+    arrival : ndarray (P,)
+        The curvature each node arrived at (1/m), NaN at the root.
+    stands : ndarray (P,) of bool
+        Whether the vehicle stands there (root or cusp).
+    at_cusps : bool
+        Whether the curvature must be continuous through cusps too.
+    """
+    held = np.nan_to_num(np.asarray(arrival, float), nan=0.0)
+    if at_cusps or not np.any(stands):
+        return held
+    if vehicle.n_trailers == 1:
+        law = TrailerSteering.of(vehicle, gamma)
+        first = law.curvature(states[:, 3], law.reference(kappa_t))
+    else:
+        first = ReverseSteering.of(vehicle, gamma).curvature(states[:, 3:], kappa_t)
+    return np.where(stands, first, held)
+
+
+def dock_start(free: tuple | None, arrival: float) -> float:
+    """The curvature (1/m) a rate-limited reversing dock shot starts at.
+
+    Where the vehicle stands and may steer (the dock follows a forward
+    arrival: a cusp, without ``continuous_at_cusps``) the caller passes
+    ``free``, the same shot without a rate limit, and the dock starts at what
+    the law commands first: that shot's first curvature (the law and its
+    clip are one, :func:`planner.search.dock.reverse_dock_shot`), so that it
+    steers the trailer from its first metre instead of ramping away from
+    the forward curvature it stood on. Else (``free`` None or without a
+    path) the curvature it arrived at (``arrival``, 1/m): continuous.
+    """
+    return float(free[0].curvature) if free else float(arrival)

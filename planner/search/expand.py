@@ -23,7 +23,7 @@ from planner.core.budget import checkpoint
 from planner.model.path import Pose, Segment, TractorPath
 
 from .align import align_shot, approach_heuristic
-from .continuous import clothoid_length, curvature_defects, path_of_pieces, ramped
+from .continuous import clothoid_length, curvature_defects, dock_start, path_of_pieces, ramped, steered_start
 from .dock import (
     _wrap,
     max_trailer_curvature,
@@ -516,9 +516,11 @@ class Pass:
         """A forward Dubins curve from ``here`` (curvature 0) to ``target`` with its steps ramped (:func:`ramped`).
 
         The first step's clothoid needs a straight of half its length before
-        it, so the Dubins curve starts that far ahead of ``here``. Tried at
-        ``radius`` and two larger ones (shorter clothoids, longer pieces to
-        hold them); the first whose pieces hold their clothoids.
+        it, and the last one as much after it, so the Dubins curve starts
+        that far ahead of ``here`` and ends that far before ``target``, and
+        the curve arrives straight. Tried at ``radius`` and two larger ones
+        (shorter clothoids, longer pieces to hold them); the first whose
+        pieces hold their clothoids.
         """
         from planner.model.omplcurves import CurveMetric
 
@@ -530,10 +532,11 @@ class Pass:
                 metric = self.ramp_metrics[factor] = CurveMetric(r, False)
             half = 0.5 / (r * self.sigma)
             ahead = Pose(here.x + half * math.cos(here.yaw), here.y + half * math.sin(here.yaw), here.yaw)
-            segs = metric.segments(ahead, target)
+            short = Pose(target.x - half * math.cos(target.yaw), target.y - half * math.sin(target.yaw), target.yaw)
+            segs = metric.segments(ahead, short)
             if not segs:
                 continue
-            out = ramped((Segment(0.0, 1, half),) + tuple(segs), self.sigma)
+            out = ramped((Segment(0.0, 1, half),) + tuple(segs) + (Segment(0.0, 1, half),), self.sigma)
             if out is not None:
                 return out
         return None
@@ -724,10 +727,12 @@ class Pass:
         n_steer = len(pr.steer_kt)
         if n_steer:
             B = len(batch)
-            curvature0 = np.repeat([k if math.isfinite(k) else 0.0 for k in arrival], n_steer)
-            sout, curv = steered_rollout(q.model, q.grid, np.repeat(src, n_steer, axis=0), np.tile(pr.steer_kt, B),
-                                         pr.length, q.step, q.gamma, sharpness=self.sigma, curvature0=curvature0,
-                                         **checks)
+            steer_src, steer_kt = np.repeat(src, n_steer, axis=0), np.tile(pr.steer_kt, B)
+            stands = np.repeat([store.direction[b] >= 0 for b in batch], n_steer)  # the root, or a cusp
+            curvature0 = steered_start(q.vehicle, q.gamma, steer_src, steer_kt, np.repeat(arrival, n_steer), stands,
+                                       q.continuous_at_cusps)
+            sout, curv = steered_rollout(q.model, q.grid, steer_src, steer_kt, pr.length, q.step, q.gamma,
+                                         sharpness=self.sigma, curvature0=curvature0, **checks)
             self.tally.work += B * n_steer * (pr.length + _ROLLOUT_OVERHEAD)
             self.tally.rollouts += B * n_steer
             self.tally.exact_checks += sout.exact_checks
@@ -824,9 +829,14 @@ class Pass:
         i = fresh[int(cand[np.argmin(h[cand])])]  # the candidate the heuristic likes best
         self.tally.analytic_shots += 1
         rate: dict = {}
-        if self.sigma is not None:  # the law's command rate-limited from the curvature the child arrives at
-            last = c.segs[i][-1]
-            rate = dict(sharpness=self.sigma, curvature0=float(last[3] if len(last) > 3 else last[0]))
+        if self.sigma is not None:  # the law's command rate-limited from the child's curvature, free at a cusp
+            last, stands = c.segs[i][-1], bool(c.direction[i] > 0) and not self.q.continuous_at_cusps
+            free = None
+            if stands:
+                free = reverse_dock_shot(self.q.vehicle, c.ends[i], dock, gamma=self.q.gamma, step=self.q.step,
+                                         max_length=2.0 * self.shot_range, stop_unit=self.gu)
+                self.charge(free)
+            rate = dict(sharpness=self.sigma, curvature0=dock_start(free, float(last[3] if len(last) > 3 else last[0])))
         segs = reverse_dock_shot(self.q.vehicle, c.ends[i], dock, gamma=self.q.gamma, step=self.q.step,
                                  max_length=2.0 * self.shot_range, stop_unit=self.gu, **rate)
         self.charge(segs)
