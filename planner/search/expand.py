@@ -488,7 +488,7 @@ class Pass:
         return [Segment(kappa, d, length, curvature_end=0.0)], Pose(float(end[0]), float(end[1]), float(end[2]))
 
     def cc_curves(self, node: int, target: Pose, reverse: bool) -> list[tuple[Segment, ...]]:
-        """Continuous-curvature curves from ``node`` to ``target``: back to straight, then either of two, shorter first.
+        """Continuous-curvature curves from ``node`` to ``target``: straight, then exact or ramped, shortest first.
 
         At the shots' radius (``shot_radius``) and the steering rate: the
         CC-Reeds-Shepp (``reverse``) or CC-Dubins path
@@ -497,7 +497,7 @@ class Pass:
         within millimetres to centimetres of ``target`` and fills the cases
         where the CC-Dubins words detour (a U-turn whose turning circles
         nearly meet gets a loop). The caller simulates the curve and checks
-        where it ends; [] when neither has a path.
+        where it ends; [] when none has a path.
         """
         from planner.model.clothoids import cc_dubins, cc_reeds_shepp
 
@@ -509,18 +509,20 @@ class Pass:
         exact = None if cc is None else tuple(Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end)
                                               for p in cc.pieces if p.length > 0.0)
         near = self.ramped_dubins(here, target, radius)
-        found = sorted((c for c in (exact, near) if c), key=lambda c: sum(sg.length for sg in c))
+        found = sorted((c for c in (exact, *near) if c), key=lambda c: sum(sg.length for sg in c))
         return [tuple(lead) + c for c in found]
 
-    def ramped_dubins(self, here: Pose, target: Pose, radius: float) -> tuple[Segment, ...] | None:
-        """A forward Dubins curve from ``here`` (curvature 0) to ``target`` with its steps ramped (:func:`ramped`).
+    def ramped_dubins(self, here: Pose, target: Pose, radius: float) -> list[tuple[Segment, ...]]:
+        """Forward Dubins curves from ``here`` (curvature 0) to ``target`` with their steps ramped (:func:`ramped`).
 
         The first step's clothoid needs a straight of half its length before
-        it, and the last one as much after it, so the Dubins curve starts
-        that far ahead of ``here`` and ends that far before ``target``, and
-        the curve arrives straight. Tried at ``radius`` and two larger ones
-        (shorter clothoids, longer pieces to hold them); the first whose
-        pieces hold their clothoids.
+        it, so the Dubins curve starts that far ahead of ``here``; it ends
+        at ``target`` on its last piece's curvature, or that far before
+        ``target`` to arrive straight (where the last piece is too short to
+        hold its clothoid, or the other curve does not drive clear): both
+        where they hold their clothoids. Tried at ``radius`` and two larger
+        ones (shorter clothoids, longer pieces to hold them); the curves of
+        the first that has any.
         """
         from planner.model.omplcurves import CurveMetric
 
@@ -533,13 +535,15 @@ class Pass:
             half = 0.5 / (r * self.sigma)
             ahead = Pose(here.x + half * math.cos(here.yaw), here.y + half * math.sin(here.yaw), here.yaw)
             short = Pose(target.x - half * math.cos(target.yaw), target.y - half * math.sin(target.yaw), target.yaw)
-            segs = metric.segments(ahead, short)
-            if not segs:
-                continue
-            out = ramped((Segment(0.0, 1, half),) + tuple(segs) + (Segment(0.0, 1, half),), self.sigma)
-            if out is not None:
-                return out
-        return None
+            found = []
+            for end, tail in ((target, ()), (short, (Segment(0.0, 1, half),))):
+                segs = metric.segments(ahead, end)
+                out = ramped((Segment(0.0, 1, half),) + tuple(segs) + tail, self.sigma) if segs else None
+                if out is not None:
+                    found.append(out)
+            if found:
+                return found
+        return []
 
     def try_analytic(self, best: int) -> SearchResult | None:
         """An analytic shot from the batch's best node when it is near the goal: the answer if it passes.
