@@ -212,3 +212,27 @@ def test_the_rate_limited_dock_steers_freely_at_its_cusp(bay_x, start):
     _assert_continuous(r.path, sigma, at_cusps=False)
     report = verify(vehicle, grid, r.path, VerifyOptions(obstacle_clearance=0.10))
     assert report.passed, report.summary()
+
+
+def test_steered_reverse_primitives_start_free_only_where_the_vehicle_stands():
+    """At the root or a cusp the trailer-steering law's own command; after a reverse arrival, and through cusps
+    with ``continuous_at_cusps``, the curvature the node arrived at (the root's NaN: straight)."""
+    import numpy as np
+
+    from planner.search.continuous import dock_start, steered_start
+    from planner.search.dock import TrailerSteering
+
+    vehicle = load_vehicle("semitrailer")
+    gamma = 0.12
+    states = np.array([[0.0, 0.0, 0.0, 0.2], [0.0, 0.0, 0.0, 0.2], [0.0, 0.0, 0.0, -0.1]])
+    kappa_t = np.array([0.05, 0.05, -0.03])
+    arrival = np.array([0.1, 0.1, math.nan])
+    stands = np.array([True, False, True])
+    law = TrailerSteering.of(vehicle, gamma)
+    commanded = law.curvature(states[:, 3], law.reference(kappa_t))
+    got = steered_start(vehicle, gamma, states, kappa_t, arrival, stands, at_cusps=False)
+    assert got.tolist() == [commanded[0], 0.1, commanded[2]]
+    assert commanded[0] != 0.1 and np.all(np.abs(got) <= gamma)
+    assert steered_start(vehicle, gamma, states, kappa_t, arrival, stands, at_cusps=True).tolist() == [0.1, 0.1, 0.0]
+    # the dock: the first curvature of the same shot without a rate limit, else the arrival's
+    assert dock_start((Segment(-0.07, -1, 1.0),), 0.1) == -0.07 and dock_start(None, 0.1) == 0.1
