@@ -645,8 +645,9 @@ def _planned(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest, unit: 
     report = verify(vehicle, grid, search.path, ready.options, world=ready.world)
     miss = schedule.tolerance.miss(report) if report.passed else ""
     if report.passed and not miss:
-        return out.finish(PlanStatus.SUCCESS, f"stage 2 (chain search) {search.reason}; {stage1_text}", search.path,
+        done = out.finish(PlanStatus.SUCCESS, f"stage 2 (chain search) {search.reason}; {stage1_text}", search.path,
                           report, attempts, first, budget.elapsed(), stage="chain")
+        return schedule.continuous_retry(done, attempts, first, stage1_text) or done
     first_bad = report.first_violation()
     why = miss or (first_bad.describe(report.unit_names) if first_bad is not None else "failed")
     return out.finish(PlanStatus.VERIFICATION_FAILED, f"the chain search's path failed verification: {why} "
@@ -965,6 +966,53 @@ class _Schedule:
                      search_time=stats.get("search_time", 0.0) + found.elapsed)
         return found
 
+    def continuous_retry(self, done: PlanResult, attempts, first: float | None, stage1_text: str) -> PlanResult | None:
+        """Stage 2 once more with the curvature in its state, where the arc path ``done`` is not continuous (issue 21).
+
+        Only with a steering rate, ``curvature_state`` off,
+        ``continuous_retry`` > 0 and the smoothing pass on (off, the path is
+        returned as the stage found it), and when that pass left the
+        verified arc path with a curvature jump: a curvature-state search
+        (:class:`planner.search.passes.ChainSearch` with ``sharpness``) of at
+        most ``continuous_retry`` expansions in what is left of the budget.
+        Its path, if it passes the final verification, is the plan (smoothed
+        as every path is); else None, and the caller returns ``done``.
+        """
+        from planner.search.passes import ChainSearch
+
+        request, ready, vehicle, budget = self.request, self.ready, self.vehicle, self.budget
+        sigma = request.sharpness(vehicle)
+        options = request.search_options()
+        if sigma is None or options.curvature_state or options.continuous_retry == 0 or budget.expired() \
+                or not request.smoothing.enabled \
+                or done.steering_rate()["continuous_curvature"] is not False or ready.reach is None:
+            return None
+        search = ChainSearch(
+            self.grid, vehicle, request.start, request.verify.initial_joint_angles,
+            GoalSpec(ready.unit, request.goal, request.goal_tolerance.position, request.goal_tolerance.heading,
+                     request.goal_tolerance.align if request.align else None),
+            gamma=1.0 / self.search_radius, allow_reverse=request.allow_reverse,
+            step=ready.options.resolved_step(self.grid), options=options, world=ready.world,
+            shot_radius=self.search_radius,
+            obstacle_clearance=tuple(ready.options.least_clearance(u) for u in range(vehicle.n_units)),
+            unit_clearance=request.verify.unit_clearance, distance_to_goal=ready.reach.distance, cache=ready.cache,
+            sharpness=sigma, continuous_at_cusps=request.continuous_at_cusps)
+        self.tell("chain search (continuous curvature)", 0, "the smoothed arc path has a curvature jump")
+        found = search.run(options.continuous_retry, budget.remaining)
+        stats = self.out.search_stats
+        stats.update(expansions=stats.get("expansions", 0) + found.expansions,
+                     analytic_shots=stats.get("analytic_shots", 0) + found.analytic_shots,
+                     rollouts=stats.get("rollouts", 0) + found.rollouts,
+                     search_time=stats.get("search_time", 0.0) + found.elapsed)
+        if found.status != "found" or found.path is None:
+            return None
+        report = verify(vehicle, self.grid, found.path, ready.options, world=ready.world)
+        if not report.passed or self.tolerance.miss(report):
+            return None
+        return self.out.finish(PlanStatus.SUCCESS, f"stage 2 (chain search, continuous curvature: the smoothed arc "
+                               f"path had a curvature jump) {found.reason}; {stage1_text}", found.path, report,
+                               attempts, first, budget.elapsed(), stage="chain")
+
     def probe(self, k: int, failure: str, note: str) -> tuple[PlanResult | None, bool]:
         """After stage 1's attempt ``k`` failed: a chain search bound by a count, before the repairs.
 
@@ -987,9 +1035,11 @@ class _Schedule:
                 first = self.attempts.first_solution
                 if first is None:
                     first = budget.elapsed()
-                return self.out.finish(PlanStatus.SUCCESS, f"stage 2 (chain search, probe after attempt {k + 1}) "
+                done = self.out.finish(PlanStatus.SUCCESS, f"stage 2 (chain search, probe after attempt {k + 1}) "
                                        f"{found.reason}; stage 1: {failure}", found.path, checked,
-                                       self.attempts.attempts_made, first, budget.elapsed(), stage="chain"), True
+                                       self.attempts.attempts_made, first, budget.elapsed(), stage="chain")
+                return self.continuous_retry(done, self.attempts.attempts_made, first, f"stage 1: {failure}") \
+                    or done, True
         elif found.status in _SEARCH_SETTLED or (found.status == "expansion_limit"
                                                  and cap == request.search.max_expansions):
             self.settled = found  # deterministic: the full search would end the same way

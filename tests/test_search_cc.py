@@ -236,3 +236,28 @@ def test_steered_reverse_primitives_start_free_only_where_the_vehicle_stands():
     assert steered_start(vehicle, gamma, states, kappa_t, arrival, stands, at_cusps=True).tolist() == [0.1, 0.1, 0.0]
     # the dock: the first curvature of the same shot without a rate limit, else the arrival's
     assert dock_start((Segment(-0.07, -1, 1.0),), 0.1) == -0.07 and dock_start(None, 0.1) == 0.1
+
+
+def test_an_arc_path_the_fit_cannot_make_continuous_is_searched_again_with_the_curvature_state():
+    """The docking benchmark's bay 5 (issue 9's start): stage 2's arc path keeps a curvature jump after the
+    smoothing pass's fit, so plan() runs the curvature-state search (``continuous_retry`` expansions at most)
+    and returns its verified, continuous path; with the retry off, the arc path as smoothed."""
+    grid = load_map(ROOT / "maps" / "yard.yaml")
+    vehicle = load_vehicle("semitrailer")
+    results = {}
+    for retry in (600, 0):
+        request = PlanRequest.from_flat(start=Pose(20.0, 25.0, 0.0), goal=Pose(41.0, 45.4, -math.pi / 2),
+                                        goal_unit="last", allow_reverse=True, time_limit=300.0, seed=0,
+                                        max_iterations=500, max_attempts=1,
+                                        search=SearchOptions(continuous_retry=retry))
+        results[retry] = result = plan(grid, vehicle, request)
+        assert result.ok and result.statistics.stage == "chain", result.reason
+    sigma = request.sharpness(vehicle)
+    retried, arcs = results[600], results[0]
+    assert arcs.steering_rate()["continuous_curvature"] is False
+    assert retried.steering_rate()["continuous_curvature"] is True
+    assert "the smoothed arc path had a curvature jump" in retried.reason
+    _assert_continuous(retried.path, sigma, at_cusps=False)
+    assert retried.report.passed and any(s.direction < 0 for s in retried.path.segments)
+    # the counts add up: the arc search's, then the retry's within its cap
+    assert arcs.statistics.expansions < retried.statistics.expansions <= arcs.statistics.expansions + 600

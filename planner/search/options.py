@@ -104,7 +104,15 @@ class SearchOptions:
         Off by default: it takes several times the expansions of the arc
         lattice and loses docking queries within their budgets (docs/benchmarks.md);
         the arc search's paths go through the smoothing pass's
-        continuous-curvature fit instead.
+        continuous-curvature fit instead, and ``continuous_retry`` takes
+        those it cannot make continuous.
+    continuous_retry : int
+        With a steering rate and ``curvature_state`` off: where the smoothing
+        pass cannot make stage 2's verified arc path continuous, the chain
+        search runs again with the curvature in its state, for at most this
+        many expansions within what is left of the time budget
+        (:func:`planner.pipeline.plan`); its path is returned if it passes
+        verification, else the arc path. 0 turns the retry off.
     setups : tuple of (depth, offset)
         Set-up poses for a reversing dock (:func:`setup_poses`), as fractions
         of the vehicle's length; () turns set-up shots off.
@@ -157,6 +165,7 @@ class SearchOptions:
     max_expansions: int | None = _ranged(None, 1, val.LIMITS.max_iterations, whole=True)
     steer_reverse: bool = True
     curvature_state: bool = False
+    continuous_retry: int = _ranged(600, 0, val.LIMITS.max_iterations, whole=True)
     coarse_fraction: float = _ranged(0.25, 0.0)
     coarse_share: float = _ranged(0.9, 0.0, 1.0, low_open=True, high_open=True)
     coarse_curvatures: int = _ranged(7, 3, whole=True)  # and odd
