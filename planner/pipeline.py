@@ -976,7 +976,9 @@ class _Schedule:
         (:class:`planner.search.passes.ChainSearch` with ``sharpness``) of at
         most ``continuous_retry`` expansions in what is left of the budget.
         Its path, if it passes the final verification, is the plan (smoothed
-        as every path is); else None, and the caller returns ``done``.
+        as every path is); else ``done`` with the retry's counts and time and
+        a reason that says the path keeps its jump. None when no retry runs
+        (the caller returns ``done``).
         """
         from planner.search.passes import ChainSearch
 
@@ -1004,11 +1006,14 @@ class _Schedule:
                      analytic_shots=stats.get("analytic_shots", 0) + found.analytic_shots,
                      rollouts=stats.get("rollouts", 0) + found.rollouts,
                      search_time=stats.get("search_time", 0.0) + found.elapsed)
-        if found.status != "found" or found.path is None:
-            return None
-        report = verify(vehicle, self.grid, found.path, ready.options, world=ready.world)
-        if not report.passed or self.tolerance.miss(report):
-            return None
+        report = None if found.status != "found" or found.path is None else \
+            verify(vehicle, self.grid, found.path, ready.options, world=ready.world)
+        if report is None or not report.passed or self.tolerance.miss(report):
+            why = found.reason if report is None else "its path failed verification"
+            return replace(done, reason=f"{done.reason}; the curvature-state retry found no continuous path ({why})",
+                           statistics=replace(done.statistics, total_time=budget.elapsed(), **{
+                               k: v for k, v in stats.items() if k in ("expansions", "analytic_shots", "rollouts",
+                                                                       "search_time")}))
         return self.out.finish(PlanStatus.SUCCESS, f"stage 2 (chain search, continuous curvature: the smoothed arc "
                                f"path had a curvature jump) {found.reason}; {stage1_text}", found.path, report,
                                attempts, first, budget.elapsed(), stage="chain")
