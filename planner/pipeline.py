@@ -974,7 +974,8 @@ class _Schedule:
         returned as the stage found it), and when that pass left the
         verified arc path with a curvature jump: a curvature-state search
         (:class:`planner.search.passes.ChainSearch` with ``sharpness``) of at
-        most ``continuous_retry`` expansions in what is left of the budget.
+        most ``continuous_retry`` expansions in what is left of the budget
+        (and of ``max_expansions``, which counts both searches).
         Its path, if it passes the final verification, is the plan (smoothed
         as every path is); else ``done`` with the retry's counts and time and
         a reason that says the path keeps its jump. None when no retry runs
@@ -985,7 +986,10 @@ class _Schedule:
         request, ready, vehicle, budget = self.request, self.ready, self.vehicle, self.budget
         sigma = request.sharpness(vehicle)
         options = request.search_options()
-        if sigma is None or options.curvature_state or options.continuous_retry == 0 or budget.expired() \
+        stats = self.out.search_stats
+        cap = options.continuous_retry if options.max_expansions is None else \
+            min(options.continuous_retry, options.max_expansions - stats.get("expansions", 0))
+        if sigma is None or options.curvature_state or cap <= 0 or budget.expired() \
                 or not request.smoothing.enabled \
                 or done.steering_rate()["continuous_curvature"] is not False or ready.reach is None:
             return None
@@ -1000,8 +1004,7 @@ class _Schedule:
             unit_clearance=request.verify.unit_clearance, distance_to_goal=ready.reach.distance, cache=ready.cache,
             sharpness=sigma, continuous_at_cusps=request.continuous_at_cusps)
         self.tell("chain search (continuous curvature)", 0, "the smoothed arc path has a curvature jump")
-        found = search.run(options.continuous_retry, budget.remaining)
-        stats = self.out.search_stats
+        found = search.run(cap, budget.remaining)
         stats.update(expansions=stats.get("expansions", 0) + found.expansions,
                      analytic_shots=stats.get("analytic_shots", 0) + found.analytic_shots,
                      rollouts=stats.get("rollouts", 0) + found.rollouts,
