@@ -989,10 +989,11 @@ class _Schedule:
         stats = self.out.search_stats
         cap = options.continuous_retry if options.max_expansions is None else \
             min(options.continuous_retry, options.max_expansions - stats.get("expansions", 0))
-        if sigma is None or options.curvature_state or cap <= 0 or budget.expired() \
-                or not request.smoothing.enabled \
+        if sigma is None or options.curvature_state or cap <= 0 or not request.smoothing.enabled \
                 or done.steering_rate()["continuous_curvature"] is not False or ready.reach is None:
             return None
+        if budget.expired():  # polled only where a retry would run; a cancel seen here ends the plan so
+            return self._cancelled() if budget.cancelled() else None
         search = ChainSearch(
             self.grid, vehicle, request.start, request.verify.initial_joint_angles,
             GoalSpec(ready.unit, request.goal, request.goal_tolerance.position, request.goal_tolerance.heading,
@@ -1005,6 +1006,8 @@ class _Schedule:
             sharpness=sigma, continuous_at_cusps=request.continuous_at_cusps)
         self.tell("chain search (continuous curvature)", 0, "the smoothed arc path has a curvature jump")
         found = search.run(cap, budget.remaining)
+        if budget.cancelled():
+            return self._cancelled()
         stats.update(expansions=stats.get("expansions", 0) + found.expansions,
                      analytic_shots=stats.get("analytic_shots", 0) + found.analytic_shots,
                      rollouts=stats.get("rollouts", 0) + found.rollouts,
@@ -1020,6 +1023,10 @@ class _Schedule:
         return self.out.finish(PlanStatus.SUCCESS, f"stage 2 (chain search, continuous curvature: the smoothed arc "
                                f"path had a curvature jump) {found.reason}; {stage1_text}", found.path, report,
                                attempts, first, budget.elapsed(), stage="chain")
+
+    def _cancelled(self) -> PlanResult:
+        return self.out.finish(PlanStatus.CANCELLED, f"cancelled after {self.budget.elapsed():.3f} s, during the "
+                               "continuous-curvature retry")
 
     def probe(self, k: int, failure: str, note: str) -> tuple[PlanResult | None, bool]:
         """After stage 1's attempt ``k`` failed: a chain search bound by a count, before the repairs.

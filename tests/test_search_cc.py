@@ -238,19 +238,40 @@ def test_steered_reverse_primitives_start_free_only_where_the_vehicle_stands():
     assert dock_start((Segment(-0.07, -1, 1.0),), 0.1) == -0.07 and dock_start(None, 0.1) == 0.1
 
 
+def _bay5_request(retry: int) -> PlanRequest:
+    return PlanRequest.from_flat(start=Pose(20.0, 25.0, 0.0), goal=Pose(41.0, 45.4, -math.pi / 2), goal_unit="last",
+                                 allow_reverse=True, time_limit=300.0, seed=0, max_iterations=500, max_attempts=1,
+                                 search=SearchOptions(continuous_retry=retry))
+
+
+class _Polls:
+    """A cancel checker that says true from its ``n``-th call on (never, by default) and notes who asked."""
+
+    def __init__(self, n: int = 0):
+        self.n, self.callers = n, []
+
+    def __call__(self) -> bool:
+        import sys
+
+        frame = sys._getframe(1)
+        while frame is not None and frame.f_code.co_name in ("cancelled", "remaining", "expired", "checkpoint"):
+            frame = frame.f_back
+        self.callers.append(frame.f_code.co_name if frame is not None else "?")
+        return 0 < self.n <= len(self.callers)
+
+
 def test_an_arc_path_the_fit_cannot_make_continuous_is_searched_again_with_the_curvature_state():
     """The docking benchmark's bay 5 (issue 9's start): stage 2's arc path keeps a curvature jump after the
     smoothing pass's fit, so plan() runs the curvature-state search (``continuous_retry`` expansions at most)
-    and returns its verified, continuous path; with the retry off, the arc path as smoothed."""
+    and returns its verified, continuous path; with the retry off, the arc path as smoothed. A cancel seen
+    during the retry ends the plan ``cancelled``, with no path, at that very poll."""
     grid = load_map(ROOT / "maps" / "yard.yaml")
     vehicle = load_vehicle("semitrailer")
     results = {}
+    polls = _Polls()
     for retry in (600, 0):
-        request = PlanRequest.from_flat(start=Pose(20.0, 25.0, 0.0), goal=Pose(41.0, 45.4, -math.pi / 2),
-                                        goal_unit="last", allow_reverse=True, time_limit=300.0, seed=0,
-                                        max_iterations=500, max_attempts=1,
-                                        search=SearchOptions(continuous_retry=retry))
-        results[retry] = result = plan(grid, vehicle, request)
+        request = _bay5_request(retry)
+        results[retry] = result = plan(grid, vehicle, request, cancel=polls if retry else None)
         assert result.ok and result.statistics.stage == "chain", result.reason
     sigma = request.sharpness(vehicle)
     retried, arcs = results[600], results[0]
@@ -261,3 +282,9 @@ def test_an_arc_path_the_fit_cannot_make_continuous_is_searched_again_with_the_c
     assert retried.report.passed and any(s.direction < 0 for s in retried.path.segments)
     # the counts add up: the arc search's, then the retry's within its cap
     assert arcs.statistics.expansions < retried.statistics.expansions <= arcs.statistics.expansions + 600
+    # the last poll of a search batch loop is the retry's (it runs after the arc search)
+    k = max(i for i, who in enumerate(polls.callers, start=1) if who == "run")
+    checker = _Polls(k)
+    stopped = plan(grid, vehicle, _bay5_request(600), cancel=checker)
+    assert stopped.status.value == "cancelled" and stopped.path is None, stopped.reason
+    assert stopped.reason.startswith("cancelled after ") and len(checker.callers) == k
