@@ -175,3 +175,116 @@ def test_plan_runs_the_curvature_state_search_only_when_asked():
     _assert_continuous(paths[True], sigma, at_cusps=False)
     assert any(s.curvature_end is not None for s in paths[True].segments)
     assert not any(s.curvature_end is not None for s in paths[False].segments)
+
+
+def test_a_short_arc_between_straights_is_two_clothoids_of_its_deflection():
+    """A Dubins curve's small correction (an arc shorter than its two clothoids) meets at a lower peak."""
+    from planner.search.continuous import ramped
+
+    sigma, k = 0.178, 0.253
+    segs = ramped((Segment(0.0, 1, 1.0), Segment(k, 1, 0.09), Segment(0.0, 1, 1.2), Segment(-k, 1, 0.46),
+                   Segment(0.0, 1, 1.0)), sigma)
+    assert segs is not None
+    path = TractorPath(Pose(0.0, 0.0, 0.0), segs)
+    assert is_continuous(path, sigma) and path.max_abs_curvature < k
+    # the heading turns as the arcs did, to rounding; the end moves by millimetres
+    stepped = TractorPath(Pose(0.0, 0.0, 0.0), (Segment(0.0, 1, 1.0), Segment(k, 1, 0.09), Segment(0.0, 1, 1.2),
+                                                 Segment(-k, 1, 0.46), Segment(0.0, 1, 1.0)))
+    a, b = path.end_pose(), stepped.end_pose()
+    assert abs(math.remainder(a.yaw - b.yaw, 2 * math.pi)) <= 1e-12
+    assert math.hypot(a.x - b.x, a.y - b.y) <= 0.01
+    assert math.isclose(path.length, stepped.length)
+    # straights too short for what the two clothoids reach into them: no ramped curve
+    assert ramped((Segment(0.0, 1, 0.1), Segment(k, 1, 0.09), Segment(0.0, 1, 0.1)), sigma) is None
+
+
+@pytest.mark.parametrize("bay_x, start", [(29.0, Pose(39.0, 34.0, 0.0)), (53.0, Pose(43.0, 34.0, math.pi))])
+def test_the_rate_limited_dock_steers_freely_at_its_cusp(bay_x, start):
+    """The docking benchmark's bays 3 and 7 (docking-yard-semitrailer): where the dock shot and the steered
+    reverse primitives follow a forward arrival (a cusp, where the vehicle stands) they start at the law's own
+    command, not ramping from the forward curvature; the search docks in about the arcs' count (90 and 98
+    expansions; 1,194 and 1,026 when they ramped from the forward curvature)."""
+    grid, vehicle, sigma, r = _search("yard", "semitrailer", start, Pose(bay_x, 45.4, -math.pi / 2), reverse=True,
+                                      cap=400, unit=1)
+    assert r.status is SearchStatus.FOUND, r.reason
+    assert r.expansions <= 200, r.expansions
+    assert "dock shot" in r.reason and r.path.cusps >= 1
+    _assert_continuous(r.path, sigma, at_cusps=False)
+    report = verify(vehicle, grid, r.path, VerifyOptions(obstacle_clearance=0.10))
+    assert report.passed, report.summary()
+
+
+def test_steered_reverse_primitives_start_free_only_where_the_vehicle_stands():
+    """At the root or a cusp the trailer-steering law's own command; after a reverse arrival, and through cusps
+    with ``continuous_at_cusps``, the curvature the node arrived at (the root's NaN: straight)."""
+    import numpy as np
+
+    from planner.search.continuous import dock_start, steered_start
+    from planner.search.dock import TrailerSteering
+
+    vehicle = load_vehicle("semitrailer")
+    gamma = 0.12
+    states = np.array([[0.0, 0.0, 0.0, 0.2], [0.0, 0.0, 0.0, 0.2], [0.0, 0.0, 0.0, -0.1]])
+    kappa_t = np.array([0.05, 0.05, -0.03])
+    arrival = np.array([0.1, 0.1, math.nan])
+    stands = np.array([True, False, True])
+    law = TrailerSteering.of(vehicle, gamma)
+    commanded = law.curvature(states[:, 3], law.reference(kappa_t))
+    got = steered_start(vehicle, gamma, states, kappa_t, arrival, stands, at_cusps=False)
+    assert got.tolist() == [commanded[0], 0.1, commanded[2]]
+    assert commanded[0] != 0.1 and np.all(np.abs(got) <= gamma)
+    assert steered_start(vehicle, gamma, states, kappa_t, arrival, stands, at_cusps=True).tolist() == [0.1, 0.1, 0.0]
+    # the dock: the first curvature of the same shot without a rate limit, else the arrival's
+    assert dock_start((Segment(-0.07, -1, 1.0),), 0.1) == -0.07 and dock_start(None, 0.1) == 0.1
+
+
+def _bay5_request(retry: int) -> PlanRequest:
+    return PlanRequest.from_flat(start=Pose(20.0, 25.0, 0.0), goal=Pose(41.0, 45.4, -math.pi / 2), goal_unit="last",
+                                 allow_reverse=True, time_limit=300.0, seed=0, max_iterations=500, max_attempts=1,
+                                 search=SearchOptions(continuous_retry=retry))
+
+
+class _Polls:
+    """A cancel checker that says true from its ``n``-th call on (never, by default) and notes who asked."""
+
+    def __init__(self, n: int = 0):
+        self.n, self.callers = n, []
+
+    def __call__(self) -> bool:
+        import sys
+
+        frame = sys._getframe(1)
+        while frame is not None and frame.f_code.co_name in ("cancelled", "remaining", "expired", "checkpoint"):
+            frame = frame.f_back
+        self.callers.append(frame.f_code.co_name if frame is not None else "?")
+        return 0 < self.n <= len(self.callers)
+
+
+def test_an_arc_path_the_fit_cannot_make_continuous_is_searched_again_with_the_curvature_state():
+    """The docking benchmark's bay 5 (issue 9's start): stage 2's arc path keeps a curvature jump after the
+    smoothing pass's fit, so plan() runs the curvature-state search (``continuous_retry`` expansions at most)
+    and returns its verified, continuous path; with the retry off, the arc path as smoothed. A cancel seen
+    during the retry ends the plan ``cancelled``, with no path, at that very poll."""
+    grid = load_map(ROOT / "maps" / "yard.yaml")
+    vehicle = load_vehicle("semitrailer")
+    results = {}
+    polls = _Polls()
+    for retry in (600, 0):
+        request = _bay5_request(retry)
+        results[retry] = result = plan(grid, vehicle, request, cancel=polls if retry else None)
+        assert result.ok and result.statistics.stage == "chain", result.reason
+    sigma = request.sharpness(vehicle)
+    retried, arcs = results[600], results[0]
+    assert arcs.steering_rate()["continuous_curvature"] is False
+    assert retried.steering_rate()["continuous_curvature"] is True
+    assert "the smoothed arc path had a curvature jump" in retried.reason
+    _assert_continuous(retried.path, sigma, at_cusps=False)
+    assert retried.report.passed and any(s.direction < 0 for s in retried.path.segments)
+    # the counts add up: the arc search's, then the retry's within its cap
+    assert arcs.statistics.expansions < retried.statistics.expansions <= arcs.statistics.expansions + 600
+    # the last poll of a search batch loop is the retry's (it runs after the arc search)
+    k = max(i for i, who in enumerate(polls.callers, start=1) if who == "run")
+    checker = _Polls(k)
+    stopped = plan(grid, vehicle, _bay5_request(600), cancel=checker)
+    assert stopped.status.value == "cancelled" and stopped.path is None, stopped.reason
+    assert stopped.reason.startswith("cancelled after ") and len(checker.callers) == k

@@ -23,7 +23,7 @@ from planner.core.budget import checkpoint
 from planner.model.path import Pose, Segment, TractorPath
 
 from .align import align_shot, approach_heuristic
-from .continuous import clothoid_length, curvature_defects, path_of_pieces, ramped
+from .continuous import clothoid_length, curvature_defects, dock_start, path_of_pieces, ramped, steered_start
 from .dock import (
     _wrap,
     max_trailer_curvature,
@@ -496,7 +496,7 @@ class Pass:
         return [Segment(kappa, d, length, curvature_end=0.0)], Pose(float(end[0]), float(end[1]), float(end[2]))
 
     def cc_curves(self, node: int, target: Pose, reverse: bool) -> list[tuple[Segment, ...]]:
-        """Continuous-curvature curves from ``node`` to ``target``: back to straight, then either of two, shorter first.
+        """Continuous-curvature curves from ``node`` to ``target``: straight, then exact or ramped, shortest first.
 
         At the shots' radius (``shot_radius``) and the steering rate: the
         CC-Reeds-Shepp (``reverse``) or CC-Dubins path
@@ -505,7 +505,7 @@ class Pass:
         within millimetres to centimetres of ``target`` and fills the cases
         where the CC-Dubins words detour (a U-turn whose turning circles
         nearly meet gets a loop). The caller simulates the curve and checks
-        where it ends; [] when neither has a path.
+        where it ends; [] when none has a path.
         """
         from planner.model.clothoids import cc_dubins, cc_reeds_shepp
 
@@ -517,16 +517,20 @@ class Pass:
         exact = None if cc is None else tuple(Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end)
                                               for p in cc.pieces if p.length > 0.0)
         near = self.ramped_dubins(here, target, radius)
-        found = sorted((c for c in (exact, near) if c), key=lambda c: sum(sg.length for sg in c))
+        found = sorted((c for c in (exact, *near) if c), key=lambda c: sum(sg.length for sg in c))
         return [tuple(lead) + c for c in found]
 
-    def ramped_dubins(self, here: Pose, target: Pose, radius: float) -> tuple[Segment, ...] | None:
-        """A forward Dubins curve from ``here`` (curvature 0) to ``target`` with its steps ramped (:func:`ramped`).
+    def ramped_dubins(self, here: Pose, target: Pose, radius: float) -> list[tuple[Segment, ...]]:
+        """Forward Dubins curves from ``here`` (curvature 0) to ``target`` with their steps ramped (:func:`ramped`).
 
         The first step's clothoid needs a straight of half its length before
-        it, so the Dubins curve starts that far ahead of ``here``. Tried at
-        ``radius`` and two larger ones (shorter clothoids, longer pieces to
-        hold them); the first whose pieces hold their clothoids.
+        it, so the Dubins curve starts that far ahead of ``here``; it ends
+        at ``target`` on its last piece's curvature, or that far before
+        ``target`` to arrive straight (where the last piece is too short to
+        hold its clothoid, or the other curve does not drive clear): both
+        where they hold their clothoids. Tried at ``radius`` and two larger
+        ones (shorter clothoids, longer pieces to hold them); the curves of
+        the first that has any.
         """
         from planner.model.omplcurves import CurveMetric
 
@@ -538,13 +542,16 @@ class Pass:
                 metric = self.ramp_metrics[factor] = CurveMetric(r, False)
             half = 0.5 / (r * self.sigma)
             ahead = Pose(here.x + half * math.cos(here.yaw), here.y + half * math.sin(here.yaw), here.yaw)
-            segs = metric.segments(ahead, target)
-            if not segs:
-                continue
-            out = ramped((Segment(0.0, 1, half),) + tuple(segs), self.sigma)
-            if out is not None:
-                return out
-        return None
+            short = Pose(target.x - half * math.cos(target.yaw), target.y - half * math.sin(target.yaw), target.yaw)
+            found = []
+            for end, tail in ((target, ()), (short, (Segment(0.0, 1, half),))):
+                segs = metric.segments(ahead, end)
+                out = ramped((Segment(0.0, 1, half),) + tuple(segs) + tail, self.sigma) if segs else None
+                if out is not None:
+                    found.append(out)
+            if found:
+                return found
+        return []
 
     def try_analytic(self, best: int) -> SearchResult | None:
         """An analytic shot from the batch's best node when it is near the goal: the answer if it passes.
@@ -732,10 +739,12 @@ class Pass:
         n_steer = len(pr.steer_kt)
         if n_steer:
             B = len(batch)
-            curvature0 = np.repeat([k if math.isfinite(k) else 0.0 for k in arrival], n_steer)
-            sout, curv = steered_rollout(q.model, q.grid, np.repeat(src, n_steer, axis=0), np.tile(pr.steer_kt, B),
-                                         pr.length, q.step, q.gamma, sharpness=self.sigma, curvature0=curvature0,
-                                         **checks)
+            steer_src, steer_kt = np.repeat(src, n_steer, axis=0), np.tile(pr.steer_kt, B)
+            stands = np.repeat([store.direction[b] >= 0 for b in batch], n_steer)  # the root, or a cusp
+            curvature0 = steered_start(q.vehicle, q.gamma, steer_src, steer_kt, np.repeat(arrival, n_steer), stands,
+                                       q.continuous_at_cusps)
+            sout, curv = steered_rollout(q.model, q.grid, steer_src, steer_kt, pr.length, q.step, q.gamma,
+                                         sharpness=self.sigma, curvature0=curvature0, **checks)
             self.tally.work += B * n_steer * (pr.length + _ROLLOUT_OVERHEAD)
             self.tally.rollouts += B * n_steer
             self.tally.exact_checks += sout.exact_checks
@@ -832,9 +841,14 @@ class Pass:
         i = fresh[int(cand[np.argmin(h[cand])])]  # the candidate the heuristic likes best
         self.tally.analytic_shots += 1
         rate: dict = {}
-        if self.sigma is not None:  # the law's command rate-limited from the curvature the child arrives at
-            last = c.segs[i][-1]
-            rate = dict(sharpness=self.sigma, curvature0=float(last[3] if len(last) > 3 else last[0]))
+        if self.sigma is not None:  # the law's command rate-limited from the child's curvature, free at a cusp
+            last, stands = c.segs[i][-1], bool(c.direction[i] > 0) and not self.q.continuous_at_cusps
+            free = None
+            if stands:
+                free = reverse_dock_shot(self.q.vehicle, c.ends[i], dock, gamma=self.q.gamma, step=self.q.step,
+                                         max_length=2.0 * self.shot_range, stop_unit=self.gu)
+                self.charge(free)
+            rate = dict(sharpness=self.sigma, curvature0=dock_start(free, float(last[3] if len(last) > 3 else last[0])))
         segs = reverse_dock_shot(self.q.vehicle, c.ends[i], dock, gamma=self.q.gamma, step=self.q.step,
                                  max_length=2.0 * self.shot_range, stop_unit=self.gu, **rate)
         self.charge(segs)
