@@ -58,16 +58,20 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from planner.analysis.tracking import TrackingOptions, TrackingResult, track_path
-from planner.chain.reversing import ReverseLine, ReverseSteering, reverse_track
+from planner.chain.jackknife import reverse_limits
+from planner.chain.kinematics import ChainTrajectory
+from planner.chain.offtracking import off_tracking
+from planner.chain.reversing import ReverseLine, ReverseSteering, TrackResult, reverse_track
 from planner.chain.trajectory import SpeedLimits, speed_profile
+from planner.check.collision import ObstacleWorld
 from planner.check.verification import VerificationReport, VerifyOptions, verify
 from planner.core.outputs import to_jsonable
-from planner.errors import ConfigError
+from planner.errors import ConfigError, VehicleError
 from planner.io.lineio import DrawnLine, check_line_length, line_from_points
 from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath, wrap_angle
@@ -527,6 +531,10 @@ def _follow_reverse(vehicle: Vehicle, grid: OccupancyGrid, line: DrawnLine, opti
 
     if vehicle.n_trailers == 0:
         raise ConfigError("reverse", True, f"{vehicle.name} has no trailer to reverse along the line")
+    limits = reverse_limits(vehicle)
+    if not limits.reversible:  # plan's refusal (planner.chain.jackknife.require_reversible), in follow's words
+        raise VehicleError("vehicle", vehicle.name, f"cannot be steered backwards: {limits.reason}; "
+                                                    "follow the line forward (no --reverse)")
     pts = line.points
     d0 = pts[1] - pts[0]
     travel = math.atan2(d0[1], d0[0])
@@ -536,14 +544,19 @@ def _follow_reverse(vehicle: Vehicle, grid: OccupancyGrid, line: DrawnLine, opti
                  float(wrap_angle(travel + math.pi)))
     lock = float(vehicle.tractor.max_curvature)
     gamma = lock if math.isfinite(lock) else 1.0 / float(np.min(vehicle.tongues))
-    law = ReverseSteering.of(vehicle, gamma)
+    try:
+        law = ReverseSteering.of(vehicle, gamma)
+    except VehicleError as exc:  # reversible by its limits, yet no stabilising gain at this lock
+        raise VehicleError("vehicle", vehicle.name, "cannot be steered backwards: no reverse steering law "
+                                                    f"stabilises it at the tractor's lock {gamma:.3f} 1/m; "
+                                                    "follow the line forward (no --reverse)") from exc
     span = options.lookahead or 0.75 * max(float(vehicle.tongues[-1]), 3.0)
     state = np.concatenate([[start.x, start.y, start.yaw], np.zeros(vehicle.n_trailers)])
     track = reverse_track(vehicle, state, ReverseLine(pts), gamma=gamma, step=options.step,
                           max_length=3.0 * line.length + 10.0 * ahead, lookahead=span, law=law)
     segments = tuple(Segment(float(k), -1, options.step) for k in track.curvature) or (Segment(0.0, -1, 0.0),)
     path = TractorPath(start, segments)
-    report = verify(vehicle, grid, path, options.verify)
+    report, legs = _verify_steered(vehicle, grid, track, options.verify)
     traj = report.trajectory
     drawn = shapely.LineString(pts)
     last = shapely.points(traj.poses[:, -1, :2])
@@ -622,3 +635,98 @@ def _driven(vehicle: Vehicle, path: TractorPath, report: VerificationReport,
     start_joints = tuple(float(a) for a in report.trajectory.joint_angles[0])
     profile = speed_profile(report.trajectory, SpeedLimits())
     return track_path(vehicle, path, profile, options=options.tracking, initial_joint_angles=start_joints)
+
+
+# A reversing chain amplifies a small error by about exp(s / L) (L the shortest tongue), so its tractor path
+# alone, replayed open loop, reproduces the steered chain only over some tongues; the steered line is verified
+# in legs of at most this many shortest tongues, each replayed from the steered chain's joint angles where it
+# starts, and a leg whose replay ends further from the steered chain than LEG_TOLERANCE is halved.
+LEG_TONGUES = 5.0
+LEG_TOLERANCE = 0.005  # m, at the last axle: verification's own replay tolerance
+_SHORTEST_LEG_STEPS = 4
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg of a steered reverse line's verification: from tractor arc length ``s`` (m), the tractor's
+    pose and the joint angles (rad) the steering law had there; ``departure`` (m) is how far the leg's
+    open-loop replay ends from the steered chain (the most any joint's angle moves the last axle)."""
+
+    s: float
+    pose: Pose
+    joint_angles: tuple[float, ...]
+    departure: float
+
+
+def _verify_steered(vehicle: Vehicle, grid: OccupancyGrid, track: TrackResult,
+                    options: VerifyOptions | None) -> tuple[VerificationReport, tuple[Leg, ...]]:
+    """Verify the chain as the reverse law steered it, leg by leg (see :data:`LEG_TONGUES`).
+
+    Every leg is checked by :func:`planner.check.verification.verify` itself,
+    replayed from the steered chain's pose and joint angles where the leg
+    starts; the reports are joined into one along the whole line (arc
+    lengths from the line's start, the tightest clearances and peaks over
+    all legs, off-tracking of the joined chain). A leg whose replay departs
+    from the steered chain by more than :data:`LEG_TOLERANCE` at its end is
+    halved until it does not (or is a few steps long, and is taken as it is).
+    """
+    options = options or VerifyOptions()
+    world = ObstacleWorld(grid)
+    step = float(track.step)
+    K = len(track.curvature)
+    reach = float(np.sum(np.abs(vehicle.hitch_offsets)) + np.sum(vehicle.tongues))
+    first = max(_SHORTEST_LEG_STEPS, int(LEG_TONGUES * float(np.min(vehicle.tongues)) / step))
+    reports: list[tuple[int, VerificationReport]] = []
+    legs: list[Leg] = []
+    k = 0
+    while k < K or not reports:
+        m = min(first, K - k) if K else 0
+        while True:
+            pose = Pose(*(float(v) for v in track.tractor[k]))
+            joints = tuple(float(a) for a in track.joints[k])
+            segs = tuple(Segment(float(c), -1, step) for c in track.curvature[k:k + m]) or (Segment(0.0, -1, 0.0),)
+            report = verify(vehicle, grid, TractorPath(pose, segs),
+                            replace(options, initial_joint_angles=joints), world=world)
+            miss = float(np.max(np.abs(report.trajectory.joint_angles[-1] - track.joints[k + m]))) * reach
+            if miss <= LEG_TOLERANCE or m <= _SHORTEST_LEG_STEPS:
+                break
+            m = max(_SHORTEST_LEG_STEPS, m // 2)
+        reports.append((k, report))
+        legs.append(Leg(k * step, pose, joints, miss))
+        k += max(m, 1)
+    if len(reports) == 1:
+        return reports[0][1], tuple(legs)
+    return _joined(vehicle, reports, step, track), tuple(legs)
+
+
+def _joined(vehicle: Vehicle, reports: list[tuple[int, VerificationReport]], step: float,
+            track: TrackResult) -> VerificationReport:
+    """The legs' reports as one report of the whole line (arc lengths from its start)."""
+    parts, violations, warnings = [], [], []
+    clear = list(reports[0][1].obstacle_clearance)
+    inter = (reports[0][1].interunit_clearance, reports[0][1].interunit_pair, reports[0][1].interunit_s)
+    peaks = np.zeros(vehicle.n_trailers)
+    for i, (k, rep) in enumerate(reports):
+        s0 = k * step
+        t = rep.trajectory
+        keep = slice(0 if i == 0 else 1, None)  # a leg's first node is the previous leg's last
+        parts.append((t.s[keep] + s0, t.poses[keep], t.joint_angles[keep], t.hitches[keep], t.curvature[keep],
+                      t.direction[keep], t.speed_ratio[keep]))
+        violations += [replace(v, s_start=v.s_start + s0, s_end=v.s_end + s0, s=v.s + s0) for v in rep.violations]
+        for u, c in enumerate(rep.obstacle_clearance):
+            if i == 0 or c.clearance < clear[u].clearance:
+                clear[u] = replace(c, s=c.s + s0)
+        if rep.interunit_clearance < inter[0]:
+            inter = (rep.interunit_clearance, rep.interunit_pair, rep.interunit_s + s0)
+        peaks = np.maximum(peaks, rep.peak_joint_angles)
+        warnings += [w for w in rep.warnings if w not in warnings]
+    traj = ChainTrajectory(*(np.concatenate([p[f] for p in parts]) for f in range(7)))
+    off, off_s, off_series = off_tracking(traj)
+    first = reports[0][1]
+    violations.sort(key=lambda v: (v.s_start, v.unit))
+    return replace(first, passed=not violations, violations=tuple(violations),
+                   obstacle_clearance=tuple(clear), interunit_clearance=inter[0], interunit_pair=inter[1],
+                   interunit_s=inter[2], peak_joint_angles=peaks, max_off_tracking=off, max_off_tracking_s=off_s,
+                   off_tracking=off_series, step=min(rep.step for _, rep in reports), trajectory=traj,
+                   warnings=tuple(warnings),
+                   options=replace(first.options, initial_joint_angles=tuple(float(a) for a in track.joints[0])))
