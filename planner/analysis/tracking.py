@@ -30,6 +30,18 @@ heading, at most a right angle, so a large error asks for no more than a
 turn towards the path). Near the path it makes ``e'' + 2 e' / l + 2 e / l^2 = 0``
 in arc length, damped at 0.71 of critical.
 
+Reversing
+---------
+A chain with trailers is unstable in reverse: driven passively behind a
+tractor that tracks its own path, the trailers amplify every error as about
+``exp(s / L)`` and leave their tracks (a docked semitrailer 11.8 m off its
+track on a 43 m yard dock). On reverse stretches the tractor is therefore
+steered as a driver reverses, by the reverse law
+(:class:`planner.chain.reversing.ReverseSteering`) holding the planned last
+trailer's track, about the plan's own joint angles and curvature; the chain
+is integrated in the loop (RK4 on the joint rates), not replayed afterwards.
+Forward-only drives keep the passive replay.
+
 What is measured
 ----------------
 The deviation of a unit is the distance of its driven axle point from the
@@ -38,6 +50,9 @@ planned arc length around the tractor's driven arc length (the tractor drives
 the planned speed profile, so that is where it is meant to be), so that a path
 which crosses itself is not measured against its other pass. A tractor that
 lags or leads along the path is not off its track; a unit beside it is.
+Given a map, each unit's least clearance from the obstacles and the map's
+edge is measured on the driven chain (exact fcl distances, ordered by the
+distance field's lower bound).
 """
 
 from __future__ import annotations
@@ -400,7 +415,7 @@ class _Stretch:
         straight."""
         st, pts = self.stations, self.points
         last = len(pts) - 2
-        j0 = max(0, bisect.bisect_right(st, self.station - 0.1) - 1)
+        j0 = min(max(0, bisect.bisect_right(st, self.station - 0.1) - 1), last)
         j1 = min(last, bisect.bisect_right(st, self.station + reach))
         best = (math.inf, self.station, 0.0, self.headings[j0])
         for j in range(j0, j1 + 1):
@@ -466,6 +481,7 @@ class _ReverseHold:
         gamma = lock if math.isfinite(lock) else 1.0 / float(np.min(vehicle.tongues))
         law = ReverseSteering.of(vehicle, gamma, sharpness)
         stretches = []
+        limits = effective_joint_limits(vehicle)
         back = planned.direction < 0
         k, N = 0, len(planned.s)
         while k < N - 1:
@@ -480,7 +496,9 @@ class _ReverseHold:
             # of the two nodes at a segment boundary keep the later, which carries the curvature leaving it
             distinct = np.concatenate([np.hypot(*np.diff(pts, axis=0).T) > 1e-9, [True]])
             rows = rows[distinct]
-            if len(rows) >= 2:
+            # a stretch whose plan passes a joint limit is no steered reverse (the plan jack-knifes: the last axle
+            # stands while the chain folds round it), and no law holds it: it is driven passively, as planned
+            if len(rows) >= 2 and np.all(np.abs(planned.joint_angles[rows]) <= limits):
                 stretches.append(_Stretch(float(planned.s[k]), float(planned.s[j + 1]), planned.poses[rows, -1, :2],
                                           planned.joint_angles[rows], planned.curvature[rows]))
             k = j + 1
