@@ -37,11 +37,23 @@ where a joint passes its limit (a jack-knife: the law stops there) or, with a
 tolerance, where the last axle strays beyond it. Corners are judged against
 the tightest radius the law holds the last trailer on
 (``1 / ReverseSteering.max_curvature``) instead of the steering lock.
-The followed path is verified like any other, by replaying it open loop from
-the straight start; in reverse a replay departs from the steered motion as
-``exp(s / L_nf)`` times the rounding, so a reversed line longer than some
-thirty last-trailer tongues is not reproducible and fails verification
-(a jack-knife in the replay, not in the law).
+The steered chain is verified with verification's own checks, in legs:
+replayed open loop, a reversing chain departs from the steered motion as
+about ``exp(s / L)`` times any rounding (``L`` its shortest tongue), so one
+replay of a 60 m line behind 1-2 m tongues jack-knifes where the law held
+the line within centimetres. Each leg (at most :data:`LEG_TONGUES` shortest
+tongues) is replayed from the pose and joint angles the law had where it
+starts, halved until its replay ends within :data:`LEG_TOLERANCE` of the
+steered chain, and the legs' reports are joined into one
+(:attr:`FollowResult.legs` lists them). So the tractor path alone does not
+reproduce the chain over a long reversed line: it is driven, as a driver
+reverses, in closed loop (:func:`planner.analysis.tracking.track_path`
+steers its reverse stretches by the same law).
+
+A follow is a success only as driven: with ``track`` the followed path is
+driven in closed loop, and a drive whose chain jack-knifes, touches an
+obstacle, or (with a tolerance) strays from its planned track beyond it is
+not FOLLOWED.
 
 Untrackable corners
 -------------------
@@ -82,6 +94,7 @@ __all__ = [
     "FollowOptions",
     "FollowResult",
     "FollowStatus",
+    "Leg",
     "LostHold",
     "follow_line",
     "line_corners",
@@ -206,6 +219,27 @@ class LostHold:
                 f"(s = {self.s:.2f} m): {self.why}")
 
 
+# A reversing chain amplifies a small error by about exp(s / L) (L the shortest tongue), so its tractor path
+# alone, replayed open loop, reproduces the steered chain only over some tongues; the steered line is verified
+# in legs of at most this many shortest tongues, each replayed from the steered chain's joint angles where it
+# starts, and a leg whose replay ends further from the steered chain than LEG_TOLERANCE is halved.
+LEG_TONGUES = 5.0
+LEG_TOLERANCE = 0.005  # m, at the last axle: verification's own replay tolerance
+_SHORTEST_LEG_STEPS = 4
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg of a steered reverse line's verification: from tractor arc length ``s`` (m), the tractor's
+    pose and the joint angles (rad) the steering law had there; ``departure`` (m) is how far the leg's
+    open-loop replay ends from the steered chain (the most any joint's angle moves the last axle)."""
+
+    s: float
+    pose: Pose
+    joint_angles: tuple[float, ...]
+    departure: float
+
+
 @dataclass(frozen=True)
 class FollowResult:
     """The result of :func:`follow_line` (lengths m)."""
@@ -227,6 +261,7 @@ class FollowResult:
     options: FollowOptions = field(default_factory=FollowOptions)
     lost: LostHold | None = None
     tracking: TrackingResult | None = field(default=None, repr=False)
+    legs: tuple[Leg, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -249,10 +284,16 @@ class FollowResult:
         rate = tracking.curvature_rate if tracking.curvature_rate is not None else \
             self.report.vehicle.tractor.curvature_rate
         names = self.report.unit_names
+        clearance = found.clearance if found.clearance is not None else np.full(len(names), math.inf)
+        peaks = np.concatenate([[math.nan], found.peak_joint_angles])
         return {"tracker": tracking.tracker, "time_constant": tracking.time_constant, "curvature_rate": rate,
+                "reverse": "the reverse law on the planned last trailer's track" if found.closed_loop_reverse else None,
                 "max_deviation": found.max_deviation, "end_error": found.end_error, "duration": found.duration,
-                "units": [{"unit": name, "deviation": float(d), "s": float(s)}
-                          for name, d, s in zip(names, found.deviation, found.deviation_s)]}
+                "min_clearance": found.min_clearance, "jackknifed": found.jackknifed,
+                "units": [{"unit": name, "deviation": float(d), "s": float(s), "clearance": float(c),
+                           "peak_joint_angle_deg": None if u == 0 else math.degrees(float(peaks[u]))}
+                          for u, (name, d, s, c) in enumerate(zip(names, found.deviation, found.deviation_s,
+                                                                   clearance))]}
 
     def to_dict(self) -> dict:
 
@@ -278,6 +319,9 @@ class FollowResult:
                                                          "station": self.lost.station, "why": self.lost.why,
                                                          "message": self.lost.describe()},
             "path_length": self.path.length,
+            "verified_in_legs": [{"s": leg.s, "pose": {"x": leg.pose.x, "y": leg.pose.y, "yaw": leg.pose.yaw},
+                                  "joint_angles": list(leg.joint_angles), "departure": leg.departure}
+                                 for leg in self.legs],
             "tracking": self.tracking_figures(),
             "report": self.report.to_dict(),
         })
@@ -298,10 +342,18 @@ class FollowResult:
             worst = max(figures["units"], key=lambda u: u["deviation"])
             steering = (f"{figures['time_constant']:g} s lag" + (
                 f", rate {figures['curvature_rate']:.3f} 1/(m s)" if figures["curvature_rate"] else ", no rate limit"))
-            lines.append(f"  driven in closed loop ({figures['tracker']} tracker, steering {steering}): every unit "
+            tracker = figures["tracker"] + (" tracker, reversing by the reverse law" if figures["reverse"] else
+                                            " tracker")
+            clear = (f"; least obstacle clearance {figures['min_clearance']:.3f} m"
+                     if math.isfinite(figures["min_clearance"]) else "")
+            lines.append(f"  driven in closed loop ({tracker}, steering {steering}): every unit "
                          f"within {figures['max_deviation']:.3f} m of its planned track (the most: {worst['unit']}, "
                          f"at s = {worst['s']:.2f} m); the tractor ends {figures['end_error']:.3f} m from the "
-                         "path's end")
+                         f"path's end{clear}")
+        if len(self.legs) > 1:
+            lines.append(f"  verified in {len(self.legs)} legs, each replayed from the steered chain's joint angles "
+                         f"(a reversing chain's open-loop replay departs as exp(s / L)); the most a leg's replay "
+                         f"ends off the steered chain: {max(leg.departure for leg in self.legs) * 1000:.1f} mm")
         lines.append(self.report.summary())
         return "\n".join(lines)
 
@@ -515,13 +567,16 @@ def follow_line(
     else:
         status = FollowStatus.FOLLOWED
         reason = f"verified; the tractor stays within {dev:.3f} m of the line"
+    tracking = _driven(vehicle, grid, path, report, options)
+    if status is FollowStatus.FOLLOWED:
+        status, reason = _drive_verdict(tracking, report, options) or (status, reason)
     return FollowResult(
         status=status, reason=reason, line=line, lookahead=float(lookahead),
         lookahead_rule=LOOKAHEAD_RULE if options.lookahead is None else "given",
         path=path, report=report, corners=tuple(corners), max_deviation=dev, deviation_s=float(traj.s[k]),
         deviation_xy=(float(traj.poses[k, 0, 0]), float(traj.poses[k, 0, 1])),
         deviation_station=float(station[k]), reached_end=reached, deviation=deviation, options=options,
-        tracking=_driven(vehicle, path, report, options),
+        tracking=tracking,
     )
 
 
@@ -544,8 +599,11 @@ def _follow_reverse(vehicle: Vehicle, grid: OccupancyGrid, line: DrawnLine, opti
                  float(wrap_angle(travel + math.pi)))
     lock = float(vehicle.tractor.max_curvature)
     gamma = lock if math.isfinite(lock) else 1.0 / float(np.min(vehicle.tongues))
+    # with a steering rate the law steers within it (clothoid steps), so that the followed path can be
+    # driven at the speed limits' top speed; without one, arcs as before
+    sharpness = vehicle.tractor.sharpness_limit(SpeedLimits().max_speed)
     try:
-        law = ReverseSteering.of(vehicle, gamma)
+        law = ReverseSteering.of(vehicle, gamma, sharpness)
     except VehicleError as exc:  # reversible by its limits, yet no stabilising gain at this lock
         raise VehicleError("vehicle", vehicle.name, "cannot be steered backwards: no reverse steering law "
                                                     f"stabilises it at the tractor's lock {gamma:.3f} 1/m; "
@@ -553,8 +611,9 @@ def _follow_reverse(vehicle: Vehicle, grid: OccupancyGrid, line: DrawnLine, opti
     span = options.lookahead or 0.75 * max(float(vehicle.tongues[-1]), 3.0)
     state = np.concatenate([[start.x, start.y, start.yaw], np.zeros(vehicle.n_trailers)])
     track = reverse_track(vehicle, state, ReverseLine(pts), gamma=gamma, step=options.step,
-                          max_length=3.0 * line.length + 10.0 * ahead, lookahead=span, law=law)
-    segments = tuple(Segment(float(k), -1, options.step) for k in track.curvature) or (Segment(0.0, -1, 0.0),)
+                          max_length=3.0 * line.length + 10.0 * ahead, lookahead=span, law=law,
+                          sharpness=sharpness)
+    segments = _steps(track, 0, len(track.curvature))
     path = TractorPath(start, segments)
     report, legs = _verify_steered(vehicle, grid, track, options.verify)
     traj = report.trajectory
@@ -609,17 +668,55 @@ def _follow_reverse(vehicle: Vehicle, grid: OccupancyGrid, line: DrawnLine, opti
     else:
         status = FollowStatus.FOLLOWED
         reason = f"verified; reversing, the last trailer stays within {dev:.3f} m of the line"
+    tracking = _driven(vehicle, grid, path, report, options)
+    if status is FollowStatus.FOLLOWED:
+        status, reason = _drive_verdict(tracking, report, options) or (status, reason)
     return FollowResult(
         status=status, reason=reason, line=line, lookahead=float(span),
         lookahead_rule=REVERSE_SPAN_RULE if options.lookahead is None else "given",
         path=path, report=report, corners=tuple(corners), max_deviation=dev, deviation_s=float(traj.s[k]),
         deviation_xy=(float(traj.poses[k, -1, 0]), float(traj.poses[k, -1, 1])),
         deviation_station=float(station[k]), reached_end=track.reached, deviation=deviation, options=options,
-        lost=lost, tracking=_driven(vehicle, path, report, options),
+        lost=lost, tracking=tracking, legs=legs,
     )
 
 
-def _driven(vehicle: Vehicle, path: TractorPath, report: VerificationReport,
+def _drive_verdict(tracking: TrackingResult | None, report: VerificationReport,
+                   options: FollowOptions) -> tuple[FollowStatus, str] | None:
+    """Why the closed-loop drive of a followed path is not a success (None: it is, or it was not driven).
+
+    A follow is a success only as driven: the driven chain must keep every
+    joint within its limit, every unit clear of the obstacles (clearance
+    above zero: the verified path keeps the margin, the drive may eat into
+    it but not through it) and, with a tolerance, every unit within it of
+    its planned track.
+    """
+    if tracking is None:
+        return None
+    names = report.unit_names
+    if tracking.jackknifed:
+        over = np.abs(tracking.chain.joint_angles) > tracking.joint_limits
+        k = int(np.argmax(over.any(axis=1)))  # the first node past a limit: the drive is lost from there
+        j = int(np.argmax(over[k]))
+        x, y = tracking.chain.poses[k, -1, :2]
+        return FollowStatus.CANNOT_HOLD, (
+            f"driven in closed loop, joint {j + 1} passes its limit {math.degrees(tracking.joint_limits[j]):.1f} deg "
+            f"at s = {tracking.chain.s[k]:.2f} m, the last axle at ({x:.2f}, {y:.2f}): a jack-knife")
+    if tracking.clearance is not None and tracking.min_clearance <= 0.0:
+        u = int(np.argmin(tracking.clearance))
+        assert tracking.clearance_s is not None
+        return FollowStatus.VERIFICATION_FAILED, (
+            f"driven in closed loop, {names[u]} touches an obstacle or the map's edge "
+            f"(clearance {tracking.clearance[u]:.3f} m at s = {tracking.clearance_s[u]:.2f} m)")
+    if options.tolerance is not None and tracking.max_deviation > options.tolerance:
+        u = int(np.argmax(tracking.deviation))
+        return FollowStatus.OFF_LINE, (
+            f"driven in closed loop, {names[u]} strays {tracking.deviation[u]:.3f} m from its planned track "
+            f"(at s = {tracking.deviation_s[u]:.2f} m), more than the tolerance {options.tolerance:.3f} m")
+    return None
+
+
+def _driven(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, report: VerificationReport,
             options: FollowOptions) -> TrackingResult | None:
     """The followed path driven in closed loop (issue 21's "checked as driven"), or None when not asked.
 
@@ -628,34 +725,20 @@ def _driven(vehicle: Vehicle, path: TractorPath, report: VerificationReport,
     speed limits' profile without the steering-rate term: the followed path
     is pure pursuit's staircase of short arcs, and a profile that slowed for
     every step of it would crawl; at full speed the rate-limited steering
-    has to keep up with the line itself.
+    has to keep up with the line itself. Reversing, the path is the reverse
+    law's, which steers within the steering rate at that top speed (clothoid
+    steps; arcs at the lock of a vehicle without a rate): driven at full speed
+    behind the law's arcs, 10 of 27 reversed drawn lines jack-knifed in the
+    drive, behind its clothoids 1 of 27.
     """
     if not options.track or path.length <= 0.0:
         return None
     start_joints = tuple(float(a) for a in report.trajectory.joint_angles[0])
     profile = speed_profile(report.trajectory, SpeedLimits())
-    return track_path(vehicle, path, profile, options=options.tracking, initial_joint_angles=start_joints)
+    # reversing, the verified chain is the steered one (a long reverse is not reproducible open loop)
+    return track_path(vehicle, path, profile, options=options.tracking, initial_joint_angles=start_joints,
+                      planned=report.trajectory if options.reverse else None, grid=grid)
 
-
-# A reversing chain amplifies a small error by about exp(s / L) (L the shortest tongue), so its tractor path
-# alone, replayed open loop, reproduces the steered chain only over some tongues; the steered line is verified
-# in legs of at most this many shortest tongues, each replayed from the steered chain's joint angles where it
-# starts, and a leg whose replay ends further from the steered chain than LEG_TOLERANCE is halved.
-LEG_TONGUES = 5.0
-LEG_TOLERANCE = 0.005  # m, at the last axle: verification's own replay tolerance
-_SHORTEST_LEG_STEPS = 4
-
-
-@dataclass(frozen=True)
-class Leg:
-    """One leg of a steered reverse line's verification: from tractor arc length ``s`` (m), the tractor's
-    pose and the joint angles (rad) the steering law had there; ``departure`` (m) is how far the leg's
-    open-loop replay ends from the steered chain (the most any joint's angle moves the last axle)."""
-
-    s: float
-    pose: Pose
-    joint_angles: tuple[float, ...]
-    departure: float
 
 
 def _verify_steered(vehicle: Vehicle, grid: OccupancyGrid, track: TrackResult,
@@ -684,7 +767,7 @@ def _verify_steered(vehicle: Vehicle, grid: OccupancyGrid, track: TrackResult,
         while True:
             pose = Pose(*(float(v) for v in track.tractor[k]))
             joints = tuple(float(a) for a in track.joints[k])
-            segs = tuple(Segment(float(c), -1, step) for c in track.curvature[k:k + m]) or (Segment(0.0, -1, 0.0),)
+            segs = _steps(track, k, k + m)
             report = verify(vehicle, grid, TractorPath(pose, segs),
                             replace(options, initial_joint_angles=joints), world=world)
             miss = float(np.max(np.abs(report.trajectory.joint_angles[-1] - track.joints[k + m]))) * reach
@@ -697,6 +780,17 @@ def _verify_steered(vehicle: Vehicle, grid: OccupancyGrid, track: TrackResult,
     if len(reports) == 1:
         return reports[0][1], tuple(legs)
     return _joined(vehicle, reports, step, track), tuple(legs)
+
+
+def _steps(track: TrackResult, first: int, end: int) -> tuple[Segment, ...]:
+    """The steered path's steps ``first`` to ``end`` as reverse segments: an arc each, or a clothoid under a
+    rate limit (a zero-length segment when there are none)."""
+    step = float(track.step)
+    ends = track.curvature_end
+    segs = tuple(Segment(float(track.curvature[k]), -1, step,
+                         curvature_end=None if ends is None or ends[k] == track.curvature[k] else float(ends[k]))
+                 for k in range(first, end))
+    return segs or (Segment(0.0, -1, 0.0),)
 
 
 def _joined(vehicle: Vehicle, reports: list[tuple[int, VerificationReport]], step: float,

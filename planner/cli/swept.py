@@ -233,7 +233,9 @@ def register(sub) -> None:
                    help="how far a rounded corner may stay from a drawn vertex, m")
     p.add_argument("--reverse", action="store_true",
                    help="reverse the chain with its last trailer's axle on the line (from its first point to its "
-                        "last), steered by the reverse law; reports the first place the chain cannot hold the line")
+                        "last), steered by the reverse law and verified in legs from the steered joint angles; "
+                        "reports the first place the chain cannot hold the line; exit 1 also when the closed-loop "
+                        "drive jack-knifes, touches an obstacle or strays beyond --tolerance")
     add_clearance_args(p)
     add_unit_clearance(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
