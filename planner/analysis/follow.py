@@ -729,7 +729,8 @@ def _driven(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, report: Ve
     law's, which steers within the steering rate at that top speed (clothoid
     steps; arcs at the lock of a vehicle without a rate): driven at full speed
     behind the law's arcs, 10 of 27 reversed drawn lines jack-knifed in the
-    drive, behind its clothoids 1 of 27.
+    drive, behind its clothoids 1 of 27 (the rate-limited law itself lost 2
+    more, a three-trailer chain on two approaches, reported as CANNOT_HOLD).
     """
     if not options.track or path.length <= 0.0:
         return None
