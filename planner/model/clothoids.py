@@ -93,6 +93,9 @@ __all__ = [
     "FIT_TOLERANCE",
     "rate_limited",
     "continuous_path",
+    "profile_fit",
+    "FIT_METHODS",
+    "PROFILE_ROUGHNESS",
 ]
 
 #: Largest position (m) and heading (rad) miss at the goal a returned CC path may have; a word whose
@@ -1211,8 +1214,30 @@ def _close(origin: np.ndarray, target: np.ndarray, base_k0: np.ndarray, base_k1:
     return unpack(params)
 
 
+#: The fits :func:`continuous_path` knows: ``"ramps"`` (centred clothoids, :func:`rate_limited`, with
+#: :func:`profile_fit` where they do not fit) and ``"profile"`` (:func:`profile_fit` for every stretch
+#: with a jump).
+FIT_METHODS = ("ramps", "profile")
+#: Weights of the profile fit's roughness (its curvature's change between knots) against its offset from
+#: the old path, smoothest first: :func:`planner.smoothing.shortcut.smooth_verified` verifies the fits in
+#: this order, and the smoothest whose chain passes is returned.
+PROFILE_ROUGHNESS = (10.0, 3.0, 0.3)
+
+
+def _continuous(pieces: Sequence[ClothoidPiece], sigma: float, zero_start: bool, zero_end: bool) -> bool:
+    """Whether a stretch is continuous within the rate already (with its zero start or end, if asked)."""
+    steps = [abs(b.curvature - a.curvature_end) for a, b in zip(pieces, pieces[1:])]
+    if zero_start and pieces:
+        steps.append(abs(pieces[0].curvature))
+    if zero_end and pieces:
+        steps.append(abs(pieces[-1].curvature_end))
+    return max(steps, default=0.0) <= _FIT_STEP and all(
+        abs(p.curvature_end - p.curvature) <= sigma * (1.0 + 1e-9) * p.length for p in pieces)
+
+
 def continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *,
-                    across_cusps: bool = False) -> TractorPath | None:
+                    across_cusps: bool = False, method: str = "ramps",
+                    roughness: float = PROFILE_ROUGHNESS[0]) -> TractorPath | None:
     """``path`` with continuous curvature within ``sigma_max``: :func:`rate_limited` on each stretch between cusps.
 
     Each stretch keeps its end pose, so the cusps stay where they were and
@@ -1257,13 +1282,356 @@ def continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *,
         for k in range(len(stretches) - 1):
             if abs(stretches[k][-1].end_curvature - stretches[k + 1][0].curvature) > _FIT_STEP:
                 zero_end[k] = zero_start[k + 1] = True
-    out: list[Segment] = []
-    pose = path.start
-    for k, stretch in enumerate(stretches):
-        pieces = [_piece(s.curvature, s.end_curvature, s.length, s.direction) for s in stretch]
-        fitted = rate_limited(pose, pieces, sigma_max, kappa_max, zero_start=zero_start[k], zero_end=zero_end[k])
+    if method not in FIT_METHODS:
+        raise ConfigError("method", method, f"must be one of {', '.join(FIT_METHODS)}")
+    pieces = [[_piece(s.curvature, s.end_curvature, s.length, s.direction) for s in stretch] for stretch in stretches]
+    starts = [path.start]
+    for stretch in stretches[:-1]:
+        starts.append(TractorPath(starts[-1], tuple(stretch)).end_pose())
+    fits: list[tuple[ClothoidPiece, ...] | None] = []
+    for k in range(len(stretches)):
+        z0, z1 = zero_start[k], zero_end[k]
+        fitted = None
+        if method == "ramps" or _continuous(pieces[k], sigma_max, z0, z1):
+            fitted = rate_limited(starts[k], pieces[k], sigma_max, kappa_max, zero_start=z0, zero_end=z1)
         if fitted is None:
-            return None
-        out.extend(Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end) for p in fitted)
-        pose = TractorPath(pose, tuple(stretch)).end_pose()
+            fitted = profile_fit(starts[k], pieces[k], sigma_max, kappa_max, zero_start=z0, zero_end=z1,
+                                 roughness=roughness)
+        fits.append(fitted)
+    # a stretch that fits on no profile of its own (too short to turn its heading within the rate between
+    # its cusps) is fitted with its neighbours: the cusps between them may move
+    owner = list(range(len(stretches)))  # the first stretch of the joint fit each stretch belongs to
+    for k in range(len(stretches)):
+        if fits[k] is not None or owner[k] != k:
+            continue
+        for first, last in ((k - 1, k), (k, k + 1), (k - 1, k + 1)):
+            if first < 0 or last >= len(stretches) or owner[first] != first or \
+                    any(owner[j] != j for j in range(first, last + 1)):
+                continue
+            joint = profile_fit(starts[first], [p for j in range(first, last + 1) for p in pieces[j]], sigma_max,
+                                kappa_max, zero_start=zero_start[first], zero_end=zero_end[last],
+                                across_cusps=across_cusps, roughness=roughness)
+            if joint is not None:
+                fits[first] = joint
+                for j in range(first + 1, last + 1):
+                    owner[j], fits[j] = first, ()
+                break
+    if any(f is None for f in fits):
+        return None
+    out = [Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end)
+           for fitted in fits for p in fitted]  # type: ignore[union-attr]
     return TractorPath(path.start, tuple(out), start_joint_angles=path.start_joint_angles)
+
+
+# ------------------------------------------------ the profile fit: a stretch's curvature as one rate-limited profile
+
+# the profile's knots are at most this far apart (m), and at most this many along a stretch: the cost of its
+# solver grows with the cube of their number
+_PROFILE_SPACING = 0.5
+_PROFILE_KNOTS = 80
+# iterations of the profile's solver (SLSQP) at most
+_PROFILE_ITERATIONS = 100
+# weights of the profile fit's least change: position (m) against heading (rad) against curvature (1/m m^0.5)
+_PROFILE_HEADING_WEIGHT = 1.0
+_PROFILE_CURVATURE_WEIGHT = 0.1
+# weight (m^2) of the length factor's growth in the least change, and the factor at most
+_PROFILE_LENGTH_WEIGHT = 1.0
+_PROFILE_LONGER = 1.5
+_PROFILE_SHORTER = 0.6
+# curvature (in units of kappa_max) below which a knot of the profile's first solution is held straight
+_PROFILE_FAINT = 1e-3
+
+
+def _heading_at(k0: np.ndarray, k1: np.ndarray, lengths: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``int_0^s kappa`` (rad, without the direction) of a piecewise linear curvature profile, exactly."""
+    bounds = np.concatenate([[0.0], np.cumsum(lengths)])
+    idx = np.clip(np.searchsorted(bounds, s, side="right") - 1, 0, lengths.size - 1)
+    u = np.clip(s - bounds[idx], 0.0, lengths[idx])
+    slope = (k1 - k0) / lengths
+    before = np.concatenate([[0.0], np.cumsum(0.5 * (k0 + k1) * lengths)])
+    return before[idx] + k0[idx] * u + 0.5 * slope[idx] * u * u
+
+
+def _knot_poses(origin: np.ndarray, ka: np.ndarray, kb: np.ndarray, direction: np.ndarray, length: np.ndarray
+                ) -> np.ndarray:
+    """Poses (2 M + 1, 3) at the start, the middle and the end of M pieces driven one after another from
+    ``origin`` (curvature ``ka`` to ``kb``, ``direction``, ``length``): exact (closed form), in one call."""
+    mid = 0.5 * (ka + kb)
+    a, b = np.empty(2 * ka.size), np.empty(2 * ka.size)
+    a[0::2], b[0::2], a[1::2], b[1::2] = ka, mid, mid, kb
+    d, half = np.repeat(direction, 2), np.repeat(0.5 * length, 2)
+    local = clothoid_poses(np.zeros((a.size, 3)), a, b, d, half, half)
+    yaw = origin[2] + np.concatenate([[0.0], np.cumsum(local[:, 2])])
+    c, s = np.cos(yaw[:-1]), np.sin(yaw[:-1])
+    out = np.empty((a.size + 1, 3))
+    out[0] = origin
+    out[1:, 0] = origin[0] + np.cumsum(c * local[:, 0] - s * local[:, 1])
+    out[1:, 1] = origin[1] + np.cumsum(s * local[:, 0] + c * local[:, 1])
+    out[1:, 2] = yaw[1:]
+    return out
+
+
+@dataclass(frozen=True)
+class _Knots:
+    """Where a profile's knots lie: ``first[k]`` the index of stretch ``k``'s first knot, ``count[k]`` its
+    pieces (its knots are ``first[k] .. first[k] + count[k]``), ``spacing[k]`` (m) at a length factor of 1,
+    ``direction[k]``; the knots of stretches that meet at a cusp are two, one on either side."""
+
+    first: np.ndarray
+    count: np.ndarray
+    spacing: np.ndarray
+    direction: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return int(self.first[-1] + self.count[-1] + 1)
+
+    def pieces(self, v: np.ndarray, factor: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Start and end curvature, direction and length of every piece between two knots of one stretch."""
+        idx = np.concatenate([np.arange(f, f + c) for f, c in zip(self.first, self.count)])
+        return (v[idx], v[idx + 1], np.repeat(self.direction, self.count).astype(float),
+                np.repeat(self.spacing * factor, self.count))
+
+    def cumulative(self, weights: np.ndarray) -> np.ndarray:
+        """The matrix (K, K) taking values at the knots to the trapezoid integral, from the first knot to each,
+        of ``weights`` (per stretch, per metre) times the value: nothing is gained across a cusp."""
+        size = self.size
+        t = np.zeros((size, size))
+        for k, (f, c) in enumerate(zip(self.first, self.count)):
+            if k:
+                t[f] = t[f - 1]
+            w = 0.5 * self.spacing[k] * weights[k]
+            for j in range(f + 1, f + c + 1):
+                t[j] = t[j - 1]
+                t[j, j - 1] += w
+                t[j, j] += w
+        return t
+
+
+def profile_fit(start: Pose | Sequence[float], pieces: Sequence[ClothoidPiece], sigma_max: float, kappa_max: float,
+                *, zero_start: bool = False, zero_end: bool = False, across_cusps: bool = False,
+                roughness: float = PROFILE_ROUGHNESS[0]) -> tuple[ClothoidPiece, ...] | None:
+    """Pieces refitted as one rate-limited curvature profile, ending where they ended; cusps may move.
+
+    Where :func:`rate_limited`'s centred clothoids cannot be placed (pieces
+    shorter than the clothoid a jump needs, jumps that follow each other
+    faster than the rate allows, as a steered reverse primitive's dozens of
+    5 cm arcs, an arc at the curvature limit with no room for its
+    clothoids), the pieces are fitted as a whole. Each stretch between cusps
+    gets a curvature profile linear between equally spaced knots (one
+    clothoid piece between two knots, at most :data:`_PROFILE_SPACING` apart
+    and :data:`_PROFILE_KNOTS` in all where that allows), with
+
+    * ``|kappa| <= kappa_max`` at every knot (so everywhere),
+    * ``|dkappa/ds| <= sigma_max`` between knots,
+    * zero curvature at a zero start or end, and with ``across_cusps`` on
+      both sides of every cusp; elsewhere the curvature may jump at a cusp,
+    * the end pose as it was (three equations); the cusps in between may
+      move (a stretch between two cusps too short to turn its heading within
+      the rate is fitted with its neighbours),
+    * each stretch's length free within :data:`_PROFILE_SHORTER` to
+      :data:`_PROFILE_LONGER` times its old length,
+
+    and, among those, the least change of the path: the squared position
+    offset from the old path at every knot (its first-order estimate: the
+    heading offsets integrated along the old path's normals), plus the
+    heading offset, a little of the curvature offset from the old profile's
+    local mean, and the length changed. A sequential quadratic program
+    (scipy's SLSQP) solves it, with the end pose's derivatives in closed
+    form (a change of curvature at ``s`` turns the rest of the path about
+    ``p(s)``; Simpson's rule over each knot's hat function, which is exact
+    for the profile's quadratic heading); the result is checked in closed
+    form against :data:`FIT_TOLERANCE`, the curvature limit and the rate.
+
+    Parameters
+    ----------
+    start, sigma_max, kappa_max, zero_start, zero_end
+        As for :func:`rate_limited`.
+    pieces : sequence of ClothoidPiece
+        Consecutive pieces, cusps allowed; pieces of no length are dropped.
+    across_cusps : bool
+        Zero curvature on both sides of every cusp.
+    roughness : float
+        Weight of the profile's curvature changes (one of
+        :data:`PROFILE_ROUGHNESS`): higher is smoother and further from the
+        old path.
+
+    Returns
+    -------
+    tuple of ClothoidPiece or None
+        The profile's pieces (consecutive pieces of one sharpness merged);
+        None when no profile closes within :data:`FIT_TOLERANCE` (pieces
+        that cannot turn their heading within the rate, no convergence).
+    """
+    from scipy.optimize import minimize  # heavy (a fifth of a second): loaded when a profile is first fitted
+
+    kappa, sigma = _check_limits(kappa_max, sigma_max)
+    origin = _as_pose(start, "start").as_array()
+    kept = [p for p in pieces if p.length > 0.0]
+    if not kept:
+        return ()
+    groups: list[list[ClothoidPiece]] = []
+    for p in kept:
+        if groups and groups[-1][-1].direction == p.direction:
+            groups[-1].append(p)
+        else:
+            groups.append([p])
+    k0 = np.array([p.curvature for p in kept], dtype=float)
+    k1 = np.array([p.curvature_end for p in kept], dtype=float)
+    d_old = np.array([float(p.direction) for p in kept])
+    lengths = np.array([p.length for p in kept], dtype=float)
+    target = _chain_starts(origin, kept)[-1]
+    totals = np.array([sum(p.length for p in g) for g in groups])
+    budget = max(_PROFILE_KNOTS, 2 * len(groups))
+    counts = np.array([int(max(2, min(math.ceil(t / _PROFILE_SPACING), round(budget * t / totals.sum()))))
+                       for t in totals])
+    knots = _Knots(first=np.concatenate([[0], np.cumsum(counts + 1)[:-1]]), count=counts,
+                   spacing=totals / counts, direction=np.array([g[0].direction for g in groups], dtype=float))
+    size = knots.size
+    # each knot's arc length along the old path, from the start
+    offsets = np.concatenate([[0.0], np.cumsum(totals)[:-1]])
+    s_knot = np.concatenate([o + np.arange(c + 1) * h for o, c, h in zip(offsets, counts, knots.spacing)])
+    # the old path's heading (without the start's) at each knot, its curvature's mean over the knot's cell
+    signed = _heading_at(k0 * d_old, k1 * d_old, lengths, np.clip(s_knot, 0.0, float(totals.sum())))
+    cell = np.repeat(knots.spacing, counts + 1)
+    low = np.concatenate([np.maximum(o + np.arange(c + 1) * h - 0.5 * h, o) for o, c, h
+                          in zip(offsets, counts, knots.spacing)])
+    high = np.concatenate([np.minimum(o + np.arange(c + 1) * h + 0.5 * h, o + t) for o, c, h, t
+                           in zip(offsets, counts, knots.spacing, totals)])
+    d_knot = np.repeat(knots.direction, counts + 1)
+    mean = np.clip(d_knot * (_heading_at(k0 * d_old, k1 * d_old, lengths, high)
+                             - _heading_at(k0 * d_old, k1 * d_old, lengths, low)) / (high - low), -kappa, kappa)
+    yaw = origin[2] + signed
+    turn = knots.cumulative(knots.direction)  # curvature at the knots -> heading gained (rad)
+    move = knots.cumulative(knots.direction)  # heading offset along the normals -> position offset (m)
+    # the least change as rows of a linear least-squares objective in the knots' curvature (in units of
+    # kappa): the first-order position offset at the knots, the heading offset, the curvature offset
+    # the curvature's change between knots of one stretch (1/m per m^0.5): a profile that swings back and
+    # forth to keep closer to the old path steers more, and its swings through zero read as sign flips
+    steps = np.concatenate([np.arange(f, f + c) for f, c in zip(knots.first, knots.count)])
+    rough = np.zeros((steps.size, size))
+    h_step = np.repeat(knots.spacing, counts)
+    rough[np.arange(steps.size), steps] = -1.0 / np.sqrt(h_step)
+    rough[np.arange(steps.size), steps + 1] = 1.0 / np.sqrt(h_step)
+    rows = np.vstack([move @ (-np.sin(yaw)[:, None] * turn), move @ (np.cos(yaw)[:, None] * turn),
+                      _PROFILE_HEADING_WEIGHT * turn, _PROFILE_CURVATURE_WEIGHT * np.sqrt(cell)[:, None] * np.eye(size),
+                      roughness * rough])
+    rhs = np.concatenate([move @ (-np.sin(yaw) * signed), move @ (np.cos(yaw) * signed),
+                          _PROFILE_HEADING_WEIGHT * signed, _PROFILE_CURVATURE_WEIGHT * np.sqrt(cell) * mean,
+                          np.zeros(rough.shape[0])])
+    rows = rows * kappa
+    n_groups = len(groups)
+    x0 = np.concatenate([mean / kappa, np.ones(n_groups)])
+    fixed = np.zeros(size, dtype=bool)  # knots held at zero curvature
+    fixed[0], fixed[-1] = zero_start, zero_end
+    if across_cusps:
+        fixed[knots.first[1:]] = fixed[knots.first[1:] - 1] = True
+    x0[:size][fixed] = 0.0
+    base = rows @ x0[:size] - rhs
+    scale = 1.0 / max(1e-6, float(base @ base) + _PROFILE_LENGTH_WEIGHT * float(totals.sum()))
+    length_weight = _PROFILE_LENGTH_WEIGHT * totals
+
+    def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
+        r = rows @ x[:size] - rhs
+        grow = x[size:] - 1.0
+        grad = np.concatenate([2.0 * (rows.T @ r), 2.0 * length_weight * grow])
+        return scale * (float(r @ r) + float(length_weight @ (grow * grow))), scale * grad
+
+    def poses_of(x: np.ndarray) -> np.ndarray:
+        ka, kb, d, u = knots.pieces(kappa * x[:size], x[size:])
+        return _knot_poses(origin, ka, kb, d, u)
+
+    def end_miss(x: np.ndarray) -> np.ndarray:
+        out = poses_of(x)[-1] - target
+        out[2] = wrap_angle(float(out[2]))
+        return out
+
+    def end_jacobian(x: np.ndarray) -> np.ndarray:
+        poses = poses_of(x)
+        end = poses[-1]
+        jac = np.zeros((3, size + n_groups))
+        # a change of curvature at s turns the rest about p(s): J (end - p(s)) per unit; Simpson over each
+        # knot's hat function, within its stretch
+        fx, fy = -(end[1] - poses[:, 1]), end[0] - poses[:, 0]
+        start_piece = 0
+        for k, (f, c) in enumerate(zip(knots.first, knots.count)):
+            h = knots.spacing[k] * x[size + k]
+            p = slice(2 * start_piece, 2 * (start_piece + c) + 1)
+            for row, values in ((0, fx[p]), (1, fy[p])):
+                at, half = values[0::2], values[1::2]
+                w = np.empty(c + 1)
+                w[1:-1] = (half[:-1] + at[1:-1] + half[1:]) * (h / 3.0)
+                w[0] = (at[0] + 2.0 * half[0]) * (h / 6.0)
+                w[-1] = (2.0 * half[-1] + at[-1]) * (h / 6.0)
+                jac[row, f:f + c + 1] = w
+            jac[2, f:f + c + 1] = h
+            jac[2, f] = jac[2, f + c] = 0.5 * h
+            jac[:, f:f + c + 1] *= knots.direction[k] * kappa
+            start_piece += c
+        # a stretch's length factor: by a difference (one more integration each)
+        miss = end_miss(x)
+        for k in range(n_groups):
+            bumped = x.copy()
+            bumped[size + k] += 1e-7
+            jac[:, size + k] = (end_miss(bumped) - miss) / 1e-7
+        return jac
+
+    # the curvature change between consecutive knots of one stretch, per unit of x, and the rate's bound
+    pairs = np.concatenate([np.arange(f, f + c) for f, c in zip(knots.first, knots.count)])
+    group_of = np.repeat(np.arange(n_groups), counts)
+    diff = np.zeros((pairs.size, size + n_groups))
+    diff[np.arange(pairs.size), pairs] = -kappa
+    diff[np.arange(pairs.size), pairs + 1] = kappa
+    allow = np.zeros((pairs.size, size + n_groups))
+    # a hair inside the rate, so the closure's last steps have room
+    allow[np.arange(pairs.size), size + group_of] = sigma * knots.spacing[group_of] * (1.0 - 1e-5)
+    rate_jac = np.vstack([allow - diff, allow + diff])
+    constraints = [{"type": "eq", "fun": end_miss, "jac": end_jacobian},
+                   {"type": "ineq", "fun": lambda x: rate_jac @ x, "jac": lambda x: rate_jac}]
+
+    def solve(start: np.ndarray, zero: np.ndarray) -> np.ndarray:
+        bounds = [(0.0, 0.0) if z else (-1.0 + 1e-12, 1.0 - 1e-12) for z in zero]
+        bounds += [(_PROFILE_SHORTER, _PROFILE_LONGER)] * n_groups
+        begin = start.copy()
+        begin[:size][zero] = 0.0
+        with np.errstate(all="ignore"):
+            result = minimize(objective, begin, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
+                              options={"maxiter": _PROFILE_ITERATIONS, "ftol": 1e-10})
+        return np.asarray(result.x, dtype=float)
+
+    x = solve(x0, fixed)
+    # the least change leaves a trace of curvature on the straights, which would read as sign flips: hold
+    # those knots at zero and solve again from there
+    faint = ~fixed & (np.abs(x[:size]) < _PROFILE_FAINT)
+    if np.any(faint) and np.all(np.isfinite(x)):
+        fixed = fixed | faint
+        x = solve(x, fixed)
+    if not np.all(np.isfinite(x)):
+        return None
+    x[:size] = np.clip(x[:size], -1.0, 1.0)
+    # the last of the closure: least-norm Newton steps on the three equations in the knots' curvature
+    for _ in range(4):
+        miss = end_miss(x)
+        if _miss_size(miss) <= _FIT_AIM:
+            break
+        jac = end_jacobian(x)
+        jac[:, size:] = 0.0
+        jac[:, :size][:, fixed] = 0.0
+        x = x + np.linalg.lstsq(jac, -miss, rcond=None)[0]
+        x[:size] = np.clip(x[:size], -1.0, 1.0)
+    ka, kb, d, u = knots.pieces(kappa * x[:size], x[size:])
+    if _miss_size(end_miss(x)) > FIT_TOLERANCE or np.any(np.abs(kb - ka) > sigma * u * (1.0 + 1e-9)):
+        return None
+    merged: list[list[float]] = []
+    for a, b, dd, uu in zip(ka.tolist(), kb.tolist(), d.tolist(), u.tolist()):
+        if merged:
+            last = merged[-1]
+            if last[2] == dd and abs((b - a) / uu - (last[1] - last[0]) / last[3]) <= 1e-12 * sigma:
+                last[1], last[3] = b, last[3] + uu
+                continue
+        merged.append([a, b, dd, uu])
+    out = tuple(_piece(0.0 if abs(a) < _FIT_STEP * 1e-3 else a, 0.0 if abs(b) < _FIT_STEP * 1e-3 else b, uu,
+                       int(dd)) for a, b, dd, uu in merged)
+    miss = _chain_starts(origin, out)[-1] - target
+    miss[2] = wrap_angle(float(miss[2]))
+    return out if _miss_size(miss) <= FIT_TOLERANCE else None

@@ -49,7 +49,7 @@ a path with fewer cusps weaves less whatever its flips
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -65,7 +65,7 @@ from planner.chain.kinematics import ChainTrajectory, simulate
 from planner.check.collision import ObstacleWorld
 from planner.check.footprint import clearance_lower_bound
 from planner.check.verification import VerificationReport, VerifyOptions, verify
-from planner.model.clothoids import cc_dubins, cc_reeds_shepp, continuous_path
+from planner.model.clothoids import PROFILE_ROUGHNESS, cc_dubins, cc_reeds_shepp, continuous_path
 from planner.model.fresnel import clothoid_poses
 from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath, arc_pose
@@ -419,20 +419,33 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     smoothed, shortcuts, checks, curves = smooth_path(
         vehicle, grid, path, report.trajectory, options, radius=radius, world=world,
         ends_well=motion_ends_well, settings=settings, stop=stop, sharpness=sharpness, reverse=reverse)
-    candidates: list[tuple[TractorPath, bool]] = []  # (path, fitted), in the order they are tried
     smoothed_ok = sharpness is None or continuity(smoothed, sharpness, across_cusps).ok
-    if shortcuts and smoothed_ok:
-        candidates.append((smoothed, False))
-    if sharpness is not None:
-        kappa = 1.0 / radius  # the plan's curvature bound, as its shortcuts keep it
-        for source in ((smoothed, path) if shortcuts else (path,)):
-            if not continuity(source, sharpness, across_cusps).ok:
-                fit = continuous_path(source, sharpness, kappa, across_cusps=across_cusps)
-                if fit is not None:
-                    candidates.append((fit, True))
-        if shortcuts and not smoothed_ok:
-            candidates.append((smoothed, False))
-    for candidate, fitted in candidates:
+
+    def candidates() -> Iterator[tuple[TractorPath, bool]]:
+        """(path, fitted) in the order they are verified; each fit is made only when the one before failed."""
+        if shortcuts and smoothed_ok:
+            yield smoothed, False
+        if sharpness is not None:
+            kappa = 1.0 / radius  # the plan's curvature bound, as its shortcuts keep it
+            for source in ((smoothed, path) if shortcuts else (path,)):
+                if continuity(source, sharpness, across_cusps).ok:
+                    continue
+                tried: list[TractorPath] = []
+                # the centred clothoids first (the least change where they fit), then one profile per stretch,
+                # the smoothest first
+                fits = [("ramps", PROFILE_ROUGHNESS[0])] + [("profile", w) for w in PROFILE_ROUGHNESS]
+                for method, roughness in fits:
+                    if stop is not None and stop():
+                        return
+                    fit = continuous_path(source, sharpness, kappa, across_cusps=across_cusps, method=method,
+                                          roughness=roughness)
+                    if fit is not None and fit not in tried:
+                        tried.append(fit)
+                        yield fit, True
+            if shortcuts and not smoothed_ok:
+                yield smoothed, False
+
+    for candidate, fitted in candidates():
         final = verify(vehicle, grid, candidate, options, world=world)
         if final.passed and (ends_well is None or ends_well(final)):
             return candidate, final, SmoothingSummary(before, weave(candidate), shortcuts, checks, curves, True,
