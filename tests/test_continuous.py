@@ -14,6 +14,7 @@ from planner.model.clothoids import (
     ClothoidPiece,
     cc_dubins,
     continuous_path,
+    profile_fit,
     rate_limited,
 )
 from planner.model.grid import OccupancyGrid
@@ -267,3 +268,86 @@ def test_a_line_the_fit_leaves_is_a_line():
     fitted = continuous_path(path, SIGMA, KAPPA)
     assert fitted.segments[-1].curvature == 0.0 and fitted.segments[-1].curvature_end is None
     assert fitted.segments[0].curvature == 0.0 and fitted.segments[0].curvature_end is None
+
+
+# ------------------------------------------------------------------ the profile fit (where the clothoids do not fit)
+
+
+def test_a_profile_fits_where_a_centred_clothoid_has_no_room():
+    # a line and a last arc shorter than half the clothoid its jump needs (a chain-search path's end):
+    # the centred clothoid would be cut at the end and the closure cannot take the heading back
+    pieces = [ClothoidPiece(0.0, 0.0, 1, 10.0), ClothoidPiece(-0.25, -0.25, 1, 0.02)]
+    sigma, kappa = 0.178, 0.253
+    assert rate_limited((0, 0, 0), pieces, sigma, kappa) is None
+    fitted = profile_fit((0, 0, 0), pieces, sigma, kappa)
+    assert fitted is not None
+    path = TractorPath(Pose(0, 0, 0), tuple(Segment(p.curvature, p.direction, p.length, curvature_end=p.curvature_end)
+                                            for p in fitted))
+    assert_rate_kept(path, sigma)
+    assert max(abs(s.curvature) for s in path.segments) <= kappa
+    end = TractorPath(Pose(0, 0, 0), (Segment(0.0, 1, 10.0), Segment(-0.25, 1, 0.02))).end_pose().as_array()
+    miss = path.end_pose().as_array() - end
+    assert math.hypot(miss[0], miss[1]) <= FIT_TOLERANCE and abs(miss[2]) <= FIT_TOLERANCE
+    assert path.length == pytest.approx(10.02, rel=0.05)
+
+
+def test_a_steered_staircase_faster_than_the_rate_becomes_one_profile_within_it():
+    # a steered reverse primitive: dozens of 5 cm arcs, the curvature stepping at 0.15 1/m^2 against a
+    # rate of 0.04; the profile follows it within the rate and ends where it ended
+    sigma, kappa = 0.04, 0.16
+    stairs = ([ClothoidPiece(0.0, 0.0, -1, 5.0)] + [ClothoidPiece(k, k, -1, 0.05) for k in np.linspace(-0.15, 0.15, 41)]
+              + [ClothoidPiece(0.15, 0.15, -1, 3.0), ClothoidPiece(0.0, 0.0, -1, 6.0)])
+    fitted = profile_fit((3.0, 4.0, 0.5), stairs, sigma, kappa)
+    assert fitted is not None and all(p.direction == -1 for p in fitted)
+    assert all(abs(p.curvature_end - p.curvature) <= sigma * p.length * (1 + 1e-9) for p in fitted)
+    assert all(abs(b.curvature - a.curvature_end) <= 1e-12 for a, b in zip(fitted, fitted[1:]))
+    old = TractorPath(Pose(3.0, 4.0, 0.5), tuple(Segment(p.curvature, -1, p.length) for p in stairs))
+    new = TractorPath(Pose(3.0, 4.0, 0.5), tuple(Segment(p.curvature, -1, p.length, curvature_end=p.curvature_end)
+                                                 for p in fitted))
+    assert np.allclose(new.end_pose().as_array(), old.end_pose().as_array(), atol=1e-6)
+
+
+def test_a_stretch_too_short_to_turn_within_the_rate_is_fitted_with_its_neighbour_and_the_cusp_moves():
+    # reverse 12 m, then forward an S at the curvature limit in 10.3 m: at this rate no profile of that
+    # stretch alone ends on its pose, with the reverse stretch before it one does
+    sigma, kappa = 0.0373, 0.16
+    path = path_of((0, 0, 0), [(0.0, -1, 12.0), (-0.16, 1, 6.23), (0.16, 1, 4.06)])
+    cusp = TractorPath(path.start, path.segments[:1]).end_pose()
+    alone = [ClothoidPiece(s.curvature, s.curvature, 1, s.length) for s in path.segments[1:]]
+    assert profile_fit(cusp, alone, sigma, kappa) is None
+    fitted = continuous_path(path, sigma, kappa)
+    assert fitted is not None
+    assert_rate_kept(fitted, sigma)
+    assert np.allclose(fitted.end_pose().as_array(), path.end_pose().as_array(), atol=1e-6)
+    assert [s.direction for s in fitted.segments][0] == -1 and fitted.segments[-1].direction == 1
+    assert fitted.length == pytest.approx(path.length, rel=0.1)
+
+
+def test_a_chain_search_path_the_clothoids_left_stepped_comes_back_continuous(tugger, monkeypatch):
+    # the bundled sbend query through stage 2 alone (counts as benchmarks/record_plans has them): the centred
+    # clothoids' fit of the search's path fails verification; a profile's passes and is returned
+    given = []
+    real = shortcut.smooth_verified
+
+    def spy(vehicle, grid, path, report, **kw):
+        given.append((path, report, kw))
+        return real(vehicle, grid, path, report, **kw)
+
+    monkeypatch.setattr(shortcut, "smooth_verified", spy)
+    grid = planner.load_map("maps/sbend.yaml")
+    request = PlanRequest.from_flat(start=Pose(15.5, 5.0, 0.0), goal=Pose(47.0, 23.5, 0.0), allow_reverse=True,
+                                    max_iterations=1, max_attempts=1, stage1_attempts=1, probe_expansions=0,
+                                    max_expansions=1500, seed=7, time_limit=3600.0)
+    result = plan(grid, tugger, request)
+    assert result.ok and result.statistics.stage == "chain"
+    sigma = request.sharpness(tugger)
+    (stage_path, stage_report, kw), = given
+    assert not continuity(stage_path, sigma).continuous
+    ramps = continuous_path(stage_path, sigma, 1.0 / kw["radius"])
+    assert ramps is not None and not verify(tugger, grid, ramps, stage_report.options, world=kw["world"]).passed
+    assert_rate_kept(result.path, sigma)
+    assert result.statistics.smoothing.fitted and result.report.passed
+    assert result.report.trajectory.s[-1] == pytest.approx(result.path.length)
+    assert result.steering_rate()["continuous_curvature"] is True
+    assert result.statistics.smoothing.after.flips <= result.statistics.smoothing.before.flips
+    assert result.path.length == pytest.approx(stage_path.length, rel=0.02)

@@ -1339,7 +1339,7 @@ _PROFILE_LENGTH_WEIGHT = 1.0
 _PROFILE_LONGER = 1.5
 _PROFILE_SHORTER = 0.6
 # curvature (in units of kappa_max) below which a knot of the profile's first solution is held straight
-_PROFILE_FAINT = 1e-3
+_PROFILE_FAINT = 1e-2
 
 
 def _heading_at(k0: np.ndarray, k1: np.ndarray, lengths: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -24,9 +24,10 @@ repaired like any failed candidate.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
-from planner.model.clothoids import continuous_path
+from planner.model.clothoids import PROFILE_ROUGHNESS, continuous_path
 from planner.model.path import TractorPath
 
 __all__ = ["Continuous"]
@@ -46,3 +47,15 @@ class Continuous:
     def convert(self, path: TractorPath) -> TractorPath | None:
         """``path`` with continuous curvature within the rate, ending where it ended; None when it does not fit."""
         return continuous_path(path, self.sigma, self.kappa_max, across_cusps=self.across_cusps)
+
+    def conversions(self, path: TractorPath) -> Iterator[TractorPath]:
+        """Every conversion of ``path``, to be verified in this order: :meth:`convert`'s (centred clothoids,
+        a profile where they do not fit), then one profile per stretch from the smoothest to the closest
+        (:data:`planner.model.clothoids.PROFILE_ROUGHNESS`), each made only when asked for; none twice."""
+        made: list[TractorPath] = []
+        for method, roughness in [("ramps", PROFILE_ROUGHNESS[0])] + [("profile", w) for w in PROFILE_ROUGHNESS]:
+            converted = continuous_path(path, self.sigma, self.kappa_max, across_cusps=self.across_cusps,
+                                        method=method, roughness=roughness)
+            if converted is not None and converted not in made:
+                made.append(converted)
+                yield converted

@@ -427,14 +427,14 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
             yield smoothed, False
         if sharpness is not None:
             kappa = 1.0 / radius  # the plan's curvature bound, as its shortcuts keep it
-            for source in ((smoothed, path) if shortcuts else (path,)):
-                if continuity(source, sharpness, across_cusps).ok:
-                    continue
-                tried: list[TractorPath] = []
-                # the centred clothoids first (the least change where they fit), then one profile per stretch,
-                # the smoothest first
-                fits = [("ramps", PROFILE_ROUGHNESS[0])] + [("profile", w) for w in PROFILE_ROUGHNESS]
-                for method, roughness in fits:
+            sources = [p for p in ((smoothed, path) if shortcuts else (path,))
+                       if not continuity(p, sharpness, across_cusps).ok]
+            tried: list[TractorPath] = []
+            # the centred clothoids first (the least change where they fit), then one profile per stretch, the
+            # smoothest first, of the smoothed path and then of the given one
+            fits = [("ramps", PROFILE_ROUGHNESS[0])] + [("profile", w) for w in PROFILE_ROUGHNESS]
+            for method, roughness in fits:
+                for source in sources:
                     if stop is not None and stop():
                         return
                     fit = continuous_path(source, sharpness, kappa, across_cusps=across_cusps, method=method,
