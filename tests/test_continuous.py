@@ -21,6 +21,7 @@ from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath
 from planner.model.vehicle import load_vehicle
 from planner.pipeline import PlanRequest, plan
+from planner.sampling.continuous import Continuous
 from planner.smoothing import shortcut
 from planner.smoothing.metrics import continuity, weave
 from planner.smoothing.shortcut import smooth_verified
@@ -351,3 +352,15 @@ def test_a_chain_search_path_the_clothoids_left_stepped_comes_back_continuous(tu
     assert result.steering_rate()["continuous_curvature"] is True
     assert result.statistics.smoothing.after.flips <= result.statistics.smoothing.before.flips
     assert result.path.length == pytest.approx(stage_path.length, rel=0.02)
+
+
+def test_stage1s_conversions_begin_with_its_conversion_and_are_all_continuous_and_distinct():
+    sigma, kappa = 0.0889, 0.38
+    path = path_of((0, 0, 0), [(0.0, 1, 6.0), (kappa, 1, 3.0), (0.0, 1, 2.0), (-kappa, 1, 2.5), (0.0, 1, 8.0)])
+    continuous = Continuous(sigma, kappa)
+    made = list(continuous.conversions(path))
+    assert made and made[0] == continuous.convert(path)
+    assert len(made) >= 2 and all(a != b for k, a in enumerate(made) for b in made[k + 1:])
+    for converted in made:
+        assert_rate_kept(converted, sigma)
+        assert np.allclose(converted.end_pose().as_array(), path.end_pose().as_array(), atol=1e-6)

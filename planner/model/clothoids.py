@@ -1238,10 +1238,17 @@ def _continuous(pieces: Sequence[ClothoidPiece], sigma: float, zero_start: bool,
 def continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *,
                     across_cusps: bool = False, method: str = "ramps",
                     roughness: float = PROFILE_ROUGHNESS[0]) -> TractorPath | None:
-    """``path`` with continuous curvature within ``sigma_max``: :func:`rate_limited` on each stretch between cusps.
+    """``path`` with continuous curvature within ``sigma_max``, stretch by stretch between cusps.
 
-    Each stretch keeps its end pose, so the cusps stay where they were and
-    the path ends where it did. At a cusp the curvature may jump (the
+    Each stretch is fitted on its own first and keeps its end pose, so the
+    cusps stay where they were and the path ends where it did: with
+    ``method="ramps"`` by :func:`rate_limited` (centred clothoids, the least
+    change where they fit) and by :func:`profile_fit` where they do not;
+    with ``method="profile"`` by :func:`profile_fit` at ``roughness``. A
+    stretch that fits neither way (too short between its cusps to turn its
+    heading within the rate) is fitted by one profile together with the
+    stretch before it, the one after it, or both: the cusps between them
+    move, the ends of the three stay. At a cusp the curvature may jump (the
     vehicle stands there); with ``across_cusps`` a cusp whose two sides
     disagree is passed at zero curvature on both. Stretches already
     continuous are kept as they are.
@@ -1253,12 +1260,21 @@ def continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *,
         As for :func:`rate_limited`.
     across_cusps : bool
         Keep the curvature continuous through cusps too.
+    method : str
+        One of :data:`FIT_METHODS`.
+    roughness : float
+        The profiles' roughness weight (:func:`profile_fit`).
 
     Returns
     -------
     TractorPath or None
         With clothoid segments (``curvature_end``) where the curvature
         changes; None when a stretch does not fit.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``method`` when it is not one of :data:`FIT_METHODS`.
 
     Examples
     --------

@@ -17,9 +17,15 @@ states: a CC-Dubins curve between two states a few metres apart, each with
 its own heading, is mostly a different path (a loop where the states are
 close and aside), while a centred clothoid keeps every turn's heading change
 and moves the path by about ``J w^2 / 24`` (jump ``J``, clothoid length
-``w = J / sigma``), centimetres for the presets' rates. A candidate whose
+``w = J / sigma``), centimetres for the presets' rates. Where the centred
+clothoids do not fit (an arc shorter than the clothoids a jump needs, a turn
+at the curvature limit with no room for them), the stretch's curvature is
+refitted as one rate-limited profile with the least change of the path
+(:func:`planner.model.clothoids.profile_fit`). A candidate whose
 conversion does not close, or whose converted path fails verification, is
-repaired like any failed candidate.
+repaired like any failed candidate; :meth:`Continuous.conversions` lists the
+other conversions of one candidate (profiles from the smoothest to the
+closest), for a caller that verifies them in turn before it repairs.
 """
 
 from __future__ import annotations

@@ -38,7 +38,10 @@ the shortcuts are CC-Dubins curves at sigma
 where they add no curvature jump (zero curvature on both sides, or a jump
 there already), and what still jumps after the pass is fitted: each jump
 becomes a clothoid at sigma, each stretch re-closed on its end
-(:func:`planner.model.clothoids.continuous_path`). :func:`smooth_verified`
+(:func:`planner.model.clothoids.continuous_path`), and where those
+clothoids do not fit, or their path fails, the stretch's curvature is
+refitted as one rate-limited profile (:func:`planner.model.clothoids.profile_fit`),
+from the smoothest profile to the closest. :func:`smooth_verified`
 then prefers a continuous path that passes to a smoother one with steps.
 Where reversing is allowed, shortcuts may span cusps there, as
 CC-Reeds-Shepp curves (:func:`planner.model.clothoids.cc_reeds_shepp`), and
@@ -375,8 +378,12 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     each stretch closed on its old end
     (:func:`planner.model.clothoids.continuous_path`). The candidates are
     verified in this order and the first that passes is returned: the
-    smoothed path if it is continuous already, else its fit; the fit of the
-    given path; the smoothed path as it is; the given path. So a continuous
+    smoothed path if it is continuous already; the clothoids' fit of the
+    smoothed path, then of the given path; their profile fits at each
+    roughness of :data:`planner.model.clothoids.PROFILE_ROUGHNESS`, the
+    smoothest first, the smoothed path's before the given one's (each fit
+    is made only when the one before failed, and none is verified twice);
+    the smoothed path as it is; the given path. So a continuous
     path is preferred to a smoother one with steps, and a path that fails
     is never returned.
 
