@@ -54,7 +54,7 @@ from planner.chain.steering import SteeringLimit, steering_limit
 from planner.chain.trajectory import SpeedLimits, Trajectory, speed_profile
 from planner.check.verification import VerificationReport, VerifyOptions, verify
 from planner.core import validate as val
-from planner.core.budget import Budget
+from planner.core.budget import Budget, PlanCancelled
 from planner.core.choices import planner_name as canonical_planner
 from planner.core.progress import Progress, ProgressCallback
 from planner.io.pathio import chain_to_dict, path_to_dict
@@ -535,7 +535,14 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
         The map; unknown cells are occupied unless the grid says otherwise,
         and outside the map is a collision.
     vehicle : Vehicle
+        The tractor and its trailers (:func:`~planner.model.vehicle.load_vehicle`
+        makes one from a preset or a YAML file): their geometry, joint limits
+        and steering lock decide what is feasible.
     request : PlanRequest
+        What to plan: the start and goal poses (m, m, rad), the start's joint
+        angles, the goal unit and tolerance, the seed, the time budget (s) and
+        the option groups of the stages (``sampling``, ``search``, ``verify``,
+        ``smoothing``).
     progress : callable, optional
         Called with a :class:`~planner.core.progress.Progress` at each stage of each
         attempt (for a progress line; it must be cheap and must not raise).
@@ -545,9 +552,12 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     cancel : callable, optional
         ``cancel() -> bool``, as a planner server's cancel checker (Nav2's
         ``cancel_checker``): polled wherever the budget is (OMPL's termination
-        condition, between stage-2 batches, between the pre-checks); once it
-        returns true the plan stops at that poll and returns ``cancelled``,
-        with no path. It must be cheap and must not raise.
+        condition, between stage-2 batches, between the pre-checks) and at
+        the checkpoints inside units of work (each verification, the
+        continuous-curvature fit, the smoothing pass, a batch's steps and
+        shots: :func:`planner.core.budget.checkpoint`); once it returns true
+        the plan stops at that poll and returns ``cancelled``, with no path.
+        It must be cheap and must not raise.
     cache : SearchCache, optional
         Stage 2's tables kept for later plans on the same grid object with
         the same vehicle (:class:`~planner.search.heuristics.SearchCache`,
@@ -579,11 +589,24 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     unit = request.goal_unit_index(vehicle)
 
     def tell(stage: str, attempt: int, note: str = "") -> None:
+        out.step = stage
         if progress is not None:
             elapsed = budget.elapsed()
             progress(Progress(stage, attempt, request.sampling.max_attempts, elapsed, request.time_limit - elapsed,
                               note))
 
+    with budget.watched():
+        try:
+            return _planned(grid, vehicle, request, unit, out, tell, cache)
+        except PlanCancelled:
+            # a checkpoint inside a unit of work (a verification, the fit, a search batch) saw the cancel
+            return out.finish(PlanStatus.CANCELLED, f"cancelled after {budget.elapsed():.3f} s, during {out.step}")
+
+
+def _planned(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest, unit: int, out: _Outcome,
+             tell: Callable[..., None], cache: SearchCache | None) -> PlanResult:
+    """The body of :func:`plan` (its Notes list the steps), within the budget ``out`` holds."""
+    budget = out.budget
     ready = _pre_checks(grid, vehicle, request, unit, out, tell, cache)
     if isinstance(ready, PlanResult):
         return ready
@@ -618,6 +641,7 @@ def plan(grid: OccupancyGrid, vehicle: Vehicle, request: PlanRequest,
     if first is None:
         first = budget.elapsed()
     # the final verification: a stage-2 path passes the same independent check as every other
+    out.step = "the final verification"
     report = verify(vehicle, grid, search.path, ready.options, world=ready.world)
     miss = schedule.tolerance.miss(report) if report.passed else ""
     if report.passed and not miss:
@@ -664,6 +688,7 @@ class _Outcome:
         self.radius = math.nan  # the turning radius as stage 1's repairs left it
         self.search_stats: dict = {}
         self.align_note = ""  # why an aligned arrival may not exist, added to a plan that found none
+        self.step = "the pre-checks"  # what the plan is doing, as its progress line says it (a cancel names it)
         # smooths a verified path before it is returned (set once the map's world and the goal are known)
         self.smoother: Callable[..., tuple[TractorPath, VerificationReport, SmoothingSummary]] | None = None
 
@@ -680,8 +705,12 @@ class _Outcome:
         success = status is PlanStatus.SUCCESS
         smoothing = None
         if success and path is not None and report is not None and self.smoother is not None:
+            self.step = "smoothing"
             path, report, smoothing = self.smoother(path, report, radius=self.radius, stop=budget.expired)
             first_verified = budget.elapsed()  # the returned path's final verification is the smoothed one's
+            if budget.cancelled():  # the smoothing pass stops at a cancel with what it has: no path after all
+                return self.finish(PlanStatus.CANCELLED, f"cancelled after {budget.elapsed():.3f} s, during "
+                                   "smoothing")
         trajectory = speed_profile(report.trajectory, request.speed,
                                    curvature_rate=self.vehicle.tractor.curvature_rate) if (
             report is not None and path is not None and success) else None
@@ -894,7 +923,8 @@ class _Schedule:
         if stage1.verified is not None:
             # the time to the first verified path: the first solution is verified before it is improved
             first_verified = stage1.first_verified if stage1.first_verified is not None else self.budget.elapsed()
-            return out.finish(PlanStatus.SUCCESS, f"verified on attempt {stage1.verified.index + 1}",
+            relieved = f"; {stage1.relieved}" if stage1.relieved else ""  # an end inside the tractor's margin
+            return out.finish(PlanStatus.SUCCESS, f"verified on attempt {stage1.verified.index + 1}{relieved}",
                               stage1.verified.path, stage1.verified.report, stage1.attempts_made,
                               stage1.first_solution, first_verified, stage="tractor")
         return None

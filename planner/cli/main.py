@@ -7,10 +7,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 
 from planner.bench.command import register as register_bench
+from planner.bench.command import unknown_option
 from planner.check.relief import EndRelief
 from planner.errors import ConfigError, InputError, TrailerPlannerError, exit_status
 from planner.model.goalunit import goal_unit_index, parse_goal_unit
@@ -44,6 +46,13 @@ __all__ = ["main"]
 
 class _UsageError(Exception):
     pass
+
+
+# one spelling of a joint-angle list on every command (plan, verify, show, check-pose)
+_JOINTS_METAVAR = "DEG,DEG,..."
+# an option one command spells one way and another command the other way: on a command that has only the
+# other spelling, the unknown option is pointed to it ("plan calls it --start") rather than to a near miss
+_SYNONYMS = {"--pose": "--start", "--joints": "--start-joints"}
 
 
 class _HelpFormatter(argparse.HelpFormatter):
@@ -108,7 +117,7 @@ def _cmd_limits(args) -> int:
         from viz.recording import record_limits
 
         atomic_path(args.rrd, lambda tmp: record_limits(limit, vehicle, tmp))
-    rate = _steering_rate(vehicle)
+    rate = _steering_rate(vehicle, _speed_limits(args).max_speed)
     if args.json:
         payload = limit.to_dict()
         payload["steering_rate"] = rate
@@ -127,11 +136,45 @@ def _cmd_limits(args) -> int:
     return 0
 
 
-def _steering_rate(vehicle) -> dict:
-    """sigma of the vehicle at the speed profile's default maximum speed, for `limits` (issue 21)."""
+def _add_max_speed(p, what: str) -> None:
+    """``--max-speed M/S``: :class:`~planner.chain.trajectory.SpeedLimits`' ``max_speed`` (default its 1.5 m/s)."""
     from planner.chain.trajectory import SpeedLimits
 
-    max_speed = SpeedLimits().max_speed
+    p.add_argument("--max-speed", type=float, default=SpeedLimits().max_speed, metavar="M/S",
+                   help=f"{what}, m/s")
+
+
+def _speed_limits(args):
+    """The speed limits the command line asks for (``--max-speed``), its error naming the flag."""
+    from planner.chain.trajectory import SpeedLimits
+
+    try:
+        return SpeedLimits(max_speed=args.max_speed)
+    except ConfigError as exc:
+        raise InputError("--max-speed", args.max_speed, "must be a speed in (0, 100] m/s") from exc
+
+
+def _check_clothoid_ends(path, vehicle) -> None:
+    """A clothoid segment may not ramp past the tractor's steering lock: ``segments[i].curvature_end`` names it.
+
+    Issue 21's bad input: an arc's curvature above the chain's limit is the
+    verification's to report (a warning where it steers tighter than
+    gamma_0m, a failure where the chain cannot follow), but a ramp to a
+    curvature the tractor cannot steer at all is a file that describes no
+    motion of this vehicle.
+    """
+    lock = vehicle.tractor.max_curvature
+    if not math.isfinite(lock):
+        return
+    for i, seg in enumerate(getattr(path, "segments", ())):
+        end = seg.curvature_end
+        if end is not None and abs(end) > lock * (1.0 + 1e-9):
+            raise InputError(f"segments[{i}].curvature_end", end,
+                             f"is beyond the tractor's steering lock, max_curvature {lock:g} 1/m of {vehicle.name}")
+
+
+def _steering_rate(vehicle, max_speed: float) -> dict:
+    """sigma of the vehicle at the speed profile's maximum speed ``max_speed`` (m/s), for `limits` (issue 21)."""
     return {"lock_to_lock_time": vehicle.tractor.lock_to_lock_time, "max_speed": max_speed,
             "sharpness_limit": vehicle.tractor.sharpness_limit(max_speed)}
 
@@ -214,14 +257,21 @@ def _cmd_verify(args) -> int:
         raise ConfigError("path", args.path, "give a path file or --bag (a recorded ROS 2 bag), one of them")
     path: TractorPath | SampledPath
     notes: list[str] = []  # what the file lacked that its reading assumed (a heading-less reverse)
+    bag_message = None
     if args.bag is not None:
-        from planner.io.bagio import read_bag_path
+        from planner.io.bagio import read_bag_message
 
-        # a nav_msgs/Path recorded on --topic (Nav2's planner output is /plan), in the map's frame
-        path = read_bag_path(args.bag, args.topic, frame_id=args.frame_id)
+        # a nav_msgs/Path recorded on --topic (Nav2's planner output is /plan), in the map's frame; a bag
+        # recorded while Nav2 replans holds many, so the output names the one verified
+        with _cli_names({"index": "--bag-message"}):
+            bag_message = read_bag_message(args.bag, args.topic, args.bag_message, frame_id=args.frame_id)
+        path = bag_message.path
+    elif args.bag_message != 0:
+        raise ConfigError("--bag-message", args.bag_message, "picks a message of --bag; give --bag too")
     else:
         # .json, nav_msgs/Path .yaml (in the map's frame, --frame-id), or x,y[,yaw] .csv
         path, notes = load_path_noted(args.path, frame_id=args.frame_id)
+    _check_clothoid_ends(path, vehicle)
     given = _joints_arg(args.start_joints, vehicle)
     _check_start_joints(args, path, given, vehicle)
     # gamma_0m lets the report warn where the path steers tighter than the chain can hold (issue 10)
@@ -231,6 +281,7 @@ def _cmd_verify(args) -> int:
     run_id = new_run_id()
     prov = provenance(run_id=run_id, command="verify", map=args.map, vehicle=args.vehicle, path=args.path,
                       bag=args.bag, topic=args.topic if args.bag is not None else None,
+                      bag_message=None if bag_message is None else bag_message.index,
                       start_joints=args.start_joints,
                       step=args.step, clearance=args.clearance, unit_clearance=args.unit_clearance,
                       clearance_tractor=args.clearance_tractor, clearance_trailers=args.clearance_trailers)
@@ -258,9 +309,14 @@ def _cmd_verify(args) -> int:
         out = report.to_dict()
         if notes:
             out["input_notes"] = notes
+        if bag_message is not None:
+            out["bag_message"] = {"topic": bag_message.topic, "index": bag_message.index,
+                                  "count": bag_message.count, "log_time_ns": bag_message.log_time_ns}
         out["provenance"] = prov
         print(json.dumps(to_jsonable(out), indent=2))
     else:
+        if bag_message is not None:
+            print(f"bag: verifying {bag_message.describe()} of {args.bag}")
         print(report.summary())
         for note in notes:
             print(f"note: {note}")
@@ -311,21 +367,25 @@ def _pose_arg(text: str, name: str):
 
 
 def _plan_run(result, grid, vehicle, prov, targets, *, frame_id: str, nav_path_step: float, geo_origin,
-              map_name: str) -> ChainRun:
-    """A plan's result as the table of outputs renders it (:mod:`planner.cli.outputs`)."""
+              map_name: str, baseline=None) -> ChainRun:
+    """A plan's result as the table of outputs renders it (:mod:`planner.cli.outputs`).
+
+    ``baseline`` (a :class:`planner.analysis.baseline.TractorOnly`) is drawn beside the plan in the recording
+    and the picture: the tractor planned alone, and what its path does to the trailers.
+    """
     report = result.report
 
     def recording(tmp) -> None:
         from viz.recording import record_plan
 
-        record_plan(result, grid, tmp)
+        record_plan(result, grid, tmp, baseline=baseline)
 
     def picture(tmp) -> None:
         from planner.check.posecheck import plan_end_checks
         from viz.plots import plot_plan
 
         ends = plan_end_checks(grid, result) if result.path is None else None
-        plot_plan(result, grid, tmp, provenance=prov, ends=ends)
+        plot_plan(result, grid, tmp, provenance=prov, ends=ends, baseline=baseline)
 
     t = result.trajectory
     return ChainRun(targets, prov["run_id"], prov, vehicle, grid, result.path, report,
@@ -390,6 +450,17 @@ def _format_plan(result) -> str:
                      f"{result.path.cusps} cusp(s), {result.trajectory.duration:.1f} s at the speed profile")
         lines.append("  joint angles at the goal: "
                      + ", ".join(f"{math.degrees(t):.2f} deg" for t in result.joint_angles_at_goal))
+        smoothing = s.smoothing
+        if smoothing is not None:  # issue 21: the weave, as found and as returned
+            b, a = smoothing.before, smoothing.after
+            if smoothing.kept:
+                how = f"{smoothing.shortcuts} shortcut(s)" + (", fitted continuous" if smoothing.fitted else "")
+            elif smoothing.shortcuts:
+                how = "the smoothed path failed verification: returned as found"
+            else:
+                how = f"no shortcut passed in {smoothing.checks} chain check(s): returned as found"
+            lines.append(f"  weave: {b.flips} -> {a.flips} curvature sign flip(s), steering effort {b.effort:.3f} -> "
+                         f"{a.effort:.3f} 1/m per 10 m ({how})")
     if result.report is not None:
         lines.append(result.report.summary())
     return "\n".join(lines)
@@ -430,7 +501,7 @@ def _joints_arg(text: str | None, vehicle, flag: str = "--start-joints"):
     try:
         degrees = [float(p) for p in text.split(",")]
     except ValueError:
-        raise InputError(flag, text, "must be DEG,DEG,... (one angle per trailer, degrees)") from None
+        raise InputError(flag, text, f"must be {_JOINTS_METAVAR} (one angle per trailer, degrees)") from None
     if len(degrees) != vehicle.n_trailers:
         raise InputError(flag, text, f"needs {vehicle.n_trailers} angle(s) for {vehicle.name}, one per trailer (deg)")
     if not all(math.isfinite(d) for d in degrees):
@@ -463,6 +534,8 @@ def _request_from_args(args, start, goal, vehicle=None):
         extra["smoothing"] = SmoothingOptions(enabled=False)
     if getattr(args, "continuous_at_cusps", False):
         extra["continuous_at_cusps"] = True
+    if getattr(args, "max_speed", None) is not None:
+        extra["speed"] = _speed_limits(args)
     with _cli_names(_PLAN_FLAGS):
         return PlanRequest.from_flat(start=start, goal=goal, planner=args.planner, time_limit=args.time, seed=args.seed,
                                      allow_reverse=args.allow_reverse, align=args.align,
@@ -511,6 +584,7 @@ def _cmd_demo(args) -> int:
     import tempfile
     from pathlib import Path
 
+    from planner.analysis.baseline import tractor_only
     from planner.core.files import check_output_path, new_run_id
     from planner.core.outputs import provenance
     from planner.io.mapio import load_map
@@ -536,6 +610,9 @@ def _cmd_demo(args) -> int:
     request = PlanRequest.from_flat(start=start, goal=goal, seed=args.seed, time_limit=args.time,
                                     max_iterations=args.iterations, max_expansions=args.max_expansions)
     result = plan(grid, vehicle, request)
+    # the story the picture tells: what the same OMPL planner returns for the tractor alone, run towards its
+    # shortest path as a chain-unaware planner is asked to, and what that path does to the carts
+    baseline = tractor_only(grid, vehicle, request, max_iterations=DEMO["baseline_iterations"])
     prov = provenance(run_id=new_run_id(), command="demo", map=str(map_yaml), vehicle=DEMO["vehicle"],
                       request=request.to_dict())
     # the demo's outputs are its folder's files, each written where its optional package is installed
@@ -548,9 +625,10 @@ def _cmd_demo(args) -> int:
     written = write_chain_outputs(_plan_run(result, grid, vehicle, prov,
                                             {k: None if v is None else str(v) for k, v in targets.items()},
                                             frame_id="map", nav_path_step=0.05, geo_origin=None,
-                                            map_name=str(map_yaml)))
+                                            map_name=str(map_yaml), baseline=baseline))
     print(f"demo: {DEMO['vehicle']} on the {DEMO['map']} map ({DEMO['what']})")
     print(_format_plan(result))
+    print(f"for comparison, {baseline.describe()} (drawn in the picture and the recording)")
     for w in written:
         print(f"wrote {w}")
     if not _have("rerun"):
@@ -674,6 +752,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--curvature-tolerance", type=float, default=1e-4, metavar="PER_M",
                    help="bisection tolerance of gamma_0m in 1/m")
     _add_deprecated(p, "--tolerance", "--curvature-tolerance", type=float, metavar="PER_M")
+    _add_max_speed(p, "the speed the curvature rate sigma is printed for")
     p.add_argument("--rrd", metavar="FILE.rrd", help="write a rerun recording of the step response")
     p.set_defaults(func=_cmd_limits)
 
@@ -683,13 +762,16 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("path", nargs="?", metavar="PATH",
                    help="path file: trailer-planner JSON, nav_msgs/Path YAML (.yaml) "
                         "or x,y[,yaw] CSV (.csv); curvature and direction derived where missing")
-    p.add_argument("--bag", metavar="DIR",
-                   help="instead of a path file, a recorded ROS 2 bag (rosbag2 folder, MCAP or SQLite): the "
-                        "nav_msgs/Path on --topic (needs the [ros] extra)")
+    p.add_argument("--bag", metavar="BAG",
+                   help="instead of a path file, a recorded ROS 2 bag: a rosbag2 folder, or one .mcap or .db3 "
+                        "file; the nav_msgs/Path on --topic (needs the [ros] extra)")
     p.add_argument("--topic", default="/plan", metavar="TOPIC",
                    help="the bag's nav_msgs/Path topic to verify (Nav2's planner output is /plan)")
+    p.add_argument("--bag-message", type=int, default=0, metavar="K",
+                   help="which of the topic's messages to verify, 0-based in log order; negative counts from "
+                        "the end (-1: the last, Nav2's latest plan); the output says which of how many")
     p.add_argument("--step", type=float, metavar="M", help="simulation step in m (default: half a cell, 0.5-5 cm)")
-    p.add_argument("--start-joints", metavar="DEG,DEG,...",
+    p.add_argument("--start-joints", metavar=_JOINTS_METAVAR,
                    help="joint angles at the start, one per trailer (deg); default: those the path file "
                         "records (a plan's output), else a straight chain")
     _add_clearance_args(p)
@@ -722,6 +804,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--continuous-at-cusps", action="store_true",
                    help="with a steering rate: keep the curvature continuous through cusps too (for vehicles that "
                         "must not steer standing still)")
+    _add_max_speed(p, "the speed profile's maximum speed, which sets the path's curvature rate sigma")
     p.add_argument("--radius-margin", type=float, default=1.05, metavar="X",
                    help="plan at this multiple (>= 1) of the minimum turning radius 1/gamma_0m")
     _add_clearance_args(p)
@@ -729,7 +812,7 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_tractor_margin(p)
     p.add_argument("--goal-unit", metavar="tractor|last|N", default="tractor",
                    help="the unit whose axle pose --goal is (last: the last trailer)")
-    p.add_argument("--start-joints", metavar="DEG,DEG,...", help="joint angles at the start, one per trailer (deg)")
+    p.add_argument("--start-joints", metavar=_JOINTS_METAVAR, help="joint angles at the start, one per trailer (deg)")
     _add_max_expansions_arg(p)
     _add_chain_outputs(p, out="write the path, chain, trajectory and report as JSON",
                        csv="write the trajectory samples as CSV (# provenance header)",
@@ -743,7 +826,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", metavar="VEHICLE", help="a preset name or a vehicle YAML file (with --pose)")
     p.add_argument("--pose", "--start", dest="pose", metavar="X,Y,YAW_DEG",
                    help="tractor pose (m, m, deg); --start as on plan")
-    p.add_argument("--joints", "--start-joints", dest="joints", metavar="DEG,...",
+    p.add_argument("--joints", "--start-joints", dest="joints", metavar=_JOINTS_METAVAR,
                    help="joint angles theta_1..theta_n in deg (default straight); --start-joints as on plan")
     _add_clearance_args(p)
     p.add_argument("--window", metavar="X0,Y0,X1,Y1", help="draw only this part of the map (m, map frame)")
@@ -756,7 +839,7 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", required=True, metavar="VEHICLE", help="a preset name or a vehicle YAML file")
     p.add_argument("--pose", "--start", dest="pose", required=True, metavar="X,Y,YAW_DEG",
                    help="tractor pose (m, m, deg); --start as on plan")
-    p.add_argument("--joints", "--start-joints", dest="joints", metavar="DEG,...",
+    p.add_argument("--joints", "--start-joints", dest="joints", metavar=_JOINTS_METAVAR,
                    help="joint angles theta_1..theta_n in deg (default straight); --start-joints as on plan")
     _add_clearance_args(p)
     p.add_argument("--json", action="store_true", help="print the verdict as JSON")
@@ -813,27 +896,16 @@ def _looks_numeric(text: str) -> bool:
 
 
 def _unknown_option(parser: argparse.ArgumentParser, argv: Sequence[str]) -> str | None:
-    """A message for the first option the chosen command does not have, with the nearest one."""
-    from planner.core.choices import nearest
+    """A message for the first option the chosen command does not have, with the nearest one.
 
+    The same words as ``python -m planner.bench`` says them (:func:`planner.bench.command.unknown_option`), and
+    an option another command spells differently (:data:`_SYNONYMS`) is pointed to this command's spelling.
+    """
     sub_action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     command = next((t for t in argv if t in sub_action.choices), None)
     target = sub_action.choices[command] if command else parser
-    known = [o for a in target._actions for o in a.option_strings]
     after = list(argv)[list(argv).index(command) + 1:] if command else list(argv)
-    for token in after:
-        if token == "--":
-            break
-        if not token.startswith("--"):
-            continue
-        name = token.split("=", 1)[0]
-        if name not in known:
-            # an old spelling still accepted (its help suppressed) is not one to suggest
-            current = [o for a in target._actions if a.help != argparse.SUPPRESS for o in a.option_strings]
-            near = nearest(name.lstrip("-"), [o.lstrip("-") for o in current if o.startswith("--")])
-            hint = f" (did you mean --{near}?)" if near else ""
-            return f"{target.prog}: unknown option {name}{hint}"
-    return None
+    return unknown_option(target, after, synonyms=_SYNONYMS)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

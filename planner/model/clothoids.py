@@ -74,6 +74,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import fresnel
 
+from planner.core.budget import checkpoint
 from planner.core.validate import LIMITS, real
 from planner.errors import ConfigError, PathError
 
@@ -1193,6 +1194,7 @@ def _close(origin: np.ndarray, target: np.ndarray, base_k0: np.ndarray, base_k1:
     for _ in range(_FIT_ITERATIONS):
         if _miss_size(residual) <= _FIT_AIM or not params.size:
             break
+        checkpoint()
         if jac is None:
             jac, fresh = _closure_jacobian(origin, *unpack(params), direction, free_len, free_k), True
         step = weights * np.linalg.lstsq(jac * weights[None, :], -residual, rcond=None)[0]
@@ -1306,6 +1308,7 @@ def continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *,
         starts.append(TractorPath(starts[-1], tuple(stretch)).end_pose())
     fits: list[tuple[ClothoidPiece, ...] | None] = []
     for k in range(len(stretches)):
+        checkpoint()  # a long path's fit takes tens of ms: a plan's cancel is seen between its stretches
         z0, z1 = zero_start[k], zero_end[k]
         fitted = None
         if method == "ramps" or _continuous(pieces[k], sigma_max, z0, z1):
@@ -1611,8 +1614,10 @@ def profile_fit(start: Pose | Sequence[float], pieces: Sequence[ClothoidPiece], 
         begin = start.copy()
         begin[:size][zero] = 0.0
         with np.errstate(all="ignore"):
+            # a plan's cancel is seen between the solver's iterations (a few ms each)
             result = minimize(objective, begin, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
-                              options={"maxiter": _PROFILE_ITERATIONS, "ftol": 1e-10})
+                              options={"maxiter": _PROFILE_ITERATIONS, "ftol": 1e-10},
+                              callback=lambda _x: checkpoint())
         return np.asarray(result.x, dtype=float)
 
     x = solve(x0, fixed)

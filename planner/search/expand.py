@@ -19,13 +19,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.chain.kinematics import simulate
-from planner.model.path import Pose, Segment, TractorPath, merge_pieces
+from planner.core.budget import checkpoint
+from planner.model.path import Pose, Segment, TractorPath
 
-from .align import align_shot
+from .align import align_shot, approach_heuristic
 from .continuous import clothoid_length, curvature_defects, path_of_pieces, ramped
 from .dock import (
     _wrap,
     max_trailer_curvature,
+    replay_ends,
     reverse_dock_shot,
     setup_poses,
     shot_replay,
@@ -41,6 +43,7 @@ from .rollout import (
     check_chain,
     clothoid_rollout,
     rollout,
+    step_pieces,
     unit_poses,
 )
 
@@ -241,7 +244,7 @@ class Pass:
         self._continuous_setup()
         # obstacles are checked every ~cell; the margin covers a body point's motion in between
         self.every, self.margin = _check_spacing(q)
-        self.heuristic = goal_heuristic(q, o)
+        self.heuristic = approach_heuristic(q, o, goal_heuristic(q, o))  # an aligned goal: via its pre-goal
         self.yaw_bins = max(1, round(2 * math.pi / o.yaw_resolution))
         self._shot_setup()
         self.setups = self._clear_setups()
@@ -339,12 +342,19 @@ class Pass:
                             self.o.resolution_text(), t.closest, t.closest_distance)
 
     def found(self, how: str, path: TractorPath) -> SearchResult | None:
-        """The answer with ``path``; with a steering rate, None when the path is not continuous within it.
+        """The answer with ``path``; None when a reversed chain's replays end it off the goal, or, with a
+        steering rate, when it is not continuous within it.
 
-        The search builds its paths continuous; this is the guard that a
-        path that is not is never returned as one (it would be a defect of
-        the search, and the search goes on instead).
+        A chain of two trailers and more ends where the replay's step puts it
+        (:func:`planner.search.dock.replay_ends`): judged where verification's
+        replays end it, a path on the tolerance's edge is not returned to fail
+        there. The search builds its paths continuous; the second guard makes
+        sure a path that is not is never returned as one (it would be a defect
+        of the search). Either way the search goes on instead.
         """
+        ends = replay_ends(self.q, path)  # a reversed chain: judged where verification's replays will end it
+        if ends is not None and not self.at_goal(ends[0][:, self.gu], ends[1]).all():
+            return None
         if self.sigma is not None:
             defects = curvature_defects(path, self.sigma, at_cusps=self.q.continuous_at_cusps)
             if defects.where is not None:
@@ -366,6 +376,7 @@ class Pass:
     def accept(self, st: np.ndarray, segs) -> bool:
         """Whether a shot's ``segs`` from chain state ``st`` end at the goal and drive clear."""
         q = self.q
+        checkpoint()  # a shot's replay and checks: a batch may try several
         traj = shot_replay(q, st, segs)
         if not self.at_goal(traj.poses[-1:, self.gu], traj.joint_angles[-1:])[0]:
             return False
@@ -429,8 +440,10 @@ class Pass:
                 answer = align_shot(self, batch[0])
             if answer is not None:
                 return answer
+            checkpoint()
             if self.setups and self.batches % 2 == 0:  # 3. every second batch, curves to the set-up poses
                 self.try_setups(batch[0])
+            checkpoint()  # a batch's shots and its rollouts each take tens of ms: a cancel need not wait for both
             children = self.expand(batch)  # 4. primitives, simulated and checked
             if children is None:
                 continue
@@ -644,12 +657,14 @@ class Pass:
             owner_all = np.concatenate([owner_all, np.repeat(np.arange(B), n_steer)])
             dir_all = np.concatenate([dir_all, np.full(B * n_steer, -1.0)])
             cost_all = np.concatenate([cost_all, np.tile(pr.steer_cost, B)])
-            hstep = length / curv.shape[1]
-            for row in curv:
-                segs_all.append(tuple(tuple(p) for p in merge_pieces((c, -1, hstep) for c in row.tolist())))
         good = np.flatnonzero(ok_all)
         if not good.size:
             return None
+        if n_steer:  # the steered primitives' pieces, for those that passed only
+            steered = good[good >= B * n_prim]
+            segs_all.extend([None] * (B * n_steer))
+            for i, pieces in zip(steered.tolist(), step_pieces(curv[steered - B * n_prim], length / curv.shape[1])):
+                segs_all[i] = pieces
         owner = np.array(batch)[owner_all[good]]
         dirs_good = dir_all[good]
         parent_dir = np.array([self.store.direction[b] for b in owner])

@@ -30,6 +30,8 @@ again, independently, by :func:`planner.check.verification.verify`.
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -43,7 +45,8 @@ from planner.model.grid import OccupancyGrid
 from planner.model.path import arc_points
 from planner.model.vehicle import Vehicle
 
-__all__ = ["ChainModel", "RolloutResult", "chain_model", "check_chain", "clothoid_rollout", "rollout", "unit_poses"]
+__all__ = ["ChainModel", "RolloutResult", "chain_model", "check_chain", "clothoid_rollout", "rollout", "step_pieces",
+           "unit_poses"]
 
 _ROUNDING_SLACK = 1e-9
 _JOINT_MARGIN = 1e-3  # rad kept inside each effective joint limit, against rounding differences with verification
@@ -68,6 +71,13 @@ class ChainModel:
         Largest distance (m) from a unit's body centre to the far side of its
         covering circles: a body centre whose field value exceeds it by two
         cell diagonals and the margin clears every circle.
+    half_length, half_width : ndarray (units,)
+        Every unit's body half sizes (m), for the exact distances.
+    circle_reach : ndarray (C,)
+        Each circle's distance from its unit's body centre plus its radius (m):
+        ``reach`` circle by circle.
+    centre_offset : ndarray (units,)
+        How far each unit's body centre is ahead of its axle (m).
     """
 
     vehicle: Vehicle
@@ -81,6 +91,10 @@ class ChainModel:
     pairs: tuple[tuple[int, int], ...]
     resolution: float
     reach: np.ndarray
+    half_length: np.ndarray
+    half_width: np.ndarray
+    circle_reach: np.ndarray
+    centre_offset: np.ndarray
 
 
 def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
@@ -126,6 +140,11 @@ def chain_model(vehicle: Vehicle, resolution: float) -> ChainModel:
         resolution=float(resolution),
         reach=np.array([np.max(np.abs(np.asarray(offsets[lo:hi]) - b.center_offset) + np.asarray(radii[lo:hi]))
                         for b, lo, hi in zip(vehicle.bodies, starts, starts[1:] + [len(units)])]),
+        half_length=np.array([b.half_length for b in vehicle.bodies]),
+        half_width=np.array([b.half_width for b in vehicle.bodies]),
+        circle_reach=np.abs(np.array(offsets, float) - np.array([vehicle.bodies[u].center_offset for u in units]))
+        + np.array(radii, float),
+        centre_offset=np.array([b.center_offset for b in vehicle.bodies], float),
     )
 
 
@@ -287,7 +306,7 @@ def _first_failures(model: ChainModel, grid: OccupancyGrid, world, poses: np.nda
             for contact in joint_contacts(vehicle):
                 bad |= contact.clearance(joints[..., contact.joint - 1]) < unit_clearance
         fail = np.minimum(fail, first(bad))
-    sub = np.unique(np.concatenate([np.arange(0, K, max(1, int(every))), [K - 1]]))
+    sub = _checked_nodes(K, max(1, int(every)))
     fail_full = fail
     fail = np.searchsorted(sub, fail_full)  # in terms of the sub-sampled nodes
     Ks = len(sub)
@@ -295,8 +314,8 @@ def _first_failures(model: ChainModel, grid: OccupancyGrid, world, poses: np.nda
     alive = np.flatnonzero(fail_full == K) if hard_below is not None else np.flatnonzero(fail > 0)
     if not alive.size:
         return fail_full, 0, soft
-    pa = poses[alive][:, sub]
-    centres = _body_centres(vehicle, pa)  # (A, Ks, units, 2)
+    pa = poses[np.ix_(alive, sub)]
+    centres = _body_centres(model, pa)  # (A, Ks, units, 2)
     bound, certain = _circle_bounds(model, grid, pa, centres, margin)
     bad_obstacle = np.asarray(certain.any(axis=-1))
     undecided = (bound <= 0.0) & ~certain
@@ -321,21 +340,17 @@ def _first_failures(model: ChainModel, grid: OccupancyGrid, world, poses: np.nda
         if world is None:
             fail_alive = np.minimum(fail_alive, first(np.asarray(und.any(axis=-1))))
         else:
-            idx = np.nonzero(und)
+            # every unit's undecided boxes in one call (its fixed cost once), each with its own size and reach
+            i, k, u = np.nonzero(und)
+            reach = np.maximum(margin, 0.0 if hard_below is None else hard_below) + 0.01
+            d = world.distance_within(centres[i, k, u], pa[i, k, u, 2], model.half_length[u], model.half_width[u],
+                                      reach[u])
+            exact_checks += len(i)
+            bad = d <= margin[u]
             exact_bad = np.zeros(und.shape[:2], bool)
-            for u in range(vehicle.n_units):
-                sel = idx[2] == u
-                if not sel.any():
-                    continue
-                i, k = idx[0][sel], idx[1][sel]
-                body = vehicle.bodies[u]
-                reach = max(float(margin[u]), 0.0 if hard_below is None else float(hard_below[u])) + 0.01
-                d = world.distance_within(centres[i, k, u], pa[i, k, u, 2], body.half_length, body.half_width, reach)
-                exact_checks += int(sel.sum())
-                bad = d <= margin[u]
-                exact_bad[i[bad], k[bad]] = True
-                if hard_below is not None:
-                    hard[i[d < hard_below[u] - 2.0 * _ROUNDING_SLACK]] = True
+            exact_bad[i[bad], k[bad]] = True
+            if hard_below is not None:
+                hard[i[d < hard_below[u] - 2.0 * _ROUNDING_SLACK]] = True
             fail_alive = np.minimum(fail_alive, first(exact_bad))
     # back to full node indices: a failure at sub-node j is at node sub[j]
     fail_sub = np.where(fail_alive < Ks, sub[np.minimum(fail_alive, Ks - 1)], K)
@@ -374,24 +389,44 @@ def _circle_bounds(model: ChainModel, grid: OccupancyGrid, pa: np.ndarray, centr
             if not ia.size:
                 continue
             lo, hi = int(bounds[u]), int(bounds[u + 1])
+            # circle by circle, the same rule: the centre's value clears a circle within its own reach of it, and
+            # only the others are looked up (the ends of a long body, mostly); an open unit has one at least
+            need = centre_field[ia, ik, u][:, None] <= model.circle_reach[lo:hi] + (2.0 * diag + margin[u]
+                                                                                  + 2.0 * _ROUNDING_SLACK)
+            row, circle = np.nonzero(need)
+            counts = need.sum(axis=1)
+            starts = np.cumsum(counts) - counts  # each open unit's first looked-up circle (it has one at least)
             sel = pa[ia, ik, u]  # (M, 3)
-            off = model.circle_offset[lo:hi]
-            points = np.empty((len(ia), hi - lo, 2))
-            points[..., 0] = sel[:, 0:1] + off * np.cos(sel[:, 2:3])
-            points[..., 1] = sel[:, 1:2] + off * np.sin(sel[:, 2:3])
-            field = grid.distance_at(points)  # (M, circles of u)
-            margin_c = field - (model.circle_radius[lo:hi] + diag + margin[u] + _ROUNDING_SLACK)
-            bound[ia, ik, u] = margin_c.min(axis=-1)
+            off = model.circle_offset[lo:hi][circle]
+            points = np.empty((len(row), 2))
+            points[:, 0] = sel[row, 0] + off * np.cos(sel[row, 2])
+            points[:, 1] = sel[row, 1] + off * np.sin(sel[row, 2])
+            field = grid.distance_at(points)  # (L,), rows in order
+            margin_c = field - (model.circle_radius[lo:hi][circle] + diag + margin[u] + _ROUNDING_SLACK)
+            bound[ia, ik, u] = np.minimum.reduceat(margin_c, starts)
             # an obstacle certainly within the disc inscribed in the body around a circle centre:
             # d_area(point) <= field - res/2 + diag/2 (see OccupancyGrid.distance_field)
-            certain[ia, ik, u] = (field - 0.5 * res + 0.5 * diag < model.circle_inscribed[lo:hi]).any(axis=-1)
+            certain[ia, ik, u] = np.logical_or.reduceat(field - 0.5 * res + 0.5 * diag
+                                                        < model.circle_inscribed[lo:hi][circle], starts)
     return bound, certain
 
 
-def _body_centres(vehicle: Vehicle, poses: np.ndarray) -> np.ndarray:
-    offsets = np.array([b.center_offset for b in vehicle.bodies])
+def _body_centres(model: ChainModel, poses: np.ndarray) -> np.ndarray:
+    """Every unit's body centre (..., units, 2) at its axle poses (..., units, 3) (m)."""
     yaw = poses[..., 2]
-    return poses[..., :2] + np.stack([offsets * np.cos(yaw), offsets * np.sin(yaw)], -1)
+    out = np.empty(poses.shape[:-1] + (2,))
+    np.multiply(model.centre_offset, np.cos(yaw), out=out[..., 0])
+    np.multiply(model.centre_offset, np.sin(yaw), out=out[..., 1])
+    out += poses[..., :2]
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _checked_nodes(K: int, every: int) -> np.ndarray:
+    """The nodes (0..K-1) whose obstacles :func:`check_chain` checks: every ``every``-th and the last (read-only)."""
+    sub = np.unique(np.concatenate([np.arange(0, K, every), [K - 1]]))
+    sub.setflags(write=False)
+    return sub
 
 
 def rollout(model: ChainModel, grid: OccupancyGrid, states: np.ndarray, curvature: np.ndarray,
@@ -548,6 +583,40 @@ def _judged(model, grid, world, vehicle, tractor, joints, *, obstacle_margin, jo
     ok = first_fail == K
     fail_node = np.where(ok, K + 1, first_fail + 1)
     return RolloutResult(ok=ok, end=end, end_poses=poses[:, -1], fail_node=fail_node, exact_checks=exact)
+
+
+def step_pieces(curvature: np.ndarray, step: float, direction: int = -1) -> list[tuple]:
+    """The pieces ``(curvature, direction, length)`` of motions driven in steps of ``step`` m, one per row (G, K).
+
+    Each row's steps at one curvature, consecutive steps of equal curvature
+    joined (their lengths summed in order, as
+    :func:`planner.model.path.merge_pieces` sums them, so the pieces are
+    the same to the bit): the tractor pieces of a steered reverse
+    primitive, whose law moves the curvature at almost every step, built in
+    one pass over the rows instead of piece by piece.
+    """
+    rows = np.asarray(curvature, float)
+    if not rows.size:
+        return [() for _ in range(len(rows))]
+    same = rows[:, 1:] == rows[:, :-1]
+    sums = [float(step)]
+    for _ in range(rows.shape[1] - 1):  # the lengths of runs of 1..K steps, summed as merge_pieces does
+        sums.append(sums[-1] + step)
+    out: list[tuple] = []
+    for row, joined in zip(rows.tolist(), same.any(axis=1).tolist()):
+        if not joined:
+            out.append(tuple(zip(row, itertools.repeat(direction), itertools.repeat(sums[0]))))
+            continue
+        pieces: list[tuple] = []
+        run = 0
+        for j, k in enumerate(row):
+            if j + 1 < len(row) and row[j + 1] == k:
+                run += 1
+                continue
+            pieces.append((k, direction, sums[run]))
+            run = 0
+        out.append(tuple(pieces))
+    return out
 
 
 def _check_spacing(q) -> tuple[int, np.ndarray]:
