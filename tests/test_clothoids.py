@@ -425,6 +425,9 @@ def assert_cc_rs_path(path, start, goal, kappa, sigma):
     for p in pieces:
         assert max(abs(p.curvature), abs(p.curvature_end)) <= kappa * (1 + 1e-12)
         assert abs(p.sharpness) <= sigma * (1 + 1e-12) and p.length > 0
+    if not pieces:  # the goal is the start: OMPL's Reeds-Shepp distance there is rounding (4.5e-6 m at 1e-12 m)
+        assert pose_error(start, goal) <= CLOSURE_TOLERANCE
+        return
     assert path.length >= reeds_shepp_length(start, goal, kappa) - 1e-9
 
 
