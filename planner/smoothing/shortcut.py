@@ -38,7 +38,10 @@ the shortcuts are CC-Dubins curves at sigma
 where they add no curvature jump (zero curvature on both sides, or a jump
 there already), and what still jumps after the pass is fitted: each jump
 becomes a clothoid at sigma, each stretch re-closed on its end
-(:func:`planner.model.clothoids.continuous_path`). :func:`smooth_verified`
+(:func:`planner.model.clothoids.continuous_path`), and where those
+clothoids do not fit, or their path fails, the stretch's curvature is
+refitted as one rate-limited profile (:func:`planner.model.clothoids.profile_fit`),
+from the smoothest profile to the closest. :func:`smooth_verified`
 then prefers a continuous path that passes to a smoother one with steps.
 Where reversing is allowed, shortcuts may span cusps there, as
 CC-Reeds-Shepp curves (:func:`planner.model.clothoids.cc_reeds_shepp`), and
@@ -49,7 +52,7 @@ a path with fewer cusps weaves less whatever its flips
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -66,7 +69,7 @@ from planner.check.collision import ObstacleWorld
 from planner.check.footprint import clearance_lower_bound
 from planner.check.verification import VerificationReport, VerifyOptions, verify
 from planner.core.budget import checkpoint
-from planner.model.clothoids import cc_dubins, cc_reeds_shepp, continuous_path
+from planner.model.clothoids import PROFILE_ROUGHNESS, cc_dubins, cc_reeds_shepp, continuous_path
 from planner.model.fresnel import clothoid_poses
 from planner.model.grid import OccupancyGrid
 from planner.model.path import Pose, Segment, TractorPath, arc_pose
@@ -378,8 +381,12 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     each stretch closed on its old end
     (:func:`planner.model.clothoids.continuous_path`). The candidates are
     verified in this order and the first that passes is returned: the
-    smoothed path if it is continuous already, else its fit; the fit of the
-    given path; the smoothed path as it is; the given path. So a continuous
+    smoothed path if it is continuous already; the clothoids' fit of the
+    smoothed path, then of the given path; their profile fits at each
+    roughness of :data:`planner.model.clothoids.PROFILE_ROUGHNESS`, the
+    smoothest first, the smoothed path's before the given one's (each fit
+    is made only when the one before failed, and none is verified twice);
+    the smoothed path as it is; the given path. So a continuous
     path is preferred to a smoother one with steps, and a path that fails
     is never returned.
 
@@ -422,20 +429,34 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     smoothed, shortcuts, checks, curves = smooth_path(
         vehicle, grid, path, report.trajectory, options, radius=radius, world=world,
         ends_well=motion_ends_well, settings=settings, stop=stop, sharpness=sharpness, reverse=reverse)
-    candidates: list[tuple[TractorPath, bool]] = []  # (path, fitted), in the order they are tried
     smoothed_ok = sharpness is None or continuity(smoothed, sharpness, across_cusps).ok
-    if shortcuts and smoothed_ok:
-        candidates.append((smoothed, False))
-    if sharpness is not None:
-        kappa = 1.0 / radius  # the plan's curvature bound, as its shortcuts keep it
-        for source in ((smoothed, path) if shortcuts else (path,)):
-            if not continuity(source, sharpness, across_cusps).ok:
-                fit = continuous_path(source, sharpness, kappa, across_cusps=across_cusps)
-                if fit is not None:
-                    candidates.append((fit, True))
-        if shortcuts and not smoothed_ok:
-            candidates.append((smoothed, False))
-    for candidate, fitted in candidates:
+
+    def candidates() -> Iterator[tuple[TractorPath, bool]]:
+        """(path, fitted) in the order they are verified; each fit is made only when the one before failed."""
+        if shortcuts and smoothed_ok:
+            yield smoothed, False
+        if sharpness is not None:
+            kappa = 1.0 / radius  # the plan's curvature bound, as its shortcuts keep it
+            sources = [p for p in ((smoothed, path) if shortcuts else (path,))
+                       if not continuity(p, sharpness, across_cusps).ok]
+            tried: list[TractorPath] = []
+            # the centred clothoids first (the least change where they fit), then one profile per stretch, the
+            # smoothest first, of the smoothed path and then of the given one
+            fits = [("ramps", PROFILE_ROUGHNESS[0])] + [("profile", w) for w in PROFILE_ROUGHNESS]
+            for method, roughness in fits:
+                for source in sources:
+                    if stop is not None and stop():
+                        return
+                    checkpoint()  # a fit and its verification take up to a few tenths of a second
+                    fit = continuous_path(source, sharpness, kappa, across_cusps=across_cusps, method=method,
+                                          roughness=roughness)
+                    if fit is not None and fit not in tried:
+                        tried.append(fit)
+                        yield fit, True
+            if shortcuts and not smoothed_ok:
+                yield smoothed, False
+
+    for candidate, fitted in candidates():
         final = verify(vehicle, grid, candidate, options, world=world)
         if final.passed and (ends_well is None or ends_well(final)):
             return candidate, final, SmoothingSummary(before, weave(candidate), shortcuts, checks, curves, True,
