@@ -75,6 +75,7 @@ from planner.model.vehicle import Vehicle
 from .dubins import dubins_segments
 from .metrics import CURVATURE_STEP, CURVATURE_ZERO, SmoothingSummary, Weave, continuity, weave
 from .options import SmoothingOptions
+from .profile import dock_candidate
 
 __all__ = ["chain_clear", "smooth_path", "smooth_verified"]
 
@@ -433,6 +434,10 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
                 fit = continuous_path(source, sharpness, kappa, across_cusps=across_cusps)
                 if fit is not None:
                     candidates.append((fit, True))
+        docked = dock_candidate(vehicle, grid, path, report, sharpness, kappa, world=world, ends_well=ends_well,
+                                across_cusps=across_cusps)  # a reversing dock driven again within the rate
+        if docked is not None:
+            candidates.append((docked, True))
         if shortcuts and not smoothed_ok:
             candidates.append((smoothed, False))
     for candidate, fitted in candidates:
