@@ -1,22 +1,35 @@
-"""A continuous curvature profile for a run of short constant-curvature pieces (the reverse law's steered primitives).
+"""Reversing docks of law steps made continuous in curvature within the steering rate.
 
 Stage 2 docks a chain by steering its trailers backwards with a law
 (:mod:`planner.search.dock`) and returns each law step as its own arc: a
 reversing dock is hundreds of pieces of a few centimetres, the curvature
-stepping at every join. :func:`planner.model.clothoids.continuous_path`
-puts one clothoid at sigma on each jump and closes each stretch by the
-lengths and curvatures of its pieces; on hundreds of steps whose ramps all
-overlap that closure has too many pieces and too little room, and the fit
-fails. This module reads the same stretch as what it is, a sampled
-curvature profile kappa(s), and makes that profile continuous instead:
+stepping at every join, and the speed profile stops to re-steer at each.
+:func:`planner.model.clothoids.continuous_path` puts one clothoid at sigma
+on each jump and closes each stretch by its pieces' lengths and
+curvatures; on hundreds of steps whose ramps all overlap it does not
+close. A fit that does close does not help either: the law steers faster
+than sigma (the general 2-trailer's law changes its curvature at about
+0.11 1/m^2 against a sigma of 0.043), and a passive trailer is unstable
+in reverse, so any profile within sigma drives the trailers far off the
+law's track (open loop, 8 m and 38 degrees off the truck yard's door 1).
+
+:func:`dock_candidate` therefore drives the dock again, closed loop: the
+reverse law with the tractor's curvature rate limited to sigma
+(:func:`planner.chain.reversing.reverse_track` with ``sharpness``, as the
+curvature-state search docks), from the chain's state at the start of a
+reversing stretch, each law step a clothoid, successive clothoids of one
+sharpness merged (:func:`merge_clothoids`, the same path). The stretches
+before it are made continuous open loop (they are driven forwards, or are
+verified like everything else): the jump-by-jump fit, or
+:func:`profile_stretch`, which reads a run of short pieces as a sampled
+curvature profile kappa(s):
 
 1. **Cell averages.** The stretch's curvature is averaged over cells of
    :data:`CELL` metres (the exact integral of each piece over each cell, so
-   the heading each cell turns is kept), and the averages, joined linearly
-   at the cells' centres, are the first continuous profile.
+   the heading each cell turns is kept), joined linearly.
 2. **The rate.** The profile is limited to ``|dkappa/ds| <= sigma`` by the
    mean of a forward and a backward rate-limited pass (each sigma-Lipschitz,
-   so their mean is; one centred on each step, as a ramp centred on a jump
+   so their mean is; centred on each step, as a ramp centred on a jump
    keeps the turn's heading), to ``|kappa| <= kappa_max``, and, at a cusp
    that must be passed at zero curvature (``across_cusps``), to the cone
    ``sigma * distance`` from that cusp (a clip by a sigma-Lipschitz bound
@@ -26,16 +39,14 @@ curvature profile kappa(s), and makes that profile continuous instead:
    sigma-Lipschitz polyline keeps its rate, so each kept stretch between
    knots is one clothoid segment (``curvature`` to ``curvature_end``), or an
    arc where both ends agree.
-4. **Closure.** The thinned profile ends a little off the stretch's end
-   pose; Gauss-Newton steps on the knots' curvatures and the stretch's
-   length (the least weighted change, derivatives by differences of the
-   closed-form end pose) take it back within
-   :data:`planner.model.clothoids.FIT_TOLERANCE`, so the cusps stay where
-   they were and the chain still ends at the goal.
+4. **Closure.** Gauss-Newton steps on the knots' curvatures and the
+   stretch's length (the least weighted change, derivatives by differences
+   of the closed-form end pose) end the stretch at its old end pose within
+   :data:`planner.model.clothoids.FIT_TOLERANCE`.
 
-The result is a candidate only: :func:`planner.smoothing.shortcut.smooth_verified`
-verifies it with the whole chain and the goal tolerance like every other,
-and returns it only if it passes.
+Every candidate is verified with the whole chain and the goal tolerance;
+:func:`planner.smoothing.shortcut.smooth_verified` verifies what it is
+given again, like every other candidate, and returns it only if it passes.
 """
 
 from __future__ import annotations
@@ -58,7 +69,7 @@ from planner.model.vehicle import Vehicle
 
 from .metrics import continuity
 
-__all__ = ["CELL", "DOCK_STEPS", "KNOT_TOLERANCE", "dock_candidate", "profile_stretch"]
+__all__ = ["CELL", "DOCK_STEPS", "KNOT_TOLERANCE", "dock_candidate", "merge_clothoids", "profile_stretch"]
 
 #: m: the cells the stretch's curvature is averaged over (the law's steps are 2.5-5 cm; a cell of 2 cm follows them)
 CELL = 0.02
@@ -66,6 +77,8 @@ CELL = 0.02
 KNOT_TOLERANCE = 2e-4
 #: m: the law steps a reversing dock is driven again with, tried in this order (longest first: fewer clothoids)
 DOCK_STEPS = (0.5, 0.2, 0.05)
+# re-driven docks verified at most per path (each is one whole-chain verification): a count, so it ends alike anywhere
+_MAX_VERIFIED = 8
 # 1/m^2: two clothoids whose sharpness differs by less than this are one (the law at its limit, in rounding)
 _SAME_SHARPNESS = 1e-9
 # the rate the profile is built at, as a share of sigma: the closure's small changes of the knots stay within sigma
@@ -334,47 +347,66 @@ def dock_candidate(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, rep
         for i in range(len(stretches) - 1):
             if abs(stretches[i][-1].end_curvature - stretches[i + 1][0].curvature) > _STEP:
                 zero_end[i] = zero_start[i + 1] = True
+    options = report.options
+    if goal is None:
+        x, y, yaw = (float(v) for v in report.trajectory.poses[-1, -1])
+        goal = Pose(x, y, yaw)
+    limits = reverse_limits(vehicle, kappa_max).limits
+    verified = 0
+    # the dock from the start of each reversing stretch, the last first (it keeps the search's manoeuvre up to there)
+    for m in [i for i, st in enumerate(stretches) if st[0].direction < 0][::-1]:
+        head = _continuous_head(stretches[:m], path.start, sigma, kappa_max, zero_start, zero_end, across_cusps)
+        if head is None:
+            continue
+        pose = TractorPath(path.start, tuple(head)).end_pose()
+        joints = np.asarray(options.initial_joint_angles if options.initial_joint_angles is not None
+                            else np.zeros(vehicle.n_trailers), float)
+        if head:
+            joints = simulate(vehicle, TractorPath(path.start, tuple(head)), step=report.step,
+                              initial_joint_angles=options.initial_joint_angles).joint_angles[-1]
+        length = math.fsum(seg.length for st in stretches[m:] for seg in st)
+        line = ReverseLine.through(goal.x, goal.y, goal.yaw + math.pi, 2.0 * length + 10.0)
+        state = np.concatenate([pose.as_array(), joints])
+        first = stretches[m][0].curvature
+        starts = [0.0] if across_cusps and m > 0 else [float(np.clip(first, -kappa_max, kappa_max)), 0.0]
+        for step in DOCK_STEPS:
+            for curvature0 in dict.fromkeys(starts):
+                track = reverse_track(vehicle, state, line, gamma=kappa_max, step=step,
+                                      max_length=2.0 * length + 10.0, sharpness=_RATE_SHARE * sigma,
+                                      curvature0=curvature0, limits=limits)
+                if not track.reached or track.jackknifed or not track.curvature.size:
+                    continue
+                candidate = TractorPath(path.start, tuple(head) + tuple(merge_clothoids(track.segments())),
+                                        start_joint_angles=path.start_joint_angles)
+                if not continuity(candidate, sigma, across_cusps).ok:
+                    continue
+                if verified >= _MAX_VERIFIED:
+                    return None
+                verified += 1
+                final = verify(vehicle, grid, candidate, options, world=world)
+                if final.passed and (ends_well is None or ends_well(final)):
+                    return candidate
+    return None
+
+
+def _continuous_head(stretches: Sequence[Sequence[Segment]], start: Pose, sigma: float, kappa_max: float,
+                     zero_start: Sequence[bool], zero_end: Sequence[bool], across_cusps: bool) -> list[Segment] | None:
+    """The stretches before a dock made continuous (:func:`_fitted_stretch`), one after another; None if one
+    does not fit. With ``across_cusps`` the last ends at zero curvature, where the dock starts straight."""
     head: list[Segment] = []
-    pose = path.start
-    for i, stretch in enumerate(stretches[:-1]):
-        fitted = _fitted_stretch(pose, stretch, sigma, kappa_max, zero_start[i], zero_end[i])
+    pose = start
+    for i, stretch in enumerate(stretches):
+        last = i == len(stretches) - 1
+        fitted = _fitted_stretch(pose, stretch, sigma, kappa_max, zero_start[i],
+                                 zero_end[i] or (across_cusps and last))
         if fitted is None:
             return None
         head.extend(fitted)
         pose = TractorPath(pose, tuple(fitted)).end_pose()
-    options = report.options
-    joints = np.asarray(options.initial_joint_angles if options.initial_joint_angles is not None
-                        else np.zeros(vehicle.n_trailers), float)
-    if head:
-        joints = simulate(vehicle, TractorPath(path.start, tuple(head)), step=report.step,
-                          initial_joint_angles=options.initial_joint_angles).joint_angles[-1]
-    if goal is None:
-        x, y, yaw = (float(v) for v in report.trajectory.poses[-1, -1])
-        goal = Pose(x, y, yaw)
-    last = stretches[-1]
-    length = math.fsum(seg.length for seg in last)
-    line = ReverseLine.through(goal.x, goal.y, goal.yaw + math.pi, 2.0 * length + 10.0)
-    state = np.concatenate([pose.as_array(), joints])
-    first = [0.0] if across_cusps and len(stretches) > 1 else [float(np.clip(last[0].curvature, -kappa_max,
-                                                                             kappa_max)), 0.0]
-    for step in DOCK_STEPS:
-        for curvature0 in dict.fromkeys(first):
-            track = reverse_track(vehicle, state, line, gamma=kappa_max, step=step, max_length=2.0 * length + 10.0,
-                                  sharpness=_RATE_SHARE * sigma, curvature0=curvature0,
-                                  limits=reverse_limits(vehicle, kappa_max).limits)
-            if not track.reached or track.jackknifed or not track.curvature.size:
-                continue
-            candidate = TractorPath(path.start, tuple(head) + tuple(_merged(track.segments())),
-                                    start_joint_angles=path.start_joint_angles)
-            if not continuity(candidate, sigma, across_cusps).ok:
-                continue
-            final = verify(vehicle, grid, candidate, options, world=world)
-            if final.passed and (ends_well is None or ends_well(final)):
-                return candidate
-    return None
+    return head
 
 
-def _merged(segments: list[Segment]) -> list[Segment]:
+def merge_clothoids(segments: list[Segment]) -> list[Segment]:
     """Successive clothoids of one sharpness (the law at its rate limit, or holding) joined: the same path."""
     out: list[Segment] = []
     for seg in segments:
