@@ -51,6 +51,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 
@@ -423,7 +424,8 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
     smoothed, shortcuts, checks, curves = smooth_path(
         vehicle, grid, path, report.trajectory, options, radius=radius, world=world,
         ends_well=motion_ends_well, settings=settings, stop=stop, sharpness=sharpness, reverse=reverse)
-    candidates: list[tuple[TractorPath, bool]] = []  # (path, fitted), in the order they are tried
+    # (path, or what makes it when its turn comes; fitted), in the order they are tried
+    candidates: list[tuple[TractorPath | Callable[[], TractorPath | None], bool]] = []
     smoothed_ok = sharpness is None or continuity(smoothed, sharpness, across_cusps).ok
     if shortcuts and smoothed_ok:
         candidates.append((smoothed, False))
@@ -434,13 +436,15 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
                 fit = continuous_path(source, sharpness, kappa, across_cusps=across_cusps)
                 if fit is not None:
                     candidates.append((fit, True))
-        docked = dock_candidate(vehicle, grid, path, report, sharpness, kappa, world=world, ends_well=ends_well,
-                                across_cusps=across_cusps)  # a reversing dock driven again within the rate
-        if docked is not None:
-            candidates.append((docked, True))
+        # a reversing dock driven again within the rate, made only if the fits before it fail
+        candidates.append((partial(dock_candidate, vehicle, grid, path, report, sharpness, kappa, world=world,
+                                   ends_well=ends_well, across_cusps=across_cusps), True))
         if shortcuts and not smoothed_ok:
             candidates.append((smoothed, False))
-    for candidate, fitted in candidates:
+    for entry, fitted in candidates:
+        candidate = entry() if callable(entry) else entry
+        if candidate is None:
+            continue
         final = verify(vehicle, grid, candidate, options, world=world)
         if final.passed and (ends_well is None or ends_well(final)):
             return candidate, final, SmoothingSummary(before, weave(candidate), shortcuts, checks, curves, True,
