@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -380,6 +381,12 @@ def dock_candidate(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, rep
                                         start_joint_angles=path.start_joint_angles)
                 if not continuity(candidate, sigma, across_cusps).ok:
                     continue
+                if ends_well is not None:
+                    # the goal first, on the dock alone (a fraction of a verification): most misses are caught here
+                    dock = TractorPath(pose, tuple(candidate.segments[len(head):]))
+                    alone = simulate(vehicle, dock, step=report.step, initial_joint_angles=joints)
+                    if not ends_well(replace(report, trajectory=alone)):
+                        continue
                 if verified >= _MAX_VERIFIED:
                     return None
                 verified += 1
