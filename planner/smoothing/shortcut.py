@@ -78,6 +78,7 @@ from planner.model.vehicle import Vehicle
 from .dubins import dubins_segments
 from .metrics import CURVATURE_STEP, CURVATURE_ZERO, SmoothingSummary, Weave, continuity, weave
 from .options import SmoothingOptions
+from .profile import dock_candidate
 
 __all__ = ["chain_clear", "smooth_path", "smooth_verified"]
 
@@ -453,6 +454,13 @@ def smooth_verified(vehicle: Vehicle, grid: OccupancyGrid, path: TractorPath, re
                     if fit is not None and fit not in tried:
                         tried.append(fit)
                         yield fit, True
+            # a reversing dock driven again within the rate, made only if the fits before it fail
+            if sources and not (stop is not None and stop()):
+                checkpoint()
+                dock = dock_candidate(vehicle, grid, path, report, sharpness, kappa, world=world,
+                                      ends_well=ends_well, across_cusps=across_cusps)
+                if dock is not None:
+                    yield dock, True
             if shortcuts and not smoothed_ok:
                 yield smoothed, False
 
