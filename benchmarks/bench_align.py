@@ -45,7 +45,7 @@ import statistics
 import time
 from collections import Counter
 
-from planner import PlanRequest, Pose, load_vehicle, plan
+from planner import PlanRequest, Pose, SearchOptions, load_vehicle, plan
 from planner.io.scenarios import QUERIES, build
 
 #: The vehicle of the bundled scenario on each map (see the module docstring).
@@ -76,12 +76,15 @@ def main(argv=None) -> None:
                          "loaded machine the budget then buys what it buys on an idle one (OMPL's own stop stays "
                          "on the wall clock, so stage 1 gets less, never more)")
     ap.add_argument("--profile", default=None, help="write a cProfile (CPU time) of the plans here")
+    ap.add_argument("--via-pregoal", action="store_true",
+                    help="guide the search via the pre-goal (SearchOptions.align_via_pregoal; off by default)")
     args = ap.parse_args(argv)
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
     maps = [m for m in QUERIES if args.only in m]
     print(f"align: {sum(len(QUERIES[m]) for m in maps)} queries x {args.seeds} seeds, time limit "
-          f"{args.time_limit:g} s ({'CPU' if args.cpu_clock else 'wall'} clock); python "
+          f"{args.time_limit:g} s ({'CPU' if args.cpu_clock else 'wall'} clock"
+          f"{', via the pre-goal' if args.via_pregoal else ''}); python "
           f"{platform.python_version()}, {os.cpu_count()} cpu(s), load average "
           f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the start")
     profiler = cProfile.Profile(time.process_time) if args.profile else None
@@ -98,7 +101,8 @@ def main(argv=None) -> None:
             rows = []
             for seed in range(args.seeds):
                 request = PlanRequest(start=Pose(*start), goal=Pose(*goal), align=True, seed=seed,
-                                      time_limit=args.time_limit)
+                                      time_limit=args.time_limit,
+                                      search=SearchOptions(align_via_pregoal=args.via_pregoal))
                 if profiler is not None:
                     profiler.enable()
                 w, c = time.perf_counter(), time.process_time()

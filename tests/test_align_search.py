@@ -4,9 +4,10 @@ Guided to the goal pose itself, an aligned search headed for the turns that
 reach the goal soonest, which end a few metres short of it: from there no
 chain arrives within 2 deg, and the search ran out of its budget (warehouse
 query 2, the bay to the staging area: no path within 6,000 expansions).
-Guided via the pre-goal (:class:`planner.search.align.ApproachHeuristic`)
-it turns onto the goal's axis where there is room to settle. Counts, not
-time: stage 1 gets one OMPL iteration (it finds nothing), stage 2 a cap.
+Guided via the pre-goal (:class:`planner.search.align.ApproachHeuristic`,
+``SearchOptions.align_via_pregoal``, off by default) it turns onto the goal's
+axis where there is room to settle. Counts, not time: stage 1 gets one OMPL
+iteration (it finds nothing), stage 2 a cap.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ def test_an_aligned_bundled_query_that_ran_out_before_now_verifies(name, index, 
     train = load_vehicle(vehicle)
     request = PlanRequest(start=Pose(*start), goal=Pose(*goal), align=True, time_limit=600.0,
                           sampling=SamplingOptions(max_iterations=1, max_attempts=1),
-                          search=SearchOptions(max_expansions=cap))
+                          search=SearchOptions(max_expansions=cap, align_via_pregoal=True))
     result = plan(build(name), train, request)
     assert result.status is PlanStatus.SUCCESS, result.reason
     assert result.statistics.stage == "chain" and "align shot" in result.reason, result.reason

@@ -244,7 +244,9 @@ class Pass:
         self._continuous_setup()
         # obstacles are checked every ~cell; the margin covers a body point's motion in between
         self.every, self.margin = _check_spacing(q)
-        self.heuristic = approach_heuristic(q, o, goal_heuristic(q, o))  # an aligned goal: via its pre-goal
+        # an aligned goal: via its pre-goal, when asked (SearchOptions.align_via_pregoal)
+        self.heuristic = approach_heuristic(q, o, goal_heuristic(q, o)) if o.align_via_pregoal else \
+            goal_heuristic(q, o)
         self.yaw_bins = max(1, round(2 * math.pi / o.yaw_resolution))
         self._shot_setup()
         self.setups = self._clear_setups()

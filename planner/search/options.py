@@ -113,6 +113,14 @@ class SearchOptions:
         many expansions within what is left of the time budget
         (:func:`planner.pipeline.plan`); its path is returned if it passes
         verification, else the arc path. 0 turns the retry off.
+    align_via_pregoal : bool
+        For a goal reached aligned (``PlanRequest.align``): guide the search
+        to the pre-goal, the run-in's length back along the goal's axis,
+        rather than to the goal itself (:class:`planner.search.align.ApproachHeuristic`).
+        Off by default: it solves aligned queries the plain heuristic does
+        not within their budgets, but it changes which path the coarse pass
+        finds, and on the README's aligned query the smoothing pass then
+        keeps a path with more curvature sign flips (docs/benchmarks.md).
     setups : tuple of (depth, offset)
         Set-up poses for a reversing dock (:func:`setup_poses`), as fractions
         of the vehicle's length; () turns set-up shots off.
@@ -166,6 +174,7 @@ class SearchOptions:
     steer_reverse: bool = True
     curvature_state: bool = False
     continuous_retry: int = _ranged(600, 0, val.LIMITS.max_iterations, whole=True)
+    align_via_pregoal: bool = False
     coarse_fraction: float = _ranged(0.25, 0.0)
     coarse_share: float = _ranged(0.9, 0.0, 1.0, low_open=True, high_open=True)
     coarse_curvatures: int = _ranged(7, 3, whole=True)  # and odd
@@ -196,6 +205,7 @@ class SearchOptions:
                 raise ConfigError(name, getattr(self, name), "must be odd (one straight primitive)")
         val.boolean(self.steer_reverse, "steer_reverse", ConfigError)
         val.boolean(self.curvature_state, "curvature_state", ConfigError)
+        val.boolean(self.align_via_pregoal, "align_via_pregoal", ConfigError)
         for i, depth in enumerate(self.shunts):
             val.real(depth, f"shunts[{i}]", ConfigError, low=0.0, low_open=True)
         for i, pair in enumerate(self.setups):
