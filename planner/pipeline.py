@@ -979,7 +979,8 @@ class _Schedule:
         Its path, if it passes the final verification, is the plan (smoothed
         as every path is); else ``done`` with the retry's counts and time and
         a reason that says the path keeps its jump. None when no retry runs
-        (the caller returns ``done``).
+        (the caller returns ``done``), as for a path that reverses a chain of
+        two trailers or more.
         """
         from planner.search.passes import ChainSearch
 
@@ -991,6 +992,10 @@ class _Schedule:
             min(options.continuous_retry, options.max_expansions - stats.get("expansions", 0))
         if sigma is None or options.curvature_state or cap <= 0 or not request.smoothing.enabled \
                 or done.steering_rate()["continuous_curvature"] is not False or ready.reach is None:
+            return None
+        if vehicle.n_trailers >= 2 and done.path is not None and any(s.direction < 0 for s in done.path.segments):
+            # reversing two trailers and more within the rate: the rate-limited reverse law loses these chains,
+            # and the retry spent its whole cap for no continuous path (docs/benchmarks.md): not tried
             return None
         if budget.expired():  # polled only where a retry would run; a cancel seen here ends the plan so
             return self._cancelled() if budget.cancelled() else None
