@@ -260,11 +260,17 @@ class _Polls:
         return 0 < self.n <= len(self.callers)
 
 
-def test_an_arc_path_the_fit_cannot_make_continuous_is_searched_again_with_the_curvature_state():
-    """The docking benchmark's bay 5 (issue 9's start): stage 2's arc path keeps a curvature jump after the
-    smoothing pass's fit, so plan() runs the curvature-state search (``continuous_retry`` expansions at most)
-    and returns its verified, continuous path; with the retry off, the arc path as smoothed. A cancel seen
-    during the retry ends the plan ``cancelled``, with no path, at that very poll."""
+def test_an_arc_path_the_fit_cannot_make_continuous_is_searched_again_with_the_curvature_state(monkeypatch):
+    """The docking benchmark's bay 5 (issue 9's start): where stage 2's arc path keeps a curvature jump after the
+    smoothing pass, plan() runs the curvature-state search (``continuous_retry`` expansions at most) and returns
+    its verified, continuous path; with the retry off, the arc path as smoothed. A cancel seen during the retry
+    ends the plan ``cancelled``, with no path, at that very poll. The smoothing pass's fits now make this bay's
+    arc path continuous themselves, so here they are switched off: the path is the one they could not fit
+    before this round."""
+    import planner.smoothing.shortcut as shortcut
+
+    monkeypatch.setattr(shortcut, "continuous_path", lambda *args, **kwargs: None)
+    monkeypatch.setattr(shortcut, "dock_candidate", lambda *args, **kwargs: None)
     grid = load_map(ROOT / "maps" / "yard.yaml")
     vehicle = load_vehicle("semitrailer")
     results = {}
