@@ -1287,6 +1287,26 @@ def continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *,
     >>> c.has_clothoids, bool(np.allclose(c.end_pose().as_array(), p.end_pose().as_array(), atol=1e-6))
     (True, True)
     """
+    # the fits solve small least-squares problems: with a threaded BLAS their sums are split between threads
+    # differently from process to process (last digits), and a matrix's worker would plan another path than
+    # the same plan alone; one thread also costs a tenth of the time on these sizes
+    with _blas_pools().limit(limits=1, user_api="blas"):
+        return _continuous_path(path, sigma_max, kappa_max, across_cusps=across_cusps, method=method,
+                                roughness=roughness)
+
+
+@functools.cache
+def _blas_pools():
+    """The process's BLAS thread pools (numpy's and scipy's: scipy.optimize is loaded first so its own counts)."""
+    import scipy.optimize  # noqa: F401  heavy: loaded with the first fit, as the profile fit loads it
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def _continuous_path(path: TractorPath, sigma_max: float, kappa_max: float, *, across_cusps: bool, method: str,
+                     roughness: float) -> TractorPath | None:
+    """The body of :func:`continuous_path` (within one BLAS thread)."""
     segs = [s for s in path.segments if s.length > 0.0]
     stretches: list[list[Segment]] = []
     for seg in segs:
