@@ -67,3 +67,35 @@ def auriga():
     from planner.model.vehicle import load_vehicle
 
     return load_vehicle("auriga-alpha-like")
+
+
+# ---------------------------------------------------------------- issue 21: every path planned with a steering rate
+# "continuity and rate on every path the test suite plans with a steering rate": every successful plan a test makes
+# for a vehicle with lock_to_lock_time (smoothing on, as plan() delivers it) is held to the one continuity check
+# (planner.smoothing.metrics.continuity); a stepped path fails the test that planned it, unless the test is marked
+# stepped_path with the reason (the cases this round's fits and searches do not make continuous yet).
+@pytest.fixture(autouse=True)
+def _every_rate_limited_plan_is_continuous(request, monkeypatch):
+    from planner import pipeline
+    from planner.smoothing.metrics import continuity
+
+    if request.node.get_closest_marker("stepped_path") is not None:
+        yield
+        return
+    stepped: list[str] = []
+    finish = pipeline._Outcome.finish
+
+    def checked(self, *args, **kwargs):
+        result = finish(self, *args, **kwargs)
+        plan_request = result.request
+        sigma = plan_request.sharpness(result.vehicle) if result.vehicle is not None else None
+        if result.ok and sigma is not None and plan_request.smoothing.enabled:
+            c = continuity(result.path, sigma, plan_request.continuous_at_cusps)
+            if not c.ok:
+                stepped.append(f"{result.vehicle.name} {plan_request.start} -> {plan_request.goal}: largest step "
+                               f"{c.max_jump:.4f} 1/m, max |dk/ds| {c.max_sharpness:.4f} 1/m^2 (sigma {sigma:.4f})")
+        return result
+
+    monkeypatch.setattr(pipeline._Outcome, "finish", checked)
+    yield
+    assert not stepped, "a plan with a steering rate returned a path with curvature steps: " + "; ".join(stepped)

@@ -108,8 +108,8 @@ def test_a_cancel_is_seen_inside_verification_the_fit_and_smoothing_not_only_bet
     assert whole.status is PlanStatus.SUCCESS and whole.statistics.smoothing is not None
     n = len(log.callers)
     inside = [k for k, who in enumerate(log.callers, start=1) if who in ("verify", "_converged_replay",
-                                                                        "continuous_path", "_close", "_check")]
-    assert {"verify", "continuous_path"} <= set(log.callers)  # the checkpoints are polled where the work is
+                                                                        "_continuous_path", "_close", "_check")]
+    assert {"verify", "_continuous_path"} <= set(log.callers)  # the checkpoints are polled where the work is
     picks = sorted(set(inside[::max(1, len(inside) // 6)] + [n - 2, n - 1, n]))
     for k in picks:
         checker = CancelAfter(k)

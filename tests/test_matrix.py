@@ -323,6 +323,7 @@ def test_a_goal_unit_the_vehicle_lacks_is_bad_input(tmp_path, capsys):
     assert "stations[middle].goal_unit" in err
 
 
+@pytest.mark.stepped_path("a trailer goal unit docked by stage 2: the fits do not make this dock continuous")
 def test_a_trailer_goal_unit_reaches_the_planner_or_is_refused_by_name(tmp_path, capsys, grid):
     data = {"stations": [STATIONS["stations"][0], dict(STATIONS["stations"][1], goal_unit="last")]}
     if "goal_unit" in PlanRequest.__dataclass_fields__:

@@ -174,6 +174,8 @@ def test_the_recheck_refines_a_one_cm_replay_that_has_not_converged():
     assert math.dist(report.trajectory.poses[-1, -1, :2], fine[:2]) < 0.05
 
 
+@pytest.mark.stepped_path("two trailers reversed into a slot: the rate-limited reverse law loses this chain, so "
+                          "neither the re-driven dock nor the continuous retry makes it continuous")
 def test_robot_slot_3_docks_and_ends_within_the_tolerance_on_every_replay_that_judges_it():
     """The search judges a reversed chain's end where verification's replays put it (issue 22).
 

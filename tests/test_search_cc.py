@@ -260,6 +260,7 @@ class _Polls:
         return 0 < self.n <= len(self.callers)
 
 
+@pytest.mark.stepped_path("with the retry off the arc path is returned stepped: what the test compares")
 def test_an_arc_path_the_fit_cannot_make_continuous_is_searched_again_with_the_curvature_state(monkeypatch):
     """The docking benchmark's bay 5 (issue 9's start): where stage 2's arc path keeps a curvature jump after the
     smoothing pass, plan() runs the curvature-state search (``continuous_retry`` expansions at most) and returns
