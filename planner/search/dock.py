@@ -226,26 +226,14 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
         return _limited_dock_shot(vehicle, state, trailer_goal, law, step=step, max_length=max_length,
                                   lookahead=lookahead, stop_unit=stop_unit, sharpness=sharpness,
                                   curvature0=curvature0)
-    omega = 1.0 / (lookahead or 0.75 * max(lf, 3.0))
+    line = _DockLine.of(trailer_goal, lb, lf, stop_unit, lookahead)
     x, y, phi, theta = (float(v) for v in state[:4])
-    ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
-    gx, gy = trailer_goal.x, trailer_goal.y
-    # where the stopping unit's axle is on the line when the chain is straight at the goal
-    ahead = lb + lf if stop_unit == 0 else 0.0
-    sx, sy = gx - ahead * ux, gy - ahead * uy
     pieces: list[list[float]] = []  # [curvature, length]: Segments once, at the end (each one validates itself)
     h = float(step)
     for _ in range(int(max_length / h) + 1):
-        phi1 = phi + theta
-        hx, hy = x - lb * math.cos(phi), y - lb * math.sin(phi)
-        px, py = hx - lf * math.cos(phi1), hy - lf * math.sin(phi1)
-        qx, qy = (x, y) if stop_unit == 0 else (px, py)
-        if (sx - qx) * ux + (sy - qy) * uy <= 0.5 * h:
+        kappa_t = line.command(x, y, phi, theta, h)
+        if kappa_t is None:
             return tuple(Segment(k, -1, length) for k, length in pieces) if pieces else None
-        # the trailer as a car driven backwards along the line: e' = sin(psi), psi' = kappa_t
-        e = ux * (py - gy) - uy * (px - gx)
-        psi = (phi1 + math.pi - math.atan2(uy, ux) + math.pi) % (2.0 * math.pi) - math.pi
-        kappa_t = -(omega * omega * e + 2.0 * omega * math.sin(psi))
         k0 = law.scalar_curvature(theta, law.scalar_reference(kappa_t))
         theta = scalar_first_joint_step(theta, k0, h, lb, lf)
         if abs(theta) > limit:
@@ -263,31 +251,64 @@ def reverse_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, *
     return None
 
 
+@dataclass(frozen=True)
+class _DockLine:
+    """The bay's axis a one-trailer dock shot backs the trailer along, and the trailer-curvature command there.
+
+    The trailer is steered as a car driven backwards along the line (``e' = sin(psi)``, ``psi' = kappa_t``,
+    critically damped at ``omega``); the shot ends where the stopping unit's axle reaches the point it has when the
+    chain stands straight at the goal (``sx, sy``).
+    """
+
+    lb: float
+    lf: float
+    stop_unit: int
+    omega: float
+    ux: float
+    uy: float
+    gx: float
+    gy: float
+    sx: float
+    sy: float
+
+    @classmethod
+    def of(cls, trailer_goal: Pose, lb: float, lf: float, stop_unit: int, lookahead: float | None) -> _DockLine:
+        ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
+        gx, gy = trailer_goal.x, trailer_goal.y
+        # where the stopping unit's axle is on the line when the chain is straight at the goal
+        ahead = lb + lf if stop_unit == 0 else 0.0
+        return cls(lb, lf, stop_unit, 1.0 / (lookahead or 0.75 * max(lf, 3.0)), ux, uy, gx, gy,
+                   gx - ahead * ux, gy - ahead * uy)
+
+    def command(self, x: float, y: float, phi: float, theta: float, h: float) -> float | None:
+        """The trailer curvature (1/m) to steer from tractor pose ``x, y, phi`` and joint ``theta``; None: arrived."""
+        ux, uy, gx, gy, omega = self.ux, self.uy, self.gx, self.gy, self.omega
+        phi1 = phi + theta
+        hx, hy = x - self.lb * math.cos(phi), y - self.lb * math.sin(phi)
+        px, py = hx - self.lf * math.cos(phi1), hy - self.lf * math.sin(phi1)
+        qx, qy = (x, y) if self.stop_unit == 0 else (px, py)
+        if (self.sx - qx) * ux + (self.sy - qy) * uy <= 0.5 * h:
+            return None
+        e = ux * (py - gy) - uy * (px - gx)
+        psi = (phi1 + math.pi - math.atan2(uy, ux) + math.pi) % (2.0 * math.pi) - math.pi
+        return -(omega * omega * e + 2.0 * omega * math.sin(psi))
+
+
 def _limited_dock_shot(vehicle: Vehicle, state: np.ndarray, trailer_goal: Pose, law: TrailerSteering, *,
                        step: float, max_length: float, lookahead: float | None, stop_unit: int, sharpness: float,
                        curvature0: float) -> tuple[Segment, ...] | None:
     """:func:`reverse_dock_shot` of a one-trailer chain under a steering-rate limit: clothoid steps."""
     lb, lf = law.lb, law.lf
     limit = float(vehicle.trailers[0].joint_limit)
-    omega = 1.0 / (lookahead or 0.75 * max(lf, 3.0))
+    line = _DockLine.of(trailer_goal, lb, lf, stop_unit, lookahead)
     stepper = ReverseStepper(vehicle, 1, float(step))
     x, y, phi, theta = (float(v) for v in state[:4])
-    ux, uy = -math.cos(trailer_goal.yaw), -math.sin(trailer_goal.yaw)  # travel while reversing
-    gx, gy = trailer_goal.x, trailer_goal.y
-    ahead = lb + lf if stop_unit == 0 else 0.0
-    sx, sy = gx - ahead * ux, gy - ahead * uy
     nodes = [float(curvature0)]
     h = float(step)
     for _ in range(int(max_length / h) + 1):
-        phi1 = phi + theta
-        hx, hy = x - lb * math.cos(phi), y - lb * math.sin(phi)
-        px, py = hx - lf * math.cos(phi1), hy - lf * math.sin(phi1)
-        qx, qy = (x, y) if stop_unit == 0 else (px, py)
-        if (sx - qx) * ux + (sy - qy) * uy <= 0.5 * h:
+        kappa_t = line.command(x, y, phi, theta, h)
+        if kappa_t is None:
             return tuple(clothoid_pieces(nodes, h)) if len(nodes) > 1 else None
-        e = ux * (py - gy) - uy * (px - gx)
-        psi = (phi1 + math.pi - math.atan2(uy, ux) + math.pi) % (2.0 * math.pi) - math.pi
-        kappa_t = -(omega * omega * e + 2.0 * omega * math.sin(psi))
         k1 = float(rate_limited(float(law.curvature(theta, law.reference(kappa_t))), nodes[-1], sharpness, h))
         k_start = np.array([nodes[-1]])
         theta = float(stepper.joints(np.array([[theta]]), k_start, np.array([k1]))[0, 0])
